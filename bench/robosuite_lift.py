@@ -1,0 +1,334 @@
+"""Reference benchmark: robosuite ``Lift`` (Panda, OSC_POSE, ``variable_kp``).
+
+Measures how fast robosuite 1.5.2 simulates its ``Lift`` task with a Panda arm
+driven by the OSC_POSE controller in ``variable_kp`` impedance mode, so that
+vistiff's own variable-impedance loop can be compared against a well-known
+baseline.
+
+Why a separate virtual environment?  robosuite 1.5.2 requires MuJoCo 3.3.x,
+whereas vistiff targets MuJoCo 4.0.x.  The two cannot share one interpreter,
+so this script creates (or reuses) its own venv -- by default
+``~/.cache/vistiff/robosuite-venv`` -- installs ``robosuite==1.5.2``,
+``mujoco>=3.3,<3.4`` and numpy into it, and runs the measurement there in a
+subprocess.  The project's own venv is never touched.  PyTorch is not needed
+by robosuite 1.5.2; should any dependency try to pull it in, robosuite is
+installed with ``--no-deps`` and its requirements are installed explicitly.
+
+Setup measured (robosuite defaults unless stated):
+
+* physics timestep 0.002 s (``robosuite.macros.SIMULATION_TIMESTEP``,
+  verified against ``model.opt.timestep`` at run time);
+* ``control_freq=20`` -> 25 physics steps per env step; robosuite
+  recomputes the controller torques at every physics step (500 Hz);
+* no renderer, no offscreen renderer, no camera observations;
+* uniform random actions: a draw in ``[-1, 1]`` per action dimension, mapped
+  linearly onto robosuite's action spec.  For the pose deltas and the gripper
+  that spec *is* ``[-1, 1]``; the six ``variable_kp`` gains are raw values
+  with spec ``kp_limits = [0, 300]`` (robosuite only clips them), so they are
+  drawn in ``[0, 300]`` -- feeding them ``[-1, 1]`` would leave the arm limp;
+* the env is reset whenever it reports ``done`` (horizon 1000); reset time is
+  excluded from ``wall_s`` and reported apart;
+* robosuite's default ``lite_physics=True`` (``mj_step1``/``mj_step2`` split).
+
+Real-time factor = simulated seconds / wall seconds, where simulated seconds
+= env steps / control_freq.  A raw ``mujoco.mj_step`` rate on the same
+model/data is measured for reference (physics only, no controller, no
+observation processing).
+
+Usage::
+
+    python bench/robosuite_lift.py --steps 500 --json /tmp/robosuite_lift.json
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+from typing import Any
+
+ROBOSUITE_REQ = "robosuite==1.5.2"
+MUJOCO_REQ = "mujoco>=3.3,<3.4"
+NUMPY_REQ = "numpy"
+DEFAULT_VENV = Path.home() / ".cache" / "vistiff" / "robosuite-venv"
+
+# robosuite 1.5.2's install_requires, minus anything torch-related; used only
+# when a plain install would drag PyTorch in.
+ROBOSUITE_DEPS_NO_TORCH = [
+    "numba>=0.49.1",
+    "scipy>=1.2.3",
+    "mink==0.0.5",
+    "qpsolvers[quadprog]>=4.3.1",
+    "Pillow",
+    "opencv-python",
+    "pynput",
+    "termcolor",
+    "pytest",
+    "tqdm",
+]
+
+# Runs inside the robosuite venv.  Reads a JSON config from argv[1] and prints
+# one JSON result line prefixed with cfg["tag"] (RESULT_TAG).
+RESULT_TAG = "ROBOSUITE_LIFT_RESULT "
+MEASURE_PROGRAM = r"""
+import json
+import sys
+import time
+
+import mujoco
+import numpy as np
+import robosuite
+from robosuite import load_composite_controller_config, macros
+
+cfg = json.loads(sys.argv[1])
+rng = np.random.default_rng(cfg["seed"])
+
+ctrl_cfg = load_composite_controller_config(controller="BASIC", robot="Panda")
+arm = ctrl_cfg["body_parts"]["right"]
+assert arm["type"] == "OSC_POSE", arm["type"]
+arm["impedance_mode"] = "variable_kp"
+
+env = robosuite.make(
+    "Lift",
+    robots="Panda",
+    controller_configs=ctrl_cfg,
+    has_renderer=False,
+    has_offscreen_renderer=False,
+    use_camera_obs=False,
+    control_freq=cfg["control_freq"],
+)
+osc = env.robots[0].part_controllers["right"]
+assert type(osc).__name__ == "OperationalSpaceController", type(osc)
+assert osc.impedance_mode == "variable_kp", osc.impedance_mode
+timestep = float(env.sim.model.opt.timestep)
+assert abs(timestep - 0.002) < 1e-12, timestep
+assert abs(macros.SIMULATION_TIMESTEP - timestep) < 1e-12
+physics_per_env_step = int(env.control_timestep / env.model_timestep)
+# variable_kp action = [6 raw kp values, 6 pose deltas, 1 gripper].  The kp
+# part is NOT normalised (spec is kp_limits = [0, 300]) and is only clipped,
+# so a normalised draw u in [-1, 1] is mapped linearly onto the action spec.
+low, high = (np.asarray(a, dtype=float) for a in env.action_spec)
+action_dim = int(env.action_dim)
+assert action_dim == 13 and low.shape == (13,), (action_dim, low)
+assert np.all(low[6:] == -1.0) and np.all(high[6:] == 1.0), (low, high)
+
+env.reset()
+resets = 0
+reset_wall = 0.0
+
+
+def run(n, timed):
+    global resets, reset_wall
+    step_wall = 0.0
+    for _ in range(n):
+        u = rng.uniform(-1.0, 1.0, size=action_dim)
+        action = low + (u + 1.0) * 0.5 * (high - low)
+        t0 = time.perf_counter()
+        _, _, done, _ = env.step(action)
+        step_wall += time.perf_counter() - t0
+        if done:
+            t0 = time.perf_counter()
+            env.reset()
+            if timed:
+                reset_wall += time.perf_counter() - t0
+                resets += 1
+    return step_wall
+
+
+run(cfg["warmup"], timed=False)
+wall = run(cfg["steps"], timed=True)
+
+model = env.sim.model._model
+data = env.sim.data._data
+n_raw = cfg["raw_steps"]
+for _ in range(min(500, n_raw)):
+    mujoco.mj_step(model, data)
+t0 = time.perf_counter()
+for _ in range(n_raw):
+    mujoco.mj_step(model, data)
+raw_wall = time.perf_counter() - t0
+
+sim_s = cfg["steps"] / cfg["control_freq"]
+physics_steps = cfg["steps"] * physics_per_env_step
+out = {
+    "robosuite_version": robosuite.__version__,
+    "mujoco_version": mujoco.__version__,
+    "python_version": sys.version.split()[0],
+    "env": "Lift",
+    "robot": "Panda",
+    "controller": arm["type"],
+    "impedance_mode": osc.impedance_mode,
+    "lite_physics": bool(env.lite_physics),
+    "horizon": int(env.horizon),
+    "action_dim": action_dim,
+    "kp_limits": [float(low[0]), float(high[0])],
+    "timestep_s": timestep,
+    "control_freq_hz": cfg["control_freq"],
+    "physics_steps_per_env_step": physics_per_env_step,
+    "controller_rate_hz": 1.0 / timestep,
+    "warmup_env_steps": cfg["warmup"],
+    "env_steps": cfg["steps"],
+    "resets": resets,
+    "reset_wall_s": reset_wall,
+    "wall_s": wall,
+    "sim_s": sim_s,
+    "real_time_factor": sim_s / wall,
+    "env_steps_per_s": cfg["steps"] / wall,
+    "physics_steps_per_s": physics_steps / wall,
+    "raw_mj_steps": n_raw,
+    "raw_mj_step_per_s": n_raw / raw_wall,
+    "raw_real_time_factor": n_raw * timestep / raw_wall,
+}
+env.close()
+print(cfg["tag"] + json.dumps(out), flush=True)
+"""
+
+
+def venv_python(venv_dir: Path) -> Path:
+    """Return the interpreter path inside ``venv_dir``."""
+    return venv_dir / "bin" / "python"
+
+
+def robosuite_importable(py: Path) -> bool:
+    """True if ``py`` exists and can import robosuite 1.5.2 with MuJoCo 3.3."""
+    if not py.exists():
+        return False
+    check = (
+        "import mujoco, robosuite, numpy; "
+        "assert robosuite.__version__ == '1.5.2', robosuite.__version__; "
+        "assert mujoco.__version__.startswith('3.3.'), mujoco.__version__"
+    )
+    res = subprocess.run([str(py), "-c", check], check=False, capture_output=True, text=True)
+    return res.returncode == 0
+
+
+def pip(py: Path, *args: str) -> None:
+    """Run ``pip`` of the venv interpreter ``py``, failing loudly."""
+    cmd = [str(py), "-m", "pip", "--disable-pip-version-check", *args]
+    print("+", " ".join(cmd), flush=True)
+    subprocess.run(cmd, check=True)
+
+
+def plan_pulls_torch(py: Path, reqs: list[str]) -> bool:
+    """Dry-run the install and report whether PyTorch would be installed."""
+    with tempfile.TemporaryDirectory() as tmp:
+        report = Path(tmp) / "report.json"
+        pip(py, "install", "--quiet", "--dry-run", "--report", str(report), *reqs)
+        data = json.loads(report.read_text())
+    names = {item["metadata"]["name"].lower() for item in data.get("install", [])}
+    return any(n == "torch" or n.startswith("torch") for n in names)
+
+
+def ensure_venv(venv_dir: Path) -> Path:
+    """Create/reuse the robosuite venv and return its interpreter."""
+    py = venv_python(venv_dir)
+    if robosuite_importable(py):
+        print(f"reusing venv {venv_dir}", flush=True)
+        return py
+    print(f"creating venv {venv_dir}", flush=True)
+    venv_dir.parent.mkdir(parents=True, exist_ok=True)
+    cmd = ["python3", "-m", "venv", "--clear", str(venv_dir)]
+    print("+", " ".join(cmd), flush=True)
+    subprocess.run(cmd, check=True)
+    reqs = [ROBOSUITE_REQ, MUJOCO_REQ, NUMPY_REQ]
+    if plan_pulls_torch(py, reqs):
+        print("dependency resolution pulls torch; installing with --no-deps", flush=True)
+        pip(py, "install", MUJOCO_REQ, NUMPY_REQ, *ROBOSUITE_DEPS_NO_TORCH)
+        pip(py, "install", "--no-deps", ROBOSUITE_REQ)
+    else:
+        pip(py, "install", *reqs)
+    if not robosuite_importable(py):
+        raise SystemExit(f"robosuite not importable in {venv_dir} after install")
+    torch_check = (
+        "import importlib.util, sys; sys.exit(importlib.util.find_spec('torch') is not None)"
+    )
+    if subprocess.run([str(py), "-c", torch_check], check=False).returncode != 0:
+        raise SystemExit(f"torch ended up in {venv_dir}; refusing to benchmark")
+    return py
+
+
+def measure(py: Path, steps: int, warmup: int, raw_steps: int, seed: int) -> dict[str, Any]:
+    """Run the inline measurement program in the robosuite venv."""
+    cfg = {
+        "steps": steps,
+        "warmup": warmup,
+        "raw_steps": raw_steps,
+        "seed": seed,
+        "control_freq": 20,
+        "tag": RESULT_TAG,
+    }
+    res = subprocess.run(
+        [str(py), "-c", MEASURE_PROGRAM, json.dumps(cfg)],
+        check=False,
+        capture_output=True,
+        text=True,
+    )
+    for line in res.stdout.splitlines():
+        if line.startswith(RESULT_TAG):
+            return json.loads(line[len(RESULT_TAG) :])
+    sys.stderr.write(res.stdout)
+    sys.stderr.write(res.stderr)
+    raise SystemExit(f"measurement failed (exit code {res.returncode})")
+
+
+def print_table(r: dict[str, Any]) -> None:
+    """Print the results as a small two-column table."""
+    rows = [
+        ("robosuite", r["robosuite_version"]),
+        ("mujoco", r["mujoco_version"]),
+        (
+            "task",
+            f"{r['env']} / {r['robot']} / {r['controller']} ({r['impedance_mode']})",
+        ),
+        (
+            "timestep",
+            f"{r['timestep_s']} s ({r['controller_rate_hz']:.0f} Hz controller)",
+        ),
+        (
+            "control_freq",
+            f"{r['control_freq_hz']} Hz ({r['physics_steps_per_env_step']} physics steps/env step)",
+        ),
+        (
+            "env steps",
+            f"{r['env_steps']} (+{r['warmup_env_steps']} warm-up, {r['resets']} resets)",
+        ),
+        ("wall", f"{r['wall_s']:.3f} s (+{r['reset_wall_s']:.3f} s in resets)"),
+        ("simulated", f"{r['sim_s']:.3f} s"),
+        ("real-time factor", f"{r['real_time_factor']:.2f}x"),
+        ("env steps/s", f"{r['env_steps_per_s']:.1f}"),
+        ("physics steps/s", f"{r['physics_steps_per_s']:.0f}"),
+        (
+            "raw mj_step/s",
+            f"{r['raw_mj_step_per_s']:.0f} (RTF {r['raw_real_time_factor']:.1f}x)",
+        ),
+    ]
+    width = max(len(k) for k, _ in rows)
+    for key, value in rows:
+        print(f"{key:<{width}}  {value}")
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--venv", type=Path, default=DEFAULT_VENV, help="robosuite venv path")
+    parser.add_argument("--steps", type=int, default=500, help="timed env steps")
+    parser.add_argument("--warmup", type=int, default=50, help="untimed warm-up env steps")
+    parser.add_argument("--raw-steps", type=int, default=20000, help="raw mj_step calls")
+    parser.add_argument("--seed", type=int, default=0, help="random action seed")
+    parser.add_argument("--json", type=Path, default=None, help="write results to this JSON file")
+    args = parser.parse_args(argv)
+
+    py = ensure_venv(args.venv.expanduser())
+    result = measure(py, args.steps, args.warmup, args.raw_steps, args.seed)
+    print_table(result)
+    if args.json is not None:
+        args.json.parent.mkdir(parents=True, exist_ok=True)
+        args.json.write_text(json.dumps(result, indent=2) + "\n")
+        print(f"wrote {args.json}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

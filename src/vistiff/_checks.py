@@ -1,0 +1,92 @@
+"""Argument validation shared by every layer: fail early, name the argument."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from vistiff.errors import InvalidArgumentError, NotSPDError
+
+
+def _short(value: Any) -> str:
+    text = np.array2string(np.asarray(value), precision=4, threshold=12)
+    return text if len(text) < 120 else text[:117] + "..."
+
+
+def finite_array(name: str, value: Any, shapes: tuple[tuple[int, ...], ...]) -> np.ndarray:
+    """Return ``value`` as a new float64 array, checking its shape and finiteness.
+
+    Parameters
+    ----------
+    name : str
+        Argument name used in the error message.
+    value : array_like
+        The value to check.
+    shapes : tuple of tuple of int
+        Allowed shapes.
+
+    Raises
+    ------
+    InvalidArgumentError
+        If the value is not numeric, has another shape, or holds NaN/inf.
+    """
+    try:
+        arr = np.array(value, dtype=np.float64)
+    except (TypeError, ValueError) as exc:
+        raise InvalidArgumentError(
+            f"{name} must be a numeric array of shape {' or '.join(map(str, shapes))}, "
+            f"got {value!r}"
+        ) from exc
+    if arr.shape not in shapes:
+        raise InvalidArgumentError(
+            f"{name} must have shape {' or '.join(map(str, shapes))}, got shape {arr.shape}"
+        )
+    if not np.all(np.isfinite(arr)):
+        raise InvalidArgumentError(f"{name} must be finite (no NaN/inf), got {_short(arr)}")
+    return arr
+
+
+def finite_scalar(name: str, value: Any, low: float = -np.inf, high: float = np.inf,
+                  low_open: bool = False) -> float:
+    """Return ``value`` as a float in ``[low, high]`` (``(low, high]`` if ``low_open``)."""
+    try:
+        x = float(value)
+    except (TypeError, ValueError) as exc:
+        raise InvalidArgumentError(f"{name} must be a number, got {value!r}") from exc
+    bad_low = x <= low if low_open else x < low
+    if not np.isfinite(x) or bad_low or x > high:
+        bracket = "(" if low_open else "["
+        raise InvalidArgumentError(f"{name} must be finite and in {bracket}{low}, {high}], got {x}")
+    return x
+
+
+def unit_quaternion(name: str, value: Any) -> np.ndarray:
+    """Return ``value`` (w, x, y, z) normalised to unit length; zero norm is an error."""
+    q = finite_array(name, value, ((4,),))
+    norm = float(np.linalg.norm(q))
+    if norm < 1e-9:
+        raise InvalidArgumentError(
+            f"{name} must be a quaternion (w, x, y, z) of non-zero norm, got {_short(q)}"
+        )
+    return q / norm
+
+
+def spd_matrix(name: str, value: np.ndarray, semidefinite: bool = True,
+               rtol: float = 1e-9) -> np.ndarray:
+    """Check that a square matrix is symmetric positive (semi-)definite.
+
+    Returns the exactly symmetrised matrix. Raises :class:`NotSPDError` otherwise.
+    """
+    m = np.asarray(value, dtype=np.float64)
+    scale = max(float(np.max(np.abs(m))), 1.0)
+    if not np.allclose(m, m.T, rtol=0.0, atol=rtol * scale):
+        raise NotSPDError(f"{name} must be symmetric, got {_short(m)}")
+    m = 0.5 * (m + m.T)
+    lowest = float(np.linalg.eigvalsh(m)[0])
+    if lowest < -rtol * scale or (not semidefinite and lowest <= 0.0):
+        kind = "positive semi-definite" if semidefinite else "positive definite"
+        raise NotSPDError(
+            f"{name} must be {kind}; its smallest eigenvalue is {lowest:.4g}: {_short(m)}"
+        )
+    return m

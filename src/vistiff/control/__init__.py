@@ -1,0 +1,17 @@
+"""Control: the Cartesian impedance controller and its damping designs."""
+
+from vistiff.control.damping import factorization_damping, sqrtm_spd, unit_mass_damping
+from vistiff.control.impedance import (
+    DEFAULT_MAX_STIFFNESS,
+    DEFAULT_STIFFNESS,
+    CartesianImpedance,
+)
+
+__all__ = [
+    "DEFAULT_MAX_STIFFNESS",
+    "DEFAULT_STIFFNESS",
+    "CartesianImpedance",
+    "factorization_damping",
+    "sqrtm_spd",
+    "unit_mass_damping",
+]

@@ -1,0 +1,30 @@
+"""Exceptions raised by vistiff.
+
+Every error about user input derives from :class:`ValueError` so that callers
+that only know the standard library still catch it.
+"""
+
+from __future__ import annotations
+
+
+class VistiffError(Exception):
+    """Base class of every vistiff-specific error."""
+
+
+class InvalidArgumentError(VistiffError, ValueError):
+    """An argument has the wrong shape, a non-finite value or is out of range."""
+
+
+class NotSPDError(InvalidArgumentError):
+    """A matrix that must be symmetric positive (semi-)definite is not."""
+
+
+class StiffnessLimitWarning(UserWarning):
+    """A commanded stiffness exceeded the controller's maximum and was clipped."""
+
+
+class UnknownTaskError(VistiffError, KeyError):
+    """``vistiff.make`` was given a name that is not registered."""
+
+    def __str__(self) -> str:  # KeyError quotes its message; keep it readable
+        return str(self.args[0]) if self.args else ""

@@ -1,0 +1,7 @@
+"""Tasks: scenes around the Panda, their success tests and metrics; the registry."""
+
+from vistiff.tasks import empty  # noqa: F401  (registers the task)
+from vistiff.tasks.base import Task
+from vistiff.tasks.registry import make, names, register
+
+__all__ = ["Task", "make", "names", "register"]
