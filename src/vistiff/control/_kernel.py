@@ -215,21 +215,23 @@ def impedance_tick(
                 acc += lam[i, j] * s[A_D + j]
         f[i] = acc
 
+    # Power the variable spring K − K_base delivers to the arm, tracked in every mode so
+    # that runs with and without the tank compare.
+    p_var = 0.0
+    p_dis = 0.0
+    for i in range(6):
+        fv = 0.0
+        dd = 0.0
+        for j in range(6):
+            fv -= (k[i, j] - kbase[i, j]) * e[j]
+            dd += dmat[i, j] * edot[j]
+        work[0, i] = fv
+        p_var += edot[i] * fv
+        p_dis += edot[i] * dd
     if prm[TANK_ON] != 0.0:
-        # Energy tank (Ferraguti et al. 2013): the variable spring K − K_base exchanges power
-        # with a bounded tank; dissipation refills it; when it would run dry the variable
-        # spring is switched off, so the controlled system stays passive.
-        p_var = 0.0
-        p_dis = 0.0
-        for i in range(6):
-            fv = 0.0
-            dd = 0.0
-            for j in range(6):
-                fv -= (k[i, j] - kbase[i, j]) * e[j]
-                dd += dmat[i, j] * edot[j]
-            work[0, i] = fv
-            p_var += edot[i] * fv
-            p_dis += edot[i] * dd
+        # Energy tank (Ferraguti et al. 2013): the variable spring exchanges power with a
+        # bounded tank and dissipation refills it; when it would run dry the variable spring
+        # is switched off, so the controlled system stays passive.
         level = s[TANK]
         if level - p_var * dt < prm[TANK_EPS]:
             for i in range(6):
@@ -244,6 +246,8 @@ def impedance_tick(
             level += gain
             s[E_REC] += gain
         s[TANK] = level
+    else:
+        s[E_INJ] += p_var * dt
     for i in range(6):
         s[ERR + i] = e[i]
         s[FORCE + i] = f[i]

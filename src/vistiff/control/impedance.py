@@ -373,6 +373,7 @@ class CartesianImpedance:
         s[kn.Q_CMD:kn.Q_CMD + 4] = quat
         s[kn.Q_D:kn.Q_D + 4] = quat
         s[kn.TAU_PREV:kn.TAU_PREV + 7] = self._bias
+        self._ctrl[:] = self._bias  # start from gravity compensation, within the rate limit
         q_ns = self._q if self._ns_target is None else self._ns_target
         s[kn.Q_NS:kn.Q_NS + 7] = q_ns
         s[kn.TANK] = self._prm[kn.TANK_MAX]
