@@ -1,0 +1,92 @@
+"""The task interface: registry, seeding, stepping and metrics."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from helpers import apply_tcp_wrench
+
+import vistiff
+from vistiff.errors import UnknownTaskError
+from vistiff.tasks import Task, names
+
+
+def test_registry_lists_and_builds_empty() -> None:
+    assert "empty" in names()
+    task = vistiff.make("empty", seed=1)
+    assert isinstance(task, Task)
+    assert task.timestep == 0.001
+    assert task.model.site("tcp") is not None
+    assert task.controller.robot is task.robot
+
+
+def test_unknown_task_names_the_choices() -> None:
+    with pytest.raises(UnknownTaskError, match="empty"):
+        vistiff.make("teleport")
+    with pytest.raises(KeyError):
+        vistiff.make("teleport")
+
+
+def test_bad_options_are_rejected() -> None:
+    with pytest.raises(ValueError, match="timestep"):
+        vistiff.make("empty", timestep=0.0)
+    with pytest.raises(ValueError, match="tool"):
+        vistiff.make("empty", tool="hammer")
+    task = vistiff.make("empty")
+    with pytest.raises(ValueError, match="n must"):
+        task.step(-1)
+
+
+def test_same_seed_same_episode() -> None:
+    def run(seed: int) -> np.ndarray:
+        task = vistiff.make("empty", seed=seed)
+        pos, quat = task.controller.target
+        task.controller.set_target(pos + [0.05, -0.05, 0.02], quat)
+        task.step(300)
+        return task.data.qpos.copy()
+
+    np.testing.assert_array_equal(run(7), run(7))
+
+
+def test_reset_restores_the_initial_state() -> None:
+    task = vistiff.make("empty", seed=0)
+    q0 = task.data.qpos.copy()
+    pos, quat = task.controller.target
+    task.controller.set_target(pos + [0.1, 0, 0], quat)
+    task.step(500)
+    task.reset()
+    np.testing.assert_array_equal(task.data.qpos, q0)
+    assert task.time == 0.0
+    assert task.metrics()["peak_force"] == 0.0
+    assert task.success()
+
+
+def test_metrics_measure_the_force_at_the_sensor() -> None:
+    task = vistiff.make("empty", seed=0)
+    for i in range(1000):
+        apply_tcp_wrench(task, np.array([0.0, 0.0, 10.0 if i < 500 else 0.0]))
+        task.step()
+    m = task.metrics()
+    assert m["peak_force"] == pytest.approx(10.0, rel=1e-9)
+    assert m["mean_force"] == pytest.approx(5.0, rel=1e-2)
+    assert m["sim_time"] == pytest.approx(1.0)
+    assert m["peak_tracking_error"] > 0.005  # 10 N on 1000 N/m moved it ~1 cm
+    assert m["energy"] > 0.0
+    assert set(m) >= {"peak_force", "mean_force", "success"}
+
+
+def test_step_hooks_run_every_physics_step() -> None:
+    task = vistiff.make("empty")
+    calls = []
+    task.add_step_hook(lambda t: calls.append(t.time))
+    task.step(5)
+    np.testing.assert_allclose(calls, [0.001, 0.002, 0.003, 0.004, 0.005])
+
+
+def test_controller_writes_only_ctrl() -> None:
+    task = vistiff.make("empty")
+    pos, quat = task.controller.target
+    task.controller.set_target(pos + [0.05, 0, 0], quat)
+    task.step(100)
+    assert not np.any(task.data.qfrc_applied)
+    assert not np.any(task.data.xfrc_applied)
