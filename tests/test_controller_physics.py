@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from helpers import hold_with_wrench, make_empty
+from helpers import make_empty, measure_deflection
 
 AXES = "xyz"
 
@@ -16,7 +16,7 @@ def test_translational_stiffness_matches_command(k: float, axis: int) -> None:
     task.controller.set_stiffness([k, k, k])
     force = np.zeros(3)
     force[axis] = 0.015 * k  # 1.5 cm expected deflection
-    dpos, _ = hold_with_wrench(task, force)
+    dpos, _ = measure_deflection(task, force)
     k_eff = force[axis] / dpos[axis]
     assert k_eff == pytest.approx(k, rel=0.05), f"{AXES[axis]}: {k_eff:.1f} vs {k}"
     off = np.delete(dpos, axis)
@@ -30,7 +30,7 @@ def test_rotational_stiffness_matches_command(k_rot: float, axis: int) -> None:
     task.controller.set_stiffness([1000.0] * 3 + [k_rot] * 3)
     torque = np.zeros(3)
     torque[axis] = 0.02 * k_rot  # 0.02 rad; stays clear of the 12 Nm wrist limits
-    _, drot = hold_with_wrench(task, np.zeros(3), torque)
+    _, drot = measure_deflection(task, np.zeros(3), torque)
     k_eff = torque[axis] / drot[axis]
     assert k_eff == pytest.approx(k_rot, rel=0.05), f"r{AXES[axis]}: {k_eff:.2f} vs {k_rot}"
 
@@ -42,7 +42,7 @@ def test_full_spd_stiffness_deflects_along_k_inverse_f() -> None:
     task = make_empty()
     task.controller.set_stiffness(k)
     force = np.array([6.0, -4.0, 5.0])
-    dpos, _ = hold_with_wrench(task, force)
+    dpos, _ = measure_deflection(task, force)
     expected = np.linalg.solve(k, force)
     assert np.linalg.norm(dpos - expected) < 0.05 * np.linalg.norm(expected)
     k6 = np.eye(6) * 50.0

@@ -5,7 +5,7 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 import pytest
-from helpers import apply_tcp_wrench, make_empty
+from helpers import make_empty, push_tcp
 
 from vistiff.robot import TOOLS, Robot, panda_spec
 from vistiff.robot import panda_params as P
@@ -93,7 +93,7 @@ def test_every_tool_compiles_with_tcp_and_ft_sensor(tool: str) -> None:
 def test_wrench_reads_the_external_force_in_world_frame() -> None:
     task = make_empty()
     force, torque = np.array([3.0, -2.0, 5.0]), np.array([0.1, 0.2, -0.3])
-    apply_tcp_wrench(task, force, torque)
+    push_tcp(task, force, torque)
     task.step()
     wrench = task.robot.wrench()
     np.testing.assert_allclose(wrench[:3], force, atol=1e-9)

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from helpers import apply_tcp_wrench
+from helpers import push_tcp
 
 import vistiff
 from vistiff.errors import UnknownTaskError
@@ -64,7 +64,7 @@ def test_reset_restores_the_initial_state() -> None:
 def test_metrics_measure_the_force_at_the_sensor() -> None:
     task = vistiff.make("empty", seed=0)
     for i in range(1000):
-        apply_tcp_wrench(task, np.array([0.0, 0.0, 10.0 if i < 500 else 0.0]))
+        push_tcp(task, np.array([0.0, 0.0, 10.0 if i < 500 else 0.0]))
         task.step()
     m = task.metrics()
     assert m["peak_force"] == pytest.approx(10.0, rel=1e-9)

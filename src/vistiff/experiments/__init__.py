@@ -1,0 +1,1 @@
+"""End-to-end experiments; each writes metrics.json, PNG figures and report.md."""

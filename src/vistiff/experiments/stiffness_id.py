@@ -1,0 +1,191 @@
+"""Stiffness identification: push the TCP, measure the deflection, compare with the command.
+
+This is ``vistiff demo``: for each commanded stiffness and axis, a constant
+force (or torque) is applied at the TCP through ``xfrc_applied`` while the
+controller holds its target; the steady-state deflection gives the effective
+stiffness k = F / Δx, which should equal the commanded one.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import mujoco
+import numpy as np
+from rich.progress import Progress
+
+import vistiff
+from vistiff.experiments import _output
+from vistiff.tasks import Task
+from vistiff.tasks.perturb import push_tcp, release
+
+AXES = ("x", "y", "z")
+
+
+def measure_deflection(task: Task, force: np.ndarray, torque: np.ndarray | None = None,
+                       seconds: float = 3.0, average: float = 0.3) -> tuple[np.ndarray, np.ndarray]:
+    """Push the TCP with a constant wrench and return the steady deflection.
+
+    Parameters
+    ----------
+    task : Task
+        A task whose controller holds a target.
+    force, torque : array_like, shape (3,)
+        Wrench applied at the TCP (N, Nm), world frame.
+    seconds : float
+        How long to push, s.
+    average : float
+        Averaging window at the end, s.
+
+    Returns
+    -------
+    dpos : ndarray, shape (3,)
+        Mean TCP position minus target, m.
+    drot : ndarray, shape (3,)
+        Mean rotation vector from target to TCP orientation, rad, world frame.
+    """
+    steps = int(round(seconds / task.timestep))
+    tail = max(1, int(round(average / task.timestep)))
+    target_pos, target_quat = task.controller.target
+    rot = np.empty(9)
+    mujoco.mju_quat2Mat(rot, target_quat)
+    rot = rot.reshape(3, 3)
+    local = np.empty(3)
+    dpos, drot = np.zeros(3), np.zeros(3)
+    for i in range(steps):
+        push_tcp(task, force, torque)
+        task.step()
+        if i >= steps - tail:
+            pos, quat = task.robot.tcp_pose()
+            mujoco.mju_subQuat(local, quat, target_quat)
+            dpos += pos - target_pos
+            drot += rot @ local
+    release(task)
+    return dpos / tail, drot / tail
+
+
+@dataclass
+class Sweep:
+    """Commanded and measured stiffness per axis for one kind (translation or rotation)."""
+
+    commanded: list[float]
+    measured: dict[str, list[float]]
+
+    def relative_errors(self) -> np.ndarray:
+        """|measured − commanded| / commanded, shape (len(commanded), 3)."""
+        k = np.asarray(self.commanded)[:, None]
+        m = np.column_stack([self.measured[a] for a in AXES])
+        return np.abs(m - k) / k
+
+
+def run(out: Path | str = "vistiff-demo", quick: bool = False, seed: int = 0,
+        show_progress: bool = True) -> dict:
+    """Run the identification sweep and write figure, metrics.json and report.md to ``out``.
+
+    Parameters
+    ----------
+    out : path
+        Output folder (created).
+    quick : bool
+        Fewer stiffness values and shorter holds (a few seconds in all).
+    seed : int
+        Task seed.
+    show_progress : bool
+        Show a rich progress bar.
+
+    Returns
+    -------
+    dict
+        The metrics written to ``metrics.json``.
+    """
+    out = _output.prepare(out)
+    k_trans = [200.0, 1000.0, 3000.0] if quick else [100.0, 250.0, 500.0, 1000.0, 2000.0, 3000.0]
+    k_rot = [20.0, 100.0] if quick else [10.0, 25.0, 50.0, 100.0, 200.0]
+    seconds = 2.0 if quick else 3.0
+    task = vistiff.make("empty", seed=seed,
+                        controller={"stiffness_filter": 1.0, "target_filter": 1.0})
+    trans = Sweep(k_trans, {a: [] for a in AXES})
+    rot = Sweep(k_rot, {a: [] for a in AXES})
+    total = 3 * (len(k_trans) + len(k_rot))
+    with Progress(disable=not show_progress, transient=True) as progress:
+        bar = progress.add_task("identifying stiffness", total=total)
+        for sweep, rotational in ((trans, False), (rot, True)):
+            for k in sweep.commanded:
+                for axis, name in enumerate(AXES):
+                    task.reset()
+                    stiff = [1000.0] * 3 + [k] * 3 if rotational else [k] * 3 + [50.0] * 3
+                    task.controller.set_stiffness(stiff)
+                    push = np.zeros(3)
+                    # 1.5 cm or 0.02 rad expected: large enough to measure, small enough to
+                    # stay clear of the wrist's 12 Nm torque limit.
+                    push[axis] = 0.02 * k if rotational else 0.015 * k
+                    if rotational:
+                        _, d = measure_deflection(task, np.zeros(3), push, seconds)
+                    else:
+                        d, _ = measure_deflection(task, push, None, seconds)
+                    sweep.measured[name].append(float(push[axis] / d[axis]))
+                    progress.advance(bar)
+
+    metrics = {
+        "translational": {"commanded_N_per_m": trans.commanded, "measured_N_per_m": trans.measured,
+                          "max_relative_error": float(trans.relative_errors().max())},
+        "rotational": {"commanded_Nm_per_rad": rot.commanded, "measured_Nm_per_rad": rot.measured,
+                       "max_relative_error": float(rot.relative_errors().max())},
+        "quick": quick, "seed": seed, "timestep_s": task.timestep,
+        "vistiff_version": vistiff.__version__,
+    }
+    _plot(out / "stiffness_id.png", trans, rot)
+    _output.write_metrics(out, metrics)
+    _output.write_report(out, _report(metrics, trans, rot))
+    return metrics
+
+
+def _plot(path: Path, trans: Sweep, rot: Sweep) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, 2, figsize=(10, 4.4))
+    for ax, sweep, unit, title in ((axes[0], trans, "N/m", "translational"),
+                                   (axes[1], rot, "Nm/rad", "rotational")):
+        k = np.asarray(sweep.commanded)
+        ax.plot(k, k, color="0.6", lw=1, label="commanded = measured")
+        ax.fill_between(k, 0.95 * k, 1.05 * k, color="0.85", label="±5 %")
+        for name, marker in zip(AXES, "os^", strict=True):
+            ax.plot(k, sweep.measured[name], marker, ms=7, mfc="none", label=f"axis {name}")
+        ax.set_xscale("log")
+        ax.set_yscale("log")
+        ax.set_xlabel(f"commanded stiffness [{unit}]")
+        ax.set_ylabel(f"measured stiffness F/Δx [{unit}]")
+        ax.set_title(f"{title}: worst error {100 * sweep.relative_errors().max():.2f} %")
+        ax.grid(True, which="both", alpha=0.3)
+        ax.legend(fontsize=8)
+    fig.suptitle("Franka Panda (MuJoCo, 1 kHz Cartesian impedance): stiffness identification")
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def _report(metrics: dict, trans: Sweep, rot: Sweep) -> str:
+    lines = [
+        "# Stiffness identification",
+        "",
+        "A constant force (torque) was applied at the TCP while the controller held its target;",
+        "the steady deflection gives the effective stiffness F/Δx per axis.",
+        "",
+        f"- translational: worst relative error "
+        f"{100 * metrics['translational']['max_relative_error']:.2f} %",
+        f"- rotational: worst relative error "
+        f"{100 * metrics['rotational']['max_relative_error']:.2f} %",
+        "",
+        "| kind | commanded | measured x | measured y | measured z |",
+        "|---|---|---|---|---|",
+    ]
+    for kind, sweep in (("N/m", trans), ("Nm/rad", rot)):
+        for i, k in enumerate(sweep.commanded):
+            row = " | ".join(f"{sweep.measured[a][i]:.1f}" for a in AXES)
+            lines.append(f"| {kind} | {k:.0f} | {row} |")
+    lines += ["", "![stiffness identification](stiffness_id.png)"]
+    return "\n".join(lines)
