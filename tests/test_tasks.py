@@ -90,3 +90,23 @@ def test_controller_writes_only_ctrl() -> None:
     task.step(100)
     assert not np.any(task.data.qfrc_applied)
     assert not np.any(task.data.xfrc_applied)
+
+
+def test_compiled_loop_equals_the_python_loop() -> None:
+    """Task.step's compiled loop and the bindings loop (taken when hooks exist) agree."""
+    def run(with_hook: bool) -> tuple[np.ndarray, dict]:
+        task = vistiff.make("empty", seed=0, controller={"damping": "inertia"})
+        if with_hook:
+            task.add_step_hook(lambda t: None)
+        pos, quat = task.controller.target
+        task.controller.set_target(pos + [0.05, 0.03, -0.04], quat)
+        task.controller.set_stiffness([300.0, 800.0, 1500.0])
+        push_tcp(task, np.array([2.0, 0.0, -3.0]))
+        task.step(400)
+        return task.data.qpos.copy(), task.metrics()
+
+    q_fast, m_fast = run(False)
+    q_slow, m_slow = run(True)
+    np.testing.assert_allclose(q_fast, q_slow, rtol=0, atol=1e-12)
+    for key in m_fast:
+        assert m_fast[key] == pytest.approx(m_slow[key], rel=1e-9, abs=1e-12)

@@ -7,8 +7,9 @@ projection, torque-rate and torque limits. The Python wrapper
 (:class:`vistiff.control.CartesianImpedance`) only calls ``mj_jacSite`` (and
 ``mj_solveM`` for inertia-aware modes) before it, so the controller costs a
 small fraction of a physics step. All state lives in preallocated arrays owned
-by the wrapper; no Python object is created per tick (only a few small numba
-temporaries on the native heap).
+by the wrapper, with a scratch vector for the per-tick temporaries: in the
+default mode a tick allocates nothing (the inertia-aware modes allocate in
+LAPACK's eigen-solver and inverse).
 """
 
 from __future__ import annotations
@@ -28,8 +29,13 @@ A_TARGET, A_STIFF, K_RATE, ZETA, DAMP_INERTIA, SHAPING = 0, 1, 2, 3, 4, 5
 K_NS, D_NS, TAU_RATE, TANK_ON, TANK_MAX, TANK_EPS, DT = 6, 7, 8, 9, 10, 11, 12
 PARAM_SIZE = 13
 
-# Layers of the (6, 6, 6) matrix stack ``mats``.
-K_CMD, K_ACT, DAMP, K_HALF, K_BASE, WORK = 0, 1, 2, 3, 4, 5
+# Layers of the (8, 6, 6) matrix stack ``mats``.
+K_CMD, K_ACT, DAMP, K_HALF, K_BASE, WORK, LAM, L_HALF = 0, 1, 2, 3, 4, 5, 6, 7
+MAT_LAYERS = 8
+
+# Offsets in the scratch vector ``tmp`` (per-tick temporaries, so the tick allocates nothing).
+T_QCUR, T_E, T_EDOT, T_F, T_T0, T_Y, T_JT0, T_FV = 0, 4, 10, 16, 22, 29, 35, 41
+TMP_SIZE = 47
 
 
 @njit(cache=True)
@@ -103,10 +109,36 @@ def sqrtm_spd(a: np.ndarray, out: np.ndarray) -> None:
 
 
 @njit(cache=True)
+def cholesky_solve(a: np.ndarray, b: np.ndarray, x: np.ndarray) -> None:
+    """Solve a x = b for SPD a (6, 6), overwriting a with its Cholesky factor."""
+    n = 6
+    for j in range(n):
+        acc = a[j, j]
+        for k in range(j):
+            acc -= a[j, k] * a[j, k]
+        a[j, j] = np.sqrt(acc)
+        for i in range(j + 1, n):
+            acc = a[i, j]
+            for k in range(j):
+                acc -= a[i, k] * a[j, k]
+            a[i, j] = acc / a[j, j]
+    for i in range(n):
+        acc = b[i]
+        for k in range(i):
+            acc -= a[i, k] * x[k]
+        x[i] = acc / a[i, i]
+    for i in range(n - 1, -1, -1):
+        acc = x[i]
+        for k in range(i + 1, n):
+            acc -= a[k, i] * x[k]
+        x[i] = acc / a[i, i]
+
+
+@njit(cache=True)
 def impedance_tick(
     p: np.ndarray, rmat: np.ndarray, jac: np.ndarray, jminv: np.ndarray, d0: int,
     q: np.ndarray, qdot: np.ndarray, bias: np.ndarray, tau_out: np.ndarray,
-    s: np.ndarray, prm: np.ndarray, mats: np.ndarray, tau_max: np.ndarray,
+    s: np.ndarray, prm: np.ndarray, mats: np.ndarray, tau_max: np.ndarray, tmp: np.ndarray,
 ) -> None:
     """Run one control tick and write the arm torques (7,) into ``tau_out``.
 
@@ -121,14 +153,19 @@ def impedance_tick(
     q, qdot, bias : (7,)
         Arm joint positions, velocities and bias forces c(q, q̇) + g(q).
     s, prm : state and parameters, layouts given by the module constants.
-    mats : (6, 6, 6)
+    mats : (8, 6, 6)
         Commanded and active (filtered) stiffness, damping, √K cache, the tank's
-        passive stiffness and scratch, in the order of the module's layer constants.
+        passive stiffness, scratch, Λ and √Λ, in the order of the layer constants.
     tau_max : (7,)
         Joint torque limits, Nm.
+    tmp : (TMP_SIZE,)
+        Scratch for the per-tick vectors.
     """
     kcmd, k, dmat = mats[K_CMD], mats[K_ACT], mats[DAMP]
     khalf, kbase, work = mats[K_HALF], mats[K_BASE], mats[WORK]
+    lam, lhalf = mats[LAM], mats[L_HALF]
+    qcur, e, edot, f = tmp[T_QCUR:T_E], tmp[T_E:T_EDOT], tmp[T_EDOT:T_F], tmp[T_F:T_T0]
+    t0, y, jt0, fvar = tmp[T_T0:T_Y], tmp[T_Y:T_JT0], tmp[T_JT0:T_FV], tmp[T_FV:TMP_SIZE]
     dt = prm[DT]
     # Targets: first-order filter (franka_ros style); the orientation by normalised lerp.
     a = prm[A_TARGET]
@@ -167,15 +204,12 @@ def impedance_tick(
                 for c in range(7):
                     acc += jminv[i, d0 + c] * jac[j, d0 + c]
                 work[i, j] = acc + (1e-6 if i == j else 0.0)
-        lam = np.linalg.inv(0.5 * (work + work.T))
-    else:
-        lam = work
+        lam[:, :] = np.linalg.inv(0.5 * (work + work.T))
     zeta = prm[ZETA]
     if prm[DAMP_INERTIA] != 0.0:
         # Factorisation design (Albu-Schäffer et al. 2003): D = ζ(Λ½K½ + K½Λ½).
         if changed:
             sqrtm_spd(k, khalf)
-        lhalf = np.empty((6, 6))
         sqrtm_spd(lam, lhalf)
         for i in range(6):
             for j in range(6):
@@ -191,13 +225,10 @@ def impedance_tick(
                 dmat[i, j] = 2.0 * zeta * khalf[i, j]
 
     # Pose error e = x − x_d (position, then rotation vector) and its rate ė = J q̇ − ẋ_d.
-    qcur = np.empty(4)
     mat2quat(rmat, qcur)
-    e = np.empty(6)
     for i in range(3):
         e[i] = p[i] - s[X_D + i]
     rotation_error(qcur, s[Q_D:Q_D + 4], e, 3)
-    edot = np.empty(6)
     for i in range(6):
         acc = 0.0
         for c in range(7):
@@ -205,7 +236,6 @@ def impedance_tick(
         edot[i] = acc - s[V_D + i]
 
     # Wrench: F = −K e − D ė + F_ff (+ Λ ẍ_d when shaping the inertia, paper 2 eq. 30).
-    f = np.empty(6)
     for i in range(6):
         acc = s[W_FF + i]
         for j in range(6):
@@ -225,7 +255,7 @@ def impedance_tick(
         for j in range(6):
             fv -= (k[i, j] - kbase[i, j]) * e[j]
             dd += dmat[i, j] * edot[j]
-        work[0, i] = fv
+        fvar[i] = fv
         p_var += edot[i] * fv
         p_dis += edot[i] * dd
     if prm[TANK_ON] != 0.0:
@@ -235,7 +265,7 @@ def impedance_tick(
         level = s[TANK]
         if level - p_var * dt < prm[TANK_EPS]:
             for i in range(6):
-                f[i] -= work[0, i]
+                f[i] -= fvar[i]
             s[TANK_ON_NOW] = 0.0
         else:
             level -= p_var * dt
@@ -253,27 +283,23 @@ def impedance_tick(
         s[FORCE + i] = f[i]
 
     # Nullspace posture torque, projected so it produces no TCP wrench.
-    t0 = np.empty(7)
     for c in range(7):
         t0[c] = prm[K_NS] * (s[Q_NS + c] - q[c]) - prm[D_NS] * qdot[c]
-    y = np.empty(6)
     if inertial:
         # Dynamically consistent: N = I − Jᵀ Λ J M⁻¹.
-        jm_t0 = np.empty(6)
         for i in range(6):
             acc = 0.0
             for c in range(7):
                 acc += jminv[i, d0 + c] * t0[c]
-            jm_t0[i] = acc
+            jt0[i] = acc
         for i in range(6):
             acc = 0.0
             for j in range(6):
-                acc += lam[i, j] * jm_t0[j]
+                acc += lam[i, j] * jt0[j]
             y[i] = acc
     else:
         # franka_ros: N = I − Jᵀ (J Jᵀ)⁻¹ J.
-        jjt = np.empty((6, 6))
-        jt0 = np.empty(6)
+        jjt = work
         for i in range(6):
             acc = 0.0
             for c in range(7):
@@ -284,7 +310,7 @@ def impedance_tick(
                 for c in range(7):
                     acc += jac[i, d0 + c] * jac[j, d0 + c]
                 jjt[i, j] = acc + (1e-6 if i == j else 0.0)
-        y[:] = np.linalg.solve(jjt, jt0)
+        cholesky_solve(jjt, jt0, y)
 
     r = prm[TAU_RATE]
     for c in range(7):

@@ -150,7 +150,8 @@ class CartesianImpedance:
 
         nv = self.model.nv
         self._s = np.zeros(kn.STATE_SIZE)
-        self._mats = np.zeros((6, 6, 6))
+        self._mats = np.zeros((kn.MAT_LAYERS, 6, 6))
+        self._tmp = np.zeros(kn.TMP_SIZE)
         self._kcmd, self._k, self._d = (self._mats[i] for i in (kn.K_CMD, kn.K_ACT, kn.DAMP))
         self._mats[kn.K_BASE] = self._kbase
         self._jac = np.zeros((6, nv))
@@ -171,7 +172,7 @@ class CartesianImpedance:
         self._solve_args = (self.model, d, self._jminv, self._jac)
         self._tick_args = (
             self._p, self._r, self._jac, self._jminv, self._d0, self._q, self._qd, self._bias,
-            self._ctrl, self._s, self._prm, self._mats, self._tau_max,
+            self._ctrl, self._s, self._prm, self._mats, self._tau_max, self._tmp,
         )
         self._kcmd[:] = self._prepare_stiffness(stiffness)
         self.reset()
@@ -201,27 +202,32 @@ class CartesianImpedance:
 
     def _prepare_stiffness(self, k: Sequence[float] | np.ndarray) -> np.ndarray:
         mat = self._as_matrix("stiffness", k, self._kcmd)
-        # Clip in the metric of max_stiffness: xᵀKx ≤ xᵀK_max x for all x, exact per axis
-        # for diagonal K and direction-preserving for full SPD matrices.
+        diag = np.diag(mat)
+        if np.count_nonzero(mat - np.diag(diag)) == 0:
+            if np.all(diag <= self.max_stiffness):
+                return mat
+            self._warn_or_reject(mat)
+            return np.diag(np.minimum(diag, self.max_stiffness))
+        # Clip in the metric of max_stiffness: xᵀKx ≤ xᵀK_max x for all x, which keeps
+        # the directions of a full SPD matrix and is exact per axis for a diagonal one.
         s = np.sqrt(self.max_stiffness)
-        scaled = mat / np.outer(s, s)
-        w, v = np.linalg.eigh(scaled)
-        if w[-1] > 1.0 + 1e-9:
-            if self.strict:
-                raise InvalidArgumentError(
-                    f"stiffness exceeds max_stiffness {self.max_stiffness.tolist()} "
-                    f"(strict=True): {np.round(mat, 3).tolist()}"
-                )
-            warnings.warn(
-                f"stiffness {np.round(np.diag(mat), 3).tolist()} exceeds max_stiffness "
-                f"{self.max_stiffness.tolist()}; clipped", StiffnessLimitWarning, stacklevel=3,
+        w, v = np.linalg.eigh(mat / np.outer(s, s))
+        if w[-1] <= 1.0 + 1e-9:
+            return mat
+        self._warn_or_reject(mat)
+        mat = (v * np.minimum(w, 1.0)) @ v.T * np.outer(s, s)
+        return 0.5 * (mat + mat.T)
+
+    def _warn_or_reject(self, mat: np.ndarray) -> None:
+        if self.strict:
+            raise InvalidArgumentError(
+                f"stiffness exceeds max_stiffness {self.max_stiffness.tolist()} "
+                f"(strict=True): {np.round(mat, 3).tolist()}"
             )
-            if np.count_nonzero(mat - np.diag(np.diag(mat))) == 0:
-                mat = np.diag(np.minimum(np.diag(mat), self.max_stiffness))
-            else:
-                mat = (v * np.minimum(w, 1.0)) @ v.T * np.outer(s, s)
-                mat = 0.5 * (mat + mat.T)
-        return mat
+        warnings.warn(
+            f"stiffness {np.round(np.diag(mat), 3).tolist()} exceeds max_stiffness "
+            f"{self.max_stiffness.tolist()}; clipped", StiffnessLimitWarning, stacklevel=4,
+        )
 
     def set_target(self, pos: Sequence[float], quat: Sequence[float] | None = None,
                    velocity: Sequence[float] | None = None,

@@ -13,6 +13,7 @@ from vistiff.control import CartesianImpedance
 from vistiff.control import _kernel as kn
 from vistiff.robot import Robot, add_panda, configure_options
 from vistiff.robot import panda_params as P
+from vistiff.tasks import _loop
 from vistiff.tasks import metrics as M
 from vistiff.tasks.scene import add_room
 
@@ -60,7 +61,16 @@ class Task:
         self.controller = CartesianImpedance(self.robot, **(controller or {}))
         self._acc = np.zeros(M.ACC_SIZE)
         self._hooks: list[Callable[[Task], None]] = []
+        self._fast_args = self._compiled_loop_args() if _loop.AVAILABLE else None
         self.reset(seed)
+
+    def _compiled_loop_args(self) -> tuple:
+        c, d = self.controller, self.data
+        return (
+            self.model._address, d._address, self.robot.tcp_id, c._inertial, c._jac, c._jminv,
+            c._p, c._r, c._d0, c._q, c._qd, c._bias, c._ctrl, c._s, c._prm, c._mats,
+            c._tau_max, c._tmp, d.cfrc_ext, self.robot._load_bodies, self.timestep, self._acc,
+        )
 
     # ----------------------------------------------------------- to override
     def build_scene(self, spec: mujoco.MjSpec) -> None:
@@ -112,9 +122,17 @@ class Task:
         self._hooks.append(hook)
 
     def step(self, n: int = 1) -> None:
-        """Advance ``n`` physics steps; the controller computes torques at each one."""
+        """Advance ``n`` physics steps; the controller computes torques at each one.
+
+        Without step hooks the whole loop runs compiled (see ``tasks/_loop.py``);
+        with hooks, or with ``VISTIFF_FAST_LOOP=0``, it runs through the Python
+        bindings with identical results.
+        """
         if not isinstance(n, (int, np.integer)) or n < 0:
             raise ValueError(f"n must be a non-negative integer, got {n!r}")
+        if self._fast_args is not None and not self._hooks:
+            _loop.run_steps(int(n), *self._fast_args)
+            return
         m, d = self.model, self.data
         update = self.controller.update
         step1, step2 = mujoco.mj_step1, mujoco.mj_step2

@@ -1,0 +1,155 @@
+"""The ``vistiff`` command line."""
+
+from __future__ import annotations
+
+import json
+import os
+import sys
+from pathlib import Path
+from typing import Annotated
+
+import typer
+from rich.console import Console
+from rich.table import Table
+
+import vistiff
+
+app = typer.Typer(
+    help="vistiff: teach a simulated Franka Panda when to be stiff and when to be compliant.",
+    no_args_is_help=True,
+    add_completion=False,
+)
+bench_app = typer.Typer(help="Measure performance.", no_args_is_help=True)
+app.add_typer(bench_app, name="bench")
+console = Console()
+
+
+def _version(value: bool) -> None:
+    if value:
+        console.print(f"vistiff {vistiff.__version__}")
+        raise typer.Exit()
+
+
+@app.callback()
+def main(
+    version: Annotated[bool, typer.Option("--version", callback=_version, is_eager=True,
+                                          help="Print the version and exit.")] = False,
+) -> None:
+    """vistiff: variable-impedance skills on a simulated Franka Panda (MuJoCo, 1 kHz)."""
+
+
+@app.command()
+def demo(
+    out: Annotated[Path, typer.Option(help="Folder for the figure, metrics.json and report.md.")]
+    = Path("vistiff-demo"),
+    quick: Annotated[bool, typer.Option(help="Fewer stiffness values, shorter holds.")] = False,
+    seed: Annotated[int, typer.Option(help="Random seed.")] = 0,
+) -> None:
+    """Stiffness identification: push the TCP, measure the deflection, plot measured vs commanded.
+
+    For each commanded stiffness and axis, a constant force (torque) is applied
+    at the TCP while the 1 kHz Cartesian impedance controller holds its target;
+    the steady deflection gives the effective stiffness F/Δx.
+    """
+    from vistiff.experiments import stiffness_id
+
+    metrics = stiffness_id.run(out, quick=quick, seed=seed)
+    table = Table(title="stiffness identification (commanded → measured x / y / z)")
+    table.add_column("kind")
+    table.add_column("commanded", justify="right")
+    table.add_column("measured x / y / z", justify="right")
+    for kind, key, unit in (("translational", "N_per_m", "N/m"),
+                            ("rotational", "Nm_per_rad", "Nm/rad")):
+        block = metrics[kind]
+        for i, k in enumerate(block[f"commanded_{key}"]):
+            measured = " / ".join(f"{block[f'measured_{key}'][a][i]:.1f}" for a in "xyz")
+            table.add_row(kind, f"{k:.0f} {unit}", measured)
+    console.print(table)
+    worst = max(metrics["translational"]["max_relative_error"],
+                metrics["rotational"]["max_relative_error"])
+    console.print(f"worst relative error {100 * worst:.2f} %; results in [bold]{out}[/bold] "
+                  "(stiffness_id.png, metrics.json, report.md)")
+
+
+@app.command()
+def tasks() -> None:
+    """List the registered tasks."""
+    for name in vistiff.tasks.names():
+        console.print(name)
+
+
+@app.command()
+def view(
+    task: Annotated[str, typer.Argument(help="Task name, see `vistiff tasks`.")],
+    seed: Annotated[int, typer.Option(help="Random seed.")] = 0,
+) -> None:
+    """Open TASK in MuJoCo's interactive viewer, the controller holding the robot's pose."""
+    if task not in vistiff.tasks.names():
+        console.print(f"[red]unknown task {task!r}[/red]; choose one of: "
+                      + ", ".join(vistiff.tasks.names()))
+        raise typer.Exit(2)
+    if sys.platform.startswith("linux") and not (
+        os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")
+    ):
+        console.print("[red]no display available[/red] (DISPLAY/WAYLAND_DISPLAY unset): the "
+                      "viewer needs a screen. Use a desktop session, X forwarding (ssh -X) "
+                      "or a virtual display (xvfb-run vistiff view ...).")
+        raise typer.Exit(1)
+    import time
+
+    import mujoco.viewer
+
+    t = vistiff.make(task, seed=seed)
+    try:
+        handle = mujoco.viewer.launch_passive(t.model, t.data)
+    except Exception as exc:  # the GL context can fail even with DISPLAY set
+        console.print(f"[red]could not open the viewer:[/red] {exc}")
+        raise typer.Exit(1) from exc
+    with handle as viewer:
+        frame = max(1, round(1 / (60 * t.timestep)))
+        while viewer.is_running():
+            start = time.perf_counter()
+            t.step(frame)
+            viewer.sync()
+            time.sleep(max(0.0, frame * t.timestep - (time.perf_counter() - start)))
+
+
+@bench_app.command("sim")
+def bench_sim(
+    json_out: Annotated[bool, typer.Option("--json", help="Print JSON instead of a table.")]
+    = False,
+    steps: Annotated[int, typer.Option(min=100, help="Physics steps per timed loop.")] = 20_000,
+    repeats: Annotated[int, typer.Option(min=1, help="Interleaved repetitions.")] = 3,
+) -> None:
+    """Throughput: raw mj_step vs. the controller in the loop, and the robosuite-style setting.
+
+    Rows: the empty scene and the busiest registered scene at 1 kHz with the
+    target held; and the empty scene at a 2 ms step with a random Command at
+    20 Hz (robosuite Lift's physics and control rates).
+    """
+    from vistiff.experiments import throughput
+
+    busiest = throughput.busiest_task()
+    runs = [throughput.measure("empty", steps, repeats=repeats)]
+    if busiest != "empty":
+        runs.append(throughput.measure(busiest, steps, repeats=repeats))
+    runs.append(throughput.measure("empty", steps, timestep=0.002, policy_hz=20.0,
+                                   repeats=repeats))
+    if json_out:
+        typer.echo(json.dumps(runs, indent=2))
+        return
+    table = Table(title="simulation throughput (physics steps/s; controller at every step)")
+    for col in ("task", "step", "policy", "raw mj_step", "controlled", "ratio", "real-time ×"):
+        table.add_column(col, justify="right")
+    for r in runs:
+        table.add_row(
+            r["task"], f"{1000 * r['timestep_s']:.0f} ms",
+            "held" if r["policy_hz"] is None else f"{r['policy_hz']:.0f} Hz",
+            f"{r['raw_steps_per_s']:,.0f}", f"{r['controlled_steps_per_s']:,.0f}",
+            f"{r['ratio']:.2f}", f"{r['controlled_real_time_factor']:.0f}",
+        )
+    console.print(table)
+
+
+if __name__ == "__main__":
+    app()
