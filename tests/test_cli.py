@@ -1,0 +1,63 @@
+"""The command line: version, demo output, bench JSON, viewer without display."""
+
+from __future__ import annotations
+
+import json
+
+from typer.testing import CliRunner
+
+import vistiff
+from vistiff.cli import app
+
+runner = CliRunner()
+
+
+def test_version() -> None:
+    result = runner.invoke(app, ["--version"])
+    assert result.exit_code == 0
+    assert vistiff.__version__ in result.output
+
+
+def test_help_explains_the_commands() -> None:
+    result = runner.invoke(app, ["--help"])
+    assert result.exit_code == 0
+    for word in ("demo", "view", "bench", "tasks"):
+        assert word in result.output
+
+
+def test_demo_writes_figure_metrics_and_report(tmp_path) -> None:
+    out = tmp_path / "demo"
+    result = runner.invoke(app, ["demo", "--out", str(out), "--quick"])
+    assert result.exit_code == 0, result.output
+    metrics = json.loads((out / "metrics.json").read_text())
+    assert metrics["translational"]["max_relative_error"] < 0.05
+    assert metrics["rotational"]["max_relative_error"] < 0.05
+    assert (out / "stiffness_id.png").stat().st_size > 10_000
+    assert "Stiffness identification" in (out / "report.md").read_text()
+
+
+def test_bench_sim_json() -> None:
+    result = runner.invoke(app, ["bench", "sim", "--json", "--steps", "500", "--repeats", "1"])
+    assert result.exit_code == 0, result.output
+    runs = json.loads(result.output)
+    assert {r["timestep_s"] for r in runs} == {0.001, 0.002}
+    assert all(r["controlled_steps_per_s"] > 0 and r["raw_steps_per_s"] > 0 for r in runs)
+
+
+def test_view_without_display_says_so(monkeypatch) -> None:
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    result = runner.invoke(app, ["view", "empty"])
+    assert result.exit_code == 1
+    assert "display" in result.output
+
+
+def test_view_unknown_task() -> None:
+    result = runner.invoke(app, ["view", "nope"])
+    assert result.exit_code == 2
+    assert "empty" in result.output
+
+
+def test_tasks_lists_empty() -> None:
+    result = runner.invoke(app, ["tasks"])
+    assert "empty" in result.output.split()
