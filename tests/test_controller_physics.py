@@ -149,3 +149,43 @@ def test_stiffness_switching_is_stable_and_tank_bounds_injected_energy() -> None
     assert net_with_tank <= capacity
     net_without, _ = run(tank=False)
     assert net_without > capacity  # without the tank the switching injects more than T̄
+
+
+def test_energy_tank_caps_what_a_stiffness_jump_can_inject() -> None:
+    """Switching on 3000 N/m 15 cm from the target would release 34 J; the tank allows 10 J."""
+
+    def run(tank: bool) -> tuple[float, float, bool]:
+        task = make_empty(energy_tank=tank, damping_ratio=0.3)
+        ctrl = task.controller
+        start, quat = ctrl.target
+        ctrl.set_stiffness([0.0, 0.0, 0.0, 50.0, 50.0, 50.0])
+        ctrl.set_target(start + [0.0, 0.15, 0.0], quat)
+        task.step(10)
+        ctrl.set_stiffness([3000.0, 3000.0, 3000.0])
+        switched_off, worst_net, reach = False, 0.0, 0.0
+        for _ in range(2000):
+            task.step()
+            switched_off |= not ctrl.variable_stiffness_active
+            worst_net = max(worst_net, ctrl.energy_injected - ctrl.energy_recovered)
+            reach = max(reach, task.robot.tcp_pose()[0][1] - start[1])
+        assert task.robot.tcp_pose()[0][1] - start[1] == pytest.approx(0.15, abs=0.002)
+        return worst_net, reach, switched_off
+
+    net, reach, switched_off = run(tank=True)
+    assert switched_off
+    assert net <= 10.0
+    net_free, reach_free, _ = run(tank=False)
+    assert net_free > 30.0
+    assert reach - 0.15 < 0.8 * (reach_free - 0.15)  # less energy in, less overshoot
+
+
+def test_tcp_twist_is_the_pose_derivative() -> None:
+    task = make_empty()
+    pos, quat = task.controller.target
+    task.controller.set_target(pos + [0.05, -0.04, 0.03], quat)
+    task.step(50)
+    p0, _ = task.robot.tcp_pose()
+    twist = task.robot.tcp_twist()
+    task.step(1)
+    p1, _ = task.robot.tcp_pose()
+    np.testing.assert_allclose((p1 - p0) / task.timestep, twist[:3], rtol=0.02, atol=1e-3)
