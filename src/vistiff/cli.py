@@ -42,7 +42,7 @@ def main(
 def demo(
     out: Annotated[Path, typer.Option(help="Folder for the figure, metrics.json and report.md.")]
     = Path("vistiff-demo"),
-    quick: Annotated[bool, typer.Option(help="Fewer stiffness values, shorter holds.")] = False,
+    quick: Annotated[bool, typer.Option(help="Fewer stiffness values (a few seconds).")] = False,
     seed: Annotated[int, typer.Option(help="Random seed.")] = 0,
 ) -> None:
     """Stiffness identification: push the TCP, measure the deflection, plot measured vs commanded.

@@ -88,7 +88,7 @@ def run(out: Path | str = "vistiff-demo", quick: bool = False, seed: int = 0,
     out : path
         Output folder (created).
     quick : bool
-        Fewer stiffness values and shorter holds (a few seconds in all).
+        Fewer stiffness values (a few seconds in all).
     seed : int
         Task seed.
     show_progress : bool
@@ -102,7 +102,7 @@ def run(out: Path | str = "vistiff-demo", quick: bool = False, seed: int = 0,
     out = _output.prepare(out)
     k_trans = [200.0, 1000.0, 3000.0] if quick else [100.0, 250.0, 500.0, 1000.0, 2000.0, 3000.0]
     k_rot = [20.0, 100.0] if quick else [10.0, 25.0, 50.0, 100.0, 200.0]
-    seconds = 2.0 if quick else 3.0
+    seconds = 3.0  # the slowest (200 N/m) axis needs ~2.5 s to settle within 1 %
     task = vistiff.make("empty", seed=seed,
                         controller={"stiffness_filter": 1.0, "target_filter": 1.0})
     trans = Sweep(k_trans, {a: [] for a in AXES})
