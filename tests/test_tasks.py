@@ -71,7 +71,7 @@ def test_metrics_measure_the_force_at_the_sensor() -> None:
     assert m["mean_force"] == pytest.approx(5.0, rel=1e-2)
     assert m["sim_time"] == pytest.approx(1.0)
     assert m["peak_tracking_error"] > 0.005  # 10 N on 1000 N/m moved it ~1 cm
-    assert m["energy"] > 0.0
+    assert m["controller_energy"] > 0.0
     assert set(m) >= {"peak_force", "mean_force", "success"}
 
 
@@ -109,4 +109,4 @@ def test_compiled_loop_equals_the_python_loop() -> None:
     q_slow, m_slow = run(True)
     np.testing.assert_allclose(q_fast, q_slow, rtol=0, atol=1e-12)
     for key in m_fast:
-        assert m_fast[key] == pytest.approx(m_slow[key], rel=1e-9, abs=1e-12)
+        assert m_fast[key] == pytest.approx(m_slow[key], rel=1e-9, abs=1e-12, nan_ok=True)

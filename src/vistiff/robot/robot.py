@@ -50,6 +50,7 @@ class Robot:
         self.dof_slice = slice(start, start + 7)
         act = [model.actuator(name).id for name in ACTUATORS]
         self.ctrl_slice = slice(act[0], act[0] + 7)
+        self.base_id = model.body("link0").id
         self.tcp_id = model.site(TCP_SITE).id
         self.ft_site_id = model.site(FT_SITE).id
         self.ft_body_id = int(model.site_bodyid[self.ft_site_id])
@@ -79,6 +80,10 @@ class Robot:
                 return True
             body = int(self.model.body_parentid[body])
         return ancestor == 0
+
+    def owns_body(self, body: int) -> bool:
+        """Whether ``body`` (id) is part of the robot (arm, sensor, tool, fingers)."""
+        return self._is_descendant(body, self.base_id)
 
     @property
     def has_gripper(self) -> bool:

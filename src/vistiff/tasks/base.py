@@ -8,7 +8,8 @@ from typing import Any, ClassVar
 import mujoco
 import numpy as np
 
-from vistiff._checks import finite_scalar
+from vistiff._checks import finite_array, finite_scalar
+from vistiff.command import Command
 from vistiff.control import CartesianImpedance
 from vistiff.control import _kernel as kn
 from vistiff.robot import Robot, add_panda, configure_options
@@ -38,9 +39,19 @@ class Task:
     """
 
     name: ClassVar[str] = "task"
+    #: One line for ``vistiff tasks``.
+    description: ClassVar[str] = ""
     tool: ClassVar[str] = "gripper"
     #: Joint angles the arm starts from (rad).
     home: ClassVar[np.ndarray] = P.Q_READY
+    #: Translational stiffness range (N/m) that learners map their actions into.
+    stiffness_range: ClassVar[tuple[float, float]] = (0.0, 2000.0)
+    #: Episode length, s.
+    horizon: ClassVar[float] = 10.0
+    #: Physics steps between two calls of :meth:`update` (task logic at 100 Hz).
+    logic_every: ClassVar[int] = 10
+    #: Bodies whose contact force with the robot is reported as ``peak_object_force``.
+    object_bodies: ClassVar[tuple[str, ...]] = ()
 
     def __init__(self, seed: int | None = None, timestep: float = 0.001,
                  controller: dict[str, Any] | None = None, tool: str | None = None) -> None:
@@ -61,6 +72,20 @@ class Task:
         self.controller = CartesianImpedance(self.robot, **(controller or {}))
         self._acc = np.zeros(M.ACC_SIZE)
         self._hooks: list[Callable[[Task], None]] = []
+        self._object_geoms = np.array(
+            [g for g in range(self.model.ngeom)
+             if self.model.body(int(self.model.geom_bodyid[g])).name in self.object_bodies],
+            dtype=int,
+        )
+        self._robot_geoms = np.array(
+            [g for g in range(self.model.ngeom) if self.robot.owns_body(
+                int(self.model.geom_bodyid[g]))], dtype=int,
+        )
+        self._pushes: list[tuple[int, float]] = []  # (body, release time)
+        self._since_logic = 0
+        self._peak_object_force = 0.0
+        self._time_to_success = float("nan")
+        self._force6 = np.zeros(6)
         self._fast_args = self._compiled_loop_args() if _loop.AVAILABLE else None
         self.reset(seed)
 
@@ -78,6 +103,17 @@ class Task:
 
     def randomize(self, rng: np.random.Generator) -> None:
         """Randomise the scene in ``data`` after a reset (called before ``mj_forward``)."""
+
+    def update(self) -> None:
+        """Task logic, every :attr:`logic_every` physics steps (latches, markers, threads)."""
+
+    def expert(self) -> Callable[[Task], Command]:
+        """A scripted policy mapping the task state to a :class:`~vistiff.Command`."""
+        raise NotImplementedError(f"task {self.name!r} has no scripted expert")
+
+    def task_metrics(self) -> dict[str, float]:
+        """Task-specific metrics added to :meth:`metrics`."""
+        return {}
 
     def success(self) -> bool:
         """Whether the task is solved in the current state."""
@@ -116,6 +152,10 @@ class Task:
         mujoco.mj_forward(self.model, self.data)
         self.controller.reset()
         self._acc[:] = 0.0
+        self._pushes.clear()
+        self._since_logic = 0
+        self._peak_object_force = 0.0
+        self._time_to_success = float("nan")
 
     def add_step_hook(self, hook: Callable[[Task], None]) -> None:
         """Call ``hook(task)`` after every physics step (disturbances, recording)."""
@@ -124,15 +164,28 @@ class Task:
     def step(self, n: int = 1) -> None:
         """Advance ``n`` physics steps; the controller computes torques at each one.
 
-        Without step hooks the whole loop runs compiled (see ``tasks/_loop.py``);
-        with hooks, or with ``VISTIFF_FAST_LOOP=0``, it runs through the Python
-        bindings with identical results.
+        Task logic (:meth:`update`, timed pushes, success time, object force)
+        runs every :attr:`logic_every` steps. Between logic ticks, without step
+        hooks, the loop runs compiled (see ``tasks/_loop.py``); with hooks, or
+        with ``VISTIFF_FAST_LOOP=0``, it runs through the Python bindings with
+        identical results.
         """
         if not isinstance(n, (int, np.integer)) or n < 0:
             raise ValueError(f"n must be a non-negative integer, got {n!r}")
-        if self._fast_args is not None and not self._hooks:
-            _loop.run_steps(int(n), *self._fast_args)
-            return
+        remaining = int(n)
+        while remaining > 0:
+            chunk = min(remaining, self.logic_every - self._since_logic)
+            if self._fast_args is not None and not self._hooks:
+                _loop.run_steps(chunk, *self._fast_args)
+            else:
+                self._python_steps(chunk)
+            remaining -= chunk
+            self._since_logic += chunk
+            if self._since_logic >= self.logic_every:
+                self._since_logic = 0
+                self._logic()
+
+    def _python_steps(self, n: int) -> None:
         m, d = self.model, self.data
         update = self.controller.update
         step1, step2 = mujoco.mj_step1, mujoco.mj_step2
@@ -142,7 +195,7 @@ class Task:
         tau, qdot = d.ctrl[self.robot.ctrl_slice], d.qvel[self.robot.dof_slice]
         dt = self.timestep
         hooks = self._hooks
-        for _ in range(int(n)):
+        for _ in range(n):
             step1(m, d)
             update()
             step2(m, d)
@@ -150,25 +203,100 @@ class Task:
             for hook in hooks:
                 hook(self)
 
+    def _logic(self) -> None:
+        now = self.time
+        for body, until in list(self._pushes):
+            if now >= until - 1e-12:
+                self.data.xfrc_applied[body] = 0.0
+                self._pushes.remove((body, until))
+        if self._object_geoms.size:
+            self._peak_object_force = max(self._peak_object_force, self.object_contact_force())
+        self.update()
+        if np.isnan(self._time_to_success) and self.success():
+            self._time_to_success = now
+
+    def object_contact_force(self) -> float:
+        """Magnitude of the contact force between the robot and :attr:`object_bodies`, N."""
+        d, total = self.data, np.zeros(3)
+        objects, robot = self._object_geoms, self._robot_geoms
+        for i in range(d.ncon):
+            c = d.contact[i]
+            g1, g2 = c.geom1, c.geom2
+            if (g1 in objects and g2 in robot) or (g2 in objects and g1 in robot):
+                mujoco.mj_contactForce(self.model, d, i, self._force6)
+                frame = c.frame.reshape(3, 3)
+                total += frame.T @ self._force6[:3]
+        return float(np.linalg.norm(total))
+
+    # ----------------------------------------------------------- perturbations
+    def perturb(self, body: str, displacement: np.ndarray | None = None,
+                force: np.ndarray | None = None, duration: float = 0.1) -> None:
+        """Disturb a named body mid-episode.
+
+        Parameters
+        ----------
+        body : str
+            A body of the scene (see ``model.body(name)``).
+        displacement : array_like, shape (3,), optional
+            Shift (m, world frame): moves a mocap body or the free joint of a
+            free body instantly (a kinematic disturbance).
+        force : array_like, shape (3,), optional
+            Push (N, world frame) at the body's centre of mass for ``duration`` s.
+        duration : float
+            How long the push lasts, s.
+        """
+        try:
+            bid = self.model.body(body).id
+        except KeyError:
+            names = [self.model.body(i).name for i in range(1, self.model.nbody)]
+            raise ValueError(f"body must be one of {names}, got {body!r}") from None
+        if displacement is None and force is None:
+            raise ValueError("perturb needs a displacement or a force")
+        shift = None if displacement is None else finite_array(
+            "displacement", displacement, ((3,),))
+        push = None if force is None else finite_array("force", force, ((3,),))
+        duration = finite_scalar("duration", duration, 0.0, np.inf, low_open=True)
+        if shift is not None:
+            mocap = int(self.model.body_mocapid[bid])
+            jnt = int(self.model.body_jntadr[bid])
+            if mocap >= 0:
+                self.data.mocap_pos[mocap] += shift
+            elif jnt >= 0 and self.model.jnt_type[jnt] == mujoco.mjtJoint.mjJNT_FREE:
+                adr = int(self.model.jnt_qposadr[jnt])
+                self.data.qpos[adr:adr + 3] += shift
+            else:
+                raise ValueError(f"displacement needs a mocap or free body; {body!r} is neither")
+            mujoco.mj_forward(self.model, self.data)
+        if push is not None:
+            self.data.xfrc_applied[bid, :3] = push
+            self._pushes.append((bid, self.time + duration))
+
     def metrics(self) -> dict[str, float]:
         """Episode metrics since the last reset.
 
         Returns
         -------
         dict
-            ``peak_force`` and ``mean_force`` (N, external force at the F/T
-            sensor), ``peak_tracking_error`` and ``mean_tracking_error`` (m,
-            TCP position vs. target), ``energy`` (J, ∫Σ|τ q̇| dt), ``sim_time`` (s),
-            ``success`` (1.0 or 0.0).
+            ``peak_force``, ``mean_force`` (N) and ``impulse`` (N s) of the
+            external force at the F/T sensor; ``peak_object_force`` (N, robot
+            contact on :attr:`object_bodies`, sampled at the logic rate);
+            ``peak_tracking_error`` and ``mean_tracking_error`` (m, TCP position
+            vs. target); ``controller_energy`` (J, ∫Σ|τ q̇| dt); ``sim_time`` (s);
+            ``time_to_success`` (s, NaN if not yet); ``success`` (1.0 or 0.0);
+            plus :meth:`task_metrics`.
         """
         acc = self._acc
         n = max(acc[M.STEPS], 1.0)
         return {
             "peak_force": float(acc[M.PEAK_F]),
             "mean_force": float(acc[M.SUM_F] / n),
+            "impulse": float(acc[M.SUM_F] * self.timestep),
+            "peak_object_force": self._peak_object_force,
             "peak_tracking_error": float(acc[M.PEAK_E]),
             "mean_tracking_error": float(acc[M.SUM_E] / n),
-            "energy": float(acc[M.ENERGY]),
+            "controller_energy": float(acc[M.ENERGY]),
             "sim_time": self.time,
+            "time_to_success": self._time_to_success,
             "success": float(self.success()),
+            **self.task_metrics(),
         }
