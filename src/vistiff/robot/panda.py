@@ -24,9 +24,12 @@ TCP_SITE = "tcp"
 FT_FORCE_SENSOR = "ft_force"
 FT_TORQUE_SENSOR = "ft_torque"
 
-#: Collision bit of the robot's own geoms: contype 1, conaffinity 0, so the arm never
-#: collides with itself but does with anything that has conaffinity 1 (tables, objects).
-ROBOT_CONTYPE, ROBOT_CONAFFINITY = 1, 0
+#: Collision bits of the robot's own geoms: contype 1|2, conaffinity 0. The arm never
+#: collides with itself, does with anything of conaffinity 1 (tables, objects), and also
+#: with geoms of conaffinity 2, the tool-only proxies (e.g. the cutting front in ``cut``)
+#: that ignore the rest of the scene.
+ROBOT_CONTYPE, ROBOT_CONAFFINITY = 3, 0
+TOOL_ONLY_CONAFFINITY = 2
 
 _WHITE = [0.95, 0.95, 0.95, 1.0]
 _DARK = [0.25, 0.25, 0.27, 1.0]

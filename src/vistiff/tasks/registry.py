@@ -2,10 +2,11 @@
 
 from __future__ import annotations
 
+import inspect
 from collections.abc import Callable
 from typing import TYPE_CHECKING, Any
 
-from vistiff.errors import UnknownTaskError
+from vistiff.errors import InvalidArgumentError, UnknownTaskError
 
 if TYPE_CHECKING:
     from vistiff.tasks.base import Task
@@ -50,4 +51,25 @@ def make(name: str, seed: int | None = None, **options: Any) -> Task:
         raise UnknownTaskError(
             f"unknown task {name!r}; registered tasks: {', '.join(names())}"
         ) from None
+    allowed = _options(factory)
+    unknown = sorted(set(options) - allowed)
+    if unknown:
+        raise InvalidArgumentError(
+            f"task {name!r} has no option {', '.join(map(repr, unknown))}; "
+            f"its options: {', '.join(sorted(allowed))}"
+        )
     return factory(seed=seed, **options)
+
+
+def _options(cls: type) -> set[str]:
+    """Keyword options accepted by a task class and its bases' constructors."""
+    names: set[str] = set()
+    for klass in cls.__mro__:
+        init = klass.__dict__.get("__init__")
+        if init is None:
+            continue
+        for p in inspect.signature(init).parameters.values():
+            if p.kind in (p.POSITIONAL_OR_KEYWORD, p.KEYWORD_ONLY) and p.name != "self":
+                names.add(p.name)
+    names.discard("seed")
+    return names

@@ -1,0 +1,100 @@
+"""The task suite: experts solve every task, stiffness matters physically, runs repeat."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import vistiff
+from vistiff.tasks.expert import run_policy
+
+SUITE = ["press", "lift"]
+CI_SEEDS = [0, 1, 2]
+
+
+@pytest.mark.parametrize("name", SUITE)
+@pytest.mark.parametrize("seed", CI_SEEDS)
+def test_expert_solves_the_task(name: str, seed: int) -> None:
+    task = vistiff.make(name, seed=seed)
+    metrics = run_policy(task, task.expert())
+    assert metrics["success"] == 1.0, metrics
+    assert metrics["time_to_success"] <= task.horizon
+
+
+@pytest.mark.parametrize("name", SUITE)
+def test_same_seed_same_metrics(name: str) -> None:
+    def run() -> dict:
+        task = vistiff.make(name, seed=11)
+        return run_policy(task, task.expert(), seconds=2.0, stop_on_success=False)
+
+    a, b = run(), run()
+    for key in a:
+        assert a[key] == pytest.approx(b[key], rel=1e-9, abs=1e-9, nan_ok=True), key
+
+
+@pytest.mark.parametrize("name", SUITE)
+def test_seeds_randomise_the_scene(name: str) -> None:
+    q = [vistiff.make(name, seed=s).data.mocap_pos.copy().ravel().tolist()
+         + vistiff.make(name, seed=s).data.qpos.copy().tolist() for s in (0, 1)]
+    assert q[0] != q[1]
+
+
+def test_press_force_error_scales_with_stiffness() -> None:
+    """A 5 mm surface-height error changes the pressing force by K·5 mm."""
+    change = {}
+    for k in (100.0, 1000.0):
+        task = vistiff.make("press", seed=0, force=10.0)
+        metrics = run_policy(task, task.expert(k_z=k), stop_on_success=False)
+        assert metrics["success"] == 1.0
+        before = task.window_mean_force()
+        task.perturb("plate", displacement=[0.0, 0.0, 0.005])
+        task.step(2500)
+        change[k] = task.window_mean_force() - before
+    for k, df in change.items():
+        assert df == pytest.approx(k * 0.005, rel=0.15), (k, df)
+    assert change[1000.0] > 5 * change[100.0]
+
+
+def test_lift_sags_out_of_success_when_too_compliant() -> None:
+    """The cube's weight on a 30 N/m spring sags ~6.5 cm: the same lift fails."""
+    heights = {}
+    for k in (30.0, 1000.0):
+        task = vistiff.make("lift", seed=0)
+        metrics = run_policy(task, task.expert(k_lift=k, lift=0.07), stop_on_success=False)
+        heights[k] = (metrics["success"], metrics["cube_height"])
+    assert heights[1000.0][0] == 1.0 and heights[30.0][0] == 0.0
+    assert heights[1000.0][1] - heights[30.0][1] > 0.03
+
+
+@pytest.mark.parametrize(
+    ("name", "option", "value"),
+    [("press", "force", -1.0), ("press", "force", 100.0), ("press", "plate_height", np.nan)],
+)
+def test_invalid_task_options_name_the_option(name: str, option: str, value: float) -> None:
+    with pytest.raises(ValueError, match=option):
+        vistiff.make(name, **{option: value})
+
+
+def test_unknown_option_is_rejected() -> None:
+    with pytest.raises(ValueError, match="thickness"):
+        vistiff.make("lift", thickness=0.02)
+
+
+def test_perturb_validates_its_arguments() -> None:
+    task = vistiff.make("press", seed=0)
+    with pytest.raises(ValueError, match="body"):
+        task.perturb("nothing", displacement=[0, 0, 0.01])
+    with pytest.raises(ValueError, match="displacement"):
+        task.perturb("plate", displacement=[0, np.nan, 0])
+    with pytest.raises(ValueError, match="needs"):
+        task.perturb("plate")
+
+
+def test_perturb_pushes_a_free_body_for_its_duration() -> None:
+    task = vistiff.make("lift", seed=0)
+    start = task.data.body("cube").xpos.copy()
+    task.perturb("cube", force=[4.0, 0.0, 0.0], duration=0.2)
+    task.step(200)
+    assert not np.any(task.data.xfrc_applied)  # released after 0.2 s
+    task.step(300)
+    assert task.data.body("cube").xpos[0] > start[0] + 0.01
