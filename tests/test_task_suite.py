@@ -8,7 +8,7 @@ import pytest
 import vistiff
 from vistiff.tasks.expert import run_policy
 
-SUITE = ["press", "lift"]
+SUITE = ["press", "lift", "cut", "groove"]
 CI_SEEDS = [0, 1, 2]
 
 
@@ -66,9 +66,47 @@ def test_lift_sags_out_of_success_when_too_compliant() -> None:
     assert heights[1000.0][1] - heights[30.0][1] > 0.03
 
 
+def test_groove_displacement_force_grows_with_lateral_stiffness() -> None:
+    """Shifting the base part 1 cm sideways with the bolt in the groove (teleop §3.1)."""
+    peak = {}
+    for k in (200.0, 2000.0):
+        task = vistiff.make("groove", seed=0)
+        expert = task.expert(k_groove=k)
+        run_policy(task, expert, seconds=6.5, stop_on_success=False)
+        assert task.success()
+        task.reset_metrics()
+        task.perturb("base", displacement=[0.0, 0.01, 0.0], duration=0.5)
+        run_policy(task, expert, seconds=1.5, stop_on_success=False)
+        peak[k] = task.metrics()["peak_force"]
+        assert task.in_groove()
+    assert peak[2000.0] >= 3.0 * peak[200.0], peak
+
+
+def test_cut_needs_stiffness_above_the_material_threshold() -> None:
+    """300 N/m stalls on the default object (30 mm, 20 N); 2000 N/m cuts through it."""
+    result = {}
+    for k in (300.0, 2000.0):
+        task = vistiff.make("cut", seed=0, thickness=0.03, threshold=20.0)
+        result[k] = run_policy(task, task.expert(k_press=k))
+    assert result[300.0]["success"] == 0.0 and result[300.0]["cut_fraction"] < 0.05
+    assert result[2000.0]["success"] == 1.0
+
+
+def test_cut_material_holds_below_threshold_and_yields_viscously_above() -> None:
+    task = vistiff.make("cut", seed=0, thickness=0.03, threshold=20.0, viscosity=300.0)
+    body = task.model.body("material").id
+    for force, expected in ((19.0, 0.0), (21.0, 1.0 / 300.0 * 3.0)):
+        task.reset()
+        task.data.xfrc_applied[body, 2] = -force
+        task.step(3000)
+        assert task.depth == pytest.approx(expected, abs=2e-4)
+
+
 @pytest.mark.parametrize(
     ("name", "option", "value"),
-    [("press", "force", -1.0), ("press", "force", 100.0), ("press", "plate_height", np.nan)],
+    [("press", "force", -1.0), ("press", "force", 100.0), ("press", "plate_height", np.nan),
+     ("cut", "thickness", -0.01), ("cut", "threshold", 0.0), ("cut", "viscosity", np.inf),
+     ("groove", "clearance", 0.05)],
 )
 def test_invalid_task_options_name_the_option(name: str, option: str, value: float) -> None:
     with pytest.raises(ValueError, match=option):

@@ -82,6 +82,7 @@ class Task:
                 int(self.model.geom_bodyid[g]))], dtype=int,
         )
         self._pushes: list[tuple[int, float]] = []  # (body, release time)
+        self._moves: list[list] = []  # [mocap id, qpos address or -1, step (3,), ticks left]
         self._since_logic = 0
         self._peak_object_force = 0.0
         self._time_to_success = float("nan")
@@ -151,9 +152,14 @@ class Task:
         self.randomize(self.rng)
         mujoco.mj_forward(self.model, self.data)
         self.controller.reset()
-        self._acc[:] = 0.0
         self._pushes.clear()
+        self._moves.clear()
         self._since_logic = 0
+        self.reset_metrics()
+
+    def reset_metrics(self) -> None:
+        """Restart the metric accumulators (e.g. to measure the window after a disturbance)."""
+        self._acc[:] = 0.0
         self._peak_object_force = 0.0
         self._time_to_success = float("nan")
 
@@ -205,6 +211,11 @@ class Task:
 
     def _logic(self) -> None:
         now = self.time
+        for move in list(self._moves):
+            self._shift(move[0], move[1], move[2])
+            move[3] -= 1
+            if move[3] <= 0:
+                self._moves.remove(move)
         for body, until in list(self._pushes):
             if now >= until - 1e-12:
                 self.data.xfrc_applied[body] = 0.0
@@ -238,12 +249,13 @@ class Task:
         body : str
             A body of the scene (see ``model.body(name)``).
         displacement : array_like, shape (3,), optional
-            Shift (m, world frame): moves a mocap body or the free joint of a
-            free body instantly (a kinematic disturbance).
+            Shift (m, world frame) of a mocap body or of a free body's free
+            joint, applied as a linear ramp over ``duration`` (at the logic rate,
+            100 Hz), or at once if ``duration`` is 0: a kinematic disturbance.
         force : array_like, shape (3,), optional
             Push (N, world frame) at the body's centre of mass for ``duration`` s.
         duration : float
-            How long the push lasts, s.
+            Length of the ramp or of the push, s (≥ 0; > 0 for a push).
         """
         try:
             bid = self.model.body(body).id
@@ -255,21 +267,32 @@ class Task:
         shift = None if displacement is None else finite_array(
             "displacement", displacement, ((3,),))
         push = None if force is None else finite_array("force", force, ((3,),))
-        duration = finite_scalar("duration", duration, 0.0, np.inf, low_open=True)
+        duration = finite_scalar("duration", duration, 0.0, np.inf,
+                                 low_open=push is not None)
         if shift is not None:
             mocap = int(self.model.body_mocapid[bid])
             jnt = int(self.model.body_jntadr[bid])
             if mocap >= 0:
-                self.data.mocap_pos[mocap] += shift
+                adr = -1
             elif jnt >= 0 and self.model.jnt_type[jnt] == mujoco.mjtJoint.mjJNT_FREE:
                 adr = int(self.model.jnt_qposadr[jnt])
-                self.data.qpos[adr:adr + 3] += shift
             else:
                 raise ValueError(f"displacement needs a mocap or free body; {body!r} is neither")
-            mujoco.mj_forward(self.model, self.data)
+            ticks = round(duration / (self.logic_every * self.timestep))
+            if ticks <= 0:
+                self._shift(mocap, adr, shift)
+            else:
+                self._moves.append([mocap, adr, shift / ticks, ticks])
         if push is not None:
             self.data.xfrc_applied[bid, :3] = push
             self._pushes.append((bid, self.time + duration))
+
+    def _shift(self, mocap: int, qadr: int, delta: np.ndarray) -> None:
+        if mocap >= 0:
+            self.data.mocap_pos[mocap] += delta
+        else:
+            self.data.qpos[qadr:qadr + 3] += delta
+        mujoco.mj_forward(self.model, self.data)
 
     def metrics(self) -> dict[str, float]:
         """Episode metrics since the last reset.
