@@ -128,7 +128,8 @@ def test_strict_controller_rejects_excess_stiffness() -> None:
     ("option", "value"),
     [("damping", "critical"), ("law", "osc"), ("target_filter", 0.0), ("stiffness_filter", 2.0),
      ("max_stiffness", [1.0] * 5), ("torque_rate_limit", -1.0), ("tank_capacity", np.nan),
-     ("nullspace_target", [0.0] * 6), ("damping_ratio", 0.0)],
+     ("nullspace_target", [0.0] * 6), ("nullspace_target", [0.0] * 7),
+     ("damping_ratio", 0.0), ("strict", "no"), ("energy_tank", "off")],
 )
 def test_bad_controller_options_are_rejected(option: str, value: object) -> None:
     with pytest.raises(ValueError, match=option):
@@ -145,3 +146,13 @@ def test_stiffness_shapes_set_the_right_blocks(task) -> None:
     np.testing.assert_allclose(ctrl.stiffness[:3, :3], block)
     np.testing.assert_allclose(np.diag(ctrl.stiffness)[3:], [10, 20, 30])
     assert isinstance(InvalidArgumentError("x"), ValueError)
+
+
+def test_nullspace_target_must_respect_joint_limits(task) -> None:
+    with pytest.raises(ValueError, match="limits"):
+        task.controller.set_nullspace_target(np.zeros(7))
+
+
+def test_translational_stiffness_in_the_constructor_keeps_default_rotation() -> None:
+    task = make_empty(stiffness=[500.0, 500.0, 500.0])
+    np.testing.assert_allclose(np.diag(task.controller.stiffness), [500] * 3 + [50] * 3)

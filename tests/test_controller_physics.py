@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from helpers import make_empty, measure_deflection
+from helpers import make_empty, measure_deflection, push_tcp
 
 AXES = "xyz"
 
@@ -177,6 +177,20 @@ def test_energy_tank_caps_what_a_stiffness_jump_can_inject() -> None:
     net_free, reach_free, _ = run(tank=False)
     assert net_free > 30.0
     assert reach - 0.15 < 0.8 * (reach_free - 0.15)  # less energy in, less overshoot
+
+
+def test_energy_returned_to_a_full_tank_is_not_stored() -> None:
+    task = make_empty(energy_tank=True)
+    ctrl = task.controller
+    top = 0.0
+    for _ in range(3):  # stretch the spring with a push, let it spring back
+        push_tcp(task, np.array([0.0, 40.0, 0.0]))
+        task.step(800)
+        push_tcp(task, np.zeros(3))
+        for _ in range(80):
+            task.step(10)
+            top = max(top, ctrl.tank_energy)
+    assert top <= ctrl.tank_capacity + 1e-12
 
 
 def test_tcp_twist_is_the_pose_derivative() -> None:

@@ -11,7 +11,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from vistiff.control import _kernel as kn
-from vistiff.control import factorization_damping, unit_mass_damping
+from vistiff.control import double_diagonalization_damping, unit_mass_damping
 
 quats = st.lists(st.floats(-1, 1), min_size=4, max_size=4).filter(
     lambda v: np.linalg.norm(v) > 0.1
@@ -69,18 +69,49 @@ def test_kernel_damping_equals_the_reference_designs() -> None:
     task.step()
     np.testing.assert_allclose(task.controller.damping, unit_mass_damping(k, 0.7), rtol=1e-12)
 
-    task = make_empty(damping="inertia")
-    task.controller.set_stiffness(k)
-    task.step()
+    for kk in (k, np.diag([0.0, 0.0, 1000.0, 50.0, 50.0, 50.0])):  # also a singular K
+        task = make_empty(damping="inertia")
+        task.controller.set_stiffness(kk)
+        task.step()
+        lam = _task_inertia(task)
+        damping = task.controller.damping
+        # √ of a zero eigenvalue amplifies round-off to ~1e-5 N s/m: compare at 1e-4.
+        np.testing.assert_allclose(damping, double_diagonalization_damping(kk, lam),
+                                   rtol=1e-6, atol=1e-4)
+        assert np.linalg.eigvalsh(damping).min() > -1e-9  # never injects energy
+        # Critical damping of every mode: D Λ⁻¹ D = 4 K when ζ = 1.
+        np.testing.assert_allclose(damping @ np.linalg.solve(lam, damping), 4 * kk,
+                                   rtol=1e-6, atol=1e-3)
+
+
+def _task_inertia(task) -> np.ndarray:
     jac = task.robot.jacobian()
     mass = np.zeros((task.model.nv, task.model.nv))
     mujoco.mj_fullM(task.model, task.data, mass)
-    arm = task.robot.dof_slice
     full_j = np.zeros((6, task.model.nv))
-    full_j[:, arm] = jac
-    lam = np.linalg.inv(full_j @ np.linalg.solve(mass, full_j.T) + 1e-6 * np.eye(6))
-    np.testing.assert_allclose(task.controller.damping, factorization_damping(k, lam),
-                               rtol=1e-6, atol=1e-8)
+    full_j[:, task.robot.dof_slice] = jac
+    return np.linalg.inv(full_j @ np.linalg.solve(mass, full_j.T) + 1e-6 * np.eye(6))
+
+
+def test_rate_limited_stiffness_stays_spd_between_full_matrices() -> None:
+    rng = np.random.default_rng(5)
+    basis, _ = np.linalg.qr(rng.normal(size=(6, 6)))
+    k_a = basis @ np.diag([50.0, 60, 70, 80, 90, 100]) @ basis.T
+    basis, _ = np.linalg.qr(rng.normal(size=(6, 6)))
+    k_b = basis @ np.diag([50.0, 60, 70, 80, 90, 100]) * 10 @ basis.T
+    task = make_empty(stiffness_rate_limit=1000.0, max_stiffness=[5000.0] * 6)
+    ctrl = task.controller
+    ctrl.set_stiffness(k_a)
+    task.reset()
+    ctrl.set_stiffness(k_b)
+    lowest = np.inf
+    for _ in range(300):
+        task.step(5)
+        active = ctrl.active_stiffness
+        lowest = min(lowest, float(np.linalg.eigvalsh(active).min()))
+        assert np.abs(active - k_a).max() <= 1.0 * task.time * 1000.0 + 1e-6  # rate bound
+    assert lowest >= 50.0 - 1e-6
+    np.testing.assert_allclose(ctrl.active_stiffness, k_b, atol=1e-6)
 
 
 def test_stiffness_filter_and_rate_limit() -> None:

@@ -67,15 +67,22 @@ def test_dynamics_and_limits_are_the_published_ones(bare) -> None:
     assert model.opt.timestep == 0.001
 
 
-def test_robot_never_collides_with_itself() -> None:
+def test_robot_collides_with_the_table_but_not_with_itself() -> None:
     task = make_empty()
+    robot_geoms = {g for g in range(task.model.ngeom)
+                   if task.robot.owns_body(int(task.model.geom_bodyid[g]))}
     rng = np.random.default_rng(1)
-    for _ in range(20):
+    for _ in range(50):  # random postures overlap links often; none may count as contact
         task.data.qpos[:7] = rng.uniform(P.Q_MIN, P.Q_MAX)
         mujoco.mj_forward(task.model, task.data)
-        robot_geoms = set(np.flatnonzero(task.model.geom_conaffinity == 0))
         for c in task.data.contact[: task.data.ncon]:
             assert not (c.geom1 in robot_geoms and c.geom2 in robot_geoms)
+    task.reset()
+    pos, quat = task.controller.target
+    task.controller.set_target([pos[0], pos[1], -0.05], quat)  # 5 cm into the table
+    task.step(1500)
+    assert task.robot.tcp_pose()[0][2] > -0.005  # the table stopped it
+    assert task.robot.wrench()[2] > 20.0  # and pushes back
 
 
 @pytest.mark.parametrize("tool", sorted(TOOLS))
@@ -110,10 +117,23 @@ def test_gripper_opens_closes_and_limits_its_force() -> None:
     robot.set_gripper(0.05)
     task.step(500)
     assert robot.gripper_width() == pytest.approx(0.05, abs=2e-3)
-    act = task.model.actuator("gripper")
-    assert act.forcerange[1] == pytest.approx(2 * P.HAND_FORCE)  # 70 N per finger
     with pytest.raises(ValueError, match="gripper"):
         robot.set_gripper(0.5)
+    with pytest.raises(ValueError, match="gripper"):
+        robot.open_gripper_now(np.nan)
+
+
+def test_grasp_force_is_the_hands_70_newtons() -> None:
+    import vistiff
+    from vistiff.tasks.expert import run_policy
+
+    task = vistiff.make("lift", seed=0)
+    expert = task.expert()
+    run_policy(task, expert, seconds=3.6, stop_on_success=False)  # grasped, not yet lifted
+    # The cube's width, less the soft contacts' penetration.
+    assert task.robot.gripper_width() == pytest.approx(0.05, abs=5e-3)
+    squeeze = task.object_contact_force()  # both fingers, magnitudes
+    assert squeeze == pytest.approx(2 * P.HAND_FORCE, rel=0.1)
 
 
 def test_set_joint_positions_rejects_out_of_limit_angles() -> None:

@@ -39,13 +39,14 @@ def test_bad_options_are_rejected() -> None:
 
 def test_same_seed_same_episode() -> None:
     def run(seed: int) -> np.ndarray:
-        task = vistiff.make("empty", seed=seed)
+        task = vistiff.make("lift", seed=seed)
         pos, quat = task.controller.target
         task.controller.set_target(pos + [0.05, -0.05, 0.02], quat)
         task.step(300)
         return task.data.qpos.copy()
 
     np.testing.assert_array_equal(run(7), run(7))
+    assert not np.array_equal(run(7), run(8))
 
 
 def test_reset_restores_the_initial_state() -> None:
@@ -110,3 +111,50 @@ def test_compiled_loop_equals_the_python_loop() -> None:
     np.testing.assert_allclose(q_fast, q_slow, rtol=0, atol=1e-12)
     for key in m_fast:
         assert m_fast[key] == pytest.approx(m_slow[key], rel=1e-9, abs=1e-12, nan_ok=True)
+
+
+def test_instability_raises_instead_of_silently_resetting() -> None:
+    task = vistiff.make("empty")
+    hand = task.model.body("hand").id
+    task.data.xfrc_applied[hand, 2] = np.nan
+    with pytest.raises(vistiff.errors.SimulationError, match="invalid"):
+        task.step(10)
+
+
+def test_task_parts_are_read_only() -> None:
+    task = vistiff.make("empty")
+    for name in ("controller", "model", "data", "robot"):
+        with pytest.raises(AttributeError):
+            setattr(task, name, None)
+
+
+@pytest.mark.parametrize("seed", [-1, 1.5, "a", True])
+def test_bad_seeds_are_rejected(seed: object) -> None:
+    with pytest.raises(ValueError, match="seed"):
+        vistiff.make("empty", seed=seed)
+    task = vistiff.make("empty", seed=3)
+    with pytest.raises(ValueError, match="seed"):
+        task.reset(seed=seed)
+    assert task.seed == 3
+
+
+def test_step_rejects_booleans_and_floats() -> None:
+    task = vistiff.make("empty")
+    for n in (True, 2.0):
+        with pytest.raises(ValueError, match="n must"):
+            task.step(n)
+
+
+def test_pushes_are_additive_and_end_on_time() -> None:
+    task = vistiff.make("lift", seed=0)
+    cube = task.model.body("cube").id
+    task.perturb("cube", force=[1.0, 0.0, 0.0], duration=0.5)
+    task.perturb("cube", force=[0.0, 2.0, 0.0], duration=0.1)
+    task.step(50)
+    np.testing.assert_allclose(task.data.xfrc_applied[cube, :3], [1.0, 2.0, 0.0])
+    task.step(100)  # the short push is over, the long one goes on
+    np.testing.assert_allclose(task.data.xfrc_applied[cube, :3], [1.0, 0.0, 0.0])
+    task.step(400)
+    np.testing.assert_allclose(task.data.xfrc_applied[cube, :3], 0.0)
+    with pytest.raises(ValueError, match="body"):
+        task.perturb("world", force=[1.0, 0, 0])

@@ -19,6 +19,10 @@ class NotSPDError(InvalidArgumentError):
     """A matrix that must be symmetric positive (semi-)definite is not."""
 
 
+class SimulationError(VistiffError, RuntimeError):
+    """The physics became invalid (NaN/inf or diverging accelerations) during a step."""
+
+
 class StiffnessLimitWarning(UserWarning):
     """A commanded stiffness exceeded the controller's maximum and was clipped."""
 

@@ -1,6 +1,10 @@
 """Control: the Cartesian impedance controller and its damping designs."""
 
-from vistiff.control.damping import factorization_damping, sqrtm_spd, unit_mass_damping
+from vistiff.control.damping import (
+    double_diagonalization_damping,
+    sqrtm_spd,
+    unit_mass_damping,
+)
 from vistiff.control.impedance import (
     DEFAULT_MAX_STIFFNESS,
     DEFAULT_STIFFNESS,
@@ -11,7 +15,7 @@ __all__ = [
     "DEFAULT_MAX_STIFFNESS",
     "DEFAULT_STIFFNESS",
     "CartesianImpedance",
-    "factorization_damping",
+    "double_diagonalization_damping",
     "sqrtm_spd",
     "unit_mass_damping",
 ]

@@ -29,9 +29,9 @@ A_TARGET, A_STIFF, K_RATE, ZETA, DAMP_INERTIA, SHAPING = 0, 1, 2, 3, 4, 5
 K_NS, D_NS, TAU_RATE, TANK_ON, TANK_MAX, TANK_EPS, DT = 6, 7, 8, 9, 10, 11, 12
 PARAM_SIZE = 13
 
-# Layers of the (8, 6, 6) matrix stack ``mats``.
-K_CMD, K_ACT, DAMP, K_HALF, K_BASE, WORK, LAM, L_HALF = 0, 1, 2, 3, 4, 5, 6, 7
-MAT_LAYERS = 8
+# Layers of the (7, 6, 6) matrix stack ``mats``.
+K_CMD, K_ACT, DAMP, K_HALF, K_BASE, WORK, LAM = 0, 1, 2, 3, 4, 5, 6
+MAT_LAYERS = 7
 
 # Offsets in the scratch vector ``tmp`` (per-tick temporaries, so the tick allocates nothing).
 T_QCUR, T_E, T_EDOT, T_F, T_T0, T_Y, T_JT0, T_FV = 0, 4, 10, 16, 22, 29, 35, 41
@@ -109,6 +109,28 @@ def sqrtm_spd(a: np.ndarray, out: np.ndarray) -> None:
 
 
 @njit(cache=True)
+def double_diagonalization(lam_inv: np.ndarray, k: np.ndarray, zeta: float,
+                           out: np.ndarray) -> None:
+    """Inertia-aware damping (Albu-Schäffer et al. 2003), written into ``out`` (6, 6).
+
+    With Λ = Q Qᵀ and K = Q diag(kᵢ) Qᵀ, D = Q diag(2ζ√kᵢ) Qᵀ: every modal
+    direction of the mass-spring system gets damping ratio ζ, and D is PSD for
+    any PSD K (zero-stiffness axes included). Computed from Λ⁻¹ = R Rᵀ:
+    Q = R⁻ᵀU where Rᵀ K R = U diag(kᵢ) Uᵀ.
+    """
+    r = np.linalg.cholesky(lam_inv)
+    rt = np.ascontiguousarray(r.T)
+    w, u = np.linalg.eigh(rt @ k @ r)
+    q = np.linalg.solve(rt, u)
+    for i in range(6):
+        for j in range(6):
+            acc = 0.0
+            for c in range(6):
+                acc += q[i, c] * 2.0 * zeta * np.sqrt(max(w[c], 0.0)) * q[j, c]
+            out[i, j] = acc
+
+
+@njit(cache=True)
 def cholesky_solve(a: np.ndarray, b: np.ndarray, x: np.ndarray) -> None:
     """Solve a x = b for SPD a (6, 6), overwriting a with its Cholesky factor."""
     n = 6
@@ -153,9 +175,9 @@ def impedance_tick(
     q, qdot, bias : (7,)
         Arm joint positions, velocities and bias forces c(q, q̇) + g(q).
     s, prm : state and parameters, layouts given by the module constants.
-    mats : (8, 6, 6)
+    mats : (7, 6, 6)
         Commanded and active (filtered) stiffness, damping, √K cache, the tank's
-        passive stiffness, scratch, Λ and √Λ, in the order of the layer constants.
+        passive stiffness, scratch (Λ⁻¹) and Λ, in the order of the layer constants.
     tau_max : (7,)
         Joint torque limits, Nm.
     tmp : (TMP_SIZE,)
@@ -163,7 +185,7 @@ def impedance_tick(
     """
     kcmd, k, dmat = mats[K_CMD], mats[K_ACT], mats[DAMP]
     khalf, kbase, work = mats[K_HALF], mats[K_BASE], mats[WORK]
-    lam, lhalf = mats[LAM], mats[L_HALF]
+    lam = mats[LAM]
     qcur, e, edot, f = tmp[T_QCUR:T_E], tmp[T_E:T_EDOT], tmp[T_EDOT:T_F], tmp[T_F:T_T0]
     t0, y, jt0, fvar = tmp[T_T0:T_Y], tmp[T_Y:T_JT0], tmp[T_JT0:T_FV], tmp[T_FV:TMP_SIZE]
     dt = prm[DT]
@@ -183,16 +205,24 @@ def impedance_tick(
     for i in range(4):
         s[Q_D + i] /= norm
 
-    # Stiffness: first-order filter, then a rate limit per entry.
+    # Stiffness: first-order filter; the rate limit scales the whole step, so K stays on
+    # the segment between two SPD matrices and therefore SPD (entry-wise clipping would not).
     ak, rate = prm[A_STIFF], prm[K_RATE]
     changed = s[DIRTY] != 0.0
+    gap, size = 0.0, 1.0
     for i in range(6):
         for j in range(6):
-            step = ak * (kcmd[i, j] - k[i, j])
-            step = min(max(step, -rate), rate)
-            if step != 0.0:
-                k[i, j] += step
-                changed = True
+            gap = max(gap, abs(kcmd[i, j] - k[i, j]))
+            size = max(size, abs(kcmd[i, j]))
+    if gap > 0.0:
+        changed = True
+        if gap < 1e-9 * size:  # converged: snap, so the damping stops being redesigned
+            k[:, :] = kcmd
+        else:
+            scale = ak if ak * gap <= rate else rate / gap
+            for i in range(6):
+                for j in range(6):
+                    k[i, j] += scale * (kcmd[i, j] - k[i, j])
     s[DIRTY] = 0.0
 
     inertial = prm[DAMP_INERTIA] != 0.0 or prm[SHAPING] != 0.0
@@ -204,19 +234,11 @@ def impedance_tick(
                 for c in range(7):
                     acc += jminv[i, d0 + c] * jac[j, d0 + c]
                 work[i, j] = acc + (1e-6 if i == j else 0.0)
-        lam[:, :] = np.linalg.inv(0.5 * (work + work.T))
+        work[:, :] = 0.5 * (work + work.T)
+        lam[:, :] = np.linalg.inv(work)
     zeta = prm[ZETA]
     if prm[DAMP_INERTIA] != 0.0:
-        # Factorisation design (Albu-Schäffer et al. 2003): D = ζ(Λ½K½ + K½Λ½).
-        if changed:
-            sqrtm_spd(k, khalf)
-        sqrtm_spd(lam, lhalf)
-        for i in range(6):
-            for j in range(6):
-                acc = 0.0
-                for c in range(6):
-                    acc += lhalf[i, c] * khalf[c, j] + khalf[i, c] * lhalf[c, j]
-                dmat[i, j] = zeta * acc
+        double_diagonalization(work, k, zeta, dmat)
     elif changed:
         # Unit-mass design: D = 2ζ√K.
         sqrtm_spd(k, khalf)
@@ -268,7 +290,8 @@ def impedance_tick(
                 f[i] -= fvar[i]
             s[TANK_ON_NOW] = 0.0
         else:
-            level -= p_var * dt
+            # Energy the spring gives back beyond T̄ is dissipated, never stored.
+            level = min(level - p_var * dt, prm[TANK_MAX])
             s[E_INJ] += p_var * dt
             s[TANK_ON_NOW] = 1.0
         if level < prm[TANK_MAX]:

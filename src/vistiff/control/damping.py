@@ -16,12 +16,23 @@ def unit_mass_damping(stiffness: np.ndarray, zeta: float = 1.0) -> np.ndarray:
     return 2.0 * zeta * sqrtm_spd(np.asarray(stiffness, dtype=float))
 
 
-def factorization_damping(stiffness: np.ndarray, inertia: np.ndarray,
-                          zeta: float = 1.0) -> np.ndarray:
-    """D = ζ(Λ½K½ + K½Λ½) (n, n) (Albu-Schäffer et al., ICRA 2003).
+def double_diagonalization_damping(stiffness: np.ndarray, inertia: np.ndarray,
+                                   zeta: float = 1.0) -> np.ndarray:
+    """Inertia-aware damping D (n, n) by double diagonalisation (Albu-Schäffer et al. 2003).
 
-    With the task-space inertia Λ = (J M⁻¹ Jᵀ)⁻¹ it gives damping ratio ζ along
-    every axis whenever Λ and K commute, and close to it otherwise.
+    With Λ = Q Qᵀ and K = Q diag(kᵢ) Qᵀ, D = Q diag(2ζ√kᵢ) Qᵀ: each mode of
+    Λẍ + Dẋ + Kx = 0 gets damping ratio ζ, and D is PSD for any PSD K.
+
+    Parameters
+    ----------
+    stiffness : (n, n) SPD (or PSD) matrix, N/m and Nm/rad.
+    inertia : (n, n) SPD task-space inertia Λ, kg and kg m².
+    zeta : float
+        Damping ratio.
     """
-    kh, lh = sqrtm_spd(np.asarray(stiffness, float)), sqrtm_spd(np.asarray(inertia, float))
-    return zeta * (lh @ kh + kh @ lh)
+    lam = 0.5 * (np.asarray(inertia, float) + np.asarray(inertia, float).T)
+    chol = np.linalg.cholesky(lam)  # Λ = L Lᵀ
+    inv = np.linalg.inv(chol)
+    w, u = np.linalg.eigh(inv @ np.asarray(stiffness, float) @ inv.T)
+    q = chol @ u
+    return (q * (2.0 * zeta * np.sqrt(np.clip(w, 0.0, None)))) @ q.T

@@ -47,8 +47,9 @@ class CartesianImpedance:
     damping_ratio : float
         ζ > 0 of the damping design (1 = critical).
     damping : {"unit", "inertia"}
-        "unit": D = 2ζ√K (franka_ros); "inertia": D = ζ(Λ½K½ + K½Λ½), which is
-        critically damped for the arm's real task-space inertia Λ.
+        "unit": D = 2ζ√K (franka_ros); "inertia": double diagonalisation of Λ
+        and K, critically damped (ζ = 1) for the arm's real task-space inertia
+        Λ = (J M⁻¹ Jᵀ)⁻¹ in every modal direction.
     law : {"impedance", "inertia_shaping"}
         "inertia_shaping" adds Λẍ_d (target acceleration feed-forward, eq. 30
         of the sEMG paper) and implies the dynamically consistent nullspace.
@@ -108,6 +109,9 @@ class CartesianImpedance:
             raise InvalidArgumentError(
                 f"law must be 'impedance' or 'inertia_shaping', got {law!r}"
             )
+        for name, flag in (("strict", strict), ("energy_tank", energy_tank)):
+            if not isinstance(flag, (bool, np.bool_)):
+                raise InvalidArgumentError(f"{name} must be True or False, got {flag!r}")
         self.robot = robot
         self.model, self.data = robot.model, robot.data
         dt = float(self.model.opt.timestep)
@@ -142,6 +146,11 @@ class CartesianImpedance:
             None if nullspace_target is None
             else finite_array("nullspace_target", nullspace_target, ((7,),))
         )
+        if self._ns_target is not None and (
+            np.any(self._ns_target < robot.q_min) or np.any(self._ns_target > robot.q_max)
+        ):
+            raise InvalidArgumentError(
+                f"nullspace_target must lie within the joint limits, got {self._ns_target}")
         self._kbase = (
             np.zeros((6, 6)) if tank_base_stiffness is None
             else self._as_matrix("tank_base_stiffness", tank_base_stiffness, np.zeros((6, 6)))
@@ -174,6 +183,7 @@ class CartesianImpedance:
             self._p, self._r, self._jac, self._jminv, self._d0, self._q, self._qd, self._bias,
             self._ctrl, self._s, self._prm, self._mats, self._tau_max, self._tmp,
         )
+        self._kcmd[:] = np.diag(DEFAULT_STIFFNESS)  # what a (3,) stiffness leaves in place
         self._kcmd[:] = self._prepare_stiffness(stiffness)
         self.reset()
 
@@ -388,8 +398,11 @@ class CartesianImpedance:
         self._k[:] = self._kcmd
 
     def set_nullspace_target(self, q: Sequence[float]) -> None:
-        """Set the posture (7,) rad the nullspace term pulls towards."""
-        self._s[kn.Q_NS:kn.Q_NS + 7] = finite_array("q", q, ((7,),))
+        """Set the posture (7,) rad, within the joint limits, the nullspace term pulls towards."""
+        q = finite_array("q", q, ((7,),))
+        if np.any(q < self.robot.q_min) or np.any(q > self.robot.q_max):
+            raise InvalidArgumentError(f"q must lie within the Panda's joint limits, got {q}")
+        self._s[kn.Q_NS:kn.Q_NS + 7] = q
 
     def update(self) -> None:
         """Compute this tick's torques and write them to ``data.ctrl`` (arm actuators).

@@ -49,6 +49,8 @@ class Robot:
         self.qpos_slice = slice(int(self.qpos_adr[0]), int(self.qpos_adr[0]) + 7)
         self.dof_slice = slice(start, start + 7)
         act = [model.actuator(name).id for name in ACTUATORS]
+        if act != list(range(act[0], act[0] + 7)):
+            raise ValueError("the Panda's motors must be contiguous in ctrl")
         self.ctrl_slice = slice(act[0], act[0] + 7)
         self.base_id = model.body("link0").id
         self.tcp_id = model.site(TCP_SITE).id
@@ -158,7 +160,8 @@ class Robot:
             self.data.ctrl[self._gripper_act] = 0.5 * w
 
     def open_gripper_now(self, width: float = 0.08) -> None:
-        """Place the fingers at ``width`` (m) instantly, e.g. on reset."""
+        """Place the fingers at ``width`` (m, in [0, 0.08]) instantly, e.g. on reset."""
+        width = gripper_width(width)
         if self._gripper_act is not None:
             self.data.qpos[self._finger_qadr] = 0.5 * width
             self.data.ctrl[self._gripper_act] = 0.5 * width

@@ -64,10 +64,17 @@ def add_tool(spec: mujoco.MjSpec, flange: mujoco.MjsBody, tool: str, tcp: str,
     else:  # pad
         body.add_geom(name="stem", type=cyl, size=[0.015, 0.02, 0], pos=[0, 0, 0.02],
                       mass=0.05, rgba=_BLACK, **col)
-        # A sponge: soft contact (20 ms time constant) so wiping forces build up gradually.
-        body.add_geom(name="pad", type=box, size=[0.04, 0.04, 0.01], pos=[0, 0, 0.05],
-                      mass=0.1, rgba=_BLUE, solref=[0.02, 1.0], friction=[0.6, 0.005, 0.0001],
-                      **col)
+        body.add_geom(name="pad", type=box, size=[0.04, 0.04, 0.008], pos=[0, 0, 0.048],
+                      mass=0.1, rgba=_BLUE, contype=0, conaffinity=0)
+        # A sponge: 3x3 soft spherical bristles (20 ms contact time constant). Friction is
+        # low, as in robosuite's Wipe (0.03): with MuJoCo's soft contacts a high sliding
+        # friction makes the pressed pad hop (tested: 0.6 loses contact half the time).
+        for i in (-1, 0, 1):
+            for j in (-1, 0, 1):
+                body.add_geom(name=f"pad_{i + 1}{j + 1}", type=mujoco.mjtGeom.mjGEOM_SPHERE,
+                              size=[0.008, 0, 0], pos=[0.03 * i, 0.03 * j, 0.052], mass=0.002,
+                              rgba=_BLUE, solref=[0.02, 1.0], friction=[0.05, 0.005, 0.0001],
+                              **col)
         tip = 0.06
     body.add_site(name=tcp, pos=[0, 0, tip], size=[0.005, 0, 0])
 
@@ -94,6 +101,7 @@ def _add_gripper(spec: mujoco.MjSpec, flange: mujoco.MjsBody, tcp: str, col: dic
                          armature=0.01, damping=2.0)
         finger.add_geom(name=name + "_pad", type=box, size=[0.01, 0.005, 0.0225],
                         pos=[0, side * 0.005, 0.0225], friction=[1.5, 0.01, 0.001], condim=4,
+                        solref=[0.005, 1.0],
                         rgba=_BLACK, **col)
     # Each finger gets half the tendon force; 2x the hand's rating gives 70 N per finger.
     tendon = spec.add_tendon(name="gripper_split")
@@ -107,5 +115,6 @@ def _add_gripper(spec: mujoco.MjSpec, flange: mujoco.MjsBody, tcp: str, col: dic
                             ctrlrange=[0.0, P.FINGER_STROKE],
                             forcelimited=mujoco.mjtLimited.mjLIMITED_TRUE,
                             forcerange=[-2 * P.HAND_FORCE, 2 * P.HAND_FORCE])
-    act.set_to_position(kp=4000.0, kv=100.0)
+    # Stiff enough to reach the force limit after 1 cm of squeeze: grasps hold at 70 N.
+    act.set_to_position(kp=14000.0, kv=100.0)
     hand.add_site(name=tcp, pos=[0, 0, P.HAND_TCP_OFFSET], size=[0.005, 0, 0])

@@ -12,11 +12,26 @@ from vistiff._checks import finite_array, finite_scalar
 from vistiff.command import Command
 from vistiff.control import CartesianImpedance
 from vistiff.control import _kernel as kn
+from vistiff.errors import InvalidArgumentError, SimulationError
 from vistiff.robot import Robot, add_panda, configure_options
 from vistiff.robot import panda_params as P
 from vistiff.tasks import _loop
 from vistiff.tasks import metrics as M
 from vistiff.tasks.scene import add_room
+
+_FATAL_WARNINGS = (
+    mujoco.mjtWarning.mjWARN_BADQACC,
+    mujoco.mjtWarning.mjWARN_BADQVEL,
+    mujoco.mjtWarning.mjWARN_BADQPOS,
+)
+
+
+def _check_seed(seed: object) -> int | None:
+    if seed is None:
+        return None
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+        raise InvalidArgumentError(f"seed must be a non-negative integer or None, got {seed!r}")
+    return int(seed)
 
 
 class Task:
@@ -56,8 +71,8 @@ class Task:
     def __init__(self, seed: int | None = None, timestep: float = 0.001,
                  controller: dict[str, Any] | None = None, tool: str | None = None) -> None:
         timestep = finite_scalar("timestep", timestep, 0.0, 0.01, low_open=True)
+        self.rng = np.random.default_rng(_check_seed(seed))
         self.seed = seed
-        self.rng = np.random.default_rng(seed)
         spec = mujoco.MjSpec()
         spec.modelname = self.name
         configure_options(spec, timestep)
@@ -65,11 +80,11 @@ class Task:
         add_room(spec)
         self.build_scene(spec)
         self.spec = spec
-        self.model: mujoco.MjModel = spec.compile()
-        self.data: mujoco.MjData = mujoco.MjData(self.model)
-        self.robot = Robot(self.model, self.data)
+        self._model: mujoco.MjModel = spec.compile()
+        self._data: mujoco.MjData = mujoco.MjData(self._model)
+        self._robot = Robot(self._model, self._data)
         self._place_robot()
-        self.controller = CartesianImpedance(self.robot, **(controller or {}))
+        self._controller = CartesianImpedance(self._robot, **(controller or {}))
         self._acc = np.zeros(M.ACC_SIZE)
         self._hooks: list[Callable[[Task], None]] = []
         self._object_geoms = np.array(
@@ -81,7 +96,7 @@ class Task:
             [g for g in range(self.model.ngeom) if self.robot.owns_body(
                 int(self.model.geom_bodyid[g]))], dtype=int,
         )
-        self._pushes: list[tuple[int, float]] = []  # (body, release time)
+        self._pushes: list[tuple[int, float, np.ndarray]] = []  # (body, release time, force)
         self._moves: list[list] = []  # [mocap id, qpos address or -1, step (3,), ticks left]
         self._since_logic = 0
         self._peak_object_force = 0.0
@@ -121,6 +136,27 @@ class Task:
         raise NotImplementedError
 
     # ----------------------------------------------------------- interface
+    # Read-only: the compiled loop holds views into these objects.
+    @property
+    def model(self) -> mujoco.MjModel:
+        """The compiled MuJoCo model."""
+        return self._model
+
+    @property
+    def data(self) -> mujoco.MjData:
+        """The simulation state."""
+        return self._data
+
+    @property
+    def robot(self) -> Robot:
+        """The Panda in this scene."""
+        return self._robot
+
+    @property
+    def controller(self) -> CartesianImpedance:
+        """The Cartesian impedance controller driving :attr:`robot` at every physics step."""
+        return self._controller
+
     @property
     def timestep(self) -> float:
         """Physics step, s."""
@@ -146,8 +182,8 @@ class Task:
             Reseed the task's generator; the same seed gives the same episode.
         """
         if seed is not None:
+            self.rng = np.random.default_rng(_check_seed(seed))
             self.seed = seed
-            self.rng = np.random.default_rng(seed)
         self._place_robot()
         self.randomize(self.rng)
         mujoco.mj_forward(self.model, self.data)
@@ -176,15 +212,23 @@ class Task:
         with ``VISTIFF_FAST_LOOP=0``, it runs through the Python bindings with
         identical results.
         """
-        if not isinstance(n, (int, np.integer)) or n < 0:
-            raise ValueError(f"n must be a non-negative integer, got {n!r}")
+        if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 0:
+            raise InvalidArgumentError(f"n must be a non-negative integer, got {n!r}")
         remaining = int(n)
+        warnings = self.data.warning
+        before = sum(int(warnings[w].number) for w in _FATAL_WARNINGS)
         while remaining > 0:
             chunk = min(remaining, self.logic_every - self._since_logic)
             if self._fast_args is not None and not self._hooks:
                 _loop.run_steps(chunk, *self._fast_args)
             else:
                 self._python_steps(chunk)
+            if sum(int(warnings[w].number) for w in _FATAL_WARNINGS) != before:
+                raise SimulationError(
+                    f"the simulation became invalid at t = {self.time:.3f} s (NaN/inf or "
+                    "diverging accelerations; MuJoCo reset the state). Check applied forces "
+                    "and stiffness; call reset() to continue."
+                )
             remaining -= chunk
             self._since_logic += chunk
             if self._since_logic >= self.logic_every:
@@ -216,10 +260,11 @@ class Task:
             move[3] -= 1
             if move[3] <= 0:
                 self._moves.remove(move)
-        for body, until in list(self._pushes):
+        for push in list(self._pushes):
+            body, until, force = push
             if now >= until - 1e-12:
-                self.data.xfrc_applied[body] = 0.0
-                self._pushes.remove((body, until))
+                self.data.xfrc_applied[body, :3] -= force
+                self._pushes.remove(push)
         if self._object_geoms.size:
             self._peak_object_force = max(self._peak_object_force, self.object_contact_force())
         self.update()
@@ -227,17 +272,20 @@ class Task:
             self._time_to_success = now
 
     def object_contact_force(self) -> float:
-        """Magnitude of the contact force between the robot and :attr:`object_bodies`, N."""
-        d, total = self.data, np.zeros(3)
+        """Sum of the contact force magnitudes between the robot and :attr:`object_bodies`, N.
+
+        Magnitudes, not vectors: a grasp squeezing from both sides reads twice
+        its grip force, not zero.
+        """
+        d, total = self.data, 0.0
         objects, robot = self._object_geoms, self._robot_geoms
         for i in range(d.ncon):
             c = d.contact[i]
             g1, g2 = c.geom1, c.geom2
             if (g1 in objects and g2 in robot) or (g2 in objects and g1 in robot):
                 mujoco.mj_contactForce(self.model, d, i, self._force6)
-                frame = c.frame.reshape(3, 3)
-                total += frame.T @ self._force6[:3]
-        return float(np.linalg.norm(total))
+                total += float(np.linalg.norm(self._force6[:3]))
+        return total
 
     # ----------------------------------------------------------- perturbations
     def perturb(self, body: str, displacement: np.ndarray | None = None,
@@ -253,15 +301,16 @@ class Task:
             joint, applied as a linear ramp over ``duration`` (at the logic rate,
             100 Hz), or at once if ``duration`` is 0: a kinematic disturbance.
         force : array_like, shape (3,), optional
-            Push (N, world frame) at the body's centre of mass for ``duration`` s.
+            Push (N, world frame) at the body's centre of mass for ``duration`` s,
+            added to any other push on the body. Pushes end at a logic tick, so
+            durations are rounded up to multiples of 10 ms.
         duration : float
             Length of the ramp or of the push, s (≥ 0; > 0 for a push).
         """
-        try:
-            bid = self.model.body(body).id
-        except KeyError:
-            names = [self.model.body(i).name for i in range(1, self.model.nbody)]
-            raise ValueError(f"body must be one of {names}, got {body!r}") from None
+        names = [self.model.body(i).name for i in range(1, self.model.nbody)]
+        if body not in names:
+            raise InvalidArgumentError(f"body must be one of {names}, got {body!r}")
+        bid = self.model.body(body).id
         if displacement is None and force is None:
             raise ValueError("perturb needs a displacement or a force")
         shift = None if displacement is None else finite_array(
@@ -284,8 +333,8 @@ class Task:
             else:
                 self._moves.append([mocap, adr, shift / ticks, ticks])
         if push is not None:
-            self.data.xfrc_applied[bid, :3] = push
-            self._pushes.append((bid, self.time + duration))
+            self.data.xfrc_applied[bid, :3] += push
+            self._pushes.append((bid, self.time + duration, push))
 
     def _shift(self, mocap: int, qadr: int, delta: np.ndarray) -> None:
         if mocap >= 0:

@@ -33,7 +33,8 @@ class Lift(Task):
         cube.add_freejoint(name="cube")
         cube.add_geom(name="cube", type=mujoco.mjtGeom.mjGEOM_BOX, size=[CUBE_HALF] * 3,
                       mass=0.2, rgba=[0.8, 0.2, 0.2, 1], friction=[1.0, 0.01, 0.001],
-                      condim=4, contype=ENV_CONTYPE, conaffinity=ENV_CONAFFINITY)
+                      condim=4, solref=[0.005, 1.0], contype=ENV_CONTYPE,
+                      conaffinity=ENV_CONAFFINITY)
 
     def randomize(self, rng: np.random.Generator) -> None:
         x, y = rng.uniform([0.45, -0.1], [0.60, 0.1])
