@@ -8,7 +8,7 @@ import pytest
 import vistiff
 from vistiff.tasks.expert import run_policy
 
-SUITE = ["press", "lift", "cut", "groove"]
+SUITE = ["press", "lift", "push", "wipe", "cut", "groove"]
 CI_SEEDS = [0, 1, 2]
 
 
@@ -80,6 +80,50 @@ def test_groove_displacement_force_grows_with_lateral_stiffness() -> None:
         peak[k] = task.metrics()["peak_force"]
         assert task.in_groove()
     assert peak[2000.0] >= 3.0 * peak[200.0], peak
+
+
+def test_push_lags_behind_its_target_in_proportion_to_compliance() -> None:
+    """Friction on the block deflects the TCP by F/K: 10x the stiffness, ~5x less lag."""
+    lag = {}
+    for k in (200.0, 2000.0):
+        task = vistiff.make("push", seed=0)
+        expert = task.expert(k_push=k)
+        errors = []
+        for _ in range(700):
+            task.controller.command(expert(task))
+            task.step(10)
+            if expert.segment == 2:  # pushing
+                errors.append(np.linalg.norm(task.controller.pose_error[:2]))
+        assert task.success()
+        lag[k] = float(np.mean(errors))
+    assert lag[200.0] > 3.0 * lag[2000.0], lag
+
+
+def test_wipe_surface_rising_overloads_a_stiff_pad_only() -> None:
+    """The plate rises 3 cm mid-wipe: at 2000 N/m the pad presses > 60 N and stops wiping."""
+    result = {}
+    for k in (300.0, 2000.0):
+        task = vistiff.make("wipe", seed=0)
+        expert = task.expert(k_z=k)
+        for tick in range(1600):
+            task.controller.command(expert(task))
+            task.step(10)
+            if tick == 500:
+                task.perturb("surface", displacement=[0.0, 0.0, 0.03], duration=0.3)
+        result[k] = task.metrics()
+    assert result[300.0]["success"] == 1.0 and result[300.0]["excessive_force_time"] == 0.0
+    assert result[2000.0]["excessive_force_time"] > 1.0
+    assert result[2000.0]["peak_force"] > task.excessive_force
+    assert result[2000.0]["wiped_fraction"] < result[300.0]["wiped_fraction"]
+
+
+def test_wipe_has_enough_markers_and_a_strict_variant() -> None:
+    task = vistiff.make("wipe", seed=1, strict=True)
+    assert task.n_markers >= 50
+    metrics = run_policy(task, task.expert())
+    assert metrics["success"] == float(metrics["wiped_fraction"] == 1.0)
+    with pytest.raises(ValueError, match="force_band"):
+        vistiff.make("wipe", force_band=(10.0, 5.0))
 
 
 def test_cut_needs_stiffness_above_the_material_threshold() -> None:
