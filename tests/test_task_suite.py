@@ -8,7 +8,7 @@ import pytest
 import vistiff
 from vistiff.tasks.expert import run_policy
 
-SUITE = ["press", "lift", "push", "wipe", "cut", "groove"]
+SUITE = ["press", "lift", "push", "wipe", "cut", "groove", "door"]
 CI_SEEDS = [0, 1, 2]
 
 
@@ -32,11 +32,16 @@ def test_same_seed_same_metrics(name: str) -> None:
         assert a[key] == pytest.approx(b[key], rel=1e-9, abs=1e-9, nan_ok=True), key
 
 
+def _scene_fingerprint(task) -> np.ndarray:
+    m, d = task.model, task.data
+    return np.concatenate([d.qpos, d.mocap_pos.ravel(), m.body_pos.ravel(),
+                           m.dof_frictionloss, m.dof_damping, m.jnt_range.ravel()])
+
+
 @pytest.mark.parametrize("name", SUITE)
 def test_seeds_randomise_the_scene(name: str) -> None:
-    q = [vistiff.make(name, seed=s).data.mocap_pos.copy().ravel().tolist()
-         + vistiff.make(name, seed=s).data.qpos.copy().tolist() for s in (0, 1)]
-    assert q[0] != q[1]
+    a, b = (_scene_fingerprint(vistiff.make(name, seed=s)) for s in (0, 1))
+    assert not np.array_equal(a, b)
 
 
 def test_press_force_error_scales_with_stiffness() -> None:
@@ -126,6 +131,30 @@ def test_wipe_has_enough_markers_and_a_strict_variant() -> None:
         vistiff.make("wipe", force_band=(10.0, 5.0))
 
 
+def test_door_compliance_along_the_arc_lowers_the_hinge_reaction() -> None:
+    """Pushing the door with a stiff sideways axis fights its arc: ~7x more lateral force."""
+    lateral = {}
+    for k in (100.0, 2000.0):
+        task = vistiff.make("door", seed=0)
+        expert = task.expert(k_follow=k)
+        forces = []
+        for _ in range(800):
+            task.controller.command(expert(task))
+            task.step(10)
+            if expert.segment >= 3:  # unlatched, pushing
+                forces.append(abs(task.robot.wrench()[1]))
+        assert task.success()
+        lateral[k] = float(np.mean(forces))
+    assert lateral[2000.0] > 3.0 * lateral[100.0], lateral
+
+
+def test_door_stays_shut_until_the_lever_is_pressed() -> None:
+    task = vistiff.make("door", seed=0)
+    task.perturb("door", force=[40.0, 0.0, 0.0], duration=0.5)  # shove it while latched
+    task.step(600)
+    assert task.latched and task.hinge_angle() < 0.01
+
+
 def test_cut_needs_stiffness_above_the_material_threshold() -> None:
     """300 N/m stalls on the default object (30 mm, 20 N); 2000 N/m cuts through it."""
     result = {}
@@ -150,7 +179,7 @@ def test_cut_material_holds_below_threshold_and_yields_viscously_above() -> None
     ("name", "option", "value"),
     [("press", "force", -1.0), ("press", "force", 100.0), ("press", "plate_height", np.nan),
      ("cut", "thickness", -0.01), ("cut", "threshold", 0.0), ("cut", "viscosity", np.inf),
-     ("groove", "clearance", 0.05)],
+     ("groove", "clearance", 0.05), ("door", "friction", -0.5)],
 )
 def test_invalid_task_options_name_the_option(name: str, option: str, value: float) -> None:
     with pytest.raises(ValueError, match=option):

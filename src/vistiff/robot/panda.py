@@ -91,7 +91,8 @@ def add_panda(
         raise ValueError("add_panda needs spec.compiler.degree = False (see configure_options)")
     base = spec.worldbody.add_body(name="link0", pos=list(map(float, base_pos)))
     base.add_geom(
-        type=mujoco.mjtGeom.mjGEOM_CYLINDER, size=[0.09, 0.07, 0], pos=[-0.03, 0, 0.07],
+        name="link0_collision", type=mujoco.mjtGeom.mjGEOM_CYLINDER, size=[0.09, 0.07, 0],
+        pos=[-0.03, 0, 0.07],
         rgba=_WHITE, contype=ROBOT_CONTYPE, conaffinity=ROBOT_CONAFFINITY,
     )
     parent = base
@@ -113,6 +114,7 @@ def add_panda(
         )
         start, end, radius = _LINK_CAPSULES[i]
         body.add_geom(
+            name=f"link{i + 1}_collision",
             type=mujoco.mjtGeom.mjGEOM_CAPSULE, fromto=[*start, *end], size=[radius, 0, 0],
             rgba=_DARK if i == 6 else _WHITE,
             contype=ROBOT_CONTYPE, conaffinity=ROBOT_CONAFFINITY,

@@ -108,7 +108,8 @@ def _add_gripper(spec: mujoco.MjSpec, flange: mujoco.MjsBody, tcp: str, col: dic
     for name in FINGER_JOINTS:
         tendon.wrap_joint(name, 0.5)
     spec.add_equality(type=mujoco.mjtEq.mjEQ_JOINT, name1=FINGER_JOINTS[0],
-                      name2=FINGER_JOINTS[1], data=[0, 1, 0, 0, 0] + [0] * 7)
+                      name2=FINGER_JOINTS[1], objtype=mujoco.mjtObj.mjOBJ_JOINT,
+                      data=[0, 1, 0, 0, 0] + [0] * 7)
     act = spec.add_actuator(name=GRIPPER_ACTUATOR, target="gripper_split",
                             trntype=mujoco.mjtTrn.mjTRN_TENDON,
                             ctrllimited=mujoco.mjtLimited.mjLIMITED_TRUE,

@@ -1,6 +1,6 @@
 """Tasks: scenes around the Panda, their success tests and metrics; the registry."""
 
-from vistiff.tasks import cut, empty, groove, lift, press, push, wipe  # noqa: F401
+from vistiff.tasks import cut, door, empty, groove, lift, press, push, wipe  # noqa: F401
 from vistiff.tasks.base import Task
 from vistiff.tasks.registry import make, names, register
 
