@@ -102,7 +102,7 @@ def test_rate_limited_stiffness_stays_spd_between_full_matrices() -> None:
     task = make_empty(stiffness_rate_limit=1000.0, max_stiffness=[5000.0] * 6)
     ctrl = task.controller
     ctrl.set_stiffness(k_a)
-    task.reset()
+    ctrl.reset()
     ctrl.set_stiffness(k_b)
     lowest = np.inf
     for _ in range(300):

@@ -8,6 +8,7 @@
 
 from importlib.metadata import PackageNotFoundError, version
 
+from vistiff import envs  # noqa: F401  (registers the Gymnasium environments)
 from vistiff.command import Command
 from vistiff.tasks import make
 

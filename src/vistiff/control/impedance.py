@@ -185,6 +185,7 @@ class CartesianImpedance:
         )
         self._kcmd[:] = np.diag(DEFAULT_STIFFNESS)  # what a (3,) stiffness leaves in place
         self._kcmd[:] = self._prepare_stiffness(stiffness)
+        self._initial = (self._kcmd.copy(), float(prm[kn.ZETA]))
         self.reset()
 
     # ------------------------------------------------------------------ inputs
@@ -376,11 +377,20 @@ class CartesianImpedance:
         return not self.energy_tank or bool(self._s[kn.TANK_ON_NOW])
 
     # ------------------------------------------------------------------ loop
-    def reset(self) -> None:
+    def reset(self, defaults: bool = False) -> None:
         """Hold the current TCP pose: target = pose, filters settled, tank full.
 
         Call after the robot was placed (``mj_forward`` done).
+
+        Parameters
+        ----------
+        defaults : bool
+            Also restore the stiffness and damping ratio given at construction
+            (``Task.reset`` does, so every episode starts alike).
         """
+        if defaults:
+            self._kcmd[:] = self._initial[0]
+            self._prm[kn.ZETA] = self._initial[1]
         s = self._s
         s[:] = 0.0
         pos, quat = self.robot.tcp_pose()

@@ -131,6 +131,14 @@ class Task:
         """Task-specific metrics added to :meth:`metrics`."""
         return {}
 
+    def object_state(self) -> np.ndarray:
+        """Task state a policy observes besides the robot, shape (n,) (n ≥ 1)."""
+        return np.zeros(1)
+
+    def progress(self) -> float:
+        """Progress towards success in [0, 1], for shaped rewards."""
+        return float(self.success())
+
     def success(self) -> bool:
         """Whether the task is solved in the current state."""
         raise NotImplementedError
@@ -187,7 +195,7 @@ class Task:
         self._place_robot()
         self.randomize(self.rng)
         mujoco.mj_forward(self.model, self.data)
-        self.controller.reset()
+        self.controller.reset(defaults=True)
         self._pushes.clear()
         self._moves.clear()
         self._since_logic = 0

@@ -107,6 +107,13 @@ class Cut(Task):
         return {"cut_depth": self.depth, "thickness": self.thickness,
                 "threshold": self.threshold, "cut_fraction": self.depth / self.thickness}
 
+    def object_state(self) -> np.ndarray:
+        """Cut position (2), object top height (1), cut depth (1)."""
+        return np.array([*self.cut_xy, BOARD_TOP + self.thickness, self.depth])
+
+    def progress(self) -> float:
+        return float(np.clip(self.depth / self.thickness, 0.0, 1.0))
+
     def expert(self, k_press: float = 2000.0) -> ScriptedExpert:
         """Approach stiff, then press the blade towards a point 1.5 cm under the board with K_z.
 

@@ -118,6 +118,14 @@ class Door(Task):
     def task_metrics(self) -> dict[str, float]:
         return {"hinge_angle": self.hinge_angle(), "handle_angle": self.handle_angle()}
 
+    def object_state(self) -> np.ndarray:
+        """Hinge angle, handle angle, latched flag, lever point (3)."""
+        return np.array([self.hinge_angle(), self.handle_angle(), float(self.latched),
+                         *self.lever_point()])
+
+    def progress(self) -> float:
+        return float(np.clip(self.hinge_angle() / OPEN_ANGLE, 0.0, 1.0))
+
     def expert(self, k_press: float = 600.0, k_follow: float = 150.0) -> ScriptedExpert:
         """Press the lever end down until the latch frees, then drag it forward by friction.
 

@@ -89,6 +89,13 @@ class Groove(Task):
         tip, _ = self.robot.tcp_pose()
         return {"distance_to_fixation": float(np.linalg.norm((tip - self.fixation_point())[:2]))}
 
+    def object_state(self) -> np.ndarray:
+        """Groove entrance (3) and fixation point (3)."""
+        return np.concatenate((self.base_pos(), self.fixation_point()))
+
+    def progress(self) -> float:
+        return float(np.clip(1.0 - self.task_metrics()["distance_to_fixation"] / 0.3, 0.0, 1.0))
+
     def expert(self, k_air: float = 2000.0, k_insert: float = 800.0,
                k_groove: float = 300.0) -> ScriptedExpert:
         """The paper's strategy: stiff in the air, softer to insert, compliant in the groove."""

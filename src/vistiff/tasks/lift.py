@@ -54,6 +54,13 @@ class Lift(Task):
     def task_metrics(self) -> dict[str, float]:
         return {"cube_height": float(self.cube_pos()[2] - CUBE_HALF)}
 
+    def object_state(self) -> np.ndarray:
+        """Cube position (3) and quaternion (4)."""
+        return np.concatenate((self.cube_pos(), self.data.body("cube").xquat))
+
+    def progress(self) -> float:
+        return float(np.clip((self.cube_pos()[2] - CUBE_HALF) / self.lift_height, 0.0, 1.0))
+
     def expert(self, k_lift: float = 1000.0, lift: float = 0.12) -> ScriptedExpert:
         """Above the cube, down, close, lift by ``lift`` m with stiffness ``k_lift``."""
 

@@ -89,6 +89,14 @@ class Press(Task):
         return {"reference_force": self.reference_force,
                 "window_mean_force": self.window_mean_force()}
 
+    def object_state(self) -> np.ndarray:
+        """Plate position (3) and reference force (1)."""
+        return np.concatenate((self.data.mocap_pos[0], [self.reference_force]))
+
+    def progress(self) -> float:
+        error = abs(self.normal_force() - self.reference_force)
+        return float(np.clip(1.0 - error / self.reference_force, 0.0, 1.0))
+
     def expert(self, k_z: float = 300.0) -> ScriptedExpert:
         """Stiff above the plate, then a target F_ref/K_z below the surface with K_z.
 

@@ -68,6 +68,13 @@ class Push(Task):
     def task_metrics(self) -> dict[str, float]:
         return {"distance_to_goal": self.distance()}
 
+    def object_state(self) -> np.ndarray:
+        """Block position (3), block quaternion (4), target position (3)."""
+        return np.concatenate((self.block_pos(), self.data.body("block").xquat, self.goal_pos()))
+
+    def progress(self) -> float:
+        return float(np.clip(1.0 - (self.distance() - self.tolerance) / 0.2, 0.0, 1.0))
+
     def expert(self, k_push: float = 1000.0) -> ScriptedExpert:
         """Closed gripper behind the block, down to its mid-height, push through to the target."""
 

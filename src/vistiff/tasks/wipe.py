@@ -116,6 +116,13 @@ class Wipe(Task):
         return {"wiped_fraction": self.wiped_fraction(),
                 "excessive_force_time": self._excessive_ticks * self.logic_every * self.timestep}
 
+    def object_state(self) -> np.ndarray:
+        """Surface position (3) and wiped fraction (1)."""
+        return np.concatenate((self.surface_pos(), [self.wiped_fraction()]))
+
+    def progress(self) -> float:
+        return self.wiped_fraction()
+
     def expert(self, k_z: float = 300.0, force: float = 10.0) -> ScriptedExpert:
         """Raster the grid in three passes, the target ``force``/K_z below the surface."""
 

@@ -1,0 +1,190 @@
+"""Gymnasium environments over the tasks: VICES-style delta pose + stiffness actions."""
+
+from __future__ import annotations
+
+from typing import Any, Literal
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+import vistiff
+from vistiff.command import Command
+from vistiff.errors import InvalidArgumentError
+
+#: Largest TCP translation (m) and rotation (rad) one action may command.
+MAX_DELTA_POS = 0.05
+MAX_DELTA_ROT = 0.3
+#: Rotational stiffness range (Nm/rad) the rotational stiffness actions map into.
+ROT_STIFFNESS = (10.0, 300.0)
+#: Workspace box the target is kept inside (m, world frame).
+WORKSPACE_LOW = np.array([0.25, -0.45, -0.02])
+WORKSPACE_HIGH = np.array([0.80, 0.45, 0.70])
+
+
+def _rotvec_to_quat(r: np.ndarray) -> np.ndarray:
+    angle = float(np.linalg.norm(r))
+    if angle < 1e-12:
+        return np.array([1.0, 0.0, 0.0, 0.0])
+    axis = r / angle
+    return np.concatenate(([np.cos(angle / 2)], np.sin(angle / 2) * axis))
+
+
+def _quat_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    w1, x1, y1, z1 = a
+    w2, x2, y2, z2 = b
+    return np.array([w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2,
+                     w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,
+                     w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2,
+                     w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2])
+
+
+class TaskEnv(gym.Env):
+    """A vistiff task as a Gymnasium environment.
+
+    Actions (Box in [−1, 1]): Δposition (3, ×5 cm), Δrotation vector (3, ×0.3 rad,
+    world frame) of the impedance target, then per-axis stiffness (3
+    translational mapped linearly into the task's ``stiffness_range`` in N/m, 3
+    rotational into [10, 300] Nm/rad), plus one gripper value (> 0 closes) for
+    tasks with the gripper. The policy acts at ``control_hz`` over the 1 kHz
+    controller.
+
+    Parameters
+    ----------
+    task : str
+        Registered task name.
+    seed : int, optional
+        Seed of the first reset.
+    obs_mode : {"dict", "flat"}
+        Dict observation or one flat Box.
+    reward : {"shaped", "sparse"}
+        "sparse": 1 on success, else 0. "shaped": the task's progress in
+        [0, 1] every step plus 1 on success.
+    control_hz : float
+        Policy rate (default 20 Hz).
+    horizon : float, optional
+        Episode length in s (default: the task's).
+    task_options : dict, optional
+        Options passed to :func:`vistiff.make`.
+    """
+
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 20}
+
+    def __init__(self, task: str, seed: int | None = None,
+                 obs_mode: Literal["dict", "flat"] = "dict",
+                 reward: Literal["shaped", "sparse"] = "shaped", control_hz: float = 20.0,
+                 horizon: float | None = None, task_options: dict[str, Any] | None = None,
+                 render_mode: str | None = None) -> None:
+        if obs_mode not in ("dict", "flat"):
+            raise InvalidArgumentError(f"obs_mode must be 'dict' or 'flat', got {obs_mode!r}")
+        if reward not in ("shaped", "sparse"):
+            raise InvalidArgumentError(f"reward must be 'shaped' or 'sparse', got {reward!r}")
+        if render_mode not in (None, "rgb_array"):
+            raise InvalidArgumentError(f"render_mode must be None or 'rgb_array', got "
+                                       f"{render_mode!r}")
+        self.task = vistiff.make(task, seed=seed, **(task_options or {}))
+        if not 0.0 < float(control_hz) <= 1.0 / self.task.timestep:
+            raise InvalidArgumentError(f"control_hz must be in (0, {1 / self.task.timestep}], "
+                                       f"got {control_hz!r}")
+        self.obs_mode, self.reward_mode, self.render_mode = obs_mode, reward, render_mode
+        self.steps_per_action = max(1, round(1.0 / (control_hz * self.task.timestep)))
+        self.horizon = float(horizon if horizon is not None else self.task.horizon)
+        self.max_steps = max(1, round(self.horizon / (self.steps_per_action * self.task.timestep)))
+        self._steps = 0
+        self.has_gripper = self.task.robot.has_gripper
+        n_act = 12 + int(self.has_gripper)
+        self.action_space = spaces.Box(-1.0, 1.0, shape=(n_act,), dtype=np.float32)
+        n_obj = self.task.object_state().shape[0]
+        parts = {
+            "joint_pos": 7, "joint_vel": 7, "tcp_pos": 3, "tcp_quat": 4, "tcp_twist": 6,
+            "wrench": 6, "stiffness": 6, "gripper": 1, "object": n_obj,
+        }
+        self._parts = parts
+        box = {k: spaces.Box(-np.inf, np.inf, shape=(n,), dtype=np.float64)
+               for k, n in parts.items()}
+        self.observation_space = (spaces.Dict(box) if obs_mode == "dict" else
+                                  spaces.Box(-np.inf, np.inf, shape=(sum(parts.values()),),
+                                             dtype=np.float64))
+        self._seed_next = seed
+        self._renderer = None
+
+    # ------------------------------------------------------------------ helpers
+    def _observe(self) -> dict[str, np.ndarray] | np.ndarray:
+        t = self.task
+        pos, quat = t.robot.tcp_pose()
+        obs = {
+            "joint_pos": t.robot.joint_positions(),
+            "joint_vel": t.robot.joint_velocities(),
+            "tcp_pos": pos,
+            "tcp_quat": quat,
+            "tcp_twist": t.robot.tcp_twist(),
+            "wrench": t.robot.wrench(),
+            "stiffness": np.diag(t.controller.active_stiffness).copy(),
+            "gripper": np.array([t.robot.gripper_width()]),
+            "object": np.asarray(t.object_state(), dtype=np.float64),
+        }
+        if self.obs_mode == "dict":
+            return obs
+        return np.concatenate([obs[k] for k in self._parts])
+
+    def action_to_command(self, action: np.ndarray) -> Command:
+        """Map an action in [−1, 1] to the :class:`~vistiff.Command` it stands for."""
+        a = np.asarray(action, dtype=np.float64)
+        if a.shape != self.action_space.shape:
+            raise InvalidArgumentError(
+                f"action must have shape {self.action_space.shape}, got {a.shape}")
+        if not np.all(np.isfinite(a)):
+            raise InvalidArgumentError(f"action must be finite, got {a}")
+        a = np.clip(a, -1.0, 1.0)
+        pos, quat = self.task.controller.target
+        pos = np.clip(pos + MAX_DELTA_POS * a[:3], WORKSPACE_LOW, WORKSPACE_HIGH)
+        quat = _quat_mul(_rotvec_to_quat(MAX_DELTA_ROT * a[3:6]), quat)
+        lo, hi = self.task.stiffness_range
+        k_t = lo + (a[6:9] + 1.0) / 2.0 * (hi - lo)
+        k_r = ROT_STIFFNESS[0] + (a[9:12] + 1.0) / 2.0 * (ROT_STIFFNESS[1] - ROT_STIFFNESS[0])
+        gripper = None
+        if self.has_gripper:
+            gripper = "close" if a[12] > 0.0 else "open"
+        return Command(position=pos, orientation=quat, stiffness=np.concatenate((k_t, k_r)),
+                       gripper=gripper)
+
+    def _reward(self) -> float:
+        success = float(self.task.success())
+        if self.reward_mode == "sparse":
+            return success
+        return float(np.clip(self.task.progress(), 0.0, 1.0)) + success
+
+    # ------------------------------------------------------------------ gym API
+    def reset(self, *, seed: int | None = None,
+              options: dict[str, Any] | None = None) -> tuple[Any, dict[str, Any]]:
+        super().reset(seed=seed)
+        if seed is None and self._seed_next is not None:
+            seed = self._seed_next
+        self._seed_next = None
+        self.task.reset(seed=seed)
+        self._steps = 0
+        return self._observe(), {"success": False}
+
+    def step(self, action: np.ndarray) -> tuple[Any, float, bool, bool, dict[str, Any]]:
+        self.task.controller.command(self.action_to_command(action))
+        self.task.step(self.steps_per_action)
+        self._steps += 1
+        terminated = bool(self.task.success())
+        truncated = bool(not terminated and self._steps >= self.max_steps)
+        info = {"success": terminated, "time": self.task.time}
+        return self._observe(), self._reward(), terminated, truncated, info
+
+    def render(self) -> np.ndarray | None:
+        if self.render_mode != "rgb_array":
+            return None
+        import mujoco
+
+        if self._renderer is None:
+            self._renderer = mujoco.Renderer(self.task.model, 240, 320)
+        self._renderer.update_scene(self.task.data, camera="front")
+        return self._renderer.render()
+
+    def close(self) -> None:
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None

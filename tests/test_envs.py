@@ -1,0 +1,81 @@
+"""Gymnasium environments: API conformance, action mapping, termination."""
+
+from __future__ import annotations
+
+import warnings
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env
+
+import vistiff
+from vistiff.envs import env_id
+from vistiff.envs.task_env import MAX_DELTA_POS, ROT_STIFFNESS, TaskEnv
+
+
+@pytest.mark.parametrize("task", vistiff.tasks.names())
+def test_check_env_passes(task: str) -> None:
+    env = gym.make(env_id(task))
+    with warnings.catch_warnings():
+        warnings.filterwarnings("ignore", message=".*infinity.*")
+        check_env(env.unwrapped, skip_render_check=True)
+    env.close()
+
+
+def test_ids_follow_the_convention() -> None:
+    assert env_id("lift") == "vistiff/Lift-v0"
+    assert "vistiff/Door-v0" in gym.registry
+
+
+def test_action_maps_to_pose_delta_and_stiffness_range() -> None:
+    env = TaskEnv("lift", seed=0)
+    env.reset()
+    pos, _ = env.task.controller.target
+    action = np.zeros(13)
+    action[0] = 1.0
+    action[6:9] = [-1.0, 0.0, 1.0]
+    action[9:12] = [-1.0, -1.0, 1.0]
+    cmd = env.action_to_command(action)
+    np.testing.assert_allclose(cmd.position, pos + [MAX_DELTA_POS, 0, 0])
+    lo, hi = env.task.stiffness_range
+    np.testing.assert_allclose(cmd.stiffness, [lo, (lo + hi) / 2, hi, ROT_STIFFNESS[0],
+                                               ROT_STIFFNESS[0], ROT_STIFFNESS[1]])
+    assert cmd.gripper == pytest.approx(0.08)  # action[12] ≤ 0 opens, > 0 closes
+    with pytest.raises(ValueError, match="action"):
+        env.action_to_command(np.full(13, np.nan))
+    with pytest.raises(ValueError, match="action"):
+        env.action_to_command(np.zeros(12))
+
+
+def test_flat_observations_and_sparse_reward() -> None:
+    env = TaskEnv("push", seed=0, obs_mode="flat", reward="sparse")
+    obs, _ = env.reset()
+    assert env.observation_space.contains(obs)
+    _, reward, terminated, truncated, info = env.step(np.zeros(13))
+    assert reward == 0.0 and not terminated and not truncated and info["success"] is False
+
+
+def test_episode_truncates_at_the_horizon() -> None:
+    env = TaskEnv("empty", seed=0, horizon=0.5)
+    env.reset()
+    flags = [env.step(np.zeros(13))[3] for _ in range(10)]
+    assert flags == [False] * 9 + [True]
+
+
+def test_success_terminates_with_the_bonus() -> None:
+    env = TaskEnv("groove", seed=0, horizon=12.0)
+    env.reset()
+    task = env.task
+    expert = task.expert()
+    from vistiff.tasks.expert import run_policy
+
+    run_policy(task, expert, seconds=5.0, stop_on_success=False)  # drive it home
+    _, reward, terminated, _, info = env.step(np.concatenate((np.zeros(6), np.ones(6))))
+    assert terminated and info["success"] and reward >= 1.0
+
+
+def test_bad_env_options() -> None:
+    for kwargs in ({"obs_mode": "pixels"}, {"reward": "dense"}, {"control_hz": 0.0}):
+        with pytest.raises(ValueError, match=next(iter(kwargs))):
+            TaskEnv("lift", **kwargs)
