@@ -57,7 +57,7 @@ def test_flat_observations_and_sparse_reward() -> None:
 
 
 def test_episode_truncates_at_the_horizon() -> None:
-    env = TaskEnv("empty", seed=0, horizon=0.5)
+    env = TaskEnv("push", seed=0, horizon=0.5)
     env.reset()
     flags = [env.step(np.zeros(13))[3] for _ in range(10)]
     assert flags == [False] * 9 + [True]
@@ -70,7 +70,7 @@ def test_success_terminates_with_the_bonus() -> None:
     expert = task.expert()
     from vistiff.tasks.expert import run_policy
 
-    run_policy(task, expert, seconds=5.0, stop_on_success=False)  # drive it home
+    run_policy(task, expert, seconds=6.0, stop_on_success=False)  # drive it home
     _, reward, terminated, _, info = env.step(np.concatenate((np.zeros(6), np.ones(6))))
     assert terminated and info["success"] and reward >= 1.0
 
