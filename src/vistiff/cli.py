@@ -73,21 +73,70 @@ def demo(
 
 @app.command()
 def tasks() -> None:
-    """List the registered tasks."""
+    """List the registered tasks with a one-line description."""
+    table = Table(title="vistiff tasks: vistiff.make(name), gymnasium.make('vistiff/<Name>-v0')")
+    table.add_column("name")
+    table.add_column("tool")
+    table.add_column("description")
     for name in vistiff.tasks.names():
-        console.print(name)
+        cls = vistiff.tasks.registry.task_class(name)
+        table.add_row(name, cls.tool, cls.description)
+    console.print(table)
+
+
+@app.command()
+def expert(
+    task: Annotated[str, typer.Argument(help="Task name, see `vistiff tasks`.")],
+    episodes: Annotated[int, typer.Option(min=1, help="Randomised episodes.")] = 20,
+    seed: Annotated[int, typer.Option(min=0, help="Seed of the first episode.")] = 0,
+    json_out: Annotated[bool, typer.Option("--json", help="Print JSON.")] = False,
+) -> None:
+    """Run TASK's scripted expert over randomised episodes: success rate and mean metrics."""
+    from rich.progress import Progress
+
+    from vistiff.tasks.expert import evaluate
+
+    _check_task(task)
+    with Progress(disable=json_out, transient=True, console=console) as progress:
+        bar = progress.add_task(f"{task}: expert episodes", total=episodes)
+        result = evaluate(task, episodes, seed, on_episode=lambda i, m: progress.advance(bar))
+    if json_out:
+        typer.echo(json.dumps(_finite(result), indent=2))
+        return
+    table = Table(title=f"{task}: scripted expert, {episodes} episodes from seed {seed}")
+    table.add_column("metric")
+    table.add_column("mean", justify="right")
+    table.add_row("success rate", f"{100 * result['success_rate']:.0f} %")
+    for key, value in result["metrics"].items():
+        if key != "success":
+            table.add_row(key, f"{value:.4g}")
+    console.print(table)
+
+
+def _finite(value: object) -> object:
+    if isinstance(value, dict):
+        return {k: _finite(v) for k, v in value.items()}
+    if isinstance(value, float) and value != value:
+        return None
+    return value
+
+
+def _check_task(task: str) -> None:
+    if task not in vistiff.tasks.names():
+        console.print(f"[red]unknown task {task!r}[/red]; choose one of: "
+                      + ", ".join(vistiff.tasks.names()))
+        raise typer.Exit(2)
 
 
 @app.command()
 def view(
     task: Annotated[str, typer.Argument(help="Task name, see `vistiff tasks`.")],
     seed: Annotated[int, typer.Option(help="Random seed.")] = 0,
+    with_expert: Annotated[bool, typer.Option("--expert", help="Let the scripted expert act.")]
+    = False,
 ) -> None:
-    """Open TASK in MuJoCo's interactive viewer, the controller holding the robot's pose."""
-    if task not in vistiff.tasks.names():
-        console.print(f"[red]unknown task {task!r}[/red]; choose one of: "
-                      + ", ".join(vistiff.tasks.names()))
-        raise typer.Exit(2)
+    """Open TASK in MuJoCo's interactive viewer (the controller holds the pose, or --expert)."""
+    _check_task(task)
     if sys.platform.startswith("linux") and not (
         os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")
     ):
@@ -100,6 +149,7 @@ def view(
     import mujoco.viewer
 
     t = vistiff.make(task, seed=seed)
+    policy = t.expert() if with_expert else None
     try:
         handle = mujoco.viewer.launch_passive(t.model, t.data)
     except Exception as exc:  # the GL context can fail even with DISPLAY set
@@ -109,6 +159,10 @@ def view(
         frame = max(1, round(1 / (60 * t.timestep)))
         while viewer.is_running():
             start = time.perf_counter()
+            if policy is not None:
+                t.controller.command(policy(t))
+                if t.time > t.horizon:
+                    t.reset()
             t.step(frame)
             viewer.sync()
             time.sleep(max(0.0, frame * t.timestep - (time.perf_counter() - start)))

@@ -17,6 +17,7 @@ class Empty(Task):
     stiffness identification and benchmarks.
     """
 
+    description = "the Panda on a table, nothing else: hold the commanded pose"
     tool = "gripper"
     tolerance = 0.005
 

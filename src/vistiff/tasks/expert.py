@@ -165,3 +165,37 @@ def run_policy(task: Task, policy: Callable[[Task], Command], seconds: float | N
         if stop_on_success and task.success():
             break
     return task.metrics()
+
+
+def evaluate(name: str, episodes: int = 20, seed: int = 0,
+             on_episode: Callable[[int, dict[str, float]], None] | None = None,
+             **options: object) -> dict:
+    """Run a task's scripted expert over ``episodes`` seeds (``seed``, ``seed + 1``, …).
+
+    Returns
+    -------
+    dict
+        ``task``, ``episodes``, ``success_rate`` and ``metrics`` (the mean of
+        every metric over the episodes; NaN entries such as ``time_to_success``
+        of failed episodes are left out of their mean).
+    """
+    import vistiff
+
+    if isinstance(episodes, bool) or not isinstance(episodes, int) or episodes < 1:
+        raise ValueError(f"episodes must be a positive integer, got {episodes!r}")
+    task = vistiff.make(name, seed=seed, **options)
+    runs = []
+    for i in range(episodes):
+        task.reset(seed=seed + i)
+        metrics = run_policy(task, task.expert())
+        runs.append(metrics)
+        if on_episode is not None:
+            on_episode(i, metrics)
+    keys = runs[0].keys()
+    mean = {}
+    for k in keys:
+        values = np.array([r[k] for r in runs], dtype=float)
+        finite = values[np.isfinite(values)]
+        mean[k] = float(finite.mean()) if finite.size else float("nan")
+    return {"task": name, "episodes": episodes,
+            "success_rate": float(np.mean([r["success"] for r in runs])), "metrics": mean}

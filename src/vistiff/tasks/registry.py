@@ -27,6 +27,16 @@ def register(name: str) -> Callable[[type[Task]], type[Task]]:
     return deco
 
 
+def task_class(name: str) -> type[Task]:
+    """The class registered as ``name``."""
+    try:
+        return _REGISTRY[name]  # type: ignore[return-value]
+    except KeyError:
+        raise UnknownTaskError(
+            f"unknown task {name!r}; registered tasks: {', '.join(names())}"
+        ) from None
+
+
 def names() -> list[str]:
     """Names of every registered task, sorted."""
     return sorted(_REGISTRY)
@@ -45,12 +55,7 @@ def make(name: str, seed: int | None = None, **options: Any) -> Task:
         Passed to the task's constructor (e.g. ``timestep``, ``controller``
         options as a dict).
     """
-    try:
-        factory = _REGISTRY[name]
-    except KeyError:
-        raise UnknownTaskError(
-            f"unknown task {name!r}; registered tasks: {', '.join(names())}"
-        ) from None
+    factory = task_class(name)
     allowed = _options(factory)
     unknown = sorted(set(options) - allowed)
     if unknown:
