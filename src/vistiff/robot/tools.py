@@ -49,11 +49,14 @@ def add_tool(spec: mujoco.MjSpec, flange: mujoco.MjsBody, tool: str, tcp: str,
     elif tool == "screwdriver":
         body.add_geom(name="handle", type=cyl, size=[0.016, 0.04, 0], pos=[0, 0, 0.04],
                       mass=0.12, rgba=_BLACK, **col)
-        body.add_geom(name="shaft", type=cyl, size=[0.003, 0.04, 0], pos=[0, 0, 0.12],
+        body.add_geom(name="shaft", type=cyl, size=[0.004, 0.04, 0], pos=[0, 0, 0.12],
                       mass=0.02, rgba=_STEEL, **col)
-        for k, yaw in enumerate((0.0, np.pi / 2)):  # cross (Phillips-like) tip blades
-            body.add_geom(name=f"tip{k}", type=box, size=[0.0032, 0.0007, 0.003],
-                          pos=[0, 0, 0.163], quat=_rot_z(yaw), mass=0.002, rgba=_STEEL, **col)
+        # Cross tip: two crossed blades, 18 mm long, 2.8 mm thick, 6 mm tall, made to fit
+        # the 4.4 mm cross slot of the ``screw`` task's head.
+        for k, yaw in enumerate((0.0, np.pi / 2)):
+            body.add_geom(name=f"tip{k}", type=box, size=[0.009, 0.0014, 0.003],
+                          pos=[0, 0, 0.163], quat=_rot_z(yaw), mass=0.004, rgba=_STEEL,
+                          friction=[0.1, 0.005, 0.0001], **col)
         tip = 0.166
     elif tool == "knife":
         body.add_geom(name="handle", type=box, size=[0.012, 0.012, 0.04], pos=[0, 0, 0.04],

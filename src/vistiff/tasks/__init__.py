@@ -1,6 +1,16 @@
 """Tasks: scenes around the Panda, their success tests and metrics; the registry."""
 
-from vistiff.tasks import cut, door, empty, groove, lift, press, push, wipe  # noqa: F401
+from vistiff.tasks import (  # noqa: F401  (registers the tasks)
+    cut,
+    door,
+    empty,
+    groove,
+    lift,
+    press,
+    push,
+    screw,
+    wipe,
+)
 from vistiff.tasks.base import Task
 from vistiff.tasks.registry import make, names, register
 
