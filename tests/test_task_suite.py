@@ -8,7 +8,7 @@ import pytest
 import vistiff
 from vistiff.tasks.expert import run_policy
 
-SUITE = ["press", "lift", "push", "wipe", "cut", "groove", "door"]
+SUITE = ["press", "lift", "push", "wipe", "cut", "groove", "door", "screw"]
 CI_SEEDS = [0, 1, 2]
 
 
@@ -155,6 +155,24 @@ def test_door_stays_shut_until_the_lever_is_pressed() -> None:
     assert task.latched and task.hinge_angle() < 0.01
 
 
+def test_screw_advances_only_under_sufficient_axial_force() -> None:
+    """The same ratcheting at 2 N barely bites; at 12 N (K_z = 500 N/m) it drives the screw."""
+    depth = {}
+    for press in (2.0, 12.0):
+        task = vistiff.make("screw", seed=0)
+        run_policy(task, task.expert(press=press), seconds=12.0, stop_on_success=False)
+        depth[press] = task.depth
+    assert depth[12.0] > 0.002
+    assert depth[2.0] < 0.25 * depth[12.0], depth
+
+
+def test_screw_thread_couples_turn_and_depth() -> None:
+    task = vistiff.make("screw", seed=0, pitch=0.002)
+    run_policy(task, task.expert(), seconds=8.0, stop_on_success=False)
+    # Biting turns advance pitch/2π per rad; slipping turns do not, so depth ≤ that bound.
+    assert 0.0 < task.depth <= 0.002 / (2 * np.pi) * task.turned + 1e-5
+
+
 def test_cut_needs_stiffness_above_the_material_threshold() -> None:
     """300 N/m stalls on the default object (30 mm, 20 N); 2000 N/m cuts through it."""
     result = {}
@@ -179,7 +197,8 @@ def test_cut_material_holds_below_threshold_and_yields_viscously_above() -> None
     ("name", "option", "value"),
     [("press", "force", -1.0), ("press", "force", 100.0), ("press", "plate_height", np.nan),
      ("cut", "thickness", -0.01), ("cut", "threshold", 0.0), ("cut", "viscosity", np.inf),
-     ("groove", "clearance", 0.05), ("door", "friction", -0.5)],
+     ("groove", "clearance", 0.05), ("door", "friction", -0.5), ("screw", "pitch", 0.1),
+     ("screw", "target_depth", 0.0), ("screw", "head_yaw", 2.0)],
 )
 def test_invalid_task_options_name_the_option(name: str, option: str, value: float) -> None:
     with pytest.raises(ValueError, match=option):

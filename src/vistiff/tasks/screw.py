@@ -37,13 +37,11 @@ class Screw(Task):
     """A self-tapping screw with a cross head; the screwdriver must seat in it and drive it.
 
     The head is four blocks around a cross slot with 45° chamfers along its
-    edges. A tip landing off the slot rests on the chamfers, which push it
-    round into the slot if the rotational stiffness about the tool axis is
-    low enough, and hold it out if it is high. Turning transmits torque
-    through the slot walls; the thread is an equality coupling depth =
-    pitch/(2π)·turn, and the material resists with a friction torque that grows
-    with depth (τ = τ₀ + c·depth), so the driver must keep pressing or its tip
-    rides up the chamfers (cam-out).
+    edges; turning transmits torque through the slot walls. The thread is an equality coupling
+    depth = pitch/(2π)·turn that bites only while the tool presses the head
+    with at least :attr:`bite_force` (5 N); without it the screw spins in
+    place. The material resists with a friction torque growing with depth
+    (τ = τ₀ + c·depth).
 
     Options
     -------
@@ -62,6 +60,7 @@ class Screw(Task):
     object_bodies = ("screw",)
     stiffness_range = (0.0, 2000.0)
     torque0, torque_per_m = 0.03, 20.0  # material friction torque τ₀ (Nm) and its growth (Nm/m)
+    bite_force = 5.0  # axial force the thread needs to bite, N
 
     def __init__(self, pitch: float | None = None, target_depth: float | None = None,
                  head_yaw: float | None = None, **kwargs) -> None:
@@ -83,7 +82,8 @@ class Screw(Task):
         screw = spec.worldbody.add_body(name="screw", pos=[0.5, 0.0, top])
         screw.add_joint(name="screw_depth", type=mujoco.mjtJoint.mjJNT_SLIDE, axis=[0, 0, -1],
                         range=[0.0, 0.018], limited=mujoco.mjtLimited.mjLIMITED_TRUE,
-                        armature=0.5)
+                        armature=0.5, solref_friction=[0.002, 1.0],
+                        solimp_friction=[0.9999, 0.9999, 0.001, 0.5, 2])
         screw.add_joint(name="screw_turn", type=mujoco.mjtJoint.mjJNT_HINGE, axis=[0, 0, -1],
                         armature=2e-4, damping=0.005, solref_friction=[0.002, 1.0],
                         solimp_friction=[0.9999, 0.9999, 0.001, 0.5, 2])
@@ -150,6 +150,7 @@ class Screw(Task):
         m.body_quat[body] = _quat("z", self.head_yaw)
         eq = m.equality("thread").id
         m.eq_data[eq, :5] = [0.0, self.pitch / (2 * np.pi), 0.0, 0.0, 0.0]
+        self.data.eq_active[eq] = False
         self.update()
 
     @property
@@ -170,12 +171,29 @@ class Screw(Task):
         """Current orientation of the cross slot about z, rad."""
         return float(self.head_yaw - self.turned)
 
+    def axial_force(self) -> float:
+        """Downward force of the tool on the screw head, N (the head pushes the tool up)."""
+        return float(self.robot.wrench()[2])
+
     def update(self) -> None:
         dof = self.model.jnt_dofadr[self.model.joint("screw_turn").id]
         self.model.dof_frictionloss[dof] = self.torque0 + self.torque_per_m * self.depth
+        # A self-tapping thread bites only while pressed: below the bite force the screw
+        # spins in place, above it turning drives it in (depth = pitch/2π · turn).
+        eq = self.model.equality("thread").id
+        biting = self.axial_force() >= self.bite_force
+        if biting and not self.data.eq_active[eq]:
+            m = self.model
+            # Re-anchor the thread at the current depth and angle.
+            m.eq_data[eq, 0] = self.depth - self.pitch / (2 * np.pi) * self.turned
+        self.data.eq_active[eq] = biting
+        # Not biting, the screw sits fast in its hole: it neither sinks nor is pushed in.
+        slide = self.model.jnt_dofadr[self.model.joint("screw_depth").id]
+        self.model.dof_frictionloss[slide] = 0.0 if biting else 1000.0
 
     def seated(self) -> bool:
         """Tool tip down in the slot (below the chamfers), near the head's centre."""
+        # (Chamfer depth plus 0.5 mm: the blade is between the slot walls.)
         tip, _ = self.robot.tcp_pose()
         top = self.head_top()
         return bool(np.linalg.norm((tip - top)[:2]) < 0.004
@@ -198,8 +216,7 @@ class Screw(Task):
                misalign: float = 0.0) -> ScrewExpert:
         """The paper's strategy: rotational stiffness low to engage, high to turn.
 
-        ``misalign`` (rad) offsets the first approach from the slot, to show the
-        chamfers aligning a compliant tip.
+        ``misalign`` (rad) offsets the first approach from the slot.
         """
         return ScrewExpert(k_engage=k_engage, k_turn=k_turn, press=press, misalign=misalign)
 
@@ -276,7 +293,7 @@ class ScrewExpert:
             if s >= 1.0:
                 go("seat")
         elif self.phase == "seat":
-            # Compliant about z: the chamfers turn the tip into the slot.
+            # Compliant about z while the tip finds its way into the slot.
             pos, k_rz = pressing, self.k_engage
             if task.seated() and elapsed > 0.15:
                 self._yaw = self.tool_yaw(task)
