@@ -1,6 +1,7 @@
 """Simulation throughput of vistiff: raw ``mj_step`` vs. the controller in the loop.
 
-In one run, for the ``empty`` scene and the busiest registered scene, measures
+In one run, for the ``empty`` scene, the contact-heavy ``wipe`` and ``cut`` and the
+registered scene with the most geoms, measures
 (a) raw ``mj_step`` steps/s on the task's model, (b) steps/s of ``task.step``
 with the Cartesian impedance controller evaluated at every physics step, and
 (c) their ratio; then the robosuite-comparable setting (2 ms physics step,
@@ -36,9 +37,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--json", type=Path, default=None, help="write results to this file")
     args = parser.parse_args(argv)
 
-    busiest = throughput.busiest_task()
     results: dict = {"vistiff": []}
-    for name in dict.fromkeys(["empty", busiest]):
+    for name in throughput.bench_tasks():
         results["vistiff"].append(throughput.measure(name, args.steps, repeats=args.repeats))
     lift_like = throughput.measure("empty", args.steps, timestep=0.002, policy_hz=20.0,
                                    repeats=args.repeats)

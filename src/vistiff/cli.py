@@ -177,16 +177,14 @@ def bench_sim(
 ) -> None:
     """Throughput: raw mj_step vs. the controller in the loop, and the robosuite-style setting.
 
-    Rows: the empty scene and the busiest registered scene at 1 kHz with the
-    target held; and the empty scene at a 2 ms step with a random Command at
-    20 Hz (robosuite Lift's physics and control rates).
+    Rows: the empty scene, the contact-heavy wipe and cut scenes and the scene
+    with the most geoms at 1 kHz with the target held; and the empty scene at a
+    2 ms step with a random Command at 20 Hz (robosuite Lift's physics and
+    control rates).
     """
     from vistiff.experiments import throughput
 
-    busiest = throughput.busiest_task()
-    runs = [throughput.measure("empty", steps, repeats=repeats)]
-    if busiest != "empty":
-        runs.append(throughput.measure(busiest, steps, repeats=repeats))
+    runs = [throughput.measure(name, steps, repeats=repeats) for name in throughput.bench_tasks()]
     runs.append(throughput.measure("empty", steps, timestep=0.002, policy_hz=20.0,
                                    repeats=repeats))
     if json_out:

@@ -212,7 +212,13 @@ class CartesianImpedance:
         return out
 
     def _prepare_stiffness(self, k: Sequence[float] | np.ndarray) -> np.ndarray:
-        mat = self._as_matrix("stiffness", k, self._kcmd)
+        arr = finite_array("stiffness", k, ((3,), (6,), (3, 3), (6, 6)))
+        if arr.shape == (6,):  # the common case, fast: a diagonal
+            if np.any(arr < 0):
+                raise InvalidArgumentError(f"stiffness must be non-negative, got {arr}")
+            if np.all(arr <= self.max_stiffness):
+                return np.diag(arr)
+        mat = self._as_matrix("stiffness", arr, self._kcmd)
         diag = np.diag(mat)
         if np.count_nonzero(mat - np.diag(diag)) == 0:
             if np.all(diag <= self.max_stiffness):
@@ -258,15 +264,19 @@ class CartesianImpedance:
         """
         p = finite_array("pos", pos, ((3,),))
         qt = None if quat is None else unit_quaternion("quat", quat)
-        v = np.zeros(6) if velocity is None else finite_array("velocity", velocity, ((6,),))
-        a = (np.zeros(6) if acceleration is None
+        v = None if velocity is None else finite_array("velocity", velocity, ((6,),))
+        a = (None if acceleration is None
              else finite_array("acceleration", acceleration, ((6,),)))
+        self._write_target(p, qt, v, a)
+
+    def _write_target(self, p: np.ndarray, qt: np.ndarray | None, v: np.ndarray | None,
+                      a: np.ndarray | None) -> None:
         s = self._s
         s[kn.X_CMD:kn.X_CMD + 3] = p
         if qt is not None:
             s[kn.Q_CMD:kn.Q_CMD + 4] = qt
-        s[kn.V_D:kn.V_D + 6] = v
-        s[kn.A_D:kn.A_D + 6] = a
+        s[kn.V_D:kn.V_D + 6] = 0.0 if v is None else v
+        s[kn.A_D:kn.A_D + 6] = 0.0 if a is None else a
 
     def set_stiffness(self, k: Sequence[float] | np.ndarray) -> None:
         """Set the commanded stiffness.
@@ -297,12 +307,14 @@ class CartesianImpedance:
         k = None if cmd.stiffness is None else self._prepare_stiffness(cmd.stiffness)
         if cmd.gripper is not None and not self.robot.has_gripper:
             raise InvalidArgumentError("cmd.gripper is set but the robot has no gripper")
-        self.set_target(cmd.position, cmd.orientation, cmd.velocity)
+        # A Command's fields are validated on creation: write them directly.
+        self._write_target(cmd.position, cmd.orientation, cmd.velocity, None)
         if k is not None:
             self._kcmd[:] = k
         if cmd.damping_ratio is not None:
-            self.set_damping_ratio(cmd.damping_ratio)
-        self.set_wrench(cmd.wrench)
+            self._prm[kn.ZETA] = cmd.damping_ratio
+            self._s[kn.DIRTY] = 1.0
+        self._s[kn.W_FF:kn.W_FF + 6] = 0.0 if cmd.wrench is None else cmd.wrench
         if cmd.gripper is not None:
             self.robot.set_gripper(cmd.gripper)
 

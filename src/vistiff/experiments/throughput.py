@@ -106,6 +106,15 @@ def measure(task_name: str = "empty", steps: int = 20_000, timestep: float = 0.0
     }
 
 
+#: Scenes the throughput benchmark always measures: the bare robot and the contact-heaviest.
+BENCH_TASKS = ("empty", "wipe", "cut")
+
+
+def bench_tasks() -> list[str]:
+    """:data:`BENCH_TASKS` plus the scene with the most geoms, if it is another one."""
+    return list(dict.fromkeys([*BENCH_TASKS, busiest_task()]))
+
+
 def busiest_task() -> str:
     """The registered task whose model has the most geoms (most collision work)."""
     sizes = {name: vistiff.make(name).model.ngeom for name in vistiff.tasks.names()}

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import mujoco
 import numpy as np
+from numba import njit
 
 from vistiff._checks import finite_array
 from vistiff.command import gripper_width
@@ -17,6 +18,26 @@ from vistiff.robot.panda import (
     TCP_SITE,
 )
 from vistiff.robot.tools import FINGER_JOINTS, GRIPPER_ACTUATOR
+
+
+@njit(cache=True)
+def _external_wrench(cfrc_ext: np.ndarray, bodies: np.ndarray, com: np.ndarray,
+                     site: np.ndarray, out: np.ndarray) -> None:
+    """Sum the com-based external wrenches of ``bodies``; shift the torque to ``site``.
+
+    ``out`` (6,) receives force then torque (N, Nm), world frame.
+    """
+    t = np.zeros(3)
+    f = np.zeros(3)
+    for b in bodies:
+        for i in range(3):
+            t[i] += cfrc_ext[b, i]
+            f[i] += cfrc_ext[b, 3 + i]
+    a0, a1, a2 = com[0] - site[0], com[1] - site[1], com[2] - site[2]
+    out[0], out[1], out[2] = f[0], f[1], f[2]
+    out[3] = t[0] + a1 * f[2] - a2 * f[1]
+    out[4] = t[1] + a2 * f[0] - a0 * f[2]
+    out[5] = t[2] + a0 * f[1] - a1 * f[0]
 
 
 class Robot:
@@ -75,6 +96,9 @@ class Robot:
         self.q_min, self.q_max = P.Q_MIN.copy(), P.Q_MAX.copy()
         self._quat = np.zeros(4)
         self._vel = np.zeros(6)
+        # Views for wrench(): com-based forces refer to the root body's subtree COM.
+        self._com_ref = data.subtree_com[model.body_rootid[self.ft_body_id]]
+        self._ft_pos = data.site_xpos[self.ft_site_id]
 
     def _is_descendant(self, body: int, ancestor: int) -> bool:
         while body > 0:
@@ -113,11 +137,10 @@ class Robot:
         environment (contacts, applied disturbances, a grasped object) exerts,
         with the torque taken about the sensor's origin.
         """
-        d = self.data
-        ext = d.cfrc_ext[self._load_bodies].sum(axis=0)  # com-based: (torque, force)
-        ref = d.subtree_com[self.model.body_rootid[self.ft_body_id]]
-        arm = ref - d.site_xpos[self.ft_site_id]
-        return np.concatenate((ext[3:], ext[:3] + np.cross(arm, ext[3:])))
+        out = np.empty(6)
+        _external_wrench(self.data.cfrc_ext, self._load_bodies, self._com_ref,
+                         self._ft_pos, out)
+        return out
 
     def ft_raw(self) -> np.ndarray:
         """Raw F/T sensor reading (6,) in the sensor frame, tool load included (N, Nm)."""

@@ -22,6 +22,5 @@ class Empty(Task):
     tolerance = 0.005
 
     def success(self) -> bool:
-        pos, _ = self.robot.tcp_pose()
-        target, _ = self.controller.target
-        return bool(np.linalg.norm(pos - target) < self.tolerance)
+        pos = self.data.site_xpos[self.robot.tcp_id]
+        return bool(np.linalg.norm(pos - self.controller.target[0]) < self.tolerance)

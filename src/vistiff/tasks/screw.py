@@ -141,6 +141,11 @@ class Screw(Task):
 
     def randomize(self, rng: np.random.Generator) -> None:
         m = self.model
+        self._eq = m.equality("thread").id
+        self._turn_dof = int(m.jnt_dofadr[m.joint("screw_turn").id])
+        self._slide_dof = int(m.jnt_dofadr[m.joint("screw_depth").id])
+        self._depth_q = self.data.qpos[m.jnt_qposadr[m.joint("screw_depth").id]:][:1]
+        self._turn_q = self.data.qpos[m.jnt_qposadr[m.joint("screw_turn").id]:][:1]
         self.pitch = option("pitch", self._pitch, 0.0005, 0.005, rng, (0.0015, 0.0025))
         self.head_yaw = option("head_yaw", self._yaw, -np.pi / 4, np.pi / 4, rng,
                                (-np.pi / 4, np.pi / 4))
@@ -156,12 +161,12 @@ class Screw(Task):
     @property
     def depth(self) -> float:
         """How far the screw has been driven in, m."""
-        return float(self.data.joint("screw_depth").qpos[0])
+        return float(self._depth_q[0])
 
     @property
     def turned(self) -> float:
         """Screw rotation (clockwise from above), rad."""
-        return float(self.data.joint("screw_turn").qpos[0])
+        return float(self._turn_q[0])
 
     def head_top(self) -> np.ndarray:
         """Centre of the head's top face (3,), m."""
@@ -176,20 +181,17 @@ class Screw(Task):
         return float(self.robot.wrench()[2])
 
     def update(self) -> None:
-        dof = self.model.jnt_dofadr[self.model.joint("screw_turn").id]
-        self.model.dof_frictionloss[dof] = self.torque0 + self.torque_per_m * self.depth
+        m, eq = self.model, self._eq
+        m.dof_frictionloss[self._turn_dof] = self.torque0 + self.torque_per_m * self.depth
         # A self-tapping thread bites only while pressed: below the bite force the screw
         # spins in place, above it turning drives it in (depth = pitch/2π · turn).
-        eq = self.model.equality("thread").id
         biting = self.axial_force() >= self.bite_force
         if biting and not self.data.eq_active[eq]:
-            m = self.model
             # Re-anchor the thread at the current depth and angle.
             m.eq_data[eq, 0] = self.depth - self.pitch / (2 * np.pi) * self.turned
         self.data.eq_active[eq] = biting
         # Not biting, the screw sits fast in its hole: it neither sinks nor is pushed in.
-        slide = self.model.jnt_dofadr[self.model.joint("screw_depth").id]
-        self.model.dof_frictionloss[slide] = 0.0 if biting else 1000.0
+        m.dof_frictionloss[self._slide_dof] = 0.0 if biting else 1000.0
 
     def seated(self) -> bool:
         """Tool tip down in the slot (below the chamfers), near the head's centre."""

@@ -71,6 +71,7 @@ class Wipe(Task):
         self._markers = np.array([m.site(f"marker_{i}_{j}").id
                                   for i in range(GRID[0]) for j in range(GRID[1])])
         self._offsets = m.site_pos[self._markers, :2].copy()
+        self._surface = self.data.mocap_pos[m.body("surface").mocapid[0]]  # a view
 
     def randomize(self, rng: np.random.Generator) -> None:
         if not hasattr(self, "_markers"):
@@ -88,7 +89,7 @@ class Wipe(Task):
 
     def surface_pos(self) -> np.ndarray:
         """The plate's origin (3,): centre of the marker grid at table level, m."""
-        return self.data.mocap_pos[self.model.body("surface").mocapid[0]].copy()
+        return self._surface.copy()
 
     def update(self) -> None:
         force = float(self.robot.wrench()[2])
@@ -97,8 +98,8 @@ class Wipe(Task):
         low, high = self.force_band
         if not low <= force <= high:
             return
-        tcp, _ = self.robot.tcp_pose()
-        rel = self.surface_pos()[:2] + self._offsets - tcp[:2]
+        tcp = self.data.site_xpos[self.robot.tcp_id]
+        rel = self._surface[:2] + self._offsets - tcp[:2]
         under = np.all(np.abs(rel) <= PAD_HALF, axis=1)
         fresh = under & ~self.wiped
         if fresh.any():
