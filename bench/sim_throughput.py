@@ -31,7 +31,7 @@ from vistiff.experiments import throughput
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--steps", type=int, default=20_000, help="physics steps per timed loop")
-    parser.add_argument("--repeats", type=int, default=3, help="interleaved repetitions")
+    parser.add_argument("--repeats", type=int, default=5, help="interleaved repetitions")
     parser.add_argument("--robosuite", action="store_true",
                         help="also measure robosuite Lift (creates its own venv)")
     parser.add_argument("--json", type=Path, default=None, help="write results to this file")

@@ -30,10 +30,15 @@ def test_demo_writes_figure_metrics_and_report(tmp_path) -> None:
     result = runner.invoke(app, ["demo", "--out", str(out), "--quick"])
     assert result.exit_code == 0, result.output
     metrics = json.loads((out / "metrics.json").read_text())
-    assert metrics["translational"]["max_relative_error"] < 0.05
-    assert metrics["rotational"]["max_relative_error"] < 0.05
-    assert (out / "stiffness_id.png").stat().st_size > 10_000
-    assert "Stiffness identification" in (out / "report.md").read_text()
+    ident = metrics["stiffness_identification"]
+    assert ident["translational"]["max_relative_error"] < 0.05
+    assert ident["rotational"]["max_relative_error"] < 0.05
+    assert set(metrics["task_suite"]) == set(vistiff.tasks.names()) - {"empty"}
+    assert all(r["success_rate"] == 1.0 for r in metrics["task_suite"].values())
+    for png in ("stiffness_id.png", "suite.png"):
+        assert (out / png).stat().st_size > 10_000
+    report = (out / "report.md").read_text()
+    assert "Stiffness identification" in report and "Task suite" in report
 
 
 def test_bench_sim_json() -> None:
@@ -58,6 +63,18 @@ def test_view_unknown_task() -> None:
     assert "empty" in result.output
 
 
-def test_tasks_lists_empty() -> None:
+def test_tasks_lists_every_task_with_its_description() -> None:
     result = runner.invoke(app, ["tasks"])
-    assert "empty" in result.output.split()
+    for name in vistiff.tasks.names():
+        assert name in result.output
+    assert "robosuite Lift" in result.output
+
+
+def test_expert_json_has_the_documented_keys() -> None:
+    result = runner.invoke(app, ["expert", "lift", "--episodes", "1", "--json"])
+    assert result.exit_code == 0, result.output
+    data = json.loads(result.output)
+    assert set(data) == {"task", "episodes", "success_rate", "metrics"}
+    assert data["success_rate"] == 1.0 and data["episodes"] == 1
+    bad = runner.invoke(app, ["expert", "nope"])
+    assert bad.exit_code == 2 and "lift" in bad.output

@@ -40,35 +40,50 @@ def main(
 
 @app.command()
 def demo(
-    out: Annotated[Path, typer.Option(help="Folder for the figure, metrics.json and report.md.")]
+    out: Annotated[Path, typer.Option(help="Folder for the figures, metrics.json and report.md.")]
     = Path("vistiff-demo"),
-    quick: Annotated[bool, typer.Option(help="Fewer stiffness values (a few seconds).")] = False,
+    quick: Annotated[bool, typer.Option(help="Fewer stiffness values, one episode per task.")]
+    = False,
     seed: Annotated[int, typer.Option(help="Random seed.")] = 0,
 ) -> None:
-    """Stiffness identification: push the TCP, measure the deflection, plot measured vs commanded.
+    """Stiffness identification and the task suite's scripted experts, with figures.
 
-    For each commanded stiffness and axis, a constant force (torque) is applied
-    at the TCP while the 1 kHz Cartesian impedance controller holds its target;
-    the steady deflection gives the effective stiffness F/Δx.
+    1. For each commanded stiffness and axis, a constant force (torque) is
+       applied at the TCP while the 1 kHz Cartesian impedance controller holds
+       its target; the steady deflection gives the effective stiffness F/Δx.
+    2. Every task's scripted expert runs on randomised episodes: success,
+       time and contact force.
     """
-    from vistiff.experiments import stiffness_id
+    from vistiff.experiments import _output, stiffness_id, suite
 
-    metrics = stiffness_id.run(out, quick=quick, seed=seed)
+    ident = stiffness_id.run(out, quick=quick, seed=seed, write_summary=False)
+    tasks_ = suite.run(out, episodes=1 if quick else 3, seed=seed, write_summary=False)
+    reports = [ident.pop("report"), tasks_.pop("report")]
+    _output.write_metrics(out, {"stiffness_identification": ident, "task_suite": tasks_})
+    _output.write_report(out, "\n\n".join(reports))
+
     table = Table(title="stiffness identification (commanded → measured x / y / z)")
     table.add_column("kind")
     table.add_column("commanded", justify="right")
     table.add_column("measured x / y / z", justify="right")
     for kind, key, unit in (("translational", "N_per_m", "N/m"),
                             ("rotational", "Nm_per_rad", "Nm/rad")):
-        block = metrics[kind]
+        block = ident[kind]
         for i, k in enumerate(block[f"commanded_{key}"]):
             measured = " / ".join(f"{block[f'measured_{key}'][a][i]:.1f}" for a in "xyz")
             table.add_row(kind, f"{k:.0f} {unit}", measured)
     console.print(table)
-    worst = max(metrics["translational"]["max_relative_error"],
-                metrics["rotational"]["max_relative_error"])
-    console.print(f"worst relative error {100 * worst:.2f} %; results in [bold]{out}[/bold] "
-                  "(stiffness_id.png, metrics.json, report.md)")
+    suite_table = Table(title="task suite: scripted experts")
+    for col in ("task", "success", "time to success", "peak force"):
+        suite_table.add_column(col, justify="right")
+    for name, r in tasks_.items():
+        suite_table.add_row(name, f"{100 * r['success_rate']:.0f} %",
+                            f"{r['time_to_success_s']:.1f} s", f"{r['peak_force_N']:.1f} N")
+    console.print(suite_table)
+    worst = max(ident["translational"]["max_relative_error"],
+                ident["rotational"]["max_relative_error"])
+    console.print(f"worst stiffness error {100 * worst:.2f} %; results in [bold]{out}[/bold] "
+                  "(stiffness_id.png, suite.png, metrics.json, report.md)")
 
 
 @app.command()
@@ -173,7 +188,7 @@ def bench_sim(
     json_out: Annotated[bool, typer.Option("--json", help="Print JSON instead of a table.")]
     = False,
     steps: Annotated[int, typer.Option(min=100, help="Physics steps per timed loop.")] = 20_000,
-    repeats: Annotated[int, typer.Option(min=1, help="Interleaved repetitions.")] = 3,
+    repeats: Annotated[int, typer.Option(min=1, help="Interleaved repetitions.")] = 5,
 ) -> None:
     """Throughput: raw mj_step vs. the controller in the loop, and the robosuite-style setting.
 

@@ -80,7 +80,7 @@ class Sweep:
 
 
 def run(out: Path | str = "vistiff-demo", quick: bool = False, seed: int = 0,
-        show_progress: bool = True) -> dict:
+        show_progress: bool = True, write_summary: bool = True) -> dict:
     """Run the identification sweep and write figure, metrics.json and report.md to ``out``.
 
     Parameters
@@ -93,11 +93,14 @@ def run(out: Path | str = "vistiff-demo", quick: bool = False, seed: int = 0,
         Task seed.
     show_progress : bool
         Show a rich progress bar.
+    write_summary : bool
+        Write ``metrics.json`` and ``report.md`` (the figure is always written);
+        False when a caller combines several experiments into one summary.
 
     Returns
     -------
     dict
-        The metrics written to ``metrics.json``.
+        The metrics; ``metrics["report"]`` holds the Markdown section.
     """
     out = _output.prepare(out)
     k_trans = [200.0, 1000.0, 3000.0] if quick else [100.0, 250.0, 500.0, 1000.0, 2000.0, 3000.0]
@@ -136,9 +139,11 @@ def run(out: Path | str = "vistiff-demo", quick: bool = False, seed: int = 0,
         "vistiff_version": vistiff.__version__,
     }
     _plot(out / "stiffness_id.png", trans, rot)
-    _output.write_metrics(out, metrics)
-    _output.write_report(out, _report(metrics, trans, rot))
-    return metrics
+    report = _report(metrics, trans, rot)
+    if write_summary:
+        _output.write_metrics(out, metrics)
+        _output.write_report(out, report)
+    return {**metrics, "report": report}
 
 
 def _plot(path: Path, trans: Sweep, rot: Sweep) -> None:
