@@ -155,15 +155,16 @@ def test_door_stays_shut_until_the_lever_is_pressed() -> None:
     assert task.latched and task.hinge_angle() < 0.01
 
 
-def test_screw_advances_only_under_sufficient_axial_force() -> None:
-    """The same ratcheting at 2 N barely bites; at 12 N (K_z = 500 N/m) it drives the screw."""
+def test_screw_advances_only_under_sufficient_axial_stiffness() -> None:
+    """Same target, same ratcheting: at 80 N/m (≈2 N) the thread barely bites; at 500 N/m
+    (≈12 N, the paper's K_z) it drives the screw."""
     depth = {}
-    for press in (2.0, 12.0):
+    for k in (80.0, 500.0):
         task = vistiff.make("screw", seed=0)
-        run_policy(task, task.expert(press=press), seconds=12.0, stop_on_success=False)
-        depth[press] = task.depth
-    assert depth[12.0] > 0.002
-    assert depth[2.0] < 0.25 * depth[12.0], depth
+        run_policy(task, task.expert(k_axial=k), seconds=12.0, stop_on_success=False)
+        depth[k] = task.depth
+    assert depth[500.0] > 0.002
+    assert depth[80.0] < 0.25 * depth[500.0], depth
 
 
 def test_screw_thread_couples_turn_and_depth() -> None:

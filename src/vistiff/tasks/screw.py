@@ -214,13 +214,16 @@ class Screw(Task):
     def progress(self) -> float:
         return float(np.clip(self.depth / self.target_depth, 0.0, 1.0))
 
-    def expert(self, k_engage: float = 0.0, k_turn: float = 50.0, press: float = 12.0,
+    def expert(self, k_engage: float = 0.0, k_turn: float = 50.0, k_axial: float = 500.0,
                misalign: float = 0.0) -> ScrewExpert:
         """The paper's strategy: rotational stiffness low to engage, high to turn.
 
-        ``misalign`` (rad) offsets the first approach from the slot.
+        The target sits :attr:`ScrewExpert.offset` below the slot floor, so the
+        axial stiffness ``k_axial`` sets the pressing force (12 N at the paper's
+        500 N/m). ``misalign`` (rad) offsets the first approach from the slot.
         """
-        return ScrewExpert(k_engage=k_engage, k_turn=k_turn, press=press, misalign=misalign)
+        return ScrewExpert(k_engage=k_engage, k_turn=k_turn, k_axial=k_axial,
+                           misalign=misalign)
 
 
 def _nearest_arm(slot_yaw: float, near: float) -> float:
@@ -240,18 +243,19 @@ class ScrewExpert:
         Rotational stiffness about the tool axis while seating, Nm/rad.
     k_turn : float
         Rotational stiffness about the tool axis while turning, Nm/rad.
-    press : float
-        Axial force kept on the head while seating and turning, N.
+    k_axial : float
+        Axial stiffness (N/m); the target lies :attr:`offset` below the slot floor,
+        so the tool presses the head with k_axial·offset.
     misalign : float
         Offset of the first approach from the slot, rad.
     """
 
-    k_z = 500.0  # the paper's axial stiffness, N/m
+    offset = 0.024  # target below the slot floor, m: 12 N at the paper's 500 N/m
     stroke = np.deg2rad(85.0)
 
-    def __init__(self, k_engage: float = 0.0, k_turn: float = 50.0, press: float = 12.0,
+    def __init__(self, k_engage: float = 0.0, k_turn: float = 50.0, k_axial: float = 500.0,
                  misalign: float = 0.0) -> None:
-        self.k_engage, self.k_turn, self.press = k_engage, k_turn, press
+        self.k_engage, self.k_turn, self.k_z = k_engage, k_turn, k_axial
         self.misalign = misalign
         self._last_time = np.inf
         self.phase = "approach"
@@ -276,7 +280,7 @@ class ScrewExpert:
         top = task.head_top()
         above = top + [0.0, 0.0, 0.02]
         clear = top + [0.0, 0.0, 0.004]  # blades out of the slot
-        pressing = top + [0.0, 0.0, -SLOT_DEPTH - self.press / self.k_z]
+        pressing = top + [0.0, 0.0, -SLOT_DEPTH - self.offset]
         elapsed = now - self._t0
         pos, yaw, k_rz = above, self._yaw, self.k_turn
 
