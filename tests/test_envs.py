@@ -79,3 +79,45 @@ def test_bad_env_options() -> None:
     for kwargs in ({"obs_mode": "pixels"}, {"reward": "dense"}, {"control_hz": 0.0}):
         with pytest.raises(ValueError, match=next(iter(kwargs))):
             TaskEnv("lift", **kwargs)
+
+
+def test_env_reset_with_a_seed_repeats_the_episode() -> None:
+    env = TaskEnv("lift", seed=0)
+    actions = np.random.default_rng(0).uniform(-1, 1, size=(8, 13))
+
+    def episode(seed: int) -> np.ndarray:
+        obs, _ = env.reset(seed=seed)
+        trace = [obs["object"]]
+        for a in actions:
+            trace.append(env.step(a)[0]["object"])
+        return np.concatenate(trace)
+
+    first = episode(5)
+    episode(9)
+    np.testing.assert_array_equal(first, episode(5))
+
+
+def test_blocked_tool_does_not_wind_up_its_target() -> None:
+    env = TaskEnv("press", seed=0)
+    env.reset()
+    action = np.zeros(12)
+    action[2] = -1.0
+    action[6:] = 1.0  # stiffest
+    for _ in range(60):  # far more than the distance to the plate
+        env.step(action)
+    task = env.task
+    gap = np.linalg.norm(task.controller.target[0] - task.robot.tcp_pose()[0])
+    assert gap <= 0.05 * np.sqrt(3) + 1e-9
+
+
+@pytest.mark.parametrize(
+    "kwargs",
+    [{"horizon": -1.0}, {"horizon": float("nan")}, {"control_hz": 300.0},
+     {"task_options": {"seed": 3}}],
+)
+def test_env_rejects_bad_settings(kwargs: dict) -> None:
+    with pytest.raises(ValueError):
+        TaskEnv("lift", **kwargs)
+    env = TaskEnv("lift")
+    with pytest.raises(ValueError, match="options"):
+        env.reset(options={"fast": True})

@@ -229,3 +229,80 @@ def test_perturb_pushes_a_free_body_for_its_duration() -> None:
     assert not np.any(task.data.xfrc_applied)  # released after 0.2 s
     task.step(300)
     assert task.data.body("cube").xpos[0] > start[0] + 0.01
+
+
+@pytest.mark.parametrize("name", SUITE)
+def test_reset_on_a_used_task_and_expert_repeats_a_fresh_episode(name: str) -> None:
+    fresh = vistiff.make(name, seed=11)
+    expected = run_policy(fresh, fresh.expert(), seconds=2.0, stop_on_success=False)
+    task = vistiff.make(name, seed=4)
+    expert = task.expert()
+    expert(task)  # used at t = 0 only: a reset at the same clock must still re-plan
+    run_policy(task, expert, seconds=1.0, stop_on_success=False)
+    task.reset(seed=11)
+    again = run_policy(task, expert, seconds=2.0, stop_on_success=False)
+    for key in expected:
+        assert again[key] == pytest.approx(expected[key], rel=1e-9, abs=1e-9, nan_ok=True), key
+
+
+def test_press_overshooting_the_reference_is_no_hold() -> None:
+    """A hard press (≈45 N on a 10 N reference) crosses the reference on the way: no success."""
+    task = vistiff.make("press", seed=0, force=10.0)
+    metrics = run_policy(task, task.expert(force=45.0), stop_on_success=True)
+    assert metrics["success"] == 0.0
+    assert metrics["window_mean_force"] > 30.0
+
+
+def test_groove_must_be_entered_at_its_open_end() -> None:
+    from vistiff.tasks._util import DOWN
+    from vistiff.tasks.expert import ScriptedExpert, Segment
+    from vistiff.tasks.groove import FLOOR_TOP, WALL_TOP
+
+    task = vistiff.make("groove", seed=0)
+
+    def straight_down(t):
+        end = t.fixation_point()
+        return [Segment(pos=[end[0], end[1], WALL_TOP + 0.03], quat=DOWN, duration=1.5),
+                Segment(pos=[end[0], end[1], FLOOR_TOP + 0.006], duration=1.5)]
+
+    metrics = run_policy(task, ScriptedExpert(straight_down), seconds=4.0)
+    assert metrics["distance_to_fixation"] < 0.005 and task.in_groove()
+    assert metrics["success"] == 0.0
+
+
+def test_push_needs_the_block_at_rest_in_the_target() -> None:
+    task = vistiff.make("push", seed=0)
+    adr = task.model.jnt_qposadr[task.model.joint("block").id]
+    dof = task.model.jnt_dofadr[task.model.joint("block").id]
+    task.data.qpos[adr:adr + 2] = task.goal_pos()[:2]
+    task.data.qvel[dof:dof + 3] = [0.3, 0.0, 0.0]  # sliding through
+    import mujoco
+
+    mujoco.mj_forward(task.model, task.data)
+    assert not task.success()
+    task.step(1500)
+    assert task.distance() > task.tolerance or task.success()
+
+
+def test_force_perturbation_needs_a_movable_body() -> None:
+    task = vistiff.make("press", seed=0)
+    with pytest.raises(ValueError, match="fixed"):
+        task.perturb("plate", force=[0.0, 0.0, -50.0])  # mocap
+    with pytest.raises(ValueError, match="fixed"):
+        vistiff.make("door").perturb("door_frame", force=[10.0, 0.0, 0.0])  # static
+
+
+def test_step_hooks_can_be_removed() -> None:
+    task = vistiff.make("lift", seed=0)
+    calls = []
+
+    def hook(t):
+        calls.append(t.time)
+
+    task.add_step_hook(hook)
+    task.step(3)
+    task.remove_step_hook(hook)
+    task.step(3)
+    assert len(calls) == 3
+    with pytest.raises(ValueError, match="hook"):
+        task.remove_step_hook(hook)

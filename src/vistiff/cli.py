@@ -44,7 +44,7 @@ def demo(
     = Path("vistiff-demo"),
     quick: Annotated[bool, typer.Option(help="Fewer stiffness values, one episode per task.")]
     = False,
-    seed: Annotated[int, typer.Option(help="Random seed.")] = 0,
+    seed: Annotated[int, typer.Option(min=0, help="Random seed.")] = 0,
 ) -> None:
     """Stiffness identification and the task suite's scripted experts, with figures.
 
@@ -146,7 +146,7 @@ def _check_task(task: str) -> None:
 @app.command()
 def view(
     task: Annotated[str, typer.Argument(help="Task name, see `vistiff tasks`.")],
-    seed: Annotated[int, typer.Option(help="Random seed.")] = 0,
+    seed: Annotated[int, typer.Option(min=0, help="Random seed.")] = 0,
     with_expert: Annotated[bool, typer.Option("--expert", help="Let the scripted expert act.")]
     = False,
 ) -> None:

@@ -9,6 +9,7 @@ import numpy as np
 from gymnasium import spaces
 
 import vistiff
+from vistiff._checks import finite_scalar
 from vistiff.command import Command
 from vistiff.errors import InvalidArgumentError
 
@@ -42,8 +43,9 @@ def _quat_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 class TaskEnv(gym.Env):
     """A vistiff task as a Gymnasium environment.
 
-    Actions (Box in [−1, 1]): Δposition (3, ×5 cm), Δrotation vector (3, ×0.3 rad,
-    world frame) of the impedance target, then per-axis stiffness (3
+    Actions (Box in [−1, 1]): Δposition (3, ×5 cm) and Δrotation vector (3, ×0.3 rad,
+    world frame) from the measured TCP pose to the new impedance target, then
+    per-axis stiffness (3
     translational mapped linearly into the task's ``stiffness_range`` in N/m, 3
     rotational into [10, 300] Nm/rad), plus one gripper value (> 0 closes) for
     tasks with the gripper. The policy acts at ``control_hz`` over the 1 kHz
@@ -82,13 +84,18 @@ class TaskEnv(gym.Env):
         if render_mode not in (None, "rgb_array"):
             raise InvalidArgumentError(f"render_mode must be None or 'rgb_array', got "
                                        f"{render_mode!r}")
+        if task_options and "seed" in task_options:
+            raise InvalidArgumentError("task_options must not hold 'seed'; pass seed= instead")
         self.task = vistiff.make(task, seed=seed, **(task_options or {}))
-        if not 0.0 < float(control_hz) <= 1.0 / self.task.timestep:
-            raise InvalidArgumentError(f"control_hz must be in (0, {1 / self.task.timestep}], "
-                                       f"got {control_hz!r}")
+        rate = 1.0 / self.task.timestep
+        control_hz = finite_scalar("control_hz", control_hz, 0.0, rate, low_open=True)
+        if abs(rate / control_hz - round(rate / control_hz)) > 1e-6:
+            raise InvalidArgumentError(
+                f"control_hz must divide the physics rate {rate:.0f} Hz, got {control_hz}")
         self.obs_mode, self.reward_mode, self.render_mode = obs_mode, reward, render_mode
         self.steps_per_action = max(1, round(1.0 / (control_hz * self.task.timestep)))
-        self.horizon = float(horizon if horizon is not None else self.task.horizon)
+        self.horizon = (self.task.horizon if horizon is None
+                        else finite_scalar("horizon", horizon, 0.0, np.inf, low_open=True))
         self.max_steps = max(1, round(self.horizon / (self.steps_per_action * self.task.timestep)))
         self._steps = 0
         self.has_gripper = self.task.robot.has_gripper
@@ -136,7 +143,9 @@ class TaskEnv(gym.Env):
         if not np.all(np.isfinite(a)):
             raise InvalidArgumentError(f"action must be finite, got {a}")
         a = np.clip(a, -1.0, 1.0)
-        pos, quat = self.task.controller.target
+        # Deltas apply to the measured TCP pose (as in VICES/robosuite), so a blocked tool
+        # cannot wind its target up: the force stays bounded by K times one delta.
+        pos, quat = self.task.robot.tcp_pose()
         pos = np.clip(pos + MAX_DELTA_POS * a[:3], WORKSPACE_LOW, WORKSPACE_HIGH)
         quat = _quat_mul(_rotvec_to_quat(MAX_DELTA_ROT * a[3:6]), quat)
         lo, hi = self.task.stiffness_range
@@ -157,6 +166,8 @@ class TaskEnv(gym.Env):
     # ------------------------------------------------------------------ gym API
     def reset(self, *, seed: int | None = None,
               options: dict[str, Any] | None = None) -> tuple[Any, dict[str, Any]]:
+        if options:
+            raise InvalidArgumentError(f"reset takes no options, got {options!r}")
         super().reset(seed=seed)
         if seed is None and self._seed_next is not None:
             seed = self._seed_next

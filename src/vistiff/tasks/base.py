@@ -97,6 +97,8 @@ class Task:
                 int(self.model.geom_bodyid[g]))], dtype=int,
         )
         self._pushes: list[tuple[int, float, np.ndarray]] = []  # (body, release time, force)
+        #: Incremented by every reset: policies use it to notice a new episode.
+        self.episode = 0
         self._moves: list[list] = []  # [mocap id, qpos address or -1, step (3,), ticks left]
         self._since_logic = 0
         self._peak_object_force = 0.0
@@ -192,6 +194,7 @@ class Task:
         if seed is not None:
             self.rng = np.random.default_rng(_check_seed(seed))
             self.seed = seed
+        self.episode += 1
         self._place_robot()
         self.randomize(self.rng)
         mujoco.mj_forward(self.model, self.data)
@@ -208,8 +211,19 @@ class Task:
         self._time_to_success = float("nan")
 
     def add_step_hook(self, hook: Callable[[Task], None]) -> None:
-        """Call ``hook(task)`` after every physics step (disturbances, recording)."""
+        """Call ``hook(task)`` after every physics step (disturbances, recording).
+
+        Hooks persist across resets until :meth:`remove_step_hook`; while any is
+        installed the loop runs through the Python bindings (slower).
+        """
         self._hooks.append(hook)
+
+    def remove_step_hook(self, hook: Callable[[Task], None]) -> None:
+        """Remove a hook added with :meth:`add_step_hook`."""
+        try:
+            self._hooks.remove(hook)
+        except ValueError:
+            raise InvalidArgumentError(f"hook {hook!r} is not installed") from None
 
     def step(self, n: int = 1) -> None:
         """Advance ``n`` physics steps; the controller computes torques at each one.
@@ -326,6 +340,11 @@ class Task:
         push = None if force is None else finite_array("force", force, ((3,),))
         duration = finite_scalar("duration", duration, 0.0, np.inf,
                                  low_open=push is not None)
+        if push is not None and (self.model.body_weldid[bid] == 0
+                                 or self.model.body_mocapid[bid] >= 0):
+            raise InvalidArgumentError(
+                f"force needs a body with joints; {body!r} is fixed to the world or a mocap "
+                "body (use displacement)")
         if shift is not None:
             mocap = int(self.model.body_mocapid[bid])
             jnt = int(self.model.body_jntadr[bid])

@@ -13,6 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from vistiff._checks import finite_scalar
 from vistiff.command import Command
 from vistiff.tasks.base import Task
 
@@ -74,7 +75,7 @@ class ScriptedExpert:
         self._segments: list[Segment] = []
         self._index = 0
         self._t0 = 0.0
-        self._last_time = np.inf
+        self._episode: tuple[int, int] | None = None
         self._start: tuple[Vec, Vec, Vec] = (np.zeros(3), np.array([1.0, 0, 0, 0]), np.zeros(6))
 
     @property
@@ -89,12 +90,12 @@ class ScriptedExpert:
 
     def __call__(self, task: Task) -> Command:
         now = task.time
-        if now < self._last_time:  # a new episode
+        if self._episode != (id(task), task.episode):  # a new episode
+            self._episode = (id(task), task.episode)
             self._segments = list(self.plan(task))
             self._index, self._t0 = 0, now
             pos, quat = task.controller.target
             self._start = (pos, quat, np.diag(task.controller.stiffness).copy())
-        self._last_time = now
         while self._index < len(self._segments):
             seg = self._segments[self._index]
             elapsed = now - self._t0
@@ -156,7 +157,8 @@ def run_policy(task: Task, policy: Callable[[Task], Command], seconds: float | N
     stop_on_success : bool
         End the episode as soon as ``task.success()``.
     """
-    seconds = task.horizon if seconds is None else seconds
+    seconds = task.horizon if seconds is None else finite_scalar("seconds", seconds, 0.0)
+    rate_hz = finite_scalar("rate_hz", rate_hz, 0.0, 1.0 / task.timestep, low_open=True)
     every = max(1, round(1.0 / (rate_hz * task.timestep)))
     n_ticks = int(round(seconds / (every * task.timestep)))
     for _ in range(n_ticks):

@@ -16,6 +16,7 @@ PIN_RADIUS = 0.008
 LENGTH = 0.12
 FLOOR_TOP = 0.01
 WALL_TOP = 0.03
+ENTRY = 0.03  # the bolt must enter the groove within this distance of its open end, m
 
 
 @register("groove")
@@ -64,6 +65,12 @@ class Groove(Task):
     def randomize(self, rng: np.random.Generator) -> None:
         x, y = rng.uniform([0.36, -0.08], [0.44, 0.08])
         self.data.mocap_pos[self.model.body("base").mocapid[0]] = [x, y, 0.0]
+        self.entered = False
+
+    def update(self) -> None:
+        tip = self.data.site_xpos[self.robot.tcp_id]
+        if self.in_groove() and tip[0] - self.base_pos()[0] < ENTRY:
+            self.entered = True  # the bolt went in at the groove's open end
 
     def base_pos(self) -> np.ndarray:
         """Position of the base part's origin (groove entrance, floor level), m."""
@@ -81,8 +88,10 @@ class Groove(Task):
                     and abs(tip[1] - b[1]) < PIN_RADIUS + self._clearance)
 
     def success(self) -> bool:
-        tip, _ = self.robot.tcp_pose()
-        return bool(self.in_groove()
+        """Inserted at the entrance, slid along the groove, now within 5 mm of the fixation
+        point (dropping in from above next to the end wall does not count)."""
+        tip = self.data.site_xpos[self.robot.tcp_id]
+        return bool(self.entered and self.in_groove()
                     and np.linalg.norm((tip - self.fixation_point())[:2]) < self.tolerance)
 
     def task_metrics(self) -> dict[str, float]:

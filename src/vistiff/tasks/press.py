@@ -72,22 +72,39 @@ class Press(Task):
         return float(self.robot.wrench()[2])
 
     def update(self) -> None:
-        self._samples.append(self.normal_force())
+        force = self.normal_force()
+        if not self._samples and force < 1.0:
+            return  # the hold window starts at first contact
+        self._samples.append(force)
         while len(self._samples) > round(self.hold / (self.logic_every * self.timestep)):
             self._samples.popleft()
 
-    def window_mean_force(self) -> float:
-        """Mean normal force over the last :attr:`hold` s (NaN before the window fills)."""
+    def _window(self) -> np.ndarray | None:
         n = round(self.hold / (self.logic_every * self.timestep))
-        return float(np.mean(self._samples)) if len(self._samples) >= n else float("nan")
+        return np.asarray(self._samples) if len(self._samples) >= n else None
+
+    def window_mean_force(self) -> float:
+        """Mean normal force over the last :attr:`hold` s of contact (NaN until filled), N."""
+        w = self._window()
+        return float("nan") if w is None else float(w.mean())
+
+    def window_std_force(self) -> float:
+        """Standard deviation of the normal force over the hold window (NaN until filled), N."""
+        w = self._window()
+        return float("nan") if w is None else float(w.std())
 
     def success(self) -> bool:
-        mean = self.window_mean_force()
-        return bool(np.isfinite(mean) and abs(mean - self.reference_force) <= self.tolerance)
+        """The force was *held*: over the last 2 s of contact its mean is within 1 N of the
+        reference and it fluctuated by less than 1 N (std), so overshooting or hammering
+        through the reference does not count."""
+        mean, std = self.window_mean_force(), self.window_std_force()
+        return bool(np.isfinite(mean) and abs(mean - self.reference_force) <= self.tolerance
+                    and std <= self.tolerance)
 
     def task_metrics(self) -> dict[str, float]:
         return {"reference_force": self.reference_force,
-                "window_mean_force": self.window_mean_force()}
+                "window_mean_force": self.window_mean_force(),
+                "window_std_force": self.window_std_force()}
 
     def object_state(self) -> np.ndarray:
         """Plate position (3) and reference force (1)."""
@@ -97,16 +114,17 @@ class Press(Task):
         error = abs(self.normal_force() - self.reference_force)
         return float(np.clip(1.0 - error / self.reference_force, 0.0, 1.0))
 
-    def expert(self, k_z: float = 300.0) -> ScriptedExpert:
-        """Stiff above the plate, then a target F_ref/K_z below the surface with K_z.
+    def expert(self, k_z: float = 300.0, force: float | None = None) -> ScriptedExpert:
+        """Stiff above the plate, then a target F/K_z below the surface with K_z.
 
-        At equilibrium K_z·Δz = F_ref: the impedance itself regulates the force.
+        At equilibrium K_z·Δz = F: the impedance itself regulates the force. ``F``
+        is the reference force unless ``force`` (N) is given.
         """
 
         def plan(task: Press) -> list[Segment]:
             xy = task.data.mocap_pos[0, :2]
             top = task.surface_z
-            depth = task.reference_force / k_z
+            depth = (task.reference_force if force is None else force) / k_z
             return [
                 Segment(pos=[*xy, top + 0.08], quat=DOWN, stiffness=stiffness(1500.0),
                         duration=1.2),

@@ -63,7 +63,11 @@ class Push(Task):
         return float(np.linalg.norm((self.block_pos() - self.goal_pos())[:2]))
 
     def success(self) -> bool:
-        return self.distance() < self.tolerance
+        """The block rests (< 2 cm/s) within 5 cm of the target: sliding through it is no
+        success."""
+        adr = self.model.jnt_dofadr[self.model.joint("block").id]
+        speed = float(np.linalg.norm(self.data.qvel[adr:adr + 3]))
+        return self.distance() < self.tolerance and speed < 0.02
 
     def task_metrics(self) -> dict[str, float]:
         return {"distance_to_goal": self.distance()}

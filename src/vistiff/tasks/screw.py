@@ -257,7 +257,7 @@ class ScrewExpert:
                  misalign: float = 0.0) -> None:
         self.k_engage, self.k_turn, self.k_z = k_engage, k_turn, k_axial
         self.misalign = misalign
-        self._last_time = np.inf
+        self._episode: tuple[int, int] | None = None
         self.phase = "approach"
 
     def _stiffness(self, k_rz: float) -> np.ndarray:
@@ -271,12 +271,12 @@ class ScrewExpert:
 
     def __call__(self, task: Screw) -> Command:
         now = task.time
-        if now < self._last_time:  # new episode
+        if self._episode != (id(task), task.episode):  # a new episode
+            self._episode = (id(task), task.episode)
             self.phase, self._t0 = "approach", now
             self._start = task.controller.target[0]
             self._yaw = _nearest_arm(task.slot_yaw(), 0.0) + self.misalign
             self._from = self._yaw
-        self._last_time = now
         top = task.head_top()
         above = top + [0.0, 0.0, 0.02]
         clear = top + [0.0, 0.0, 0.004]  # blades out of the slot

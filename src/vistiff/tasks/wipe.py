@@ -41,6 +41,8 @@ class Wipe(Task):
 
     def __init__(self, strict: bool = False, force_band: tuple[float, float] = (2.0, 60.0),
                  **kwargs) -> None:
+        if not isinstance(strict, (bool, np.bool_)):
+            raise ValueError(f"strict must be True or False, got {strict!r}")
         self.strict = bool(strict)
         try:
             low, high = (float(v) for v in force_band)
@@ -99,8 +101,10 @@ class Wipe(Task):
         if not low <= force <= high:
             return
         tcp = self.data.site_xpos[self.robot.tcp_id]
+        rot = self.data.site_xmat[self.robot.tcp_id].reshape(3, 3)
         rel = self._surface[:2] + self._offsets - tcp[:2]
-        under = np.all(np.abs(rel) <= PAD_HALF, axis=1)
+        local = rel @ rot[:2, :2]  # marker offsets in the pad's frame (pad face down)
+        under = np.all(np.abs(local) <= PAD_HALF, axis=1)
         fresh = under & ~self.wiped
         if fresh.any():
             self.wiped |= fresh
