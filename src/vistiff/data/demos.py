@@ -1,0 +1,234 @@
+"""HDF5 demonstration files: a crash-safe recorder and a validating loader.
+
+Layout (robomimic-like, plus stiffness)::
+
+    /data                      attrs: vistiff_version, format
+    /data/demo_0               attrs: task, seed, device, control_hz, record_hz, complete
+        time           (T,)    s
+        cmd_pos        (T, 3)  commanded TCP position, m
+        cmd_quat       (T, 4)  commanded orientation w-x-y-z
+        cmd_stiffness  (T, 6)  commanded diagonal stiffness, N/m and Nm/rad
+        tcp_pos        (T, 3)  measured TCP position, m
+        tcp_quat       (T, 4)  measured orientation
+        tcp_twist      (T, 6)  measured twist, m/s and rad/s
+        wrench         (T, 6)  external wrench at the F/T sensor, N and Nm
+        gripper        (T,)    gripper opening, m
+
+Each demonstration is recorded with the file in SWMR mode and flushed at least
+every ``flush_every`` s: a process killed mid-demonstration leaves a readable
+file holding everything up to the last flush (``complete`` stays False).
+"""
+
+from __future__ import annotations
+
+import time as _time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import h5py
+import numpy as np
+
+from vistiff.errors import InvalidArgumentError
+
+FORMAT = "vistiff-demos-1"
+
+#: Field name → per-sample shape.
+FIELDS: dict[str, tuple[int, ...]] = {
+    "time": (),
+    "cmd_pos": (3,),
+    "cmd_quat": (4,),
+    "cmd_stiffness": (6,),
+    "tcp_pos": (3,),
+    "tcp_quat": (4,),
+    "tcp_twist": (6,),
+    "wrench": (6,),
+    "gripper": (),
+}
+REQUIRED_ATTRS = ("task", "seed", "device", "control_hz", "record_hz", "complete")
+
+
+@dataclass
+class Demo:
+    """One demonstration: arrays by field name plus its attributes."""
+
+    name: str
+    fields: dict[str, np.ndarray]
+    attrs: dict[str, Any]
+
+    def __getitem__(self, key: str) -> np.ndarray:
+        return self.fields[key]
+
+    def __len__(self) -> int:
+        return int(self.fields["time"].shape[0])
+
+
+class DemoRecorder:
+    """Append samples of one demonstration at a time to an HDF5 file, crash-safely.
+
+    Parameters
+    ----------
+    path : str or Path
+        File to create (or extend, if it exists and is a vistiff demo file).
+    flush_every : float
+        Largest wall-clock gap between flushes, s (default 1).
+    chunk : int
+        Samples per HDF5 chunk.
+    """
+
+    def __init__(self, path: str | Path, flush_every: float = 1.0, chunk: int = 1000) -> None:
+        if not np.isfinite(flush_every) or flush_every <= 0:
+            raise InvalidArgumentError(f"flush_every must be > 0 s, got {flush_every!r}")
+        self.path = Path(path)
+        self.flush_every = float(flush_every)
+        self.chunk = int(chunk)
+        self._file: h5py.File | None = None
+        self._sets: dict[str, h5py.Dataset] = {}
+        self._buffer: dict[str, list] = {}
+        self._count = 0
+        self._last_flush = 0.0
+        self._group: str | None = None
+        if not self.path.exists():
+            with h5py.File(self.path, "w", libver="latest") as f:
+                data = f.create_group("data")
+                from vistiff import __version__
+
+                data.attrs["vistiff_version"] = __version__
+                data.attrs["format"] = FORMAT
+
+    def start(self, task: str, seed: int | None, device: str, control_hz: float,
+              record_hz: float) -> str:
+        """Open a new demonstration group; returns its name (``demo_<i>``)."""
+        if self._file is not None:
+            raise InvalidArgumentError("a demonstration is already being recorded; stop() it")
+        f = h5py.File(self.path, "a", libver="latest")
+        if f.get("data") is None or f["data"].attrs.get("format") != FORMAT:
+            f.close()
+            raise InvalidArgumentError(f"{self.path} is not a vistiff demonstration file")
+        name = f"demo_{len(f['data'])}"
+        g = f["data"].create_group(name)
+        g.attrs.update({"task": task, "seed": -1 if seed is None else int(seed),
+                        "device": device, "control_hz": float(control_hz),
+                        "record_hz": float(record_hz), "complete": False})
+        self._sets = {
+            key: g.create_dataset(key, shape=(0, *shape), maxshape=(None, *shape),
+                                  chunks=(self.chunk, *shape), dtype="f8")
+            for key, shape in FIELDS.items()
+        }
+        f.swmr_mode = True  # from here on a crash leaves the file readable
+        self._file, self._group = f, g.name
+        self._buffer = {k: [] for k in FIELDS}
+        self._count = 0
+        self._last_flush = _time.monotonic()
+        return name
+
+    def append(self, **sample: Any) -> None:
+        """Add one sample; every field of :data:`FIELDS` must be given, finite."""
+        if self._file is None:
+            raise InvalidArgumentError("call start() before append()")
+        missing = set(FIELDS) - set(sample)
+        extra = set(sample) - set(FIELDS)
+        if missing or extra:
+            raise InvalidArgumentError(
+                f"sample must have exactly the fields {sorted(FIELDS)}; missing "
+                f"{sorted(missing)}, unknown {sorted(extra)}")
+        values = {}
+        for key, shape in FIELDS.items():
+            value = np.asarray(sample[key], dtype=np.float64)
+            if value.shape != shape or not np.all(np.isfinite(value)):
+                raise InvalidArgumentError(
+                    f"sample[{key!r}] must be finite with shape {shape}, got {value!r}")
+            values[key] = value
+        for key, value in values.items():  # all checked: append all or nothing
+            self._buffer[key].append(value)
+        if _time.monotonic() - self._last_flush >= self.flush_every:
+            self.flush()
+
+    def flush(self) -> None:
+        """Write buffered samples to disk and flush the file."""
+        if self._file is None:
+            return
+        n = len(self._buffer["time"])
+        if n:
+            for key, ds in self._sets.items():
+                ds.resize(self._count + n, axis=0)
+                ds[self._count:self._count + n] = np.asarray(self._buffer[key])
+                self._buffer[key].clear()
+            self._count += n
+        self._file.flush()
+        self._last_flush = _time.monotonic()
+
+    def stop(self) -> None:
+        """Flush, mark the demonstration complete and close the file."""
+        if self._file is None:
+            return
+        self.flush()
+        self._file.close()
+        # Attributes cannot change in SWMR mode: reopen to mark the demonstration complete.
+        with h5py.File(self.path, "a", libver="latest") as f:
+            f[self._group].attrs["complete"] = True
+        self._file = self._group = None
+
+    def __enter__(self) -> DemoRecorder:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.stop()
+
+
+def load_demos(path: str | Path, allow_incomplete: bool = True) -> list[Demo]:
+    """Load and validate every demonstration in ``path``.
+
+    Parameters
+    ----------
+    path : str or Path
+        A file written by :class:`DemoRecorder`.
+    allow_incomplete : bool
+        Accept demonstrations whose recording was interrupted (kept up to the
+        last flush); otherwise they raise.
+
+    Raises
+    ------
+    ValueError
+        On a missing or unreadable file, a wrong format, missing fields or
+        attributes, fields of unequal length, wrong shapes or non-finite data.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise InvalidArgumentError(f"no demonstration file at {path}")
+    try:
+        f = h5py.File(path, "r", libver="latest", swmr=True)
+    except OSError as exc:
+        raise InvalidArgumentError(f"{path} is not a readable HDF5 file: {exc}") from exc
+    demos = []
+    with f:
+        data = f.get("data")
+        if data is None or data.attrs.get("format") != FORMAT:
+            raise InvalidArgumentError(f"{path} is not a vistiff demonstration file "
+                                       f"(expected /data with format {FORMAT!r})")
+        for name in sorted(data, key=lambda n: int(n.split("_")[-1])):
+            g = data[name]
+            missing = [a for a in REQUIRED_ATTRS if a not in g.attrs]
+            if missing:
+                raise InvalidArgumentError(f"{path}:{name} lacks attributes {missing}")
+            if not g.attrs["complete"] and not allow_incomplete:
+                raise InvalidArgumentError(f"{path}:{name} was not recorded to its end")
+            fields = {}
+            for key, shape in FIELDS.items():
+                if key not in g:
+                    raise InvalidArgumentError(f"{path}:{name} lacks the field {key!r}")
+                arr = g[key][()]
+                if arr.shape[1:] != shape:
+                    raise InvalidArgumentError(
+                        f"{path}:{name}/{key} has samples of shape {arr.shape[1:]}, "
+                        f"expected {shape}")
+                if not np.all(np.isfinite(arr)):
+                    raise InvalidArgumentError(f"{path}:{name}/{key} holds NaN or inf")
+                fields[key] = arr
+            lengths = {k: v.shape[0] for k, v in fields.items()}
+            if len(set(lengths.values())) != 1:
+                raise InvalidArgumentError(f"{path}:{name} fields differ in length: {lengths}")
+            if lengths["time"] and np.any(np.diff(fields["time"]) <= 0):
+                raise InvalidArgumentError(f"{path}:{name}/time is not strictly increasing")
+            demos.append(Demo(name, fields, dict(g.attrs)))
+    return demos

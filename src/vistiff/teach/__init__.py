@@ -1,0 +1,28 @@
+"""Teaching by teleoperation: devices, stiffness interfaces, force feedback, virtual tutor."""
+
+from vistiff.teach.devices import (
+    Device,
+    DeviceReading,
+    DeviceUnavailableError,
+    GamepadDevice,
+    KeyboardDevice,
+    SpaceMouseDevice,
+)
+from vistiff.teach.stiffness_interface import StiffnessInterface, potentiometer_stiffness
+from vistiff.teach.teleop import TeleopLoop
+from vistiff.teach.virtual_tutor import TutorPhase, VirtualTutor, groove_strategy
+
+__all__ = [
+    "Device",
+    "DeviceReading",
+    "DeviceUnavailableError",
+    "GamepadDevice",
+    "KeyboardDevice",
+    "SpaceMouseDevice",
+    "StiffnessInterface",
+    "TeleopLoop",
+    "TutorPhase",
+    "VirtualTutor",
+    "groove_strategy",
+    "potentiometer_stiffness",
+]

@@ -1,0 +1,105 @@
+"""The teleoperation loop: device → Command at the control rate → controller → task.
+
+The robot force F_r = K(K_FF·x_d − x_a) (paper eq. 17) is fed back to the
+device after every tick; a :class:`~vistiff.data.DemoRecorder` can log every
+sample.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
+
+from vistiff._checks import finite_scalar
+from vistiff.command import Command
+from vistiff.data import DemoRecorder
+from vistiff.tasks.base import Task
+from vistiff.teach.devices import Device
+from vistiff.teach.stiffness_interface import StiffnessInterface
+
+
+def _rotvec_quat(r: np.ndarray) -> np.ndarray:
+    angle = float(np.linalg.norm(r))
+    if angle < 1e-12:
+        return np.array([1.0, 0.0, 0.0, 0.0])
+    return np.concatenate(([np.cos(angle / 2)], np.sin(angle / 2) * r / angle))
+
+
+def _qmul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    w1, x1, y1, z1 = a
+    w2, x2, y2, z2 = b
+    return np.array([w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2, w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,
+                     w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2, w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2])
+
+
+class TeleopLoop:
+    """Teleoperate ``task`` with ``device`` and its stiffness channel.
+
+    Parameters
+    ----------
+    task : Task
+        The scene (reset it first).
+    device : Device
+        Hardware device or :class:`~vistiff.teach.VirtualTutor`.
+    interface : StiffnessInterface
+        Maps the device's channel to the (6,) stiffness.
+    k_ff : float
+        K_FF, scale from device motion to robot motion.
+    recorder : DemoRecorder, optional
+        Log every ``record_every``-th tick.
+    record_every : int
+        Recording decimation (1 = every control tick).
+    """
+
+    def __init__(self, task: Task, device: Device, interface: StiffnessInterface | None = None,
+                 k_ff: float = 1.0, recorder: DemoRecorder | None = None,
+                 record_every: int = 1) -> None:
+        self.task, self.device = task, device
+        self.interface = interface or StiffnessInterface()
+        self.k_ff = finite_scalar("k_ff", k_ff, 0.0, np.inf, low_open=True)
+        self.recorder = recorder
+        if isinstance(record_every, bool) or not isinstance(record_every, int) or record_every < 1:
+            raise ValueError(f"record_every must be a positive integer, got {record_every!r}")
+        self.record_every = record_every
+
+    def run(self, seconds: float, on_tick: Callable[[Task], None] | None = None) -> None:
+        """Teleoperate for ``seconds`` s of simulated time, one Command per physics step."""
+        seconds = finite_scalar("seconds", seconds, 0.0)
+        task, dev = self.task, self.device
+        dt = task.timestep
+        pos, quat = task.robot.tcp_pose()
+        dev.reset(pos)
+        target, orient = pos.copy(), quat.copy()
+        gripper = None
+        rec = self.recorder
+        if rec is not None:
+            rec.start(task.name, task.seed, dev.name, 1.0 / dt, 1.0 / (dt * self.record_every))
+        t0 = task.time
+        n = int(round(seconds / dt))
+        try:
+            for i in range(n):
+                t = task.time - t0
+                reading = dev.read(t, dt)
+                target = target + self.k_ff * reading.delta_pos
+                if np.any(reading.delta_rot):
+                    orient = _qmul(_rotvec_quat(self.k_ff * reading.delta_rot), orient)
+                if reading.gripper is not None:
+                    gripper = reading.gripper
+                k = self.interface(reading.channel)
+                task.controller.command(Command(position=target, orientation=orient,
+                                                stiffness=k, gripper=gripper))
+                task.step(1)
+                actual = task.data.site_xpos[task.robot.tcp_id]
+                dev.feedback(k[:3] * (target - actual))  # eq. 17 (K_FF folded into target)
+                if on_tick is not None:
+                    on_tick(task)
+                if rec is not None and i % self.record_every == 0:
+                    tcp_pos, tcp_quat = task.robot.tcp_pose()
+                    rec.append(time=t, cmd_pos=target, cmd_quat=orient, cmd_stiffness=k,
+                               tcp_pos=tcp_pos, tcp_quat=tcp_quat,
+                               tcp_twist=task.robot.tcp_twist(), wrench=task.robot.wrench(),
+                               gripper=task.robot.gripper_width())
+        finally:
+            if rec is not None:
+                rec.stop()

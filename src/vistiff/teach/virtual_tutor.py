@@ -1,0 +1,164 @@
+"""A virtual tutor: a model of the human in the teleoperation loop.
+
+The tutor follows an intended strategy (a cycle of waypoints, each with the
+stiffness the tutor means to command), with the dynamics of a human arm holding
+the master device: a mass-spring-damper around the intended position that the
+fed-back robot force pushes, after a reaction delay (the paper's eqs. 15-16:
+x_d = x_FF + x_FB, x_FB = D(−K_FB·F_r)). Motor noise (Ornstein-Uhlenbeck) acts
+on the intended position and on the stiffness channel. It drives the same
+teleoperation loop a human would, reproducibly from a seed.
+"""
+
+from __future__ import annotations
+
+from collections import deque
+from dataclasses import dataclass
+
+import numpy as np
+
+from vistiff._checks import finite_array, finite_scalar
+from vistiff.errors import InvalidArgumentError
+from vistiff.tasks.expert import min_jerk
+from vistiff.teach.devices import DeviceReading
+from vistiff.teach.stiffness_interface import StiffnessInterface
+
+
+@dataclass
+class TutorPhase:
+    """Move (min-jerk) to ``pos`` in ``duration`` s, meaning stiffness ``stiffness`` (N/m)."""
+
+    pos: np.ndarray
+    duration: float
+    stiffness: float
+
+
+class VirtualTutor:
+    """A simulated human teacher; implements :class:`~vistiff.teach.Device`.
+
+    Parameters
+    ----------
+    phases : sequence of TutorPhase
+        One cycle of the intended strategy; repeated while teaching.
+    interface : StiffnessInterface
+        The stiffness handle the tutor's finger operates (stiffness → voltage).
+    rng : numpy.random.Generator
+        Source of motor noise.
+    arm_mass, arm_stiffness, arm_damping_ratio : float
+        The tutor's arm at the device: kg, N/m, damping ratio.
+    force_feedback : float
+        K_FB, the scale of the robot force rendered on the device (0 = none).
+    delay : float
+        Reaction and transmission delay of the fed-back force, s.
+    position_noise, channel_noise : float
+        Standard deviations of the motor noise on position (m) and on the
+        stiffness channel (V), with correlation time ``noise_time`` s.
+    """
+
+    name = "virtual_tutor"
+
+    def __init__(self, phases: list[TutorPhase], interface: StiffnessInterface,
+                 rng: np.random.Generator, arm_mass: float = 2.0, arm_stiffness: float = 400.0,
+                 arm_damping_ratio: float = 0.8, force_feedback: float = 0.1,
+                 delay: float = 0.05, position_noise: float = 0.002,
+                 channel_noise: float = 0.1, noise_time: float = 0.2) -> None:
+        if not phases:
+            raise InvalidArgumentError("phases must hold at least one TutorPhase")
+        self.phases = [TutorPhase(finite_array("pos", p.pos, ((3,),)),
+                                  finite_scalar("duration", p.duration, 0.0, np.inf, True),
+                                  finite_scalar("stiffness", p.stiffness, 0.0))
+                       for p in phases]
+        self.interface, self.rng = interface, rng
+        self.m = finite_scalar("arm_mass", arm_mass, 0.0, np.inf, low_open=True)
+        self.k = finite_scalar("arm_stiffness", arm_stiffness, 0.0, np.inf, low_open=True)
+        zeta = finite_scalar("arm_damping_ratio", arm_damping_ratio, 0.0)
+        self.d = 2.0 * zeta * np.sqrt(self.k * self.m)
+        self.k_fb = finite_scalar("force_feedback", force_feedback, 0.0)
+        self.delay = finite_scalar("delay", delay, 0.0)
+        self.sigma_x = finite_scalar("position_noise", position_noise, 0.0)
+        self.sigma_v = finite_scalar("channel_noise", channel_noise, 0.0)
+        self.tau_n = finite_scalar("noise_time", noise_time, 0.0, np.inf, low_open=True)
+        self.cycle = float(sum(p.duration for p in self.phases))
+        self._start = np.zeros(3)
+
+    def reset(self, start_pos: np.ndarray) -> None:
+        """Start at the robot's TCP position (3,), m, at rest."""
+        self._start = np.asarray(start_pos, dtype=np.float64).copy()
+        self.x = self._start.copy()
+        self.v = np.zeros(3)
+        self._noise_x = np.zeros(3)
+        self._noise_v = 0.0
+        self._forces: deque[tuple[float, np.ndarray]] = deque()
+        self._felt = np.zeros(3)
+        self._now = 0.0
+
+    def intended(self, t: float) -> tuple[np.ndarray, float]:
+        """Intended position (3,) m and stiffness (N/m) at time ``t`` of the strategy.
+
+        The first cycle starts from the robot's start position; later cycles
+        from the last waypoint, which closes the loop.
+        """
+        if t >= self.cycle:
+            cycle_t = t % self.cycle
+            prev = self.phases[-1].pos
+        else:
+            cycle_t = t
+            prev = self._start
+        for p in self.phases:
+            if cycle_t < p.duration:
+                s = min_jerk(cycle_t / p.duration)
+                return prev + s * (p.pos - prev), p.stiffness
+            cycle_t -= p.duration
+            prev = p.pos
+        return self.phases[-1].pos.copy(), self.phases[-1].stiffness
+
+    def _ou(self, state: np.ndarray | float, sigma: float, dt: float) -> np.ndarray | float:
+        a = np.exp(-dt / self.tau_n)
+        shape = np.shape(state)
+        return a * state + sigma * np.sqrt(1 - a * a) * self.rng.standard_normal(shape)
+
+    def read(self, t: float, dt: float) -> DeviceReading:
+        """Integrate the arm by ``dt`` and return the position increment and channel."""
+        self._now = t
+        x_ff, k = self.intended(t)
+        self._noise_x = self._ou(self._noise_x, self.sigma_x, dt)
+        self._noise_v = float(self._ou(self._noise_v, self.sigma_v, dt))
+        while self._forces and self._forces[0][0] <= t - self.delay:
+            self._felt = self._forces.popleft()[1]
+        acc = (self.k * (x_ff + self._noise_x - self.x) - self.d * self.v
+               - self.k_fb * self._felt) / self.m
+        self.v += dt * acc
+        step = dt * self.v
+        self.x += step
+        channel = self.interface.voltage_for(k) + self._noise_v
+        return DeviceReading(delta_pos=step, channel=float(np.clip(channel, 0.0,
+                                                                   self.interface.v_max)))
+
+    def feedback(self, force: np.ndarray) -> None:
+        """Receive the robot force F_r (3,) N; the arm feels it after :attr:`delay`."""
+        self._forces.append((self._now, np.asarray(force, dtype=np.float64).copy()))
+
+
+def groove_strategy(task, period: float = 10.0, k_air: float = 2000.0,
+                    k_insert: float = 800.0, k_groove: float = 300.0) -> list[TutorPhase]:
+    """The paper's groove strategy (§3.1) as one cycle of ``period`` s.
+
+    Above the entrance stiff (``k_air``), down into the entrance less stiff
+    (``k_insert``), along the groove to the fixation point and back compliant
+    (``k_groove``), out again at ``k_insert``.
+    """
+    from vistiff.tasks.groove import FLOOR_TOP, WALL_TOP
+
+    b = task.base_pos()
+    end = task.fixation_point()
+    above = np.array([b[0] + 0.015, b[1], WALL_TOP + 0.04])
+    entrance = np.array([b[0] + 0.015, b[1], FLOOR_TOP + 0.004])
+    fixation = np.array([end[0] + 0.003, b[1], FLOOR_TOP + 0.004])
+    T = finite_scalar("period", period, 0.0, np.inf, low_open=True)
+    return [
+        TutorPhase(above, 0.15 * T, k_air),
+        TutorPhase(entrance, 0.2 * T, k_insert),
+        TutorPhase(fixation, 0.25 * T, k_groove),
+        TutorPhase(fixation, 0.05 * T, k_groove),
+        TutorPhase(entrance, 0.2 * T, k_groove),
+        TutorPhase(above, 0.15 * T, k_insert),
+    ]
