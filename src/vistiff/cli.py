@@ -86,6 +86,41 @@ def demo(
                   "(stiffness_id.png, suite.png, metrics.json, report.md)")
 
 
+EXPERIMENTS = ("groove",)
+
+
+@app.command()
+def experiment(
+    name: Annotated[str, typer.Argument(help=f"Experiment: {', '.join(EXPERIMENTS)}.")],
+    out: Annotated[Path, typer.Option(help="Folder for figures, metrics.json and report.md.")]
+    = Path("vistiff-experiment"),
+    quick: Annotated[bool, typer.Option(help="Fewer demonstrations: a quick look.")] = False,
+    seed: Annotated[int, typer.Option(min=0, help="Random seed.")] = 0,
+) -> None:
+    """Run one of the papers' experiments end to end.
+
+    groove: the virtual tutor teaches slide-in-the-groove by teleoperation with a
+    stiffness channel; periodic DMPs learn motion and stiffness; the robot
+    reproduces it at periods 6/10/18 s with a stop; the base part is displaced
+    to compare demonstrated, constant-high and variability-based stiffness.
+    """
+    if name not in EXPERIMENTS:
+        console.print(f"[red]unknown experiment {name!r}[/red]; choose one of: "
+                      + ", ".join(EXPERIMENTS))
+        raise typer.Exit(2)
+    from vistiff.experiments import groove
+
+    metrics = groove.run(out, quick=quick, seed=seed)
+    rep, pert = metrics["reproduction"], metrics["perturbation"]
+    console.print(f"reproduction at T = 6/10/18 s with a stop: "
+                  f"{'[green]success[/green]' if rep['success'] else '[red]failure[/red]'}, "
+                  f"path RMSE {1000 * rep['position_rmse_m']:.1f} mm")
+    for key, value in pert.items():
+        console.print(f"  displaced base, {key.replace('_', ' '):>14}: peak force "
+                      f"{value['peak_force_N']:.1f} N")
+    console.print(f"report: [bold]{out / 'report.md'}[/bold] (figures and metrics.json beside it)")
+
+
 @app.command()
 def tasks() -> None:
     """List the registered tasks with a one-line description."""

@@ -49,8 +49,11 @@ def variability_stiffness(demos: Sequence[np.ndarray], k_min: float, k_max: floa
                           n_samples: int = 200, eps: float = 1e-8) -> np.ndarray:
     """Stiffness (n_samples, d) from the inverse across-demonstration variance.
 
-    Each channel's inverse variance 1/(σ² + eps) along the phase is mapped
-    linearly onto [k_min, k_max]: least variance → k_max, most → k_min.
+    Per channel, k = k_min + (k_max − k_min)·σ²_ref/σ² (Calinon et al. 2010's
+    K ∝ Σ⁻¹, scaled into the range): where the demonstrations agree most the
+    stiffness is k_max, twice that variance gives half the span. σ² is floored
+    at its 10th percentile along the phase (plus ``eps``), so a few
+    near-identical samples (e.g. at a contact) do not squash the rest to k_min.
 
     Parameters
     ----------
@@ -66,7 +69,7 @@ def variability_stiffness(demos: Sequence[np.ndarray], k_min: float, k_max: floa
     if k_min > k_max:
         raise InvalidArgumentError(f"k_min must not exceed k_max, got {k_min} > {k_max}")
     aligned = phase_align(demos, n_samples)
-    inv = 1.0 / (aligned.var(axis=0) + eps)
-    lo, hi = inv.min(axis=0), inv.max(axis=0)
-    span = np.where(hi - lo > 0, hi - lo, 1.0)
-    return k_min + (inv - lo) / span * (k_max - k_min)
+    var = aligned.var(axis=0)
+    floor = np.percentile(var, 10, axis=0) + eps
+    ratio = floor / np.maximum(var, floor)  # σ²_ref/σ² in (0, 1]
+    return k_min + ratio * (k_max - k_min)

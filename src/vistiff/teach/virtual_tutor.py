@@ -52,6 +52,9 @@ class VirtualTutor:
     position_noise, channel_noise : float
         Standard deviations of the motor noise on position (m) and on the
         stiffness channel (V), with correlation time ``noise_time`` s.
+    tempo_noise : float
+        Relative standard deviation of each phase's duration, drawn anew every
+        cycle (a human never repeats the timing exactly); 0 = metronomic.
     """
 
     name = "virtual_tutor"
@@ -60,7 +63,8 @@ class VirtualTutor:
                  rng: np.random.Generator, arm_mass: float = 2.0, arm_stiffness: float = 400.0,
                  arm_damping_ratio: float = 0.8, force_feedback: float = 0.1,
                  delay: float = 0.05, position_noise: float = 0.002,
-                 channel_noise: float = 0.1, noise_time: float = 0.2) -> None:
+                 channel_noise: float = 0.1, noise_time: float = 0.2,
+                 tempo_noise: float = 0.0) -> None:
         if not phases:
             raise InvalidArgumentError("phases must hold at least one TutorPhase")
         self.phases = [TutorPhase(finite_array("pos", p.pos, ((3,),)),
@@ -77,6 +81,7 @@ class VirtualTutor:
         self.sigma_x = finite_scalar("position_noise", position_noise, 0.0)
         self.sigma_v = finite_scalar("channel_noise", channel_noise, 0.0)
         self.tau_n = finite_scalar("noise_time", noise_time, 0.0, np.inf, low_open=True)
+        self.tempo_noise = finite_scalar("tempo_noise", tempo_noise, 0.0, 0.3)
         self.cycle = float(sum(p.duration for p in self.phases))
         self._start = np.zeros(3)
 
@@ -90,6 +95,17 @@ class VirtualTutor:
         self._forces: deque[tuple[float, np.ndarray]] = deque()
         self._felt = np.zeros(3)
         self._now = 0.0
+        self._durations: list[np.ndarray] = []
+        self.cycle_starts = [0.0]  # start time of every cycle drawn so far, s
+
+    def _cycle_durations(self, index: int) -> np.ndarray:
+        base = np.array([p.duration for p in self.phases])
+        while len(self._durations) <= index:
+            scale = np.clip(1.0 + self.tempo_noise * self.rng.standard_normal(base.size),
+                            0.7, 1.3)
+            self._durations.append(base * scale)
+            self.cycle_starts.append(self.cycle_starts[-1] + float(self._durations[-1].sum()))
+        return self._durations[index]
 
     def intended(self, t: float) -> tuple[np.ndarray, float]:
         """Intended position (3,) m and stiffness (N/m) at time ``t`` of the strategy.
@@ -97,17 +113,18 @@ class VirtualTutor:
         The first cycle starts from the robot's start position; later cycles
         from the last waypoint, which closes the loop.
         """
-        if t >= self.cycle:
-            cycle_t = t % self.cycle
-            prev = self.phases[-1].pos
-        else:
-            cycle_t = t
-            prev = self._start
-        for p in self.phases:
-            if cycle_t < p.duration:
-                s = min_jerk(cycle_t / p.duration)
+        index = 0
+        durations = self._cycle_durations(0)
+        while t >= self.cycle_starts[index + 1]:
+            index += 1
+            durations = self._cycle_durations(index)
+        cycle_t = t - self.cycle_starts[index]
+        prev = self._start if index == 0 else self.phases[-1].pos
+        for p, duration in zip(self.phases, durations, strict=True):
+            if cycle_t < duration:
+                s = min_jerk(cycle_t / duration)
                 return prev + s * (p.pos - prev), p.stiffness
-            cycle_t -= p.duration
+            cycle_t -= duration
             prev = p.pos
         return self.phases[-1].pos.copy(), self.phases[-1].stiffness
 
@@ -139,12 +156,14 @@ class VirtualTutor:
 
 
 def groove_strategy(task, period: float = 10.0, k_air: float = 2000.0,
-                    k_insert: float = 800.0, k_groove: float = 300.0) -> list[TutorPhase]:
+                    k_insert: float = 800.0, k_groove: float = 300.0,
+                    side: float = 0.06) -> list[TutorPhase]:
     """The paper's groove strategy (§3.1) as one cycle of ``period`` s.
 
-    Above the entrance stiff (``k_air``), down into the entrance less stiff
-    (``k_insert``), along the groove to the fixation point and back compliant
-    (``k_groove``), out again at ``k_insert``.
+    From a waiting point ``side`` m to the side, above the entrance stiff
+    (``k_air``), down into the entrance less stiff (``k_insert``), along the
+    groove to the fixation point and back compliant (``k_groove``), out again
+    at ``k_insert`` and back to the side.
     """
     from vistiff.tasks.groove import FLOOR_TOP, WALL_TOP
 
@@ -153,12 +172,14 @@ def groove_strategy(task, period: float = 10.0, k_air: float = 2000.0,
     above = np.array([b[0] + 0.015, b[1], WALL_TOP + 0.04])
     entrance = np.array([b[0] + 0.015, b[1], FLOOR_TOP + 0.004])
     fixation = np.array([end[0] + 0.003, b[1], FLOOR_TOP + 0.004])
+    waiting = above + [0.0, side, 0.02]
     T = finite_scalar("period", period, 0.0, np.inf, low_open=True)
     return [
-        TutorPhase(above, 0.15 * T, k_air),
-        TutorPhase(entrance, 0.2 * T, k_insert),
-        TutorPhase(fixation, 0.25 * T, k_groove),
+        TutorPhase(above, 0.12 * T, k_air),
+        TutorPhase(entrance, 0.16 * T, k_insert),
+        TutorPhase(fixation, 0.22 * T, k_groove),
         TutorPhase(fixation, 0.05 * T, k_groove),
-        TutorPhase(entrance, 0.2 * T, k_groove),
-        TutorPhase(above, 0.15 * T, k_insert),
+        TutorPhase(entrance, 0.18 * T, k_groove),
+        TutorPhase(above, 0.12 * T, k_insert),
+        TutorPhase(waiting, 0.15 * T, k_air),
     ]

@@ -1,0 +1,41 @@
+"""End to end: the groove experiment (quick) shows the paper's findings."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from vistiff.experiments import groove
+
+
+@pytest.fixture(scope="module")
+def result(tmp_path_factory) -> tuple[dict, object]:
+    out = tmp_path_factory.mktemp("groove")
+    return groove.run(out, quick=True, show_progress=False), out
+
+
+def test_reproduction_succeeds_at_three_speeds_and_after_the_stop(result) -> None:
+    metrics, _ = result
+    rep = metrics["reproduction"]
+    assert rep["success"] and len(rep["cycles_reaching_fixation"]) >= 3
+    assert rep["stop_drift_m"] < 1e-9  # Ω = 0 holds the skill in place
+    assert rep["position_rmse_m"] < 0.01
+
+
+def test_demonstrated_stiffness_halves_the_displacement_force(result) -> None:
+    p = result[0]["perturbation"]
+    assert p["demonstrated"]["peak_force_N"] <= 0.5 * p["constant_high"]["peak_force_N"]
+
+
+def test_variability_stiffness_is_high_in_the_groove(result) -> None:
+    g = result[0]["stiffness_in_groove_N_per_m"]
+    assert g["variability"] > 2 * g["demonstrated"]
+
+
+def test_outputs_are_written(result) -> None:
+    metrics, out = result
+    assert json.loads((out / "metrics.json").read_text())["reproduction"]["success"]
+    for png in ("demonstration.png", "reproduction.png", "perturbation.png"):
+        assert (out / png).stat().st_size > 10_000
+    assert "Groove" in (out / "report.md").read_text()
