@@ -140,16 +140,17 @@ class PeriodicDMP:
     def step(self, dt: float, omega: float) -> np.ndarray:
         """Advance by ``dt`` s at frequency ``omega`` (rad/s, ≥ 0); return the value (n_dims,).
 
-        Integrates in the phase (Δφ = Ω dt) with four sub-steps, so the path
-        does not depend on Ω, and Ω = 0 holds the current value.
+        Integrates in the phase (Δφ = Ω dt, sub-steps of at most 2 mrad), so
+        the path does not depend on Ω, and Ω = 0 holds the current value.
         """
         if omega < 0.0 or not np.isfinite(omega) or not np.isfinite(dt) or dt < 0.0:
             raise InvalidArgumentError(
                 f"dt and omega must be finite and non-negative, got dt={dt}, omega={omega}")
         dphi = omega * dt
         if dphi > 0.0:
-            sub = dphi / 4.0
-            for _ in range(4):
+            n = int(np.ceil(dphi / 0.002))
+            sub = dphi / n
+            for _ in range(n):
                 f = self.forcing(self.phase)
                 self.b += sub * (self.alpha * (self.beta * (-self.a) - self.b) + f)
                 self.a += sub * self.b
