@@ -86,7 +86,7 @@ def demo(
                   "(stiffness_id.png, suite.png, metrics.json, report.md)")
 
 
-EXPERIMENTS = ("groove",)
+EXPERIMENTS = ("groove", "force")
 
 
 @app.command()
@@ -103,11 +103,23 @@ def experiment(
     stiffness channel; periodic DMPs learn motion and stiffness; the robot
     reproduces it at periods 6/10/18 s with a stop; the base part is displaced
     to compare demonstrated, constant-high and variability-based stiffness.
+
+    force: the tutor holds 10/15/20 N on a rigid plate at 100/300/1000 N/m with
+    force feedback; the force error grows with the stiffness (paper Fig. 3).
     """
     if name not in EXPERIMENTS:
         console.print(f"[red]unknown experiment {name!r}[/red]; choose one of: "
                       + ", ".join(EXPERIMENTS))
         raise typer.Exit(2)
+    if name == "force":
+        from vistiff.experiments import force
+
+        metrics = force.run(out, quick=quick, seed=seed)
+        for r in metrics["results"]:
+            console.print(f"  {r['stiffness']:6.0f} N/m, {r['force']:4.0f} N: error "
+                          f"{r['error_mean_N']:+.2f} ± {r['error_std_N']:.2f} N")
+        console.print(f"report: [bold]{out / 'report.md'}[/bold]")
+        return
     from vistiff.experiments import groove
 
     metrics = groove.run(out, quick=quick, seed=seed)

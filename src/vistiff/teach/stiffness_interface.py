@@ -75,9 +75,12 @@ class StiffnessInterface:
                                        self.mapping)
 
     def voltage_for(self, k: float, axis: int = 0) -> float:
-        """The voltage that commands stiffness ``k`` on ``axis`` (inverse of the mapping)."""
+        """The voltage that commands stiffness ``k`` on ``axis`` (inverse of the mapping).
+
+        For an axis with k_min = k_max every voltage gives the same stiffness: 0 V.
+        """
         lo, hi = self.k_min[axis], self.k_max[axis]
         if hi <= lo:
-            raise InvalidArgumentError(f"axis {axis} is not controlled by the interface")
+            return 0.0
         u = np.clip((k - self.offset[axis] - lo) / (hi - lo), 0.0, 1.0)
         return float(self.v_max * (np.sqrt(u) if self.mapping == "quadratic" else u))
