@@ -86,7 +86,7 @@ def demo(
                   "(stiffness_id.png, suite.png, metrics.json, report.md)")
 
 
-EXPERIMENTS = ("groove", "force")
+EXPERIMENTS = ("groove", "screw", "force")
 
 
 @app.command()
@@ -104,6 +104,10 @@ def experiment(
     reproduces it at periods 6/10/18 s with a stop; the base part is displaced
     to compare demonstrated, constant-high and variability-based stiffness.
 
+    screw: the tutor drives a self-tapping screw, its stiffness channel setting
+    the rotational stiffness (low to seat, high to turn); a periodic DMP learns
+    the ratchet cycle and drives the screw alone (paper Figs. 10-11).
+
     force: the tutor holds 10/15/20 N on a rigid plate at 100/300/1000 N/m with
     force feedback; the force error grows with the stiffness (paper Fig. 3).
     """
@@ -118,6 +122,15 @@ def experiment(
         for r in metrics["results"]:
             console.print(f"  {r['stiffness']:6.0f} N/m, {r['force']:4.0f} N: error "
                           f"{r['error_mean_N']:+.2f} ± {r['error_std_N']:.2f} N")
+        console.print(f"report: [bold]{out / 'report.md'}[/bold]")
+        return
+    if name == "screw":
+        from vistiff.experiments import screw
+
+        rep = screw.run(out, quick=quick, seed=seed)["reproduction"]
+        console.print(f"autonomous screwing: "
+                      f"{'[green]success[/green]' if rep['success'] else '[red]failure[/red]'}, "
+                      f"depth {1000 * rep['depth_m']:.2f} mm in {rep['time_s']:.1f} s")
         console.print(f"report: [bold]{out / 'report.md'}[/bold]")
         return
     from vistiff.experiments import groove

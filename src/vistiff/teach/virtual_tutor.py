@@ -25,11 +25,13 @@ from vistiff.teach.stiffness_interface import StiffnessInterface
 
 @dataclass
 class TutorPhase:
-    """Move (min-jerk) to ``pos`` in ``duration`` s, meaning stiffness ``stiffness`` (N/m)."""
+    """Move (min-jerk) to ``pos`` (and ``yaw``, rad about world z) in ``duration`` s,
+    meaning stiffness ``stiffness`` on the interface's channel axis."""
 
     pos: np.ndarray
     duration: float
     stiffness: float
+    yaw: float | None = None
 
 
 class VirtualTutor:
@@ -55,6 +57,8 @@ class VirtualTutor:
     tempo_noise : float
         Relative standard deviation of each phase's duration, drawn anew every
         cycle (a human never repeats the timing exactly); 0 = metronomic.
+    channel_axis : int
+        The stiffness axis (0-5) the tutor's finger sets on the interface.
     """
 
     name = "virtual_tutor"
@@ -64,13 +68,17 @@ class VirtualTutor:
                  arm_damping_ratio: float = 0.8, force_feedback: float = 0.1,
                  delay: float = 0.05, position_noise: float = 0.002,
                  channel_noise: float = 0.1, noise_time: float = 0.2,
-                 tempo_noise: float = 0.0) -> None:
+                 tempo_noise: float = 0.0, channel_axis: int = 0) -> None:
         if not phases:
             raise InvalidArgumentError("phases must hold at least one TutorPhase")
         self.phases = [TutorPhase(finite_array("pos", p.pos, ((3,),)),
                                   finite_scalar("duration", p.duration, 0.0, np.inf, True),
-                                  finite_scalar("stiffness", p.stiffness, 0.0))
+                                  finite_scalar("stiffness", p.stiffness, 0.0),
+                                  None if p.yaw is None else finite_scalar("yaw", p.yaw))
                        for p in phases]
+        if channel_axis not in range(6):
+            raise InvalidArgumentError(f"channel_axis must be in 0..5, got {channel_axis!r}")
+        self.channel_axis = channel_axis
         self.interface, self.rng = interface, rng
         self.m = finite_scalar("arm_mass", arm_mass, 0.0, np.inf, low_open=True)
         self.k = finite_scalar("arm_stiffness", arm_stiffness, 0.0, np.inf, low_open=True)
@@ -97,6 +105,7 @@ class VirtualTutor:
         self._now = 0.0
         self._durations: list[np.ndarray] = []
         self.cycle_starts = [0.0]  # start time of every cycle drawn so far, s
+        self._yaw = 0.0
 
     def _cycle_durations(self, index: int) -> np.ndarray:
         base = np.array([p.duration for p in self.phases])
@@ -108,11 +117,19 @@ class VirtualTutor:
         return self._durations[index]
 
     def intended(self, t: float) -> tuple[np.ndarray, float]:
-        """Intended position (3,) m and stiffness (N/m) at time ``t`` of the strategy.
+        """Intended position (3,) m and stiffness at time ``t`` of the strategy.
 
         The first cycle starts from the robot's start position; later cycles
         from the last waypoint, which closes the loop.
         """
+        pos, k, _ = self._intended(t)
+        return pos, k
+
+    def intended_yaw(self, t: float) -> float:
+        """Intended rotation about world z relative to the start, rad."""
+        return self._intended(t)[2]
+
+    def _intended(self, t: float) -> tuple[np.ndarray, float, float]:
         index = 0
         durations = self._cycle_durations(0)
         while t >= self.cycle_starts[index + 1]:
@@ -120,13 +137,22 @@ class VirtualTutor:
             durations = self._cycle_durations(index)
         cycle_t = t - self.cycle_starts[index]
         prev = self._start if index == 0 else self.phases[-1].pos
+        prev_yaw = 0.0 if index == 0 else self._last_yaw()
         for p, duration in zip(self.phases, durations, strict=True):
+            yaw = prev_yaw if p.yaw is None else p.yaw
             if cycle_t < duration:
                 s = min_jerk(cycle_t / duration)
-                return prev + s * (p.pos - prev), p.stiffness
+                return prev + s * (p.pos - prev), p.stiffness, prev_yaw + s * (yaw - prev_yaw)
             cycle_t -= duration
-            prev = p.pos
-        return self.phases[-1].pos.copy(), self.phases[-1].stiffness
+            prev, prev_yaw = p.pos, yaw
+        return self.phases[-1].pos.copy(), self.phases[-1].stiffness, prev_yaw
+
+    def _last_yaw(self) -> float:
+        yaw = 0.0
+        for p in self.phases:
+            if p.yaw is not None:
+                yaw = p.yaw
+        return yaw
 
     def _ou(self, state: np.ndarray | float, sigma: float, dt: float) -> np.ndarray | float:
         a = np.exp(-dt / self.tau_n)
@@ -136,7 +162,7 @@ class VirtualTutor:
     def read(self, t: float, dt: float) -> DeviceReading:
         """Integrate the arm by ``dt`` and return the position increment and channel."""
         self._now = t
-        x_ff, k = self.intended(t)
+        x_ff, k, yaw = self._intended(t)
         self._noise_x = self._ou(self._noise_x, self.sigma_x, dt)
         self._noise_v = float(self._ou(self._noise_v, self.sigma_v, dt))
         while self._forces and self._forces[0][0] <= t - self.delay:
@@ -146,9 +172,10 @@ class VirtualTutor:
         self.v += dt * acc
         step = dt * self.v
         self.x += step
-        channel = self.interface.voltage_for(k) + self._noise_v
-        return DeviceReading(delta_pos=step, channel=float(np.clip(channel, 0.0,
-                                                                   self.interface.v_max)))
+        channel = self.interface.voltage_for(k, self.channel_axis) + self._noise_v
+        d_yaw, self._yaw = yaw - self._yaw, yaw
+        return DeviceReading(delta_pos=step, delta_rot=np.array([0.0, 0.0, d_yaw]),
+                             channel=float(np.clip(channel, 0.0, self.interface.v_max)))
 
     def feedback(self, force: np.ndarray) -> None:
         """Receive the robot force F_r (3,) N; the arm feels it after :attr:`delay`."""
