@@ -78,3 +78,19 @@ def test_expert_json_has_the_documented_keys() -> None:
     assert data["success_rate"] == 1.0 and data["episodes"] == 1
     bad = runner.invoke(app, ["expert", "nope"])
     assert bad.exit_code == 2 and "lift" in bad.output
+
+
+def test_teach_without_display_or_device_says_so(monkeypatch, tmp_path) -> None:
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    result = runner.invoke(app, ["teach", "groove", "--out", str(tmp_path / "d.h5")])
+    assert result.exit_code == 1 and "display" in result.output
+    result = runner.invoke(app, ["teach", "groove", "--device", "spacemouse"])
+    assert result.exit_code == 1 and "pyspacemouse" in result.output
+    result = runner.invoke(app, ["teach", "groove", "--device", "glove"])
+    assert result.exit_code == 2
+
+
+def test_unknown_experiment() -> None:
+    result = runner.invoke(app, ["experiment", "juggle"])
+    assert result.exit_code == 2 and "groove" in result.output

@@ -87,6 +87,70 @@ def demo(
 
 
 EXPERIMENTS = ("groove", "screw", "force")
+DEVICES = ("keyboard", "spacemouse", "gamepad")
+
+
+@app.command()
+def teach(
+    task: Annotated[str, typer.Argument(help="Task name, see `vistiff tasks`.")],
+    device: Annotated[str, typer.Option(help=f"Input device: {', '.join(DEVICES)}.")]
+    = "keyboard",
+    out: Annotated[Path, typer.Option(help="HDF5 file the demonstration is appended to.")]
+    = Path("demos.h5"),
+    seconds: Annotated[float, typer.Option(min=1.0, help="Length of the demonstration, s.")]
+    = 30.0,
+    seed: Annotated[int, typer.Option(min=0, help="Random seed of the scene.")] = 0,
+) -> None:
+    """Teleoperate TASK in the viewer and record a demonstration (motion + stiffness).
+
+    keyboard: arrows and PgUp/PgDn move the target, +/- set the stiffness channel.
+    spacemouse / gamepad need their optional packages (pip install 'vistiff[devices]').
+    """
+    _check_task(task)
+    if device not in DEVICES:
+        console.print(f"[red]unknown device {device!r}[/red]; choose one of: "
+                      + ", ".join(DEVICES))
+        raise typer.Exit(2)
+    from vistiff.data import DemoRecorder
+    from vistiff.teach import (
+        DeviceUnavailableError,
+        GamepadDevice,
+        KeyboardDevice,
+        SpaceMouseDevice,
+        TeleopLoop,
+    )
+
+    try:
+        dev = {"keyboard": KeyboardDevice, "spacemouse": SpaceMouseDevice,
+               "gamepad": GamepadDevice}[device]()
+    except DeviceUnavailableError as exc:
+        console.print(f"[red]{exc}[/red]")
+        raise typer.Exit(1) from exc
+    if sys.platform.startswith("linux") and not (
+        os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")
+    ):
+        console.print("[red]no display available[/red]: teaching needs the viewer "
+                      "(use a desktop session, ssh -X or xvfb-run)")
+        raise typer.Exit(1)
+    import mujoco.viewer
+
+    t = vistiff.make(task, seed=seed)
+    callback = dev.key_callback if isinstance(dev, KeyboardDevice) else None
+    with mujoco.viewer.launch_passive(t.model, t.data, key_callback=callback) as viewer:
+        loop = TeleopLoop(t, dev, recorder=DemoRecorder(out), record_every=10)
+        import time as _time
+
+        start = _time.perf_counter()
+
+        def pace(task_) -> None:
+            if int(round(task_.time / task_.timestep)) % 16 == 0:
+                viewer.sync()
+                lag = task_.time - (_time.perf_counter() - start)
+                if lag > 0:
+                    _time.sleep(lag)
+
+        loop.run(seconds, on_tick=pace)
+    console.print(f"demonstration appended to [bold]{out}[/bold]")
 
 
 @app.command()
