@@ -43,9 +43,9 @@ class ForceSeekingTutor(VirtualTutor):
         super().reset(start_pos)
         self._offset = 0.0
 
-    def intended(self, t: float) -> tuple[np.ndarray, float]:
-        pos, k = super().intended(t)
-        return pos + [0.0, 0.0, self._offset], k
+    def _intended(self, t: float) -> tuple[np.ndarray, float, float]:
+        pos, k, yaw = super()._intended(t)
+        return pos + [0.0, 0.0, self._offset], k, yaw
 
     def read(self, t: float, dt: float):
         if t >= self.cycle_starts[0] + sum(p.duration for p in self.phases[:2]):

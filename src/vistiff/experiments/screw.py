@@ -48,7 +48,7 @@ def _strategy(task) -> list[TutorPhase]:
         TutorPhase(near, 0.12 * PERIOD, lo, yaw=y0),
         TutorPhase(press, 0.16 * PERIOD, lo, yaw=y0),           # seat: compliant about z
         TutorPhase(press, 0.34 * PERIOD, hi, yaw=y0 - stroke),  # turn: stiff
-        TutorPhase(clear, 0.12 * PERIOD, hi, yaw=y0 - stroke),  # withdraw
+        TutorPhase(clear, 0.12 * PERIOD, hi, yaw=y0 - stroke),  # withdraw (see docs)
         TutorPhase(clear, 0.26 * PERIOD, hi, yaw=y0),           # turn back in the air
     ]
 
