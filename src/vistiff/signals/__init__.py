@@ -1,0 +1,26 @@
+"""Signals: sEMG conditioning (offline and streaming), calibration, synthetic sEMG, readers."""
+
+from vistiff.signals.calibration import (
+    MotionCalibration,
+    antagonist_activation,
+    stiffness_from_activation,
+    stiffness_matrix,
+)
+from vistiff.signals.emg import EMGStream, emg_activation, rms_length, windowed_rms
+from vistiff.signals.readers import read_c3d, read_csv, read_edf
+from vistiff.signals.synthetic import synthetic_emg
+
+__all__ = [
+    "EMGStream",
+    "MotionCalibration",
+    "antagonist_activation",
+    "emg_activation",
+    "read_c3d",
+    "read_csv",
+    "read_edf",
+    "rms_length",
+    "stiffness_from_activation",
+    "stiffness_matrix",
+    "synthetic_emg",
+    "windowed_rms",
+]

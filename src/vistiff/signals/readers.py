@@ -1,0 +1,97 @@
+"""Readers for real sEMG recordings; the formats' packages are optional extras."""
+
+from __future__ import annotations
+
+import csv
+from collections.abc import Mapping
+from pathlib import Path
+
+import numpy as np
+
+from vistiff.errors import InvalidArgumentError
+
+
+def read_csv(path: str | Path, columns: Mapping[str, str], time_column: str | None = None,
+             fs: float | None = None, delimiter: str = ",") -> tuple[np.ndarray, float, list]:
+    """Read a Noraxon/Delsys-style CSV export.
+
+    Parameters
+    ----------
+    path : path
+        The file.
+    columns : mapping
+        Output channel name → column header in the file (the column map).
+    time_column : str, optional
+        Header of the time column (s); the rate is derived from it if ``fs`` is None.
+    fs : float, optional
+        Sampling rate, Hz.
+
+    Returns
+    -------
+    data : (T, channels) array
+    fs : float
+    names : list of str
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise InvalidArgumentError(f"no file at {path}")
+    with path.open(newline="") as f:
+        rows = list(csv.reader(f, delimiter=delimiter))
+    if len(rows) < 3:
+        raise InvalidArgumentError(f"{path} has fewer than 2 data rows")
+    header = [h.strip() for h in rows[0]]
+    missing = [c for c in [*columns.values(), *([time_column] if time_column else [])]
+               if c not in header]
+    if missing:
+        raise InvalidArgumentError(f"{path} lacks the columns {missing}; it has {header}")
+    try:
+        body = np.array([[float(v) for v in r] for r in rows[1:] if r], dtype=np.float64)
+    except ValueError as exc:
+        raise InvalidArgumentError(f"{path} holds non-numeric data: {exc}") from exc
+    data = body[:, [header.index(c) for c in columns.values()]]
+    if fs is None:
+        if time_column is None:
+            raise InvalidArgumentError("give fs or a time_column to derive it from")
+        t = body[:, header.index(time_column)]
+        dt = np.diff(t)
+        if np.any(dt <= 0):
+            raise InvalidArgumentError(f"{path}: the time column is not increasing")
+        fs = float(1.0 / np.median(dt))
+    return data, float(fs), list(columns)
+
+
+def read_c3d(path: str | Path, channels: list[str] | None = None) -> tuple[np.ndarray, float, list]:
+    """Analog channels of a C3D file (needs ``ezc3d``)."""
+    try:
+        import ezc3d  # type: ignore[import-not-found]
+    except ImportError as exc:
+        raise InvalidArgumentError("reading C3D needs the optional package ezc3d "
+                                   "(pip install ezc3d)") from exc
+    c3d = ezc3d.c3d(str(path))
+    labels = list(c3d["parameters"]["ANALOG"]["LABELS"]["value"])
+    fs = float(c3d["parameters"]["ANALOG"]["RATE"]["value"][0])
+    analog = np.asarray(c3d["data"]["analogs"])[0]  # (channels, frames)
+    names = labels if channels is None else channels
+    missing = [c for c in names if c not in labels]
+    if missing:
+        raise InvalidArgumentError(f"{path} lacks analog channels {missing}; it has {labels}")
+    return analog[[labels.index(c) for c in names]].T, fs, names
+
+
+def read_edf(path: str | Path, channels: list[str] | None = None) -> tuple[np.ndarray, float, list]:
+    """Signals of an EDF/BDF file (needs ``pyedflib``); all channels at the first's rate."""
+    try:
+        import pyedflib  # type: ignore[import-not-found]
+    except ImportError as exc:
+        raise InvalidArgumentError("reading EDF/BDF needs the optional package pyedflib "
+                                   "(pip install pyedflib)") from exc
+    with pyedflib.EdfReader(str(path)) as f:
+        labels = f.getSignalLabels()
+        names = labels if channels is None else channels
+        missing = [c for c in names if c not in labels]
+        if missing:
+            raise InvalidArgumentError(f"{path} lacks signals {missing}; it has {labels}")
+        idx = [labels.index(c) for c in names]
+        fs = float(f.getSampleFrequency(idx[0]))
+        data = np.column_stack([f.readSignal(i) for i in idx])
+    return data, fs, list(names)
