@@ -86,7 +86,7 @@ def demo(
                   "(stiffness_id.png, suite.png, metrics.json, report.md)")
 
 
-EXPERIMENTS = ("groove", "screw", "force")
+EXPERIMENTS = ("groove", "screw", "force", "cut")
 DEVICES = ("keyboard", "spacemouse", "gamepad")
 
 
@@ -174,6 +174,10 @@ def experiment(
 
     force: the tutor holds 10/15/20 N on a rigid plate at 100/300/1000 N/m with
     force feedback; the force error grows with the stiffness (paper Fig. 3).
+
+    cut: sEMG paper: a tutor wearing synthetic sEMG sensors teaches cutting, its
+    co-contraction setting the stiffness; the dual-stage GMM/GMR model cuts alone
+    with variable stiffness, compared with a constant 300 N/m.
     """
     if name not in EXPERIMENTS:
         console.print(f"[red]unknown experiment {name!r}[/red]; choose one of: "
@@ -186,6 +190,17 @@ def experiment(
         for r in metrics["results"]:
             console.print(f"  {r['stiffness']:6.0f} N/m, {r['force']:4.0f} N: error "
                           f"{r['error_mean_N']:+.2f} ± {r['error_std_N']:.2f} N")
+        console.print(f"report: [bold]{out / 'report.md'}[/bold]")
+        return
+    if name == "cut":
+        from vistiff.experiments import cut
+
+        m = cut.run(out, quick=quick, seed=seed)
+        for key in ("variable", "constant"):
+            r = m[key]
+            console.print(f"  {key:>8}: cut through {r['cut_through']}, max stiffness "
+                          f"{r['max_stiffness_N_per_m']:.0f} N/m, final error "
+                          f"{100 * r['final_error_m']:.2f} cm")
         console.print(f"report: [bold]{out / 'report.md'}[/bold]")
         return
     if name == "screw":

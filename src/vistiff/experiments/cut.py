@@ -1,0 +1,260 @@
+"""Experiment ``cut``: sEMG-guided stiffness (Xia et al. 2025, §2-3).
+
+A virtual tutor "wearing" two antagonist sEMG sensors teleoperates cutting
+demonstrations on ``cut``: its co-contraction rises while the blade meets the
+material; the synthetic sEMG goes through the real conditioning chain
+(notch, band limits, rectification, MVC, RMS) and the calibrated activation
+sets the robot's stiffness (k = 300 + a·(2500 − 300) N/m). The dual-stage
+model then learns time → motion (GMR, 5 Gaussians) and normalised remaining
+distance → activation (GMR, 10 Gaussians); the robot cuts on its own with the
+blended stiffness K_d = αK_c + βK_v (α = 1 in free motion, 0 in contact), and,
+for comparison, with a constant 300 N/m.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+from rich.progress import Progress
+
+import vistiff
+from vistiff.command import Command
+from vistiff.data import DemoRecorder, load_demos
+from vistiff.experiments import _output
+from vistiff.signals import antagonist_activation, emg_activation, synthetic_emg
+from vistiff.skills import GMR
+from vistiff.tasks._util import DOWN
+from vistiff.tasks.cut import BOARD_TOP
+from vistiff.teach import StiffnessInterface, TeleopLoop, TutorPhase, VirtualTutor
+
+K_MIN, K_MAX = 300.0, 2500.0  # the paper's stiffness range, N/m
+K_ROT = 30.0  # constant rotational stiffness, Nm/rad
+EMG_FS, WINDOW, SHIFT = 2000.0, 100, 20  # 50 ms RMS every 10 ms
+FORCE_CONTACT, DIST_CONTACT = 5.0, 0.05  # the paper's contact thresholds
+DURATION = 8.0
+OBJECT = {"thickness": 0.03, "threshold": 20.0}
+
+
+def _interface() -> StiffnessInterface:
+    # Channel = calibrated activation in [0, 1]; linear map onto the stiffness range.
+    return StiffnessInterface(v_max=1.0, k_min=(K_MIN,) * 3 + (0.0,) * 3,
+                              k_max=(K_MAX,) * 3 + (0.0,) * 3,
+                              offset=(0, 0, 0, K_ROT, K_ROT, K_ROT), mapping="linear")
+
+
+class EMGTutor(VirtualTutor):
+    """A tutor whose stiffness channel is its conditioned, calibrated sEMG co-contraction."""
+
+    def __init__(self, *args, activation: np.ndarray, activation_dt: float, **kwargs) -> None:
+        super().__init__(*args, **kwargs)
+        self.activation, self.activation_dt = activation, activation_dt
+
+    def read(self, t: float, dt: float):
+        reading = super().read(t, dt)
+        i = min(int(t / self.activation_dt), self.activation.size - 1)
+        reading.channel = float(np.clip(self.activation[i], 0.0, 1.0))
+        return reading
+
+
+def _plan(task) -> tuple[list[TutorPhase], np.ndarray]:
+    x, y = task.cut_xy
+    top = BOARD_TOP + task.thickness
+    phases = [TutorPhase(np.array([x, y, top + 0.06]), 2.0, K_MIN),
+              TutorPhase(np.array([x, y, top + 0.002]), 1.5, K_MIN),
+              TutorPhase(np.array([x, y, BOARD_TOP - 0.015]), 3.0, K_MAX),
+              # Through: relax onto the board (the blade rests on it).
+              TutorPhase(np.array([x, y, BOARD_TOP + 0.001]), 1.5, K_MIN)]
+    return phases, np.array([x, y, BOARD_TOP])
+
+
+def _co_contraction(t: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+    """The tutor's intended co-contraction: relaxed, stiffening while cutting, then relaxing."""
+    a = np.where(t < 3.5, 0.05, 0.05 + 0.8 * np.clip((t - 3.5) / 0.8, 0, 1))
+    a = np.where(t > 6.5, 0.05 + 0.8 * np.clip(1 - (t - 6.5) / 0.6, 0, 1), a)
+    return np.clip(a * (1 + 0.1 * rng.standard_normal()), 0, 1)
+
+
+def _muscles(t: np.ndarray, co: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+    """Flexor and extensor activation envelopes whose co-contraction is ``co``."""
+    base = np.array([0.08, 0.06])
+    return base + np.column_stack([co, co]) * np.array([1.0, 1.0])
+
+
+def _demonstrate(out: Path, n: int, seed: int, progress, bar) -> tuple[list, list]:
+    path = out / "demos.h5"
+    if path.exists():
+        path.unlink()
+    rec = DemoRecorder(path)
+    activations = []
+    for i in range(n):
+        rng = np.random.default_rng(seed * 100 + i)
+        task = vistiff.make("cut", seed=seed, **OBJECT)
+        phases, _ = _plan(task)
+        t = np.arange(0.0, DURATION + 0.5, 1 / EMG_FS)
+        env = _muscles(t, _co_contraction(t, rng), rng)
+        raw = synthetic_emg(env, rng, fs=EMG_FS, mains_amplitude=0.3, artefacts=0.5)
+        act = emg_activation(raw, EMG_FS, mvc=1.0, window=WINDOW, shift=SHIFT, causal=True)
+        co = antagonist_activation(act, baseline=act[:50].mean(axis=0))
+        activations.append(co)
+        tutor = EMGTutor(phases, _interface(), rng, activation=co, activation_dt=SHIFT / EMG_FS,
+                         position_noise=0.001, channel_noise=0.0, force_feedback=0.02)
+        TeleopLoop(task, tutor, _interface(), recorder=rec, record_every=10).run(DURATION)
+        progress.advance(bar)
+    return load_demos(path), activations
+
+
+def _segment(demo, goal: np.ndarray) -> np.ndarray:
+    """Contact mask: |F| ≥ 5 N or within 5 cm of the goal (and after first contact)."""
+    force = np.linalg.norm(demo["wrench"][:, :3], axis=1)
+    dist = np.linalg.norm(demo["tcp_pos"] - goal, axis=1)
+    contact = (force >= FORCE_CONTACT) | (dist <= DIST_CONTACT)
+    first = np.argmax(contact) if contact.any() else len(contact)
+    mask = np.zeros_like(contact)
+    mask[first:] = True
+    return mask & (dist <= DIST_CONTACT)
+
+
+def _learn(demos, goal: np.ndarray) -> tuple[GMR, GMR]:
+    s, motion, dp, act = [], [], [], []
+    for d in demos:
+        t = d["time"]
+        s.append(t / t[-1])  # eq. 35
+        motion.append(d["cmd_pos"])
+        contact = _segment(d, goal)
+        p = d["tcp_pos"][contact]
+        if p.size:
+            dist = np.linalg.norm(p - goal, axis=1)
+            dp.append(dist / dist[0])  # eq. 36: normalised remaining distance
+            k = d["cmd_stiffness"][contact][:, 2]
+            act.append((k - K_MIN) / (K_MAX - K_MIN))
+    stage1 = GMR(5).fit(np.concatenate(s), np.vstack(motion))
+    stage2 = GMR(10).fit(np.concatenate(dp), np.concatenate(act))
+    return stage1, stage2
+
+
+def _reproduce(stage1: GMR, stage2: GMR | None, seed: int, goal_z: float) -> dict:
+    task = vistiff.make("cut", seed=seed, **OBJECT)
+    goal = np.array([*task.cut_xy, goal_z])
+    dt, every = task.timestep, 10
+    log = {k: [] for k in ("time", "force", "error", "k", "contact")}
+    in_contact, start_dist = False, None
+    for i in range(int(DURATION / (every * dt))):
+        s = min((i + 1) * every * dt / DURATION, 1.0)
+        target = stage1.predict(np.array([[s]]))[0][0]
+        pos = task.data.site_xpos[task.robot.tcp_id].copy()
+        force = float(np.linalg.norm(task.robot.wrench()[:3]))
+        dist = float(np.linalg.norm(pos - goal))
+        if not in_contact and (force >= FORCE_CONTACT or dist <= DIST_CONTACT):
+            in_contact, start_dist = True, max(dist, 1e-3)
+        if stage2 is not None and in_contact:
+            a = float(stage2.predict(np.array([[min(dist / start_dist, 1.0)]]))[0][0, 0])
+            k = K_MIN + np.clip(a, 0.0, 1.0) * (K_MAX - K_MIN)  # β = 1: K_v
+        else:
+            k = K_MIN  # α = 1: K_c
+        task.controller.command(Command(position=target, orientation=DOWN,
+                                        stiffness=[k, k, k, K_ROT, K_ROT, K_ROT]))
+        task.step(every)
+        log["time"].append(task.time)
+        log["force"].append(force)
+        log["error"].append(float(np.linalg.norm(target - pos)))
+        log["k"].append(k)
+        log["contact"].append(in_contact)
+    log = {k: np.asarray(v) for k, v in log.items()}
+    return {"cut_through": bool(task.success()), "depth_m": task.depth,
+            "max_stiffness_N_per_m": float(log["k"].max()),
+            "final_stiffness_N_per_m": float(log["k"][-1]),
+            "final_error_m": float(log["error"][-1]),
+            "peak_force_N": task.metrics()["peak_force"], "log": log}
+
+
+def run(out: Path | str, quick: bool = False, seed: int = 0, show_progress: bool = True) -> dict:
+    """Demonstrate, learn the dual-stage model, reproduce with variable and constant stiffness."""
+    out = _output.prepare(out)
+    n = 3 if quick else 6
+    with Progress(disable=not show_progress, transient=True) as progress:
+        bar = progress.add_task("cut: demonstrations", total=n + 2)
+        demos, activations = _demonstrate(out, n, seed, progress, bar)
+        _, goal = _plan(vistiff.make("cut", seed=seed, **OBJECT))
+        stage1, stage2 = _learn(demos, goal)
+        progress.update(bar, description="cut: reproducing")
+        variable = _reproduce(stage1, stage2, seed, goal[2])
+        progress.advance(bar)
+        constant = _reproduce(stage1, None, seed, goal[2])
+        progress.advance(bar)
+    logs = {"variable": variable.pop("log"), "constant": constant.pop("log")}
+    metrics = {"variable": variable, "constant": constant, "demonstrations": n,
+               "demo_cut_through": [bool(d["cmd_stiffness"][:, 2].max() > 1500) for d in demos],
+               "seed": seed, "quick": quick, "object": OBJECT}
+    _figures(out, demos, activations, stage1, stage2, logs, goal)
+    _output.write_metrics(out, metrics)
+    v, c = variable, constant
+    _output.write_report(out, "\n".join([
+        "# Cutting with sEMG-guided stiffness (dual-stage GMM/GMR)", "",
+        "| | cut through | max stiffness (N/m) | final stiffness (N/m) | final error (cm) "
+        "| peak force (N) |", "|---|---|---|---|---|---|",
+        *(f"| {name} | {r['cut_through']} | {r['max_stiffness_N_per_m']:.0f} | "
+          f"{r['final_stiffness_N_per_m']:.0f} | {100 * r['final_error_m']:.2f} | "
+          f"{r['peak_force_N']:.1f} |" for name, r in (("variable", v), ("constant", c))),
+        "", "![motion](cut_motion.png)", "", "![activation](cut_activation.png)", "",
+        "![reproduction](cut_reproduction.png)"]))
+    return metrics
+
+
+def _figures(out: Path, demos, activations, stage1: GMR, stage2: GMR, logs: dict,
+             goal: np.ndarray) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    s = np.linspace(0, 1, 200)
+    mean, cov = stage1.predict(s[:, None])
+    fig, ax = plt.subplots(1, 1, figsize=(7, 4))
+    for d in demos:
+        ax.plot(d["time"] / d["time"][-1], d["cmd_pos"][:, 2], color="0.7", lw=0.8)
+    sd = np.sqrt(cov[:, 2, 2])
+    ax.plot(s, mean[:, 2], color="tab:blue", label="GMR mean")
+    ax.fill_between(s, mean[:, 2] - 2 * sd, mean[:, 2] + 2 * sd, alpha=0.3, label="±2σ")
+    ax.set_xlabel("normalised time s")
+    ax.set_ylabel("z [m]")
+    ax.legend()
+    ax.set_title("Stage 1: time → motion (5 Gaussians; cf. Fig. 4)")
+    fig.tight_layout()
+    fig.savefig(out / "cut_motion.png", dpi=110)
+    plt.close(fig)
+
+    fig, ax = plt.subplots(1, 1, figsize=(7, 4))
+    q = np.linspace(0, 1, 200)
+    m2, c2 = stage2.predict(q[:, None])
+    for d in demos:
+        contact = _segment(d, goal)
+        if contact.any():
+            dist = np.linalg.norm(d["tcp_pos"][contact] - goal, axis=1)
+            ax.plot(dist / dist[0], (d["cmd_stiffness"][contact][:, 2] - K_MIN) / (K_MAX - K_MIN),
+                    ".", ms=2, color="0.6")
+    ax.plot(q, m2[:, 0], color="tab:red", label="GMR mean")
+    ax.fill_between(q, m2[:, 0] - 2 * np.sqrt(c2[:, 0, 0]), m2[:, 0] + 2 * np.sqrt(c2[:, 0, 0]),
+                    color="tab:red", alpha=0.2)
+    ax.set_xlabel("normalised remaining distance Δp")
+    ax.set_ylabel("activation")
+    ax.legend()
+    ax.set_title("Stage 2: distance → activation (10 Gaussians; cf. Fig. 5)")
+    fig.tight_layout()
+    fig.savefig(out / "cut_activation.png", dpi=110)
+    plt.close(fig)
+
+    fig, ax = plt.subplots(3, 1, figsize=(9, 7), sharex=True)
+    for name, log in logs.items():
+        ax[0].plot(log["time"], log["force"], label=name)
+        ax[1].plot(log["time"], 100 * log["error"], label=name)
+        ax[2].plot(log["time"], log["k"], label=name)
+    ax[0].set_ylabel("force [N]")
+    ax[1].set_ylabel("tracking error [cm]")
+    ax[2].set_ylabel("stiffness [N/m]")
+    ax[2].set_xlabel("time [s]")
+    ax[0].legend()
+    fig.suptitle("Autonomous cutting: learned variable vs constant 300 N/m (cf. Figs. 6-7)")
+    fig.tight_layout()
+    fig.savefig(out / "cut_reproduction.png", dpi=110)
+    plt.close(fig)
