@@ -23,8 +23,7 @@ from vistiff.command import Command
 from vistiff.data import DemoRecorder, load_demos
 from vistiff.experiments import _output
 from vistiff.signals import antagonist_activation, emg_activation, synthetic_emg
-from vistiff.skills import GMR
-from vistiff.tasks._util import DOWN
+from vistiff.skills import DualStageSkill
 from vistiff.tasks.cut import BOARD_TOP
 from vistiff.teach import StiffnessInterface, TeleopLoop, TutorPhase, VirtualTutor
 
@@ -104,62 +103,34 @@ def _demonstrate(out: Path, n: int, seed: int, progress, bar) -> tuple[list, lis
     return load_demos(path), activations
 
 
-def _segment(demo, goal: np.ndarray) -> np.ndarray:
-    """Contact mask: |F| ≥ 5 N or within 5 cm of the goal (and after first contact)."""
-    force = np.linalg.norm(demo["wrench"][:, :3], axis=1)
-    dist = np.linalg.norm(demo["tcp_pos"] - goal, axis=1)
-    contact = (force >= FORCE_CONTACT) | (dist <= DIST_CONTACT)
-    first = np.argmax(contact) if contact.any() else len(contact)
-    mask = np.zeros_like(contact)
-    mask[first:] = True
-    return mask & (dist <= DIST_CONTACT)
+def _learn(demos, goal: np.ndarray) -> DualStageSkill:
+    data = [{"time": d["time"], "cmd_pos": d["cmd_pos"], "tcp_pos": d["tcp_pos"],
+             "wrench": d["wrench"],
+             "activation": (d["cmd_stiffness"][:, 2] - K_MIN) / (K_MAX - K_MIN)}
+            for d in demos]
+    return DualStageSkill(goal, DURATION, K_MIN, K_MAX, k_constant=K_MIN, k_rot=K_ROT).fit(data)
 
 
-def _learn(demos, goal: np.ndarray) -> tuple[GMR, GMR]:
-    s, motion, dp, act = [], [], [], []
-    for d in demos:
-        t = d["time"]
-        s.append(t / t[-1])  # eq. 35
-        motion.append(d["cmd_pos"])
-        contact = _segment(d, goal)
-        p = d["tcp_pos"][contact]
-        if p.size:
-            dist = np.linalg.norm(p - goal, axis=1)
-            dp.append(dist / dist[0])  # eq. 36: normalised remaining distance
-            k = d["cmd_stiffness"][contact][:, 2]
-            act.append((k - K_MIN) / (K_MAX - K_MIN))
-    stage1 = GMR(5).fit(np.concatenate(s), np.vstack(motion))
-    stage2 = GMR(10).fit(np.concatenate(dp), np.concatenate(act))
-    return stage1, stage2
-
-
-def _reproduce(stage1: GMR, stage2: GMR | None, seed: int, goal_z: float) -> dict:
+def _reproduce(skill: DualStageSkill, seed: int, variable: bool) -> dict:
+    """Play the skill at 1 kHz; ``variable=False`` keeps 300 N/m throughout (α = 1)."""
     task = vistiff.make("cut", seed=seed, **OBJECT)
-    goal = np.array([*task.cut_xy, goal_z])
-    dt, every = task.timestep, 10
-    log = {k: [] for k in ("time", "force", "error", "k", "contact")}
-    in_contact, start_dist = False, None
-    for i in range(int(DURATION / (every * dt))):
-        s = min((i + 1) * every * dt / DURATION, 1.0)
-        target = stage1.predict(np.array([[s]]))[0][0]
+    dt = task.timestep
+    skill.reset()
+    log = {k: [] for k in ("time", "force", "error", "k")}
+    for i in range(int(DURATION / dt)):
         pos = task.data.site_xpos[task.robot.tcp_id].copy()
-        force = float(np.linalg.norm(task.robot.wrench()[:3]))
-        dist = float(np.linalg.norm(pos - goal))
-        if not in_contact and (force >= FORCE_CONTACT or dist <= DIST_CONTACT):
-            in_contact, start_dist = True, max(dist, 1e-3)
-        if stage2 is not None and in_contact:
-            a = float(stage2.predict(np.array([[min(dist / start_dist, 1.0)]]))[0][0, 0])
-            k = K_MIN + np.clip(a, 0.0, 1.0) * (K_MAX - K_MIN)  # β = 1: K_v
-        else:
-            k = K_MIN  # α = 1: K_c
-        task.controller.command(Command(position=target, orientation=DOWN,
-                                        stiffness=[k, k, k, K_ROT, K_ROT, K_ROT]))
-        task.step(every)
-        log["time"].append(task.time)
-        log["force"].append(force)
-        log["error"].append(float(np.linalg.norm(target - pos)))
-        log["k"].append(k)
-        log["contact"].append(in_contact)
+        force = task.robot.wrench()[:3]
+        cmd = skill.command(i * dt, pos, force)
+        if not variable:
+            cmd = Command(position=cmd.position, orientation=cmd.orientation,
+                          stiffness=[K_MIN] * 3 + [K_ROT] * 3)
+        task.controller.command(cmd)
+        task.step(1)
+        if i % 10 == 0:
+            log["time"].append(task.time)
+            log["force"].append(float(np.linalg.norm(force)))
+            log["error"].append(float(np.linalg.norm(cmd.position - pos)))
+            log["k"].append(float(cmd.stiffness[0]))
     log = {k: np.asarray(v) for k, v in log.items()}
     return {"cut_through": bool(task.success()), "depth_m": task.depth,
             "max_stiffness_N_per_m": float(log["k"].max()),
@@ -176,17 +147,17 @@ def run(out: Path | str, quick: bool = False, seed: int = 0, show_progress: bool
         bar = progress.add_task("cut: demonstrations", total=n + 2)
         demos, activations = _demonstrate(out, n, seed, progress, bar)
         _, goal = _plan(vistiff.make("cut", seed=seed, **OBJECT))
-        stage1, stage2 = _learn(demos, goal)
+        skill = _learn(demos, goal)
         progress.update(bar, description="cut: reproducing")
-        variable = _reproduce(stage1, stage2, seed, goal[2])
+        variable = _reproduce(skill, seed, variable=True)
         progress.advance(bar)
-        constant = _reproduce(stage1, None, seed, goal[2])
+        constant = _reproduce(skill, seed, variable=False)
         progress.advance(bar)
     logs = {"variable": variable.pop("log"), "constant": constant.pop("log")}
     metrics = {"variable": variable, "constant": constant, "demonstrations": n,
                "demo_cut_through": [bool(d["cmd_stiffness"][:, 2].max() > 1500) for d in demos],
                "seed": seed, "quick": quick, "object": OBJECT}
-    _figures(out, demos, activations, stage1, stage2, logs, goal)
+    _figures(out, demos, skill, logs)
     _output.write_metrics(out, metrics)
     v, c = variable, constant
     _output.write_report(out, "\n".join([
@@ -201,15 +172,14 @@ def run(out: Path | str, quick: bool = False, seed: int = 0, show_progress: bool
     return metrics
 
 
-def _figures(out: Path, demos, activations, stage1: GMR, stage2: GMR, logs: dict,
-             goal: np.ndarray) -> None:
+def _figures(out: Path, demos, skill: DualStageSkill, logs: dict) -> None:
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     s = np.linspace(0, 1, 200)
-    mean, cov = stage1.predict(s[:, None])
+    mean, cov = skill.motion.predict(s[:, None])
     fig, ax = plt.subplots(1, 1, figsize=(7, 4))
     for d in demos:
         ax.plot(d["time"] / d["time"][-1], d["cmd_pos"][:, 2], color="0.7", lw=0.8)
@@ -226,11 +196,11 @@ def _figures(out: Path, demos, activations, stage1: GMR, stage2: GMR, logs: dict
 
     fig, ax = plt.subplots(1, 1, figsize=(7, 4))
     q = np.linspace(0, 1, 200)
-    m2, c2 = stage2.predict(q[:, None])
+    m2, c2 = skill.activation.predict(q[:, None])
     for d in demos:
-        contact = _segment(d, goal)
+        contact = skill.contact_mask(d["tcp_pos"], d["wrench"][:, :3])
         if contact.any():
-            dist = np.linalg.norm(d["tcp_pos"][contact] - goal, axis=1)
+            dist = np.linalg.norm(d["tcp_pos"][contact] - skill.goal, axis=1)
             ax.plot(dist / dist[0], (d["cmd_stiffness"][contact][:, 2] - K_MIN) / (K_MAX - K_MIN),
                     ".", ms=2, color="0.6")
     ax.plot(q, m2[:, 0], color="tab:red", label="GMR mean")
