@@ -197,3 +197,19 @@ def test_gmr_bad_input() -> None:
         GMR(2).fit(np.arange(6.0), np.arange(5.0))
     with pytest.raises(ValueError, match="fit"):
         GMR(2).predict(np.zeros(3))
+
+
+def test_file_replay_streams_into_the_conditioner() -> None:
+    from vistiff.signals import FileReplaySource
+
+    _, raw = _recording(seconds=2.0)
+    source = FileReplaySource(raw, FS, chunk=37)
+    stream = EMGStream(source.channels, FS, 1.0, 200, 50)
+    out = np.vstack([stream.process(c) for c in source])
+    np.testing.assert_allclose(out, emg_activation(raw, FS, 1.0, 200, 50, causal=True),
+                               atol=1e-12)
+    import time
+
+    start = time.perf_counter()
+    list(FileReplaySource(raw[:400], FS, chunk=100, realtime=True))
+    assert time.perf_counter() - start >= 0.14  # 0.2 s of data, paced

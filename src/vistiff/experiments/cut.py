@@ -145,7 +145,7 @@ def run(out: Path | str, quick: bool = False, seed: int = 0, show_progress: bool
     n = 3 if quick else 6
     with Progress(disable=not show_progress, transient=True) as progress:
         bar = progress.add_task("cut: demonstrations", total=n + 2)
-        demos, activations = _demonstrate(out, n, seed, progress, bar)
+        demos, _ = _demonstrate(out, n, seed, progress, bar)
         _, goal = _plan(vistiff.make("cut", seed=seed, **OBJECT))
         skill = _learn(demos, goal)
         progress.update(bar, description="cut: reproducing")

@@ -8,10 +8,13 @@ from vistiff.signals.calibration import (
 )
 from vistiff.signals.emg import EMGStream, emg_activation, rms_length, windowed_rms
 from vistiff.signals.readers import read_c3d, read_csv, read_edf
+from vistiff.signals.sources import FileReplaySource, LSLSource
 from vistiff.signals.synthetic import synthetic_emg
 
 __all__ = [
     "EMGStream",
+    "FileReplaySource",
+    "LSLSource",
     "MotionCalibration",
     "antagonist_activation",
     "emg_activation",
