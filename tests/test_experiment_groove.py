@@ -19,8 +19,8 @@ def test_reproduction_succeeds_at_three_speeds_and_after_the_stop(result) -> Non
     metrics, _ = result
     rep = metrics["reproduction"]
     assert rep["success"] and len(rep["cycles_reaching_fixation"]) >= 3
-    assert rep["stop_drift_m"] < 1e-9  # Ω = 0 holds the skill in place
-    assert rep["position_rmse_m"] < 0.01
+    assert rep["stop_drift_m"] < 0.001  # Ω = 0: the robot stays put during the stop
+    assert rep["position_rmse_m"] < 0.01  # at every speed
 
 
 def test_demonstrated_stiffness_halves_the_displacement_force(result) -> None:

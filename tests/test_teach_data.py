@@ -83,6 +83,13 @@ def test_force_feedback_moves_the_tutor() -> None:
     assert run(0.5) > run(0.0) + 0.005  # the felt force pushed the tutor's hand up
 
 
+def _sample(i: int) -> dict:
+    s = {k: np.full(shape, float(i)) for k, shape in FIELDS.items()}
+    s["time"] = i * 0.001
+    s["cmd_quat"] = s["tcp_quat"] = np.array([1.0, 0.0, 0.0, 0.0])
+    return s
+
+
 def _recording_child(path: str) -> str:
     return textwrap.dedent(f"""
         import time, numpy as np
@@ -90,9 +97,11 @@ def _recording_child(path: str) -> str:
         rec = DemoRecorder({path!r}, flush_every=0.2)
         rec.start("groove", 0, "virtual", 1000, 1000)
         i = 0
+        q = np.array([1.0, 0.0, 0.0, 0.0])
         while True:
-            rec.append(**{{k: (i * 0.001 if k == "time" else np.full(s, float(i)))
-                          for k, s in FIELDS.items()}})
+            s = {{k: np.full(sh, float(i)) for k, sh in FIELDS.items()}}
+            s["time"], s["cmd_quat"], s["tcp_quat"] = i * 0.001, q, q
+            rec.append(**s)
             i += 1
             if i % 100 == 0:
                 time.sleep(0.005)
@@ -130,7 +139,7 @@ def test_malformed_files_fail_clearly(tmp_path) -> None:
     rec = DemoRecorder(path)
     rec.start("groove", 0, "virtual", 1000, 1000)
     for i in range(5):
-        rec.append(**{k: (i * 0.001 if k == "time" else np.zeros(s)) for k, s in FIELDS.items()})
+        rec.append(**_sample(i))
     rec.stop()
     with h5py.File(path, "a") as f:
         f["data/demo_0/wrench"].resize(3, axis=0)
@@ -144,8 +153,37 @@ def test_malformed_files_fail_clearly(tmp_path) -> None:
     rec.start("t", 0, "d", 1, 1)
     with pytest.raises(ValueError, match="fields"):
         rec.append(time=0.0)
-    bad = {k: (0.0 if k == "time" else np.zeros(s)) for k, s in FIELDS.items()}
+    bad = _sample(0)
     bad["wrench"] = np.full(6, np.nan)
     with pytest.raises(ValueError, match="wrench"):
         rec.append(**bad)
+    rec.append(**_sample(1))
+    with pytest.raises(ValueError, match="not after"):
+        rec.append(**_sample(1))
+    quat = _sample(2)
+    quat["cmd_quat"] = np.zeros(4)
+    with pytest.raises(ValueError, match="unit quaternion"):
+        rec.append(**quat)
     rec.stop()
+    assert len(load_demos(tmp_path / "x.h5")[0]) == 1  # the rejected samples left no trace
+    with pytest.raises(ValueError, match="task"):
+        DemoRecorder(tmp_path / "x.h5").start(None, 0, "d", 1, 1)
+    assert [d.name for d in load_demos(tmp_path / "x.h5")] == ["demo_0"]  # nothing half-built
+
+
+def test_interrupted_teleoperation_stays_incomplete(tmp_path) -> None:
+    task = vistiff.make("groove", seed=0)
+    iface = StiffnessInterface()
+    tutor = VirtualTutor(groove_strategy(task, 6.0), iface, np.random.default_rng(0))
+    loop = TeleopLoop(task, tutor, iface, recorder=DemoRecorder(tmp_path / "i.h5"))
+
+    def interrupt(t):
+        if t.time > 0.3:
+            raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        loop.run(6.0, on_tick=interrupt)
+    demo = load_demos(tmp_path / "i.h5")[0]
+    assert not demo.attrs["complete"] and 250 < len(demo) < 320
+    with pytest.raises(ValueError, match="not recorded to its end"):
+        load_demos(tmp_path / "i.h5", allow_incomplete=False)

@@ -31,6 +31,8 @@ def finite_array(name: str, value: Any, shapes: tuple[tuple[int, ...], ...]) -> 
     InvalidArgumentError
         If the value is not numeric, has another shape, or holds NaN/inf.
     """
+    if isinstance(value, bool) or (isinstance(value, np.ndarray) and value.dtype == bool):
+        raise InvalidArgumentError(f"{name} must be numeric, got a boolean {value!r}")
     try:
         arr = np.array(value, dtype=np.float64)
     except (TypeError, ValueError) as exc:
@@ -50,6 +52,8 @@ def finite_array(name: str, value: Any, shapes: tuple[tuple[int, ...], ...]) -> 
 def finite_scalar(name: str, value: Any, low: float = -np.inf, high: float = np.inf,
                   low_open: bool = False) -> float:
     """Return ``value`` as a float in ``[low, high]`` (``(low, high]`` if ``low_open``)."""
+    if isinstance(value, (bool, np.bool_)):
+        raise InvalidArgumentError(f"{name} must be a number, got a boolean {value!r}")
     try:
         x = float(value)
     except (TypeError, ValueError) as exc:

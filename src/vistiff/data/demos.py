@@ -16,7 +16,10 @@ Layout (robomimic-like, plus stiffness)::
 
 Each demonstration is recorded with the file in SWMR mode and flushed at least
 every ``flush_every`` s: a process killed mid-demonstration leaves a readable
-file holding everything up to the last flush (``complete`` stays False).
+file holding everything up to the last flush. A one-element dataset
+``complete`` (written in SWMR mode, so no structural change is needed at the
+end) turns 1 only when the demonstration ended normally. Only creating a new
+demonstration group happens outside SWMR mode.
 """
 
 from __future__ import annotations
@@ -45,7 +48,7 @@ FIELDS: dict[str, tuple[int, ...]] = {
     "wrench": (6,),
     "gripper": (),
 }
-REQUIRED_ATTRS = ("task", "seed", "device", "control_hz", "record_hz", "complete")
+REQUIRED_ATTRS = ("task", "seed", "device", "control_hz", "record_hz")
 
 
 @dataclass
@@ -87,7 +90,10 @@ class DemoRecorder:
         self._buffer: dict[str, list] = {}
         self._count = 0
         self._last_flush = 0.0
+        self._last_time = -np.inf
         self._group: str | None = None
+        if isinstance(chunk, bool) or not isinstance(chunk, int) or chunk < 1:
+            raise InvalidArgumentError(f"chunk must be a positive integer, got {chunk!r}")
         if not self.path.exists():
             with h5py.File(self.path, "w", libver="latest") as f:
                 data = f.create_group("data")
@@ -101,22 +107,44 @@ class DemoRecorder:
         """Open a new demonstration group; returns its name (``demo_<i>``)."""
         if self._file is not None:
             raise InvalidArgumentError("a demonstration is already being recorded; stop() it")
-        f = h5py.File(self.path, "a", libver="latest")
-        if f.get("data") is None or f["data"].attrs.get("format") != FORMAT:
+        for name, value in (("task", task), ("device", device)):
+            if not isinstance(value, str) or not value:
+                raise InvalidArgumentError(f"{name} must be a non-empty string, got {value!r}")
+        if seed is not None and (isinstance(seed, bool) or not isinstance(seed, int)):
+            raise InvalidArgumentError(f"seed must be an integer or None, got {seed!r}")
+        for name, value in (("control_hz", control_hz), ("record_hz", record_hz)):
+            if isinstance(value, bool) or not np.isfinite(value) or value <= 0:
+                raise InvalidArgumentError(f"{name} must be a positive rate (Hz), got {value!r}")
+        try:
+            f = h5py.File(self.path, "a", libver="latest")
+        except OSError as exc:
+            raise InvalidArgumentError(
+                f"cannot open {self.path} for recording ({exc}); if a recorder was killed, "
+                f"clear its SWMR flag with `h5clear -s {self.path}` (hdf5-tools)") from exc
+        g = None
+        try:
+            if f.get("data") is None or f["data"].attrs.get("format") != FORMAT:
+                raise InvalidArgumentError(f"{self.path} is not a vistiff demonstration file")
+            used = [int(n.split("_")[1]) for n in f["data"] if _is_demo(n)]
+            name = f"demo_{max(used, default=-1) + 1}"
+            g = f["data"].create_group(name)
+            g.attrs.update({"task": task, "seed": -1 if seed is None else int(seed),
+                            "device": device, "control_hz": float(control_hz),
+                            "record_hz": float(record_hz)})
+            self._sets = {
+                key: g.create_dataset(key, shape=(0, *shape), maxshape=(None, *shape),
+                                      chunks=(self.chunk, *shape), dtype="f8")
+                for key, shape in FIELDS.items()
+            }
+            self._complete = g.create_dataset("complete", data=np.zeros(1, dtype="i1"))
+            f.swmr_mode = True  # from here on a crash leaves the file readable
+        except Exception:
+            if g is not None:
+                del f[g.name]
             f.close()
-            raise InvalidArgumentError(f"{self.path} is not a vistiff demonstration file")
-        name = f"demo_{len(f['data'])}"
-        g = f["data"].create_group(name)
-        g.attrs.update({"task": task, "seed": -1 if seed is None else int(seed),
-                        "device": device, "control_hz": float(control_hz),
-                        "record_hz": float(record_hz), "complete": False})
-        self._sets = {
-            key: g.create_dataset(key, shape=(0, *shape), maxshape=(None, *shape),
-                                  chunks=(self.chunk, *shape), dtype="f8")
-            for key, shape in FIELDS.items()
-        }
-        f.swmr_mode = True  # from here on a crash leaves the file readable
-        self._file, self._group = f, g.name
+            raise
+        self._file, self._group = f, name
+        self._last_time = -np.inf
         self._buffer = {k: [] for k in FIELDS}
         self._count = 0
         self._last_flush = _time.monotonic()
@@ -134,11 +162,24 @@ class DemoRecorder:
                 f"{sorted(missing)}, unknown {sorted(extra)}")
         values = {}
         for key, shape in FIELDS.items():
-            value = np.asarray(sample[key], dtype=np.float64)
+            raw = sample[key]
+            if isinstance(raw, bool) or np.asarray(raw).dtype == bool:
+                raise InvalidArgumentError(f"sample[{key!r}] must be numeric, got {raw!r}")
+            value = np.asarray(raw, dtype=np.float64)
             if value.shape != shape or not np.all(np.isfinite(value)):
                 raise InvalidArgumentError(
                     f"sample[{key!r}] must be finite with shape {shape}, got {value!r}")
             values[key] = value
+        if values["time"] <= self._last_time:
+            raise InvalidArgumentError(
+                f"sample time {float(values['time'])} s is not after the previous one "
+                f"({self._last_time} s)")
+        for key in ("cmd_quat", "tcp_quat"):
+            if abs(np.linalg.norm(values[key]) - 1.0) > 1e-3:
+                raise InvalidArgumentError(f"sample[{key!r}] must be a unit quaternion")
+        if np.any(values["cmd_stiffness"] < 0):
+            raise InvalidArgumentError("sample['cmd_stiffness'] must be non-negative")
+        self._last_time = float(values["time"])
         for key, value in values.items():  # all checked: append all or nothing
             self._buffer[key].append(value)
         if _time.monotonic() - self._last_flush >= self.flush_every:
@@ -158,22 +199,30 @@ class DemoRecorder:
         self._file.flush()
         self._last_flush = _time.monotonic()
 
-    def stop(self) -> None:
-        """Flush, mark the demonstration complete and close the file."""
+    def stop(self, complete: bool = True) -> None:
+        """Flush and close the demonstration; ``complete`` marks it as recorded to its end."""
         if self._file is None:
             return
         self.flush()
+        if complete:
+            self._complete[0] = 1
+        self._file.flush()
         self._file.close()
-        # Attributes cannot change in SWMR mode: reopen to mark the demonstration complete.
-        with h5py.File(self.path, "a", libver="latest") as f:
-            f[self._group].attrs["complete"] = True
         self._file = self._group = None
+
+    def abort(self) -> None:
+        """Flush what was recorded and close, leaving the demonstration marked incomplete."""
+        self.stop(complete=False)
 
     def __enter__(self) -> DemoRecorder:
         return self
 
-    def __exit__(self, *exc: object) -> None:
-        self.stop()
+    def __exit__(self, exc_type: object, *exc: object) -> None:
+        self.stop(complete=exc_type is None)
+
+
+def _is_demo(name: str) -> bool:
+    return name.startswith("demo_") and name[5:].isdigit()
 
 
 def load_demos(path: str | Path, allow_incomplete: bool = True) -> list[Demo]:
@@ -206,12 +255,13 @@ def load_demos(path: str | Path, allow_incomplete: bool = True) -> list[Demo]:
         if data is None or data.attrs.get("format") != FORMAT:
             raise InvalidArgumentError(f"{path} is not a vistiff demonstration file "
                                        f"(expected /data with format {FORMAT!r})")
-        for name in sorted(data, key=lambda n: int(n.split("_")[-1])):
+        for name in sorted((n for n in data if _is_demo(n)), key=lambda n: int(n[5:])):
             g = data[name]
             missing = [a for a in REQUIRED_ATTRS if a not in g.attrs]
             if missing:
                 raise InvalidArgumentError(f"{path}:{name} lacks attributes {missing}")
-            if not g.attrs["complete"] and not allow_incomplete:
+            complete = "complete" in g and bool(g["complete"][0])
+            if not complete and not allow_incomplete:
                 raise InvalidArgumentError(f"{path}:{name} was not recorded to its end")
             fields = {}
             for key, shape in FIELDS.items():
@@ -230,5 +280,9 @@ def load_demos(path: str | Path, allow_incomplete: bool = True) -> list[Demo]:
                 raise InvalidArgumentError(f"{path}:{name} fields differ in length: {lengths}")
             if lengths["time"] and np.any(np.diff(fields["time"]) <= 0):
                 raise InvalidArgumentError(f"{path}:{name}/time is not strictly increasing")
-            demos.append(Demo(name, fields, dict(g.attrs)))
+            if lengths["time"] == 0:
+                if complete:
+                    raise InvalidArgumentError(f"{path}:{name} holds no samples")
+                continue  # interrupted before its first flush: nothing to keep
+            demos.append(Demo(name, fields, {**dict(g.attrs), "complete": complete}))
     return demos

@@ -17,6 +17,7 @@ from vistiff.experiments import _output
 from vistiff.skills import PeriodicDMP, PeriodicSkillPlayer, variability_stiffness
 from vistiff.tasks._util import DOWN
 from vistiff.tasks.expert import min_jerk
+from vistiff.tasks.groove import ENTRY
 from vistiff.teach import StiffnessInterface, TeleopLoop, VirtualTutor, groove_strategy
 
 DEMO_PERIOD = 10.0
@@ -79,7 +80,8 @@ def _reproduce(dmp: PeriodicDMP, seed: int, schedule: list[tuple[float, float, f
     task = vistiff.make("groove", seed=seed)
     player = PeriodicSkillPlayer(dmp, DOWN, K_RANGE, stiffness=stiffness)
     _approach(task, player.reset())
-    log = {k: [] for k in ("time", "phase", "omega", "tcp", "cmd", "k", "dist", "force")}
+    log = {k: [] for k in ("time", "phase", "omega", "tcp", "cmd", "k", "dist", "force",
+                           "entry")}
     dt = task.timestep
     for period, duration in schedule:
         omega = 0.0 if period == 0 else 2 * np.pi / period
@@ -100,13 +102,22 @@ def _reproduce(dmp: PeriodicDMP, seed: int, schedule: list[tuple[float, float, f
                 log["dist"].append(np.linalg.norm((tip - task.fixation_point())[:2])
                                    if task.in_groove() else np.inf)
                 log["force"].append(np.linalg.norm(task.robot.wrench()[:3]))
+                log["entry"].append(task.in_groove() and tip[0] - task.base_pos()[0] < ENTRY)
     return task, {k: np.asarray(v) for k, v in log.items()}
 
 
 def _per_cycle_success(log: dict, tolerance: float) -> list[bool]:
+    """Per full cycle: the bolt entered at the open end, then reached the fixation point."""
     cycles = np.floor(log["phase"] / (2 * np.pi)).astype(int)
-    return [bool(log["dist"][cycles == c].min() < tolerance) for c in np.unique(cycles)
-            if np.ptp(log["phase"][cycles == c]) > 0.9 * 2 * np.pi]
+    result = []
+    for c in np.unique(cycles):
+        sel = cycles == c
+        if np.ptp(log["phase"][sel]) <= 0.9 * 2 * np.pi:
+            continue  # a partial cycle
+        entry, dist = log["entry"][sel], log["dist"][sel]
+        first = int(np.argmax(entry)) if entry.any() else len(entry)
+        result.append(bool(entry.any() and dist[first:].min() < tolerance))
+    return result
 
 
 def _phase_rmse(log: dict, demo, cycle: int) -> float:
@@ -148,9 +159,11 @@ def run(out: Path | str, quick: bool = False, seed: int = 0, show_progress: bool
         task, rep = _reproduce(dmp, seed, schedule)
         progress.advance(bar)
         cycles_ok = _per_cycle_success(rep, task.tolerance)
-        rmse = _phase_rmse(rep, demos[0], cycle=1)
-        stop = rep["omega"] == 0.0
-        stop_drift = float(np.ptp(rep["cmd"][stop], axis=0).max()) if stop.any() else 0.0
+        rmse = {f"T{p:.0f}s": _phase_rmse(rep, demos[0], cycle=c)
+                for c, p in enumerate((6.0, 10.0, 18.0))}
+        # The robot during the stop, after 1 s to settle onto the held target.
+        stop = (rep["omega"] == 0.0) & (rep["time"] >= rep["time"][rep["omega"] == 0.0][0] + 1.0)
+        stop_drift = float(np.ptp(rep["tcp"][stop], axis=0).max())
 
         # Variability baseline: the measured TCP paths of every demo's second cycle.
         cyc = [np.asarray(d["tcp_pos"][_cycle(d, 1)]) for d in demos]
@@ -179,6 +192,9 @@ def run(out: Path | str, quick: bool = False, seed: int = 0, show_progress: bool
             ptask, log = _reproduce(dmp, seed, [(DEMO_PERIOD, IN_GROOVE_PHASE / (2 * np.pi)
                                                  * DEMO_PERIOD + 1.0)],
                                     stiffness=stiffness, on_tick=on_tick)
+            if state["t0"] is None:
+                raise RuntimeError(f"the {name} run never reached the groove phase "
+                                   f"{IN_GROOVE_PHASE:.2f} rad: no displacement was applied")
             window = log["time"] >= state["t0"]
             perturbation[name] = {
                 "peak_force_N": ptask.metrics()["peak_force"],
@@ -198,7 +214,8 @@ def run(out: Path | str, quick: bool = False, seed: int = 0, show_progress: bool
             "periods_s": [6.0, 10.0, 18.0],
             "stop_phase_rad": STOP_PHASE,
             "stop_drift_m": stop_drift,
-            "position_rmse_m": rmse,
+            "position_rmse_m": max(rmse.values()),
+            "position_rmse_by_period_m": rmse,
         },
         "perturbation": perturbation,
         "stiffness_in_groove_N_per_m": {
@@ -280,8 +297,10 @@ def _report(m: dict) -> str:
         "",
         f"- Reproduction at T = 6, 10 and 18 s with a 5 s stop at φ = 6π/5: "
         f"**{'success' if r['success'] else 'failure'}** (cycles reaching the fixation point: "
-        f"{r['cycles_reaching_fixation']}); path RMSE vs demonstration "
-        f"{1000 * r['position_rmse_m']:.1f} mm; drift during the stop "
+        f"{r['cycles_reaching_fixation']}); path RMSE vs demonstration at worst "
+        f"{1000 * r['position_rmse_m']:.1f} mm (per period: "
+        + ", ".join(f"{k} {1000 * v:.1f} mm" for k, v in r["position_rmse_by_period_m"].items())
+        + f"); TCP drift during the stop "
         f"{1000 * r['stop_drift_m']:.2f} mm.",
         "- Peak force after displacing the base part by 1 cm with the bolt in the groove:",
         "",

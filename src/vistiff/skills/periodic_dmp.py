@@ -55,6 +55,7 @@ class PeriodicDMP:
         self.a = np.zeros(n_dims)
         self.b = np.zeros(n_dims)
         self._start: tuple[np.ndarray, np.ndarray] | None = None
+        self._start_phase = 0.0
 
     # ------------------------------------------------------------------ model
     def kernels(self, phase: float | np.ndarray) -> np.ndarray:
@@ -93,7 +94,7 @@ class PeriodicDMP:
         psi = self.kernels(omega * (t - t[0]))  # (T, N)
         self.weights = (psi.T @ fd) / psi.sum(axis=0)[:, None]
         self._start = (y[0].copy(), yd[0] / omega)
-        self._fit_phase0 = 0.0
+        self._start_phase = 0.0
         return self
 
     def update(self, phase: float, y: np.ndarray, yd: np.ndarray, ydd: np.ndarray,
@@ -110,32 +111,38 @@ class PeriodicDMP:
             Frequency Ω of the demonstration, rad/s (> 0).
         """
         omega = finite_scalar("omega", omega, 0.0, np.inf, low_open=True)
+        phase = finite_scalar("phase", phase)
         y = finite_array("y", y, ((self.n_dims,),))
         yd = finite_array("yd", yd, ((self.n_dims,),))
         ydd = finite_array("ydd", ydd, ((self.n_dims,),))
         fd = self._target(y, yd, ydd, omega)
-        psi = self.kernels(float(phase))[:, None]  # (N, 1)
+        psi = self.kernels(phase)[:, None]  # (N, 1)
         lam, r = self.forgetting, 1.0
         P = self.P
         P[:] = (P - (P * P * r * r) / (lam / np.maximum(psi, 1e-300) + P * r * r)) / lam
         self.weights += psi * P * r * (fd - self.weights * r)
         if self._start is None:
             self._start = (y.copy(), yd / omega)
+            self._start_phase = phase % (2 * np.pi)
 
     # ------------------------------------------------------------------ execution
     def reset(self, y0: np.ndarray | None = None, yd0: np.ndarray | None = None,
-              phase: float = 0.0) -> None:
-        """Set the state: value ``y0``, velocity ``yd0`` (per unit phase if omitted from fit),
-        phase φ. Defaults: the first demonstrated sample."""
+              phase: float | None = None) -> None:
+        """Set the state: value ``y0``, velocity ``yd0`` (per unit phase), phase φ.
+
+        Defaults: the first learned sample and its phase (0 after :meth:`fit`).
+        """
         if y0 is None:
             if self._start is None:
                 raise InvalidArgumentError("reset needs y0 before the DMP has learned anything")
             self.a, self.b = self._start[0].copy(), self._start[1].copy()
+            default_phase = self._start_phase
         else:
             self.a = finite_array("y0", y0, ((self.n_dims,),))
             self.b = (np.zeros(self.n_dims) if yd0 is None
                       else finite_array("yd0", yd0, ((self.n_dims,),)))
-        self.phase = finite_scalar("phase", phase)
+            default_phase = 0.0
+        self.phase = default_phase if phase is None else finite_scalar("phase", phase)
 
     def step(self, dt: float, omega: float) -> np.ndarray:
         """Advance by ``dt`` s at frequency ``omega`` (rad/s, ≥ 0); return the value (n_dims,).
@@ -147,6 +154,9 @@ class PeriodicDMP:
             raise InvalidArgumentError(
                 f"dt and omega must be finite and non-negative, got dt={dt}, omega={omega}")
         dphi = omega * dt
+        if dphi > 2 * np.pi:
+            raise InvalidArgumentError(
+                f"one step may advance at most one cycle (dt·omega ≤ 2π), got {dphi:.3g} rad")
         if dphi > 0.0:
             n = int(np.ceil(dphi / 0.002))
             sub = dphi / n

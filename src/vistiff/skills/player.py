@@ -32,6 +32,8 @@ class PeriodicSkillPlayer:
         if dmp.n_dims != 6:
             raise ValueError(
                 f"the DMP must have 6 channels (x, y, z, kx, ky, kz), got {dmp.n_dims}")
+        if not 0.0 <= k_range[0] <= k_range[1]:
+            raise ValueError(f"k_range must be (low, high) with 0 ≤ low ≤ high, got {k_range}")
         self.dmp, self.orientation = dmp, np.asarray(orientation, dtype=np.float64)
         self.k_range, self.k_rot, self.stiffness = k_range, float(k_rot), stiffness
         self._k = np.empty(6)

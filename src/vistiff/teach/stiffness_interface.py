@@ -79,6 +79,9 @@ class StiffnessInterface:
 
         For an axis with k_min = k_max every voltage gives the same stiffness: 0 V.
         """
+        k = finite_scalar("k", k, 0.0)
+        if isinstance(axis, bool) or axis not in range(6):
+            raise InvalidArgumentError(f"axis must be an integer in 0..5, got {axis!r}")
         lo, hi = self.k_min[axis], self.k_max[axis]
         if hi <= lo:
             return 0.0

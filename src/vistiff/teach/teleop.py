@@ -77,6 +77,7 @@ class TeleopLoop:
             rec.start(task.name, task.seed, dev.name, 1.0 / dt, 1.0 / (dt * self.record_every))
         t0 = task.time
         n = int(round(seconds / dt))
+        ok = False
         try:
             for i in range(n):
                 t = task.time - t0
@@ -96,10 +97,11 @@ class TeleopLoop:
                     on_tick(task)
                 if rec is not None and i % self.record_every == 0:
                     tcp_pos, tcp_quat = task.robot.tcp_pose()
-                    rec.append(time=t, cmd_pos=target, cmd_quat=orient, cmd_stiffness=k,
-                               tcp_pos=tcp_pos, tcp_quat=tcp_quat,
+                    rec.append(time=task.time - t0, cmd_pos=target, cmd_quat=orient,
+                               cmd_stiffness=k, tcp_pos=tcp_pos, tcp_quat=tcp_quat,
                                tcp_twist=task.robot.tcp_twist(), wrench=task.robot.wrench(),
                                gripper=task.robot.gripper_width())
+            ok = True
         finally:
             if rec is not None:
-                rec.stop()
+                rec.stop(complete=ok)  # an interrupted demonstration stays marked incomplete

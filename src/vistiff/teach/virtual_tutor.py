@@ -76,7 +76,7 @@ class VirtualTutor:
                                   finite_scalar("stiffness", p.stiffness, 0.0),
                                   None if p.yaw is None else finite_scalar("yaw", p.yaw))
                        for p in phases]
-        if channel_axis not in range(6):
+        if isinstance(channel_axis, bool) or channel_axis not in range(6):
             raise InvalidArgumentError(f"channel_axis must be in 0..5, got {channel_axis!r}")
         self.channel_axis = channel_axis
         self.interface, self.rng = interface, rng
