@@ -1,0 +1,48 @@
+"""Adaptive stiffness during a primitive (HRL paper): k̇ = β|e| − γE, clipped to the range."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from vistiff._checks import finite_array, finite_scalar
+from vistiff.errors import InvalidArgumentError
+
+
+class AdaptiveStiffness:
+    """Per-axis translational stiffness that grows with tracking error and shrinks with power.
+
+    Per 1 ms control step, k ← clip(k + β|e| − γE, k_min, k_max), with e the position
+    error per axis in mm and E = Σ|τᵢ q̇ᵢ| the joint power in W (a step of ``dt`` s
+    scales the increment by dt / 1 ms). The units of e are our reading: with e in m,
+    β = 0.14 would change k by less than 0.01 N/m per second.
+
+    Parameters
+    ----------
+    k_min, k_max : float
+        Range, N/m.
+    beta, gamma : float
+        Gains (the paper: 0.14 and 9e-3).
+    """
+
+    def __init__(self, k_min: float, k_max: float, beta: float = 0.14,
+                 gamma: float = 9e-3) -> None:
+        self.k_min = finite_scalar("k_min", k_min, 0.0)
+        self.k_max = finite_scalar("k_max", k_max, 0.0)
+        if self.k_min > self.k_max:
+            raise InvalidArgumentError(f"k_min must not exceed k_max, got {k_min} > {k_max}")
+        self.beta = finite_scalar("beta", beta, 0.0)
+        self.gamma = finite_scalar("gamma", gamma, 0.0)
+        self.k = np.full(3, self.k_min)
+
+    def reset(self, k: np.ndarray) -> None:
+        """Start from the policy's stiffness ``k`` (3,) N/m."""
+        self.k = np.clip(finite_array("k", k, ((3,),)), self.k_min, self.k_max)
+
+    def update(self, error: np.ndarray, power: float, dt: float) -> np.ndarray:
+        """One control step: position error (3,) m, joint power W, step dt s; returns k (3,)."""
+        e = np.abs(finite_array("error", error, ((3,),))) * 1000.0  # m → mm
+        power = finite_scalar("power", power, 0.0)
+        dt = finite_scalar("dt", dt, 0.0)
+        self.k = np.clip(self.k + (self.beta * e - self.gamma * power) * dt * 1000.0,
+                         self.k_min, self.k_max)
+        return self.k.copy()
