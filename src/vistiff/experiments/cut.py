@@ -74,10 +74,12 @@ def _co_contraction(t: np.ndarray, rng: np.random.Generator) -> np.ndarray:
     return np.clip(a * (1 + 0.1 * rng.standard_normal()), 0, 1)
 
 
-def _muscles(t: np.ndarray, co: np.ndarray, rng: np.random.Generator) -> np.ndarray:
-    """Flexor and extensor activation envelopes whose co-contraction is ``co``."""
-    base = np.array([0.08, 0.06])
-    return base + np.column_stack([co, co]) * np.array([1.0, 1.0])
+def _muscles(co: np.ndarray) -> np.ndarray:
+    """Flexor and extensor envelopes (T, 2) over their resting tone, co-contracting by ``co``.
+
+    With both muscles rising by ``co``, ½Σ max(aᵢ − aᵢ(0), 0) recovers ``co``.
+    """
+    return np.array([0.08, 0.06]) + co[:, None]
 
 
 def _demonstrate(out: Path, n: int, seed: int, progress, bar) -> tuple[list, list]:
@@ -91,7 +93,7 @@ def _demonstrate(out: Path, n: int, seed: int, progress, bar) -> tuple[list, lis
         task = vistiff.make("cut", seed=seed, **OBJECT)
         phases, _ = _plan(task)
         t = np.arange(0.0, DURATION + 0.5, 1 / EMG_FS)
-        env = _muscles(t, _co_contraction(t, rng), rng)
+        env = _muscles(_co_contraction(t, rng))
         raw = synthetic_emg(env, rng, fs=EMG_FS, mains_amplitude=0.3, artefacts=0.5)
         act = emg_activation(raw, EMG_FS, mvc=1.0, window=WINDOW, shift=SHIFT, causal=True)
         co = antagonist_activation(act, baseline=act[:50].mean(axis=0))
