@@ -10,6 +10,7 @@ from gymnasium import spaces
 
 import vistiff
 from vistiff._checks import finite_scalar
+from vistiff._quat import from_rotvec, mul
 from vistiff.command import Command
 from vistiff.errors import InvalidArgumentError
 
@@ -21,23 +22,6 @@ ROT_STIFFNESS = (10.0, 300.0)
 #: Workspace box the target is kept inside (m, world frame).
 WORKSPACE_LOW = np.array([0.25, -0.45, -0.02])
 WORKSPACE_HIGH = np.array([0.80, 0.45, 0.70])
-
-
-def _rotvec_to_quat(r: np.ndarray) -> np.ndarray:
-    angle = float(np.linalg.norm(r))
-    if angle < 1e-12:
-        return np.array([1.0, 0.0, 0.0, 0.0])
-    axis = r / angle
-    return np.concatenate(([np.cos(angle / 2)], np.sin(angle / 2) * axis))
-
-
-def _quat_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    w1, x1, y1, z1 = a
-    w2, x2, y2, z2 = b
-    return np.array([w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2,
-                     w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,
-                     w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2,
-                     w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2])
 
 
 class TaskEnv(gym.Env):
@@ -147,7 +131,7 @@ class TaskEnv(gym.Env):
         # cannot wind its target up: the force stays bounded by K times one delta.
         pos, quat = self.task.robot.tcp_pose()
         pos = np.clip(pos + MAX_DELTA_POS * a[:3], WORKSPACE_LOW, WORKSPACE_HIGH)
-        quat = _quat_mul(_rotvec_to_quat(MAX_DELTA_ROT * a[3:6]), quat)
+        quat = mul(from_rotvec(MAX_DELTA_ROT * a[3:6]), quat)
         lo, hi = self.task.stiffness_range
         k_t = lo + (a[6:9] + 1.0) / 2.0 * (hi - lo)
         k_r = ROT_STIFFNESS[0] + (a[9:12] + 1.0) / 2.0 * (ROT_STIFFNESS[1] - ROT_STIFFNESS[0])

@@ -16,7 +16,7 @@ from vistiff.data import DemoRecorder, load_demos
 from vistiff.experiments import _output
 from vistiff.skills import PeriodicDMP, PeriodicSkillPlayer, variability_stiffness
 from vistiff.tasks._util import DOWN
-from vistiff.tasks.expert import min_jerk
+from vistiff.tasks.expert import move_to
 from vistiff.tasks.groove import ENTRY
 from vistiff.teach import StiffnessInterface, TeleopLoop, VirtualTutor, groove_strategy
 
@@ -63,23 +63,12 @@ def _learn(demo, cycles: int) -> PeriodicDMP:
     return PeriodicDMP(6).fit(t, y, DEMO_PERIOD)
 
 
-def _approach(task, start: np.ndarray, seconds: float = 2.0) -> None:
-    ctrl = task.controller
-    home, _ = ctrl.target
-    every = 10
-    for i in range(int(seconds / (every * task.timestep))):
-        s = min_jerk((i + 1) * every * task.timestep / seconds)
-        ctrl.command(vistiff.Command(position=home + s * (start - home), orientation=DOWN,
-                                     stiffness=[2000.0, 2000.0, 2000.0, 200.0, 200.0, 200.0]))
-        task.step(every)
-
-
 def _reproduce(dmp: PeriodicDMP, seed: int, schedule: list[tuple[float, float, float]],
                stiffness=None, on_tick=None):
     """Play the skill; ``schedule`` = [(period s or 0 for a stop, duration s, …)]."""
     task = vistiff.make("groove", seed=seed)
     player = PeriodicSkillPlayer(dmp, DOWN, K_RANGE, stiffness=stiffness)
-    _approach(task, player.reset())
+    move_to(task, player.reset(), DOWN, [2000.0, 2000.0, 2000.0, 200.0, 200.0, 200.0])
     log = {k: [] for k in ("time", "phase", "omega", "tcp", "cmd", "k", "dist", "force",
                            "entry")}
     dt = task.timestep

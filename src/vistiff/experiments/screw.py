@@ -21,7 +21,7 @@ from vistiff.data import DemoRecorder, load_demos
 from vistiff.experiments import _output
 from vistiff.skills import PeriodicDMP
 from vistiff.tasks._util import down_yaw
-from vistiff.tasks.expert import min_jerk
+from vistiff.tasks.expert import move_to
 from vistiff.tasks.screw import SLOT_DEPTH, _nearest_arm
 from vistiff.teach import StiffnessInterface, TeleopLoop, TutorPhase, VirtualTutor
 
@@ -53,15 +53,8 @@ def _strategy(task) -> list[TutorPhase]:
     ]
 
 
-def _approach(task, pos: np.ndarray, yaw: float, seconds: float = 2.0) -> None:
-    home, _ = task.controller.target
-    every = 10
-    k = np.concatenate((FIXED, [K_ROT[1]]))
-    for i in range(int(seconds / (every * task.timestep))):
-        s = min_jerk((i + 1) * every * task.timestep / seconds)
-        task.controller.command(Command(position=home + s * (pos - home),
-                                        orientation=down_yaw(s * yaw), stiffness=k))
-        task.step(every)
+def _approach(task, pos: np.ndarray, yaw: float) -> None:
+    move_to(task, pos, down_yaw(yaw), np.concatenate((FIXED, [K_ROT[1]])))
 
 
 def _yaw(quat: np.ndarray) -> np.ndarray:

@@ -13,6 +13,7 @@ from collections.abc import Sequence
 import mujoco
 import numpy as np
 
+from vistiff._quat import about
 from vistiff.robot import panda_params as P
 from vistiff.robot.tools import TOOLS, add_tool
 
@@ -44,10 +45,6 @@ _LINK_CAPSULES: tuple[tuple[tuple[float, ...], tuple[float, ...], float], ...] =
     ((0.0, 0.0, -0.05), (0.088, 0.0, 0.0), 0.05),          # link6: wrist
     ((0.0, 0.0, -0.03), (0.0, 0.0, 0.09), 0.045),          # link7: flange stub
 )
-
-
-def _rot_x(angle: float) -> list[float]:
-    return [float(np.cos(angle / 2)), float(np.sin(angle / 2)), 0.0, 0.0]
 
 
 def configure_options(spec: mujoco.MjSpec, timestep: float = 0.001) -> None:
@@ -101,7 +98,7 @@ def add_panda(
         body = parent.add_body(
             name=f"link{i + 1}",
             pos=[a, -np.sin(alpha) * d, np.cos(alpha) * d],
-            quat=_rot_x(alpha),
+            quat=about("x", alpha),
         )
         body.explicitinertial = True
         body.mass = float(P.MASS[i])

@@ -10,6 +10,7 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
+from vistiff._quat import about
 from vistiff.robot import panda_params as P
 
 TOOLS = frozenset({"gripper", "bolt", "screwdriver", "knife", "pad", "none"})
@@ -21,10 +22,6 @@ GRIPPER_ACTUATOR = "gripper"
 _STEEL = [0.6, 0.62, 0.66, 1.0]
 _BLACK = [0.1, 0.1, 0.1, 1.0]
 _BLUE = [0.2, 0.35, 0.8, 1.0]
-
-
-def _rot_z(angle: float) -> list[float]:
-    return [float(np.cos(angle / 2)), 0.0, 0.0, float(np.sin(angle / 2))]
 
 
 def add_tool(spec: mujoco.MjSpec, flange: mujoco.MjsBody, tool: str, tcp: str,
@@ -55,7 +52,7 @@ def add_tool(spec: mujoco.MjSpec, flange: mujoco.MjsBody, tool: str, tcp: str,
         # the 4.4 mm cross slot of the ``screw`` task's head.
         for k, yaw in enumerate((0.0, np.pi / 2)):
             body.add_geom(name=f"tip{k}", type=box, size=[0.009, 0.0014, 0.003],
-                          pos=[0, 0, 0.163], quat=_rot_z(yaw), mass=0.004, rgba=_STEEL,
+                          pos=[0, 0, 0.163], quat=about("z", yaw), mass=0.004, rgba=_STEEL,
                           friction=[0.1, 0.005, 0.0001], **col)
         tip = 0.166
     elif tool == "knife":
@@ -84,7 +81,7 @@ def add_tool(spec: mujoco.MjSpec, flange: mujoco.MjsBody, tool: str, tcp: str,
 
 def _add_gripper(spec: mujoco.MjSpec, flange: mujoco.MjsBody, tcp: str, col: dict) -> None:
     """Franka Hand: two fingers on slide joints, coupled, one force-limited actuator."""
-    hand = flange.add_body(name="hand", quat=_rot_z(-np.pi / 4))
+    hand = flange.add_body(name="hand", quat=about("z", -np.pi / 4))
     hand.explicitinertial = True
     hand.mass = P.HAND_MASS
     hand.ipos = P.HAND_COM.tolist()

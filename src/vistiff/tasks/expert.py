@@ -201,3 +201,13 @@ def evaluate(name: str, episodes: int = 20, seed: int = 0,
         mean[k] = float(finite.mean()) if finite.size else float("nan")
     return {"task": name, "episodes": episodes,
             "success_rate": float(np.mean([r["success"] for r in runs])), "metrics": mean}
+
+
+def move_to(task: Task, pos: np.ndarray, quat: np.ndarray, stiffness: np.ndarray,
+            seconds: float = 2.0) -> None:
+    """Move the target to ``pos``/``quat`` along a min-jerk path in ``seconds`` s."""
+    run_policy(task, ScriptedExpert(lambda t: [Segment(np.asarray(pos, dtype=np.float64),
+                                                       np.asarray(quat, dtype=np.float64),
+                                                       np.asarray(stiffness, dtype=np.float64),
+                                                       seconds)]),
+               seconds=seconds, stop_on_success=False)

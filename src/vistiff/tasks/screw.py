@@ -6,6 +6,7 @@ import mujoco
 import numpy as np
 
 from vistiff._checks import finite_scalar
+from vistiff._quat import about, mul
 from vistiff.command import Command
 from vistiff.tasks._util import down_yaw, option
 from vistiff.tasks.base import Task
@@ -18,18 +19,6 @@ SLOT_DEPTH = 0.006  # depth of the slot below the head's top, m
 CHAMFER = 0.0025  # width of the 45° chamfers along the slot edges, m
 CHAMFER_ANGLE = np.deg2rad(45.0)
 MATERIAL_TOP = 0.05
-
-
-def _quat(axis: str, angle: float) -> list[float]:
-    c, s = np.cos(angle / 2), np.sin(angle / 2)
-    return {"x": [c, s, 0, 0], "z": [c, 0, 0, s]}[axis]
-
-
-def _qmul(a: list[float], b: list[float]) -> list[float]:
-    w1, x1, y1, z1 = a
-    w2, x2, y2, z2 = b
-    return [w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2, w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,
-            w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2, w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2]
 
 
 @register("screw")
@@ -118,7 +107,7 @@ class Screw(Task):
                                mass=0.0005, **col)
         for k in range(4):
             c, s = np.cos(k * np.pi / 2), np.sin(k * np.pi / 2)
-            turn = _quat("z", k * np.pi / 2)
+            turn = about("z", k * np.pi / 2)
             for side in (1, -1):
                 tag = f"{k}{'p' if side > 0 else 'm'}"
                 ramp = np.array([radial, side * (SLOT_W / 2 + CHAMFER / 2 + hz * np.sin(a)),
@@ -126,7 +115,7 @@ class Screw(Task):
                 wall = np.array([radial, side * (SLOT_W / 2 + CHAMFER / 2),
                                  -(SLOT_DEPTH + drop) / 2])
                 for name, local, quat, size in (
-                    (f"ramp_{tag}", ramp, _qmul(turn, _quat("x", side * a)),
+                    (f"ramp_{tag}", ramp, mul(turn, about("x", side * a)),
                      [length, CHAMFER / (2 * np.cos(a)), hz]),
                     (f"wall_{tag}", wall, turn, [length, CHAMFER / 2, (SLOT_DEPTH - drop) / 2]),
                 ):
@@ -152,7 +141,7 @@ class Screw(Task):
         x, y = rng.uniform([0.46, -0.05], [0.54, 0.05])
         body = m.body("screw").id
         m.body_pos[body] = [x, y, self._head_top0]
-        m.body_quat[body] = _quat("z", self.head_yaw)
+        m.body_quat[body] = about("z", self.head_yaw)
         eq = m.equality("thread").id
         m.eq_data[eq, :5] = [0.0, self.pitch / (2 * np.pi), 0.0, 0.0, 0.0]
         self.data.eq_active[eq] = False

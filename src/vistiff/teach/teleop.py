@@ -12,25 +12,12 @@ from collections.abc import Callable
 import numpy as np
 
 from vistiff._checks import finite_scalar
+from vistiff._quat import from_rotvec, mul
 from vistiff.command import Command
 from vistiff.data import DemoRecorder
 from vistiff.tasks.base import Task
 from vistiff.teach.devices import Device
 from vistiff.teach.stiffness_interface import StiffnessInterface
-
-
-def _rotvec_quat(r: np.ndarray) -> np.ndarray:
-    angle = float(np.linalg.norm(r))
-    if angle < 1e-12:
-        return np.array([1.0, 0.0, 0.0, 0.0])
-    return np.concatenate(([np.cos(angle / 2)], np.sin(angle / 2) * r / angle))
-
-
-def _qmul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    w1, x1, y1, z1 = a
-    w2, x2, y2, z2 = b
-    return np.array([w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2, w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,
-                     w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2, w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2])
 
 
 class TeleopLoop:
@@ -84,7 +71,7 @@ class TeleopLoop:
                 reading = dev.read(t, dt)
                 target = target + self.k_ff * reading.delta_pos
                 if np.any(reading.delta_rot):
-                    orient = _qmul(_rotvec_quat(self.k_ff * reading.delta_rot), orient)
+                    orient = mul(from_rotvec(self.k_ff * reading.delta_rot), orient)
                 if reading.gripper is not None:
                     gripper = reading.gripper
                 k = self.interface(reading.channel)
