@@ -126,12 +126,7 @@ def teach(
     except DeviceUnavailableError as exc:
         console.print(f"[red]{exc}[/red]")
         raise typer.Exit(1) from exc
-    if sys.platform.startswith("linux") and not (
-        os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")
-    ):
-        console.print("[red]no display available[/red]: teaching needs the viewer "
-                      "(use a desktop session, ssh -X or xvfb-run)")
-        raise typer.Exit(1)
+    _require_display("teach")
     import mujoco.viewer
 
     t = vistiff.make(task, seed=seed)
@@ -275,6 +270,17 @@ def _finite(value: object) -> object:
     return value
 
 
+def _require_display(command: str) -> None:
+    """Exit with a clear message when MuJoCo's viewer has no screen to open on."""
+    if sys.platform.startswith("linux") and not (
+        os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")
+    ):
+        console.print("[red]no display available[/red] (DISPLAY/WAYLAND_DISPLAY unset): the "
+                      "viewer needs a screen. Use a desktop session, X forwarding (ssh -X) "
+                      f"or a virtual display (xvfb-run vistiff {command} ...).")
+        raise typer.Exit(1)
+
+
 def _check_task(task: str) -> None:
     if task not in vistiff.tasks.names():
         console.print(f"[red]unknown task {task!r}[/red]; choose one of: "
@@ -291,13 +297,7 @@ def view(
 ) -> None:
     """Open TASK in MuJoCo's interactive viewer (the controller holds the pose, or --expert)."""
     _check_task(task)
-    if sys.platform.startswith("linux") and not (
-        os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")
-    ):
-        console.print("[red]no display available[/red] (DISPLAY/WAYLAND_DISPLAY unset): the "
-                      "viewer needs a screen. Use a desktop session, X forwarding (ssh -X) "
-                      "or a virtual display (xvfb-run vistiff view ...).")
-        raise typer.Exit(1)
+    _require_display("view")
     import time
 
     import mujoco.viewer

@@ -151,7 +151,7 @@ class CartesianImpedance:
         ):
             raise InvalidArgumentError(
                 f"nullspace_target must lie within the joint limits, got {self._ns_target}")
-        self._kbase = (
+        kbase = (
             np.zeros((6, 6)) if tank_base_stiffness is None
             else self._as_matrix("tank_base_stiffness", tank_base_stiffness, np.zeros((6, 6)))
         )
@@ -162,7 +162,7 @@ class CartesianImpedance:
         self._mats = np.zeros((kn.MAT_LAYERS, 6, 6))
         self._tmp = np.zeros(kn.TMP_SIZE)
         self._kcmd, self._k, self._d = (self._mats[i] for i in (kn.K_CMD, kn.K_ACT, kn.DAMP))
-        self._mats[kn.K_BASE] = self._kbase
+        self._mats[kn.K_BASE] = kbase
         self._jac = np.zeros((6, nv))
         self._jacp, self._jacr = self._jac[:3], self._jac[3:]
         self._jminv = np.zeros((6, nv))
@@ -192,7 +192,12 @@ class CartesianImpedance:
     def _as_matrix(self, name: str, k: Sequence[float] | np.ndarray,
                    current: np.ndarray) -> np.ndarray:
         """Turn a (3,), (6,), (3,3) or (6,6) stiffness into a (6,6) SPD matrix."""
-        arr = finite_array(name, k, ((3,), (6,), (3, 3), (6, 6)))
+        return self._to_matrix(name, finite_array(name, k, ((3,), (6,), (3, 3), (6, 6))),
+                               current)
+
+    @staticmethod
+    def _to_matrix(name: str, arr: np.ndarray, current: np.ndarray) -> np.ndarray:
+        """:meth:`_as_matrix` for an array already checked for shape and finiteness."""
         if arr.ndim == 1:
             if np.any(arr < 0):
                 raise InvalidArgumentError(f"{name} must be non-negative, got {arr}")
@@ -218,7 +223,7 @@ class CartesianImpedance:
                 raise InvalidArgumentError(f"stiffness must be non-negative, got {arr}")
             if np.all(arr <= self.max_stiffness):
                 return np.diag(arr)
-        mat = self._as_matrix("stiffness", arr, self._kcmd)
+        mat = self._to_matrix("stiffness", arr, self._kcmd)
         diag = np.diag(mat)
         if np.count_nonzero(mat - np.diag(diag)) == 0:
             if np.all(diag <= self.max_stiffness):

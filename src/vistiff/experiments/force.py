@@ -43,8 +43,8 @@ class ForceSeekingTutor(VirtualTutor):
         super().reset(start_pos)
         self._offset = 0.0
 
-    def _intended(self, t: float) -> tuple[np.ndarray, float, float]:
-        pos, k, yaw = super()._intended(t)
+    def intended_state(self, t: float) -> tuple[np.ndarray, float, float]:
+        pos, k, yaw = super().intended_state(t)
         return pos + [0.0, 0.0, self._offset], k, yaw
 
     def read(self, t: float, dt: float):

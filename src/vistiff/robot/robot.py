@@ -94,7 +94,6 @@ class Robot:
         self.tau_max = P.TAU_MAX.copy()
         self.qd_max = P.QD_MAX.copy()
         self.q_min, self.q_max = P.Q_MIN.copy(), P.Q_MAX.copy()
-        self._quat = np.zeros(4)
         self._vel = np.zeros(6)
         # Views for wrench(): com-based forces refer to the root body's subtree COM.
         self._com_ref = data.subtree_com[model.body_rootid[self.ft_body_id]]

@@ -18,6 +18,8 @@ from vistiff.command import Command
 from vistiff.errors import InvalidArgumentError
 from vistiff.skills.gmr import GMR
 
+_DOWN = np.array([0.0, 1.0, 0.0, 0.0])  # TCP pointing down (w-x-y-z)
+
 
 class DualStageSkill:
     """Time → motion and distance → activation, played as Commands.
@@ -110,5 +112,4 @@ class DualStageSkill:
         else:  # α = 1: constant
             k = self.k_constant
         r = self.k_rot
-        return Command(position=target, orientation=np.array([0.0, 1.0, 0.0, 0.0]),
-                       stiffness=np.array([k, k, k, r, r, r]))
+        return Command(position=target, orientation=_DOWN, stiffness=np.array([k, k, k, r, r, r]))

@@ -18,16 +18,16 @@ if AVAILABLE:
     # Not cached on disk: numba cannot cache functions that call ctypes pointers.
     @njit(cache=False)
     def run_steps(
-        n: int, model: int, data: int, site: int, inertial: bool, jac: np.ndarray,
-        jminv: np.ndarray, p: np.ndarray, rmat: np.ndarray, d0: int, q: np.ndarray,
+        n: int, model: int, data: int, site: int, inertial: bool, p: np.ndarray,
+        rmat: np.ndarray, jac: np.ndarray, jminv: np.ndarray, d0: int, q: np.ndarray,
         qdot: np.ndarray, bias: np.ndarray, tau: np.ndarray, s: np.ndarray, prm: np.ndarray,
         mats: np.ndarray, tau_max: np.ndarray, tmp: np.ndarray, cfrc_ext: np.ndarray,
         bodies: np.ndarray, dt: float, acc: np.ndarray,
     ) -> None:
         """``n`` × (mj_step1, Jacobian, impedance tick, mj_step2, metrics), no Python in between.
 
-        ``model``/``data`` are the MjModel/MjData addresses; the arrays are the
-        controller's buffers and views into MjData (see ``CartesianImpedance``).
+        ``model``/``data`` are the MjModel/MjData addresses; ``p`` … ``tmp`` are the
+        controller's tick arguments in their order (``CartesianImpedance._tick_args``).
         """
         jacp = jac.ctypes.data
         jacr = jacp + 3 * jac.shape[1] * 8

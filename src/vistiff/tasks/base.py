@@ -105,19 +105,20 @@ class Task:
         self._time_to_success = float("nan")
         self._force6 = np.zeros(6)
         self._fast_args = self._compiled_loop_args() if _loop.AVAILABLE else None
+        self.on_compiled()
         self.reset(seed)
 
     def _compiled_loop_args(self) -> tuple:
         c, d = self.controller, self.data
-        return (
-            self.model._address, d._address, self.robot.tcp_id, c._inertial, c._jac, c._jminv,
-            c._p, c._r, c._d0, c._q, c._qd, c._bias, c._ctrl, c._s, c._prm, c._mats,
-            c._tau_max, c._tmp, d.cfrc_ext, self.robot._load_bodies, self.timestep, self._acc,
-        )
+        return (self.model._address, d._address, self.robot.tcp_id, c._inertial,
+                *c._tick_args, d.cfrc_ext, self.robot._load_bodies, self.timestep, self._acc)
 
     # ----------------------------------------------------------- to override
     def build_scene(self, spec: mujoco.MjSpec) -> None:
         """Add the task's objects to ``spec`` (the robot and room are there already)."""
+
+    def on_compiled(self) -> None:
+        """Called once the model and data exist, before the first reset (cache ids, views)."""
 
     def randomize(self, rng: np.random.Generator) -> None:
         """Randomise the scene in ``data`` after a reset (called before ``mj_forward``)."""

@@ -128,13 +128,16 @@ class Screw(Task):
                           solimp=[0.9999, 0.9999, 0.001, 0.5, 2.0])
         self._head_top0 = top
 
-    def randomize(self, rng: np.random.Generator) -> None:
+    def on_compiled(self) -> None:
         m = self.model
         self._eq = m.equality("thread").id
         self._turn_dof = int(m.jnt_dofadr[m.joint("screw_turn").id])
         self._slide_dof = int(m.jnt_dofadr[m.joint("screw_depth").id])
         self._depth_q = self.data.qpos[m.jnt_qposadr[m.joint("screw_depth").id]:][:1]
         self._turn_q = self.data.qpos[m.jnt_qposadr[m.joint("screw_turn").id]:][:1]
+
+    def randomize(self, rng: np.random.Generator) -> None:
+        m = self.model
         self.pitch = option("pitch", self._pitch, 0.0005, 0.005, rng, (0.0015, 0.0025))
         self.head_yaw = option("head_yaw", self._yaw, -np.pi / 4, np.pi / 4, rng,
                                (-np.pi / 4, np.pi / 4))

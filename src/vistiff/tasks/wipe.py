@@ -68,7 +68,7 @@ class Wipe(Task):
                                  size=[0.006, 0.0005, 0], type=mujoco.mjtGeom.mjGEOM_CYLINDER,
                                  rgba=DIRTY)
 
-    def _post_compile(self) -> None:
+    def on_compiled(self) -> None:
         m = self.model
         self._markers = np.array([m.site(f"marker_{i}_{j}").id
                                   for i in range(GRID[0]) for j in range(GRID[1])])
@@ -76,10 +76,8 @@ class Wipe(Task):
         self._surface = self.data.mocap_pos[m.body("surface").mocapid[0]]  # a view
 
     def randomize(self, rng: np.random.Generator) -> None:
-        if not hasattr(self, "_markers"):
-            self._post_compile()
         x, y = rng.uniform([0.46, -0.06], [0.54, 0.06])
-        self.data.mocap_pos[self.model.body("surface").mocapid[0]] = [x, y, 0.0]
+        self._surface[:] = [x, y, 0.0]
         self.wiped = np.zeros(len(self._markers), dtype=bool)
         self.model.site_rgba[self._markers] = DIRTY
         self._excessive_ticks = 0

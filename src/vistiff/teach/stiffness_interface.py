@@ -68,11 +68,20 @@ class StiffnessInterface:
     offset: tuple[float, ...] = (0.0, 0.0, 0.0, 200.0, 200.0, 200.0)
     mapping: Literal["quadratic", "linear"] = "quadratic"
 
+    def __post_init__(self) -> None:
+        # Validate the configuration once (it is called at every control tick), and keep
+        # the range and offset as arrays.
+        potentiometer_stiffness(0.0, self.v_max, np.asarray(self.k_min),
+                                np.asarray(self.k_max), np.asarray(self.offset), self.mapping)
+        self._lo = np.asarray(self.k_min, dtype=np.float64)
+        self._span = np.asarray(self.k_max, dtype=np.float64) - self._lo
+        self._base = self._lo + np.asarray(self.offset, dtype=np.float64)
+
     def __call__(self, v: float) -> np.ndarray:
-        """Stiffness (6,) for voltage ``v``."""
-        return potentiometer_stiffness(v, self.v_max, np.asarray(self.k_min),
-                                       np.asarray(self.k_max), np.asarray(self.offset),
-                                       self.mapping)
+        """Stiffness (6,) for voltage ``v`` (eqs. 10-11, as :func:`potentiometer_stiffness`)."""
+        v = finite_scalar("v", v)
+        u = min(max(v / self.v_max, 0.0), 1.0)
+        return (u * u if self.mapping == "quadratic" else u) * self._span + self._base
 
     def voltage_for(self, k: float, axis: int = 0) -> float:
         """The voltage that commands stiffness ``k`` on ``axis`` (inverse of the mapping).

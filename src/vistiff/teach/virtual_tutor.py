@@ -122,14 +122,16 @@ class VirtualTutor:
         The first cycle starts from the robot's start position; later cycles
         from the last waypoint, which closes the loop.
         """
-        pos, k, _ = self._intended(t)
+        pos, k, _ = self.intended_state(t)
         return pos, k
 
     def intended_yaw(self, t: float) -> float:
         """Intended rotation about world z relative to the start, rad."""
-        return self._intended(t)[2]
+        return self.intended_state(t)[2]
 
-    def _intended(self, t: float) -> tuple[np.ndarray, float, float]:
+    def intended_state(self, t: float) -> tuple[np.ndarray, float, float]:
+        """Intended position (3,) m, stiffness and yaw (rad) at ``t``; what :meth:`read`
+        follows, so subclasses adapting the intention override this one."""
         index = 0
         durations = self._cycle_durations(0)
         while t >= self.cycle_starts[index + 1]:
@@ -162,7 +164,7 @@ class VirtualTutor:
     def read(self, t: float, dt: float) -> DeviceReading:
         """Integrate the arm by ``dt`` and return the position increment and channel."""
         self._now = t
-        x_ff, k, yaw = self._intended(t)
+        x_ff, k, yaw = self.intended_state(t)
         self._noise_x = self._ou(self._noise_x, self.sigma_x, dt)
         self._noise_v = float(self._ou(self._noise_v, self.sigma_v, dt))
         while self._forces and self._forces[0][0] <= t - self.delay:
