@@ -36,11 +36,16 @@ def test_stiffness_and_coupled_affordance() -> None:
 def test_adaptive_stiffness_law() -> None:
     law = AdaptiveStiffness(0.0, 400.0)
     law.reset(np.array([100.0, 100.0, 100.0]))
-    # 1 mm error on x, no power, one 1 ms step: +0.14 N/m; power 10 W: −0.09 N/m on every axis.
-    k = law.update(np.array([0.001, 0.0, 0.0]), 10.0, 0.001)
+    # 1 mm error on x, power 10 W, one control step: +0.14 N/m on x, −0.09 N/m on every axis.
+    k = law.update(np.array([0.001, 0.0, 0.0]), 10.0)
     np.testing.assert_allclose(k, [100.0 + 0.14 - 0.09, 100.0 - 0.09, 100.0 - 0.09])
-    for _ in range(10_000):
-        law.update(np.array([0.05, 0.0, 0.0]), 0.0, 0.001)
+    for _ in range(100):
+        law.update(np.array([0.05, 0.0, 0.0]), 0.0)
     np.testing.assert_allclose(law.k, [400.0, 100.0 - 0.09, 100.0 - 0.09])  # clipped
+    for _ in range(100_000):
+        law.update(np.zeros(3), 10.0)
+    np.testing.assert_allclose(law.k, [0.0, 0.0, 0.0])  # clipped below
     with pytest.raises(ValueError, match="k_min"):
         AdaptiveStiffness(500.0, 100.0)
+    with pytest.raises(ValueError, match="power"):
+        law.update(np.zeros(3), float("nan"))

@@ -86,7 +86,7 @@ def demo(
                   "(stiffness_id.png, suite.png, metrics.json, report.md)")
 
 
-EXPERIMENTS = ("groove", "screw", "force", "cut")
+EXPERIMENTS = ("groove", "screw", "force", "cut", "hrl")
 DEVICES = ("keyboard", "spacemouse", "gamepad")
 
 
@@ -155,6 +155,12 @@ def experiment(
     = Path("vistiff-experiment"),
     quick: Annotated[bool, typer.Option(help="Fewer demonstrations: a quick look.")] = False,
     seed: Annotated[int, typer.Option(min=0, help="Random seed.")] = 0,
+    tasks: Annotated[str, typer.Option(help="hrl: comma-separated tasks.")]
+    = "lift,door,push,wipe",
+    seeds: Annotated[int, typer.Option(min=1, help="hrl: seeds per task and method.")] = 3,
+    steps: Annotated[int | None, typer.Option(min=1, help="hrl: atomic steps per run "
+                                                         "(default 200000; quick 900).")]
+    = None,
 ) -> None:
     """Run one of the papers' experiments end to end.
 
@@ -173,11 +179,33 @@ def experiment(
     cut: sEMG paper: a tutor wearing synthetic sEMG sensors teaches cutting, its
     co-contraction setting the stiffness; the dual-stage GMM/GMR model cuts alone
     with variable stiffness, compared with a constant 300 N/m.
+
+    hrl: HRL paper: hybrid SAC over impedance primitives (stiffness in the action,
+    coupled affordance, adaptive stiffness) against MAPLE's static-stiffness
+    primitives on lift, door, push and wipe: learning curves, success, contact
+    force, energy, primitive sequences (needs vistiff[rl]).
     """
     if name not in EXPERIMENTS:
         console.print(f"[red]unknown experiment {name!r}[/red]; choose one of: "
                       + ", ".join(EXPERIMENTS))
         raise typer.Exit(2)
+    if name == "hrl":
+        _rl_or_exit()
+        from vistiff.experiments import hrl
+
+        try:
+            m = hrl.run(out, tasks=tuple(t.strip() for t in tasks.split(",") if t.strip()),
+                        seeds=seeds, steps=steps, quick=quick, seed=seed)
+        except ValueError as exc:
+            console.print(f"[red]error:[/red] {exc}")
+            raise typer.Exit(2) from None
+        for task in m["config"]["tasks"]:
+            row = ", ".join(f"{meth} {100 * m[task][meth]['success_rate']:.0f} % "
+                            f"({m[task][meth]['mean_force_N']:.1f} N)"
+                            for meth in ("impedance", "maple"))
+            console.print(f"  {task}: {row}")
+        console.print(f"report: [bold]{out / 'report.md'}[/bold]")
+        return
     if name == "force":
         from vistiff.experiments import force
 
@@ -320,6 +348,116 @@ def view(
             t.step(frame)
             viewer.sync()
             time.sleep(max(0.0, frame * t.timestep - (time.perf_counter() - start)))
+
+
+PRESETS = ("maple", "cpu")
+
+
+def _rl_or_exit() -> None:
+    try:
+        import torch  # noqa: F401
+    except ImportError:
+        console.print("[red]training needs PyTorch[/red]: pip install 'vistiff[rl]' (on a CPU "
+                      "machine: pip install torch==2.13.0 first, for the CPU build)")
+        raise typer.Exit(1) from None
+
+
+@app.command()
+def train(
+    task: Annotated[str, typer.Argument(help="lift, door, push or wipe.")],
+    out: Annotated[Path, typer.Option(help="Run folder: config, checkpoint, CSV and "
+                                           "TensorBoard logs, metrics.json.")],
+    method: Annotated[str, typer.Option(help="impedance: stiffness in the action (HRL "
+                                             "paper); maple: static stiffness.")]
+    = "impedance",
+    adaptive: Annotated[bool | None, typer.Option(
+        "--adaptive/--no-adaptive", help="Adapt stiffness during primitives (default: on "
+                                         "for impedance, off for maple).")] = None,
+    steps: Annotated[int, typer.Option(help="Atomic steps to train for.")] = 100_000,
+    seed: Annotated[int, typer.Option(help="Random seed.")] = 0,
+    preset: Annotated[str, typer.Option(help="SAC hyperparameters: maple (batch 1024, lr "
+                                             "3e-5) or cpu (batch 256, lr 3e-4).")]
+    = "maple",
+    eval_every: Annotated[int, typer.Option(help="Atomic steps between evaluations.")]
+    = 10_000,
+    eval_episodes: Annotated[int, typer.Option(help="Episodes per evaluation.")] = 10,
+    checkpoint_every: Annotated[int, typer.Option(help="Atomic steps between checkpoints.")]
+    = 10_000,
+    resume: Annotated[bool, typer.Option(help="Continue the run in OUT from its checkpoint "
+                                              "(--steps sets the new total).")] = False,
+    force: Annotated[bool, typer.Option(help="Overwrite an existing run folder.")] = False,
+) -> None:
+    """Train hybrid SAC over impedance primitives (or MAPLE's static ones) on TASK.
+
+    Steps count atomic steps (50 ms of the 1 kHz controller each), as in MAPLE.
+    Evaluation uses the deterministic policy on seeds 10000, 10001, ...; the
+    checkpoint is written at episode ends, so --resume continues exactly.
+    """
+    _rl_or_exit()
+    from vistiff.errors import VistiffError
+    from vistiff.experiments.hrl import PRESET_SAC
+    from vistiff.rl.train import TrainConfig
+    from vistiff.rl.train import train as run_training
+
+    if preset not in PRESETS:
+        console.print(f"[red]unknown preset {preset!r}[/red]; choose one of: "
+                      + ", ".join(PRESETS))
+        raise typer.Exit(2)
+    try:
+        config = None if resume else TrainConfig(
+            task=task, method=method, adaptive=adaptive, steps=steps, seed=seed,
+            eval_every=eval_every, eval_episodes=eval_episodes,
+            checkpoint_every=checkpoint_every, sac=dict(PRESET_SAC[preset]))
+        res = run_training(out, config, resume=resume, force=force,
+                           steps=steps if resume else None)
+    except (ValueError, VistiffError) as exc:
+        console.print(f"[red]error:[/red] {exc}")
+        raise typer.Exit(2) from None
+    except KeyboardInterrupt:
+        console.print(f"interrupted; continue with: vistiff train {task} --out {out} --resume")
+        raise typer.Exit(130) from None
+    console.print(f"{task} ({method}): success {100 * res['success_rate']:.0f} % after "
+                  f"{res['atomic_steps']} atomic steps, {res['wall_s']:.0f} s; run in "
+                  f"[bold]{out}[/bold]")
+
+
+@app.command("eval")
+def eval_run(
+    run: Annotated[Path, typer.Argument(help="A run folder written by `vistiff train`.")],
+    episodes: Annotated[int, typer.Option(min=1, help="Evaluation episodes.")] = 20,
+    seed: Annotated[int, typer.Option(min=0, help="Seed of the first episode.")] = 10_000,
+    json_out: Annotated[bool, typer.Option("--json", help="Print JSON.")] = False,
+) -> None:
+    """Evaluate a trained run's deterministic policy: success rate, return, primitive
+    usage, mean stiffness, contact force and controller energy."""
+    _rl_or_exit()
+    from vistiff.errors import VistiffError
+    from vistiff.rl.evaluate import evaluate
+    from vistiff.rl.pamdp import make_env
+    from vistiff.rl.train import load_agent
+
+    try:
+        config, agent = load_agent(run)
+    except (ValueError, VistiffError) as exc:
+        console.print(f"[red]error:[/red] {exc}")
+        raise typer.Exit(2) from None
+    env = make_env(config.task, method=config.method, adaptive=config.adaptive,
+                   **config.task_options)
+    res = evaluate(env, lambda o: agent.act(o, deterministic=True), episodes, seed=seed)
+    res.pop("episodes")
+    if json_out:
+        typer.echo(json.dumps(_finite(res), indent=2))
+        return
+    table = Table(title=f"{config.task} ({config.method}), {episodes} episodes from seed {seed}")
+    table.add_column("metric")
+    table.add_column("value", justify="right")
+    table.add_row("success rate", f"{100 * res['success_rate']:.0f} %")
+    for key in ("mean_return", "mean_stiffness", "peak_force", "mean_force",
+                "controller_energy", "mean_calls"):
+        table.add_row(key, f"{res[key]:.4g}")
+    for name, share in res["primitive_usage"].items():
+        table.add_row(f"usage: {name}", f"{100 * share:.0f} %")
+    console.print(table)
 
 
 @bench_app.command("sim")

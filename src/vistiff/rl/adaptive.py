@@ -11,10 +11,11 @@ from vistiff.errors import InvalidArgumentError
 class AdaptiveStiffness:
     """Per-axis translational stiffness that grows with tracking error and shrinks with power.
 
-    Per 1 ms control step, k ← clip(k + β|e| − γE, k_min, k_max), with e the position
-    error per axis in mm and E = Σ|τᵢ q̇ᵢ| the joint power in W (a step of ``dt`` s
-    scales the increment by dt / 1 ms). The units of e are our reading: with e in m,
-    β = 0.14 would change k by less than 0.01 N/m per second.
+    Per control (atomic) step, k ← clip(k + β|e| − γE, k_min, k_max), with e the position
+    error per axis in mm and E = Σ|τᵢ q̇ᵢ| the joint power in W over that step. The
+    units are our reading of the paper, which gives none: with e in m, β = 0.14 would move
+    k by 0.007 N/m per step at 5 cm of error, i.e. never; with e in mm a primitive that
+    stalls 5 cm short stiffens by 7 N/m per 50 ms step, 140 N/m per second.
 
     Parameters
     ----------
@@ -38,11 +39,9 @@ class AdaptiveStiffness:
         """Start from the policy's stiffness ``k`` (3,) N/m."""
         self.k = np.clip(finite_array("k", k, ((3,),)), self.k_min, self.k_max)
 
-    def update(self, error: np.ndarray, power: float, dt: float) -> np.ndarray:
-        """One control step: position error (3,) m, joint power W, step dt s; returns k (3,)."""
+    def update(self, error: np.ndarray, power: float) -> np.ndarray:
+        """One control step: position error (3,) m, joint power W; returns k (3,) N/m."""
         e = np.abs(finite_array("error", error, ((3,),))) * 1000.0  # m → mm
         power = finite_scalar("power", power, 0.0)
-        dt = finite_scalar("dt", dt, 0.0)
-        self.k = np.clip(self.k + (self.beta * e - self.gamma * power) * dt * 1000.0,
-                         self.k_min, self.k_max)
+        self.k = np.clip(self.k + self.beta * e - self.gamma * power, self.k_min, self.k_max)
         return self.k.copy()

@@ -67,6 +67,12 @@ class Task:
     logic_every: ClassVar[int] = 10
     #: Bodies whose contact force with the robot is reported as ``peak_object_force``.
     object_bodies: ClassVar[tuple[str, ...]] = ()
+    #: Box (low (3,), high (3,)) in m, world frame, that primitive position parameters
+    #: map into; ``None`` for tasks without impedance primitives.
+    primitive_workspace: ClassVar[tuple[tuple[float, float, float],
+                                        tuple[float, float, float]] | None] = None
+    #: Per-axis tolerance τ (m) of the position affordance around the keypoints.
+    affordance_threshold: ClassVar[float] = 0.02
 
     def __init__(self, seed: int | None = None, timestep: float = 0.001,
                  controller: dict[str, Any] | None = None, tool: str | None = None) -> None:
@@ -137,6 +143,13 @@ class Task:
     def object_state(self) -> np.ndarray:
         """Task state a policy observes besides the robot, shape (n,) (n ≥ 1)."""
         return np.zeros(1)
+
+    def keypoints(self) -> dict[str, np.ndarray]:
+        """Keypoints (K, 3) in m per primitive name, for the position affordance.
+
+        A primitive without an entry scores position affordance 1 (anywhere is fine).
+        """
+        return {}
 
     def progress(self) -> float:
         """Progress towards success in [0, 1], for shaped rewards."""

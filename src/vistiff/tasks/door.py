@@ -38,6 +38,8 @@ class Door(Task):
     tool = "gripper"
     horizon = 10.0
     object_bodies = ("door", "handle")
+    primitive_workspace = ((0.35, -0.30, 0.10), (0.75, 0.30, 0.45))
+    affordance_threshold = 0.03
     stiffness_range = (0.0, 400.0)
 
     def __init__(self, friction: float | None = None, **kwargs) -> None:
@@ -123,8 +125,21 @@ class Door(Task):
         return np.array([self.hinge_angle(), self.handle_angle(), float(self.latched),
                          *self.lever_point()])
 
+    def keypoints(self) -> dict[str, np.ndarray]:
+        """Reach, grasp and push are afforded along the lever."""
+        lever = np.array([self.lever_point(a) for a in (0.03, 0.07)])
+        return {"reach": lever, "grasp": lever, "push": lever}
+
     def progress(self) -> float:
-        return float(np.clip(self.hinge_angle() / OPEN_ANGLE, 0.0, 1.0))
+        """robosuite Door-like staged reward: 0.25 reach (1 − tanh(10 · distance to the lever
+        end)) + 0.25 handle turned (share of the latch angle) + 0.5 hinge share; 1 on
+        success."""
+        if self.success():
+            return 1.0
+        d = np.linalg.norm(self.robot.tcp_pose()[0] - self.lever_point())
+        turned = min(self.handle_angle() / LATCH_ANGLE, 1.0) if self.latched else 1.0
+        return float(0.25 * (1.0 - np.tanh(10.0 * d)) + 0.25 * turned
+                     + 0.5 * np.clip(self.hinge_angle() / OPEN_ANGLE, 0.0, 1.0))
 
     def expert(self, k_press: float = 600.0, k_follow: float = 150.0) -> ScriptedExpert:
         """Press the lever end down until the latch frees, then drag it forward by friction.

@@ -27,6 +27,7 @@ class Lift(Task):
     object_bodies = ("cube",)
     stiffness_range = (0.0, 400.0)  # the HRL paper's Lift range
     lift_height = 0.04
+    primitive_workspace = ((0.40, -0.15, 0.0), (0.65, 0.15, 0.25))
 
     def build_scene(self, spec: mujoco.MjSpec) -> None:
         cube = spec.worldbody.add_body(name="cube", pos=[0.5, 0.0, CUBE_HALF])
@@ -58,8 +59,30 @@ class Lift(Task):
         """Cube position (3) and quaternion (4)."""
         return np.concatenate((self.cube_pos(), self.data.body("cube").xquat))
 
+    def keypoints(self) -> dict[str, np.ndarray]:
+        """Reach and grasp are afforded at the cube."""
+        c = self.cube_pos()[None, :]
+        return {"reach": c, "grasp": c}
+
+    def on_compiled(self) -> None:
+        m = self.model
+        self._cube_geom = m.geom("cube").id
+        self._pads = {m.geom(f"{f}_pad").id for f in ("finger_left", "finger_right")}
+
+    def grasped(self) -> bool:
+        """Both finger pads touch the cube."""
+        g = self.data.contact.geom[:self.data.ncon]
+        other = np.concatenate((g[g[:, 0] == self._cube_geom, 1], g[g[:, 1] == self._cube_geom, 0]))
+        return self._pads <= set(other.tolist())
+
     def progress(self) -> float:
-        return float(np.clip((self.cube_pos()[2] - CUBE_HALF) / self.lift_height, 0.0, 1.0))
+        """robosuite Lift's staged reward: (reach + 0.25 grasped + lift share) / 2.25, 1 on
+        success; reach = 1 − tanh(10 · TCP-to-cube distance)."""
+        if self.success():
+            return 1.0
+        reach = 1.0 - np.tanh(10.0 * np.linalg.norm(self.robot.tcp_pose()[0] - self.cube_pos()))
+        lift = np.clip((self.cube_pos()[2] - CUBE_HALF) / self.lift_height, 0.0, 1.0)
+        return float((reach + 0.25 * self.grasped() + lift) / 2.25)
 
     def expert(self, k_lift: float = 1000.0, lift: float = 0.12) -> ScriptedExpert:
         """Above the cube, down, close, lift by ``lift`` m with stiffness ``k_lift``."""

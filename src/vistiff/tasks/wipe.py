@@ -37,6 +37,8 @@ class Wipe(Task):
     horizon = 16.0
     object_bodies = ("surface",)
     stiffness_range = (30.0, 200.0)  # the HRL paper's Wipe range
+    primitive_workspace = ((0.30, -0.20, 0.0), (0.70, 0.20, 0.15))
+    affordance_threshold = 0.03
     excessive_force = 60.0
 
     def __init__(self, strict: bool = False, force_band: tuple[float, float] = (2.0, 60.0),
@@ -122,6 +124,16 @@ class Wipe(Task):
     def object_state(self) -> np.ndarray:
         """Surface position (3) and wiped fraction (1)."""
         return np.concatenate((self.surface_pos(), [self.wiped_fraction()]))
+
+    def keypoints(self) -> dict[str, np.ndarray]:
+        """Reach and push are afforded at the markers still dirty (all once clean)."""
+        pts = self.marker_positions()
+        dirty = pts[~self.wiped] if not self.wiped.all() else pts
+        return {"reach": dirty, "push": dirty}
+
+    def marker_positions(self) -> np.ndarray:
+        """World positions (N, 3) of the markers on the surface, m."""
+        return self.data.site_xpos[self._markers].copy()
 
     def progress(self) -> float:
         return self.wiped_fraction()

@@ -1,0 +1,163 @@
+"""Parameterised-action (PAMDP) environment over a task and a library of primitives.
+
+The agent picks a primitive and its continuous parameters; the primitive runs to its
+end and the environment returns MAPLE's reward: the sum of the task's shaped reward over
+the primitive's atomic steps (progress in [0, 1] plus 1 on success, per step) minus
+``aff_penalty`` · (1 − affordance). An episode lasts a budget of atomic steps, not of
+primitive calls (150; ``wipe`` 300), and, as in MAPLE, does not end on success: the
+reward keeps paying for staying successful.
+"""
+
+from __future__ import annotations
+
+from typing import Any, Protocol
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+from vistiff._checks import finite_scalar
+from vistiff.errors import InvalidArgumentError
+from vistiff.tasks.base import Task
+
+#: Episode budgets in atomic steps (MAPLE: 150, Wipe 300).
+EPISODE_BUDGET = {"wipe": 300}
+DEFAULT_BUDGET = 150
+#: Force (N) by which the measured TCP force is divided in the observation.
+FORCE_SCALE = 50.0
+
+
+class PrimitiveLibrary(Protocol):
+    """What :class:`PrimitiveEnv` needs from a primitive library (see vistiff.rl.primitives)."""
+
+    names: tuple[str, ...]
+    param_dims: dict[str, int]
+
+    def reset(self) -> None: ...
+
+    def execute(self, name: str, params: np.ndarray, on_step: Any = None) -> Any: ...
+
+
+class PrimitiveEnv(gym.Env):
+    """A task as a PAMDP: ``Tuple(Discrete(n_primitives), Box(−1, 1, (max_params,)))``.
+
+    Primitive ``i`` reads the first ``param_dims[names[i]]`` entries of the Box.
+    Observation (flat, float64): TCP position (3, m), gripper opening (1, m), TCP force
+    (3, /50 N), the task's ``object_state()``, and the share of the budget used (1).
+
+    Parameters
+    ----------
+    task : Task
+        The task, already built (see ``vistiff.rl.primitives.make_task``).
+    library : PrimitiveLibrary
+        Primitives acting on ``task``.
+    budget : int, optional
+        Atomic steps per episode (default 150, wipe 300).
+    aff_penalty : float
+        Weight of the affordance penalty (MAPLE and the HRL paper: 15).
+    seed : int, optional
+        Seed of the first reset.
+
+    Notes
+    -----
+    ``info`` after a step holds the call's ``primitive``, ``params``, ``stiffness``
+    (mean over the call, N/m, or None), ``stiffness_trace`` (per atomic step,
+    (n, 3) N/m; empty for open/close), ``primitive_success``, ``affordance``,
+    ``atomic_steps`` (this call), ``episode_steps`` and ``success`` (the task, now) and
+    ``ever_success`` (at any atomic step of the episode so far). ``episode_log`` keeps
+    these dicts for the running episode.
+    """
+
+    metadata = {"render_modes": []}
+
+    def __init__(self, task: Task, library: PrimitiveLibrary, budget: int | None = None,
+                 aff_penalty: float = 15.0, seed: int | None = None) -> None:
+        self.task, self.library = task, library
+        if budget is None:
+            budget = EPISODE_BUDGET.get(task.name, DEFAULT_BUDGET)
+        if isinstance(budget, bool) or not isinstance(budget, (int, np.integer)) or budget < 1:
+            raise InvalidArgumentError(f"budget must be a positive int, got {budget!r}")
+        self.budget = int(budget)
+        self.aff_penalty = finite_scalar("aff_penalty", aff_penalty, 0.0)
+        self.names = tuple(library.names)
+        self.param_dims = [int(library.param_dims[n]) for n in self.names]
+        self.max_params = max(1, max(self.param_dims))
+        self.action_space = spaces.Tuple((
+            spaces.Discrete(len(self.names)),
+            spaces.Box(-1.0, 1.0, shape=(self.max_params,), dtype=np.float32)))
+        n_obs = 3 + 1 + 3 + task.object_state().shape[0] + 1
+        self.observation_space = spaces.Box(-np.inf, np.inf, shape=(n_obs,), dtype=np.float64)
+        self._seed_next = seed
+        self.steps = 0
+        self.ever_success = False
+        self.episode_log: list[dict[str, Any]] = []
+
+    def _observe(self) -> np.ndarray:
+        t = self.task
+        return np.concatenate((t.robot.tcp_pose()[0], [t.robot.gripper_width()],
+                               t.robot.wrench()[:3] / FORCE_SCALE,
+                               np.asarray(t.object_state(), dtype=np.float64),
+                               [self.steps / self.budget]))
+
+    def reset(self, *, seed: int | None = None,
+              options: dict[str, Any] | None = None) -> tuple[np.ndarray, dict[str, Any]]:
+        if options:
+            raise InvalidArgumentError(f"reset takes no options, got {options!r}")
+        super().reset(seed=seed)
+        if seed is None and self._seed_next is not None:
+            seed = self._seed_next
+        self._seed_next = None
+        self.task.reset(seed=seed)
+        self.library.reset()
+        self.steps = 0
+        self.ever_success = False
+        self.episode_log = []
+        return self._observe(), {"success": False, "ever_success": False}
+
+    def split_action(self, action: tuple[int, np.ndarray]) -> tuple[str, np.ndarray]:
+        """The primitive name and its own parameters of a Tuple action."""
+        try:
+            index, params = action
+        except (TypeError, ValueError):
+            raise InvalidArgumentError(
+                f"action must be a (primitive index, params) pair, got {action!r}") from None
+        if isinstance(index, bool) or not isinstance(index, (int, np.integer)) or \
+                not 0 <= int(index) < len(self.names):
+            raise InvalidArgumentError(
+                f"primitive index must be an int in [0, {len(self.names)}), got {index!r}")
+        params = np.asarray(params, dtype=np.float64)
+        if params.shape != (self.max_params,) or not np.all(np.isfinite(params)):
+            raise InvalidArgumentError(
+                f"params must be a finite array of shape ({self.max_params},), got {params!r}")
+        return self.names[int(index)], params[:self.param_dims[int(index)]]
+
+    def step(self, action: tuple[int, np.ndarray]
+             ) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
+        name, params = self.split_action(action)
+        if self.steps >= self.budget:
+            raise InvalidArgumentError("the episode's budget is spent; call reset()")
+        task = self.task
+        reward = 0.0
+
+        def on_step() -> bool:
+            nonlocal reward
+            success = task.success()
+            self.ever_success |= success
+            reward += float(np.clip(task.progress(), 0.0, 1.0)) + float(success)
+            self.steps += 1
+            return self.steps >= self.budget
+
+        result = self.library.execute(name, params, on_step)
+        reward -= self.aff_penalty * (1.0 - result.affordance)
+        truncated = self.steps >= self.budget
+        k = result.stiffness
+        info = {
+            "primitive": name, "params": params.copy(),
+            "stiffness": None if k.shape[0] == 0 else k.mean(axis=0),
+            "stiffness_trace": k.copy(),
+            "primitive_success": result.success, "affordance": result.affordance,
+            "atomic_steps": result.atomic_steps, "episode_steps": self.steps,
+            "success": bool(task.success()), "ever_success": self.ever_success,
+        }
+        self.episode_log.append(info)
+        return self._observe(), reward, False, truncated, info

@@ -1,0 +1,274 @@
+"""Experiment ``hrl``: impedance primitives vs. MAPLE's static ones (HRL paper, §V).
+
+For every task and seed, hybrid SAC trains twice on the primitive environment: with
+the stiffness in the action, the coupled affordance and adaptive stiffness
+("impedance"), and with static stiffness and the position affordance ("maple"). The
+output folder gets learning curves (success vs. atomic steps), a table of final
+success, contact force and controller energy, primitive-sequence statistics and the
+stiffness over one episode of each task, plus ``metrics.json`` keyed by task and method.
+Runs live in ``OUT/runs/<task>-<method>-s<seed>``; a finished run is reused, an
+unfinished one resumed.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+from collections import Counter
+from pathlib import Path
+
+import numpy as np
+
+from vistiff.experiments import _output
+from vistiff.rl.evaluate import evaluate
+from vistiff.rl.pamdp import METHODS, TASKS, make_env
+from vistiff.rl.train import TrainConfig, load_agent, train
+
+#: SAC settings: MAPLE's (batch 1024, lr 3e-5: 143 ms per update on one core of the
+#: 2-core CI machine) and the faster ones the experiment uses on a CPU (38 ms).
+PRESET_SAC = {
+    "maple": {},
+    "cpu": {"batch_size": 256, "hidden": 256, "lr": 3e-4, "tau": 5e-3},
+    "quick": {"batch_size": 16, "hidden": 32, "lr": 3e-3, "tau": 5e-3},
+}
+#: Atomic steps per run: full and ``--quick``.
+STEPS, QUICK_STEPS = 200_000, 900
+
+
+def run_name(task: str, method: str, seed: int) -> str:
+    """Folder name of one run inside ``OUT/runs``."""
+    return f"{task}-{method}-s{seed}"
+
+
+def _config(task: str, method: str, seed: int, steps: int, quick: bool) -> TrainConfig:
+    return TrainConfig(task=task, method=method, steps=steps, seed=seed,
+                       random_steps=300 if quick else 5_000,
+                       eval_every=450 if quick else 10_000,
+                       eval_episodes=1 if quick else 10,
+                       checkpoint_every=450 if quick else 20_000,
+                       sac=dict(PRESET_SAC["quick" if quick else "cpu"]))
+
+
+def _train_or_reuse(path: Path, config: TrainConfig, show_progress: bool) -> None:
+    if (path / "metrics.json").is_file():
+        done = json.loads((path / "metrics.json").read_text())
+        if done.get("atomic_steps", 0) >= config.steps:
+            return
+        train(path, resume=True, steps=config.steps, show_progress=show_progress)
+    elif (path / "checkpoint.pt").is_file():
+        train(path, resume=True, steps=config.steps, show_progress=show_progress)
+    else:
+        train(path, config, force=True, show_progress=show_progress)
+
+
+def _curve(path: Path) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    with open(path / "eval.csv") as f:
+        rows = list(csv.DictReader(f))
+    return (np.array([float(r["atomic_steps"]) for r in rows]),
+            np.array([float(r["success_rate"]) for r in rows]),
+            np.array([float(r["wall_s"]) for r in rows]))
+
+
+def _compress(seq: list[str]) -> str:
+    """"reach → grasp → open ×4" style: runs of one primitive counted."""
+    parts: list[list] = []
+    for name in seq:
+        if parts and parts[-1][0] == name:
+            parts[-1][1] += 1
+        else:
+            parts.append([name, 1])
+    return " → ".join(n if c == 1 else f"{n} ×{c}" for n, c in parts)
+
+
+def _sequence_stats(episodes: list[dict]) -> dict:
+    seqs = [_compress(e["sequence"]) for e in episodes]
+    pairs = Counter((a, b) for e in episodes
+                    for a, b in zip(e["sequence"], e["sequence"][1:], strict=False))
+    ok = [e for e in episodes if e["success"]]
+    return {
+        "mean_calls": float(np.mean([len(e["sequence"]) for e in episodes])),
+        "distinct_sequences": len(set(seqs)),
+        "top_sequences": Counter(seqs).most_common(3),
+        "top_transitions": [[f"{a} → {b}", n] for (a, b), n in pairs.most_common(5)],
+        "calls_to_success": (float(np.mean([len(e["sequence"]) for e in ok])) if ok
+                             else None),
+    }
+
+
+def _stiffness_episode(task: str, run: Path, seed: int) -> dict:
+    """One deterministic episode: per atomic step stiffness (N/m) and the primitive called."""
+    config, agent = load_agent(run)
+    env = make_env(task, method=config.method, adaptive=config.adaptive)
+    obs, _ = env.reset(seed=seed)
+    done, k, names = False, [], []
+    while not done:
+        obs, _, term, trunc, info = env.step(agent.act(obs, deterministic=True))
+        n = info["atomic_steps"]
+        trace = info["stiffness_trace"]
+        held = np.diag(env.task.controller.active_stiffness)[:3]  # open/close keep it
+        k.extend(trace if trace.shape[0] else np.tile(held, (n, 1)))
+        names.extend([info["primitive"]] * n)
+        done = term or trunc
+    return {"stiffness": np.array(k), "primitive": names, "success": env.ever_success}
+
+
+def run(out: Path | str, tasks: tuple[str, ...] = TASKS, seeds: int = 3,
+        steps: int | None = None, quick: bool = False, seed: int = 0,
+        eval_episodes: int | None = None, show_progress: bool = True) -> dict:
+    """Train both methods on ``tasks`` × ``seeds`` and write the comparison.
+
+    Parameters
+    ----------
+    out : path
+        Output folder.
+    tasks : tuple of str
+        Subset of lift, door, push, wipe.
+    seeds : int
+        Seeds per task and method (``seed``, ``seed + 1``, …).
+    steps : int, optional
+        Atomic steps per run (default 200 000; ``quick``: 900).
+    quick : bool
+        Tiny networks and short runs: checks the pipeline, learns little.
+    eval_episodes : int, optional
+        Episodes of the final evaluation (default 20; quick 2).
+
+    Returns
+    -------
+    dict
+        ``metrics.json``: per task and method, the final success rate (mean and per
+        seed), mean and peak contact force, controller energy, mean stiffness, atomic
+        steps, wall-clock, and the primitive-sequence statistics.
+    """
+    bad = [t for t in tasks if t not in TASKS]
+    if bad or not tasks:
+        raise ValueError(f"tasks must be a non-empty subset of {list(TASKS)}, got {tasks!r}")
+    if isinstance(seeds, bool) or not isinstance(seeds, int) or seeds < 1:
+        raise ValueError(f"seeds must be a positive int, got {seeds!r}")
+    out = _output.prepare(out)
+    steps = steps or (QUICK_STEPS if quick else STEPS)
+    n_eval = eval_episodes or (2 if quick else 20)
+    metrics: dict = {"config": {"tasks": list(tasks), "seeds": seeds, "steps": steps,
+                                "quick": quick, "sac": PRESET_SAC["quick" if quick else "cpu"]}}
+    curves: dict = {}
+    episodes: dict = {}
+    for task in tasks:
+        metrics[task] = {}
+        for method in METHODS:
+            per_seed = []
+            for s in range(seed, seed + seeds):
+                path = out / "runs" / run_name(task, method, s)
+                _train_or_reuse(path, _config(task, method, s, steps, quick), show_progress)
+                curves[(task, method, s)] = _curve(path)
+                config, agent = load_agent(path)
+                env = make_env(task, method=method, adaptive=config.adaptive)
+                res = evaluate(env, lambda o, a=agent: a.act(o, deterministic=True), n_eval)
+                res["wall_s"] = json.loads((path / "metrics.json").read_text())["wall_s"]
+                per_seed.append(res)
+            eps = [e for r in per_seed for e in r["episodes"]]
+            episodes[(task, method)] = eps
+
+            def mean(key: str, rs: list[dict] = per_seed) -> float:
+                vals = [r[key] for r in rs if np.isfinite(r[key])]
+                return float(np.mean(vals)) if vals else float("nan")
+
+            metrics[task][method] = {
+                "success_rate": mean("success_rate"),
+                "success_rate_per_seed": [r["success_rate"] for r in per_seed],
+                "mean_force_N": mean("mean_force"), "peak_force_N": mean("peak_force"),
+                "peak_object_force_N": mean("peak_object_force"),
+                "controller_energy_J": mean("controller_energy"),
+                "mean_stiffness_N_per_m": mean("mean_stiffness"),
+                "mean_return": mean("mean_return"),
+                "primitive_usage": {n: float(np.mean([r["primitive_usage"][n]
+                                                      for r in per_seed]))
+                                    for n in per_seed[0]["primitive_usage"]},
+                "atomic_steps": steps, "wall_s_per_run": mean("wall_s"),
+                "sequences": _sequence_stats(eps),
+            }
+    traces = {t: _stiffness_episode(t, out / "runs" / run_name(t, "impedance", seed), 10_000)
+              for t in tasks}
+    _figures(out, tasks, seeds, seed, curves, traces)
+    _output.write_metrics(out, metrics)
+    _output.write_report(out, _report(metrics, tasks))
+    return metrics
+
+
+def _figures(out: Path, tasks, seeds: int, seed: int, curves: dict, traces: dict) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    colors = {"impedance": "tab:blue", "maple": "tab:orange"}
+    fig, axes = plt.subplots(1, len(tasks), figsize=(4.2 * len(tasks), 3.4), squeeze=False,
+                             layout="constrained")
+    for ax, task in zip(axes[0], tasks, strict=True):
+        for method in METHODS:
+            runs = [curves[(task, method, s)] for s in range(seed, seed + seeds)]
+            n = min(len(r[0]) for r in runs)
+            x = runs[0][0][:n]
+            y = np.array([r[1][:n] for r in runs])
+            ax.plot(x, 100 * y.mean(0), color=colors[method], label=method)
+            ax.fill_between(x, 100 * y.min(0), 100 * y.max(0), color=colors[method],
+                            alpha=0.2)
+        ax.set_title(task)
+        ax.set_xlabel("atomic steps")
+        ax.set_ylim(-5, 105)
+    axes[0][0].set_ylabel("success rate (%)")
+    axes[0][0].legend()
+    fig.suptitle(f"learning curves (mean and range over {seeds} seed(s))")
+    fig.savefig(out / "hrl_learning_curves.png", dpi=110)
+    plt.close(fig)
+
+    fig, axes = plt.subplots(len(tasks), 1, figsize=(9, 2.6 * len(tasks)), squeeze=False,
+                             layout="constrained")
+    for ax, task in zip(axes[:, 0], tasks, strict=True):
+        tr = traces[task]
+        k = tr["stiffness"]
+        for i, axis in enumerate("xyz"):
+            ax.plot(k[:, i], label=f"K{axis}")
+        change = [i for i in range(1, len(tr["primitive"]))
+                  if tr["primitive"][i] != tr["primitive"][i - 1]]
+        for i in change:
+            ax.axvline(i, color="grey", lw=0.5)
+        for start, end in zip([0, *change], [*change, len(tr["primitive"])], strict=True):
+            ax.text((start + end) / 2, ax.get_ylim()[1] * 0.95, tr["primitive"][start],
+                    ha="center", va="top", fontsize=7, rotation=90)
+        ax.set_ylabel("N/m")
+        ax.set_xlim(0, len(tr["primitive"]))
+        ax.set_title(f"{task}: stiffness over one episode "
+                     f"({'success' if tr['success'] else 'no success'})")
+    axes[-1][0].set_xlabel("atomic step")
+    axes[0][0].legend(loc="upper right")
+    fig.savefig(out / "hrl_stiffness_episode.png", dpi=110)
+    plt.close(fig)
+
+
+def _report(m: dict, tasks) -> str:
+    cfg = m["config"]
+    quick = " (quick: a pipeline check, not a result)" if cfg["quick"] else ""
+    lines = [
+        "# HRL over impedance primitives vs. MAPLE",
+        "",
+        f"{cfg['seeds']} seed(s) per task and method, {cfg['steps']} atomic steps per run, "
+        f"SAC {cfg['sac'] or 'MAPLE defaults'}{quick}.",
+        "",
+        "| task | method | success | mean force (N) | peak force (N) | energy (J) | "
+        "mean K (N/m) | calls/episode | wall per run (s) |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
+    for t in tasks:
+        for method in METHODS:
+            r = m[t][method]
+            lines.append(
+                f"| {t} | {method} | {100 * r['success_rate']:.0f} % | {r['mean_force_N']:.2f} "
+                f"| {r['peak_force_N']:.1f} | {r['controller_energy_J']:.1f} | "
+                f"{r['mean_stiffness_N_per_m']:.0f} | {r['sequences']['mean_calls']:.1f} | "
+                f"{r['wall_s_per_run']:.0f} |")
+    lines += ["", "Most common primitive sequences (impedance):", ""]
+    for t in tasks:
+        top = m[t]["impedance"]["sequences"]["top_sequences"]
+        if top:
+            lines.append(f"- {t}: `{top[0][0]}` ({top[0][1]}×)")
+    lines += ["", "Figures: `hrl_learning_curves.png`, `hrl_stiffness_episode.png`."]
+    return "\n".join(lines)

@@ -1,0 +1,87 @@
+"""Roll out a primitive policy and summarise what it did."""
+
+from __future__ import annotations
+
+from collections import Counter
+from collections.abc import Callable
+
+import numpy as np
+
+from vistiff.envs.primitive_env import PrimitiveEnv
+
+#: A policy maps an observation to (primitive index, params (P,)).
+Policy = Callable[[np.ndarray], tuple[int, np.ndarray]]
+
+
+def random_policy(env: PrimitiveEnv, seed: int = 0) -> Policy:
+    """Uniform primitive and uniform parameters in [−1, 1]."""
+    rng = np.random.default_rng(seed)
+
+    def act(obs: np.ndarray) -> tuple[int, np.ndarray]:
+        return int(rng.integers(len(env.names))), rng.uniform(-1.0, 1.0, env.max_params)
+
+    return act
+
+
+def run_episode(env: PrimitiveEnv, policy: Policy, seed: int) -> dict:
+    """One episode from ``reset(seed)``; returns its summary (see :func:`evaluate`)."""
+    obs, _ = env.reset(seed=seed)
+    ret, done = 0.0, False
+    while not done:
+        obs, r, term, trunc, _ = env.step(policy(obs))
+        ret += r
+        done = term or trunc
+    m = env.task.metrics()
+    log = env.episode_log
+    steps = np.array([e["atomic_steps"] for e in log], dtype=np.float64)
+    ks = [(e["stiffness"], n) for e, n in zip(log, steps, strict=True)
+          if e["stiffness"] is not None and n > 0]
+    mean_k = (float(sum(k.mean() * n for k, n in ks) / sum(n for _, n in ks)) if ks
+              else float("nan"))
+    return {
+        "success": bool(env.ever_success), "return": ret,
+        "sequence": [e["primitive"] for e in log],
+        "primitive_success": [bool(e["primitive_success"]) for e in log],
+        "affordance": [float(e["affordance"]) for e in log],
+        "mean_stiffness": mean_k,
+        "peak_force": m["peak_force"], "mean_force": m["mean_force"],
+        "peak_object_force": m["peak_object_force"],
+        "controller_energy": m["controller_energy"],
+    }
+
+
+def evaluate(env: PrimitiveEnv, policy: Policy, episodes: int, seed: int = 10_000) -> dict:
+    """Run ``episodes`` episodes with seeds ``seed, seed + 1, …``.
+
+    Returns
+    -------
+    dict
+        ``success_rate`` (success at any atomic step of the episode), ``mean_return``,
+        ``primitive_usage`` (share of calls per primitive), ``mean_stiffness`` (N/m,
+        atomic-step weighted over stiffness-carrying calls), ``peak_force`` and
+        ``mean_force`` (N, F/T sensor, mean over episodes), ``peak_object_force`` (N),
+        ``controller_energy`` (J), ``mean_calls`` and ``episodes`` (the per-episode
+        summaries).
+    """
+    if isinstance(episodes, bool) or not isinstance(episodes, (int, np.integer)) \
+            or episodes < 1:
+        raise ValueError(f"episodes must be a positive int, got {episodes!r}")
+    eps = [run_episode(env, policy, seed + i) for i in range(int(episodes))]
+    usage = Counter(name for e in eps for name in e["sequence"])
+    total = sum(usage.values())
+
+    def mean(key: str) -> float:
+        vals = [e[key] for e in eps if np.isfinite(e[key])]
+        return float(np.mean(vals)) if vals else float("nan")
+
+    return {
+        "success_rate": float(np.mean([e["success"] for e in eps])),
+        "mean_return": mean("return"),
+        "primitive_usage": {n: usage.get(n, 0) / total for n in env.names},
+        "mean_stiffness": mean("mean_stiffness"),
+        "peak_force": mean("peak_force"), "mean_force": mean("mean_force"),
+        "peak_object_force": mean("peak_object_force"),
+        "controller_energy": mean("controller_energy"),
+        "mean_calls": float(np.mean([len(e["sequence"]) for e in eps])),
+        "episodes": eps,
+    }

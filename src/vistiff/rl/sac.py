@@ -1,0 +1,274 @@
+"""Hybrid (discrete + continuous) SAC of MAPLE, in PyTorch (``vistiff[rl]``).
+
+- Task policy: categorical over the K primitives.
+- Parameter policy: one tanh-Gaussian head (its own MLP) per primitive, each over the
+  padded parameter vector of size P (primitives read their first dims).
+- Twin Q-networks on [obs, one-hot(k), params] with Polyak-averaged targets.
+- Two temperatures, α_s (discrete) and α_p (parameters), learned towards target
+  entropies 0.5·log K and −P; for the first ``entropy_warmup`` updates the parameter
+  target is 0 (MAPLE's high initial entropy).
+- The policy loss, both temperature losses and the critic target take the exact
+  expectation over the K primitives (weights π(k|s)); MAPLE samples k in the target,
+  we sum it out, which only lowers the variance.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass, fields
+
+import numpy as np
+import torch
+from torch import nn
+from torch.nn import functional as F
+
+from vistiff.errors import InvalidArgumentError
+
+LOG_STD_MIN, LOG_STD_MAX = -20.0, 2.0
+
+
+@dataclass
+class SACConfig:
+    """Hyperparameters; the defaults are MAPLE's.
+
+    Attributes
+    ----------
+    hidden : int
+        Width of the two hidden layers of every network.
+    batch_size : int
+    lr : float
+        Adam learning rate of every network and both temperatures.
+    gamma : float
+        Discount per primitive call.
+    tau : float
+        Polyak rate of the target networks.
+    reward_scale : float
+        Multiplies rewards in the critic target.
+    discrete_entropy_factor : float
+        Discrete target entropy = factor · log K.
+    entropy_warmup : int
+        Updates during which the parameter target entropy is 0 instead of −P.
+    """
+
+    hidden: int = 256
+    batch_size: int = 1024
+    lr: float = 3e-5
+    gamma: float = 0.99
+    tau: float = 1e-3
+    reward_scale: float = 5.0
+    discrete_entropy_factor: float = 0.5
+    entropy_warmup: int = 0
+
+    def __post_init__(self) -> None:
+        for name in ("hidden", "batch_size"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, int) or v < 1:
+                raise InvalidArgumentError(f"{name} must be a positive int, got {v!r}")
+        if isinstance(self.entropy_warmup, bool) or not isinstance(self.entropy_warmup, int) \
+                or self.entropy_warmup < 0:
+            raise InvalidArgumentError(
+                f"entropy_warmup must be a non-negative int, got {self.entropy_warmup!r}")
+        for name, lo, hi, lo_open in (("lr", 0.0, 1.0, True), ("gamma", 0.0, 1.0, True),
+                                      ("tau", 0.0, 1.0, True),
+                                      ("reward_scale", 0.0, math.inf, True),
+                                      ("discrete_entropy_factor", 0.0, 1.0, False)):
+            v = getattr(self, name)
+            ok = (not isinstance(v, bool) and isinstance(v, (int, float)) and math.isfinite(v)
+                  and (lo < v if lo_open else lo <= v) and v <= hi)
+            if not ok:
+                bracket = "(" if lo_open else "["
+                raise InvalidArgumentError(
+                    f"{name} must be a finite number in {bracket}{lo}, {hi}], got {v!r}")
+
+    @classmethod
+    def from_dict(cls, d: dict) -> SACConfig:
+        """Build from a dict, rejecting unknown keys."""
+        known = {f.name for f in fields(cls)}
+        unknown = set(d) - known
+        if unknown:
+            raise InvalidArgumentError(f"unknown SAC option(s) {sorted(unknown)}; "
+                                       f"valid: {sorted(known)}")
+        return cls(**d)
+
+
+def _mlp(n_in: int, n_out: int, hidden: int) -> nn.Sequential:
+    return nn.Sequential(nn.Linear(n_in, hidden), nn.ReLU(), nn.Linear(hidden, hidden),
+                         nn.ReLU(), nn.Linear(hidden, n_out))
+
+
+class HybridPolicy(nn.Module):
+    """π(k|s) and one tanh-Gaussian π_k(a|s) per primitive."""
+
+    def __init__(self, obs_dim: int, n_discrete: int, param_dim: int, hidden: int) -> None:
+        super().__init__()
+        self.n, self.p = n_discrete, param_dim
+        self.task = _mlp(obs_dim, n_discrete, hidden)
+        self.heads = nn.ModuleList(_mlp(obs_dim, 2 * param_dim, hidden)
+                                   for _ in range(n_discrete))
+
+    def forward(self, obs: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        """Logits (B, K), means (B, K, P) and log-stds (B, K, P) of the pre-tanh Gaussians."""
+        out = torch.stack([h(obs) for h in self.heads], dim=1)
+        mean, log_std = out[..., :self.p], out[..., self.p:]
+        return self.task(obs), mean, log_std.clamp(LOG_STD_MIN, LOG_STD_MAX)
+
+    def sample_all(self, obs: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        """For every primitive: reparameterised params (B, K, P), their log-probs (B, K),
+        and log π(k|s) (B, K)."""
+        logits, mean, log_std = self(obs)
+        u = mean + log_std.exp() * torch.randn_like(mean)
+        a = torch.tanh(u)
+        logp = (-0.5 * ((u - mean) / log_std.exp()) ** 2 - log_std
+                - 0.5 * math.log(2 * math.pi)).sum(-1)
+        # log(1 − tanh(u)²) in a stable form
+        logp = logp - (2.0 * (math.log(2.0) - u - F.softplus(-2.0 * u))).sum(-1)
+        return a, logp, F.log_softmax(logits, dim=-1)
+
+
+class HybridSAC:
+    """The learner.
+
+    Parameters
+    ----------
+    obs_dim : int
+    n_discrete : int
+        Number of primitives K.
+    param_dim : int
+        Padded parameter size P.
+    config : SACConfig, optional
+    seed : int
+        Seeds network initialisation and the learner's own random stream.
+    """
+
+    def __init__(self, obs_dim: int, n_discrete: int, param_dim: int,
+                 config: SACConfig | None = None, seed: int = 0) -> None:
+        for name, v in (("obs_dim", obs_dim), ("n_discrete", n_discrete),
+                        ("param_dim", param_dim)):
+            if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < 1:
+                raise InvalidArgumentError(f"{name} must be a positive int, got {v!r}")
+        self.config = c = config or SACConfig()
+        self.obs_dim, self.n, self.p = int(obs_dim), int(n_discrete), int(param_dim)
+        torch.manual_seed(seed)
+        self.policy = HybridPolicy(self.obs_dim, self.n, self.p, c.hidden)
+        q_in = self.obs_dim + self.n + self.p
+        self.q1, self.q2 = _mlp(q_in, 1, c.hidden), _mlp(q_in, 1, c.hidden)
+        self.q1_target, self.q2_target = _mlp(q_in, 1, c.hidden), _mlp(q_in, 1, c.hidden)
+        self.q1_target.load_state_dict(self.q1.state_dict())
+        self.q2_target.load_state_dict(self.q2.state_dict())
+        for p in (*self.q1_target.parameters(), *self.q2_target.parameters()):
+            p.requires_grad_(False)
+        self.log_alpha_s = torch.zeros(1, requires_grad=True)
+        self.log_alpha_p = torch.zeros(1, requires_grad=True)
+        self.opt_policy = torch.optim.Adam(self.policy.parameters(), lr=c.lr)
+        self.opt_q = torch.optim.Adam([*self.q1.parameters(), *self.q2.parameters()], lr=c.lr)
+        self.opt_alpha = torch.optim.Adam([self.log_alpha_s, self.log_alpha_p], lr=c.lr)
+        self.target_entropy_s = c.discrete_entropy_factor * math.log(self.n)
+        self.target_entropy_p = -float(self.p)
+        self.updates = 0
+        self._eye = torch.eye(self.n)
+
+    # ------------------------------------------------------------ acting
+    @torch.no_grad()
+    def act(self, obs: np.ndarray, deterministic: bool = False) -> tuple[int, np.ndarray]:
+        """A primitive index and its params (P,) in [−1, 1] for one observation (obs_dim,)."""
+        o = torch.as_tensor(np.asarray(obs, dtype=np.float32)).reshape(1, -1)
+        if o.shape[1] != self.obs_dim or not torch.isfinite(o).all():
+            raise InvalidArgumentError(
+                f"obs must be finite with {self.obs_dim} entries, got shape {tuple(o.shape)}")
+        logits, mean, log_std = self.policy(o)
+        if deterministic:
+            k = int(logits.argmax(-1))
+            return k, torch.tanh(mean[0, k]).numpy().astype(np.float64)
+        k = int(torch.distributions.Categorical(logits=logits).sample())
+        u = mean[0, k] + log_std[0, k].exp() * torch.randn(self.p)
+        return k, torch.tanh(u).numpy().astype(np.float64)
+
+    # ------------------------------------------------------------ learning
+    def _q_all(self, q: nn.Module, obs: torch.Tensor, a: torch.Tensor) -> torch.Tensor:
+        """Q for every primitive: obs (B, d), params (B, K, P) → (B, K)."""
+        b = obs.shape[0]
+        x = torch.cat((obs.unsqueeze(1).expand(b, self.n, self.obs_dim),
+                       self._eye.expand(b, self.n, self.n), a), dim=-1)
+        return q(x).squeeze(-1)
+
+    def update(self, batch: dict[str, torch.Tensor]) -> dict[str, float]:
+        """One gradient step on a batch: obs (B, d), k (B,) int64, params (B, P),
+        reward (B,), next_obs (B, d), done (B,) float; returns the losses and temperatures."""
+        c = self.config
+        obs, k, params = batch["obs"], batch["k"], batch["params"]
+        alpha_s, alpha_p = self.log_alpha_s.exp().detach(), self.log_alpha_p.exp().detach()
+        with torch.no_grad():
+            a2, logp2, logpi2 = self.policy.sample_all(batch["next_obs"])
+            q_next = torch.min(self._q_all(self.q1_target, batch["next_obs"], a2),
+                               self._q_all(self.q2_target, batch["next_obs"], a2))
+            v_next = (logpi2.exp() * (q_next - alpha_p * logp2 - alpha_s * logpi2)).sum(-1)
+            y = c.reward_scale * batch["reward"] + (1.0 - batch["done"]) * c.gamma * v_next
+        x = torch.cat((obs, self._eye[k], params), dim=-1)
+        q_loss = F.mse_loss(self.q1(x).squeeze(-1), y) + F.mse_loss(self.q2(x).squeeze(-1), y)
+        self.opt_q.zero_grad()
+        q_loss.backward()
+        self.opt_q.step()
+
+        a, logp, logpi = self.policy.sample_all(obs)
+        q_new = torch.min(self._q_all(self.q1, obs, a), self._q_all(self.q2, obs, a))
+        pi = logpi.exp()
+        pi_loss = (pi * (alpha_s * logpi + alpha_p * logp - q_new)).sum(-1).mean()
+        self.opt_policy.zero_grad()
+        pi_loss.backward()
+        self.opt_policy.step()
+
+        target_p = 0.0 if self.updates < c.entropy_warmup else self.target_entropy_p
+        w = pi.detach()
+        alpha_loss = (-self.log_alpha_s * (w * (logpi.detach() + self.target_entropy_s))
+                      .sum(-1).mean()
+                      - self.log_alpha_p * (w * (logp.detach() + target_p)).sum(-1).mean())
+        self.opt_alpha.zero_grad()
+        alpha_loss.backward()
+        self.opt_alpha.step()
+
+        with torch.no_grad():
+            for net, tgt in ((self.q1, self.q1_target), (self.q2, self.q2_target)):
+                for p, pt in zip(net.parameters(), tgt.parameters(), strict=True):
+                    pt.mul_(1.0 - c.tau).add_(p, alpha=c.tau)
+        self.updates += 1
+        return {"q_loss": q_loss.item(), "policy_loss": pi_loss.item(),
+                "alpha_s": float(alpha_s), "alpha_p": float(alpha_p),
+                "entropy_s": float(-(pi * logpi).detach().sum(-1).mean())}
+
+    # ------------------------------------------------------------ state
+    def state_dict(self) -> dict:
+        """Everything to continue learning exactly: tensors and plain numbers only."""
+        return {
+            "config": asdict(self.config),
+            "dims": [self.obs_dim, self.n, self.p],
+            "updates": self.updates,
+            "policy": self.policy.state_dict(), "q1": self.q1.state_dict(),
+            "q2": self.q2.state_dict(), "q1_target": self.q1_target.state_dict(),
+            "q2_target": self.q2_target.state_dict(),
+            "log_alpha": torch.cat((self.log_alpha_s.detach(), self.log_alpha_p.detach())),
+            "opt_policy": self.opt_policy.state_dict(), "opt_q": self.opt_q.state_dict(),
+            "opt_alpha": self.opt_alpha.state_dict(),
+        }
+
+    def load_state_dict(self, state: dict) -> None:
+        """Restore :meth:`state_dict` output; dimensions must match."""
+        if list(state.get("dims", [])) != [self.obs_dim, self.n, self.p]:
+            raise InvalidArgumentError(
+                f"checkpoint dims {state.get('dims')} do not match this learner's "
+                f"{[self.obs_dim, self.n, self.p]}")
+        for name in ("policy", "q1", "q2", "q1_target", "q2_target"):
+            getattr(self, name).load_state_dict(state[name])
+        with torch.no_grad():
+            self.log_alpha_s.copy_(state["log_alpha"][:1])
+            self.log_alpha_p.copy_(state["log_alpha"][1:])
+        self.opt_policy.load_state_dict(state["opt_policy"])
+        self.opt_q.load_state_dict(state["opt_q"])
+        self.opt_alpha.load_state_dict(state["opt_alpha"])
+        self.updates = int(state["updates"])
+
+    def parameters_vector(self) -> np.ndarray:
+        """All learnable parameters flattened (for comparing runs)."""
+        parts = [p.detach().reshape(-1) for net in (self.policy, self.q1, self.q2)
+                 for p in net.parameters()]
+        parts += [self.log_alpha_s.detach(), self.log_alpha_p.detach()]
+        return torch.cat(parts).numpy().astype(np.float64)

@@ -1,0 +1,343 @@
+"""Training and checkpointing of hybrid SAC on the primitive environments.
+
+A run folder holds ``config.json``, ``checkpoint.pt`` (written at episode ends, state
+dicts and tensors only: loading never unpickles arbitrary objects), ``train.csv`` (one
+row per episode), ``eval.csv`` (one row per evaluation), ``tb/`` (TensorBoard, when the
+``tensorboard`` package is installed) and, when done, ``metrics.json``. A run resumed
+from its checkpoint continues exactly: the learner, optimiser, replay buffer and every
+random stream are restored, so it ends with the same parameters as an uninterrupted run.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+import os
+import shutil
+import time
+from dataclasses import asdict, dataclass, field, fields
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
+
+from vistiff.errors import InvalidArgumentError, VistiffError
+from vistiff.rl.evaluate import evaluate
+from vistiff.rl.pamdp import TASKS, make_env, resolve_adaptive
+from vistiff.rl.replay import ReplayBuffer
+from vistiff.rl.sac import HybridSAC, SACConfig
+
+CHECKPOINT_FORMAT = "vistiff-hrl-checkpoint"
+CHECKPOINT_VERSION = 1
+TRAIN_COLUMNS = ("episode", "atomic_steps", "calls", "updates", "return", "success",
+                 "wall_s", "q_loss", "alpha_s", "alpha_p")
+EVAL_COLUMNS = ("atomic_steps", "wall_s", "updates", "success_rate", "mean_return",
+                "mean_stiffness", "peak_force", "mean_force", "controller_energy")
+#: Seeds of evaluation episodes start here, far from the training seeds.
+EVAL_SEED = 10_000
+
+
+class CheckpointError(VistiffError, ValueError):
+    """A checkpoint is missing, corrupted, or not a vistiff HRL checkpoint."""
+
+
+class RunExistsError(VistiffError, ValueError):
+    """The run folder exists and neither ``resume`` nor ``force`` was given."""
+
+
+def _positive_int(name: str, v: Any, zero: bool = False) -> int:
+    if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < (0 if zero else 1):
+        raise InvalidArgumentError(
+            f"{name} must be a {'non-negative' if zero else 'positive'} int, got {v!r}")
+    return int(v)
+
+
+@dataclass
+class TrainConfig:
+    """What a training run does; stored as ``config.json`` in the run folder.
+
+    Attributes
+    ----------
+    task : str
+        "lift", "door", "push" or "wipe".
+    method : {"impedance", "maple"}
+    adaptive : bool, optional
+        Adaptive stiffness (default: on for impedance).
+    steps : int
+        Atomic steps to train for (the run stops at the first episode end past it).
+    seed : int
+    random_steps : int
+        Atomic steps of uniformly random actions before the policy acts.
+    updates_per_call : int
+        Gradient steps per primitive call once the buffer holds a batch.
+    eval_every, eval_episodes : int
+        Evaluate (deterministic policy, seeds from 10000) every so many atomic steps.
+    checkpoint_every : int
+        Atomic steps between checkpoints (written at the next episode end).
+    buffer_size : int
+    threads : int
+        torch CPU threads (results are bit-identical only for the same count).
+    sac : dict
+        :class:`SACConfig` fields overriding MAPLE's defaults.
+    task_options : dict
+        Passed to :func:`vistiff.make`.
+    """
+
+    task: str
+    method: str = "impedance"
+    adaptive: bool | None = None
+    steps: int = 100_000
+    seed: int = 0
+    random_steps: int = 3_000
+    updates_per_call: int = 1
+    eval_every: int = 10_000
+    eval_episodes: int = 10
+    checkpoint_every: int = 10_000
+    buffer_size: int = 1_000_000
+    threads: int = 1
+    sac: dict = field(default_factory=dict)
+    task_options: dict = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        if self.task not in TASKS:
+            raise InvalidArgumentError(f"task must be one of {list(TASKS)}, got {self.task!r}")
+        self.adaptive = resolve_adaptive(self.method, self.adaptive)
+        self.steps = _positive_int("steps", self.steps)
+        self.seed = _positive_int("seed", self.seed, zero=True)
+        self.random_steps = _positive_int("random_steps", self.random_steps, zero=True)
+        self.updates_per_call = _positive_int("updates_per_call", self.updates_per_call,
+                                              zero=True)
+        self.eval_every = _positive_int("eval_every", self.eval_every)
+        self.eval_episodes = _positive_int("eval_episodes", self.eval_episodes)
+        self.checkpoint_every = _positive_int("checkpoint_every", self.checkpoint_every)
+        self.buffer_size = _positive_int("buffer_size", self.buffer_size)
+        self.threads = _positive_int("threads", self.threads)
+        SACConfig.from_dict(self.sac)
+
+    @classmethod
+    def from_dict(cls, d: dict) -> TrainConfig:
+        """Build from a dict (e.g. ``config.json``), rejecting unknown keys."""
+        known = {f.name for f in fields(cls)}
+        unknown = set(d) - known
+        if unknown:
+            raise InvalidArgumentError(f"unknown training option(s) {sorted(unknown)}")
+        return cls(**d)
+
+
+def load_checkpoint(path: Path | str) -> dict:
+    """Read a checkpoint safely (``weights_only``) and check that it is ours."""
+    path = Path(path)
+    if not path.is_file():
+        raise CheckpointError(f"no checkpoint at {path}")
+    try:
+        state = torch.load(path, weights_only=True, map_location="cpu")
+    except Exception as exc:  # torch raises many types for damaged or foreign files
+        raise CheckpointError(f"{path} is not a readable vistiff checkpoint: "
+                              f"{type(exc).__name__}: {exc}") from None
+    if not isinstance(state, dict) or state.get("format") != CHECKPOINT_FORMAT:
+        raise CheckpointError(f"{path} is not a vistiff HRL checkpoint (format "
+                              f"{state.get('format') if isinstance(state, dict) else None!r})")
+    if state.get("version") != CHECKPOINT_VERSION:
+        raise CheckpointError(f"{path} has checkpoint version {state.get('version')!r}; this "
+                              f"vistiff reads version {CHECKPOINT_VERSION}")
+    return state
+
+
+def load_agent(run: Path | str) -> tuple[TrainConfig, HybridSAC]:
+    """The configuration and learner of a run folder (from its checkpoint)."""
+    run = Path(run)
+    cfg_path = run / "config.json"
+    if not cfg_path.is_file():
+        raise CheckpointError(f"{run} is not a training run: no config.json")
+    try:
+        config = TrainConfig.from_dict(json.loads(cfg_path.read_text()))
+    except (json.JSONDecodeError, TypeError) as exc:
+        raise CheckpointError(f"{cfg_path} is not a valid run configuration: {exc}") from None
+    state = load_checkpoint(run / "checkpoint.pt")
+    obs_dim, n, p = (int(v) for v in state["agent"]["dims"])
+    agent = HybridSAC(obs_dim, n, p, SACConfig.from_dict(state["agent"]["config"]))
+    agent.load_state_dict(state["agent"])
+    return config, agent
+
+
+class _Logs:
+    """CSV (and optional TensorBoard) logs whose rows also live in the checkpoint."""
+
+    def __init__(self, run: Path, rows: dict[str, list[list[float]]], purge_step: int) -> None:
+        self.run, self.rows = run, rows
+        for name, cols in (("train", TRAIN_COLUMNS), ("eval", EVAL_COLUMNS)):
+            with open(run / f"{name}.csv", "w", newline="") as f:
+                w = csv.writer(f)
+                w.writerow(cols)
+                w.writerows(rows[name])
+        try:
+            from torch.utils.tensorboard import SummaryWriter
+        except ImportError:  # tensorboard is optional
+            self.tb = None
+        else:
+            self.tb = SummaryWriter(str(run / "tb"), purge_step=purge_step or None)
+
+    def add(self, name: str, row: dict[str, float]) -> None:
+        cols = TRAIN_COLUMNS if name == "train" else EVAL_COLUMNS
+        values = [float(row.get(c, math.nan)) for c in cols]
+        self.rows[name].append(values)
+        with open(self.run / f"{name}.csv", "a", newline="") as f:
+            csv.writer(f).writerow(values)
+        if self.tb is not None:
+            step = int(row["atomic_steps"])
+            for c, v in zip(cols, values, strict=True):
+                if c not in ("atomic_steps", "episode") and math.isfinite(v):
+                    self.tb.add_scalar(f"{name}/{c}", v, step)
+
+    def close(self) -> None:
+        if self.tb is not None:
+            self.tb.close()
+
+
+def _prepare_run(out: Path, resume: bool, force: bool) -> None:
+    if resume and force:
+        raise InvalidArgumentError("resume and force exclude each other")
+    if resume:
+        if not (out / "checkpoint.pt").is_file():
+            raise CheckpointError(f"cannot resume: no checkpoint in {out}")
+        return
+    if out.exists() and any(out.iterdir()):
+        if not force:
+            raise RunExistsError(f"run folder {out} exists and is not empty; pass resume=True "
+                                 "(--resume) to continue it or force=True (--force) to "
+                                 "overwrite it")
+        shutil.rmtree(out)
+    out.mkdir(parents=True, exist_ok=True)
+
+
+def train(out: Path | str, config: TrainConfig | None = None, resume: bool = False,
+          force: bool = False, steps: int | None = None, show_progress: bool = True) -> dict:
+    """Train (or resume) a run in folder ``out``.
+
+    Parameters
+    ----------
+    out : path
+        Run folder.
+    config : TrainConfig
+        Needed for a new run; on resume the folder's ``config.json`` is used.
+    resume : bool
+        Continue from ``out/checkpoint.pt``.
+    force : bool
+        Overwrite an existing run folder.
+    steps : int, optional
+        On resume: a new total of atomic steps (to extend a finished run).
+    show_progress : bool
+        Show a rich progress bar.
+
+    Returns
+    -------
+    dict
+        The final evaluation (see :func:`vistiff.rl.evaluate.evaluate`, without the
+        per-episode list), plus ``atomic_steps``, ``calls``, ``updates``, ``wall_s``.
+    """
+    out = Path(out)
+    _prepare_run(out, resume, force)
+    if resume:
+        state = load_checkpoint(out / "checkpoint.pt")
+        config = TrainConfig.from_dict(json.loads((out / "config.json").read_text()))
+        if steps is not None:
+            config.steps = _positive_int("steps", steps)
+    else:
+        if config is None:
+            raise InvalidArgumentError("config is needed to start a new run")
+        state = None
+    (out / "config.json").write_text(json.dumps(asdict(config), indent=2) + "\n")
+    torch.set_num_threads(config.threads)
+    sac_cfg = SACConfig.from_dict(config.sac)
+
+    env = make_env(config.task, method=config.method, adaptive=config.adaptive,
+                   **config.task_options)
+    eval_env = make_env(config.task, method=config.method, adaptive=config.adaptive,
+                        **config.task_options)
+    obs_dim, n, p = env.observation_space.shape[0], len(env.names), env.max_params
+    agent = HybridSAC(obs_dim, n, p, sac_cfg, seed=config.seed)
+    buffer = ReplayBuffer(min(config.buffer_size, 10 * config.steps), obs_dim, p)
+    rng = np.random.default_rng(config.seed)
+    c = {"atomic": 0, "calls": 0, "episodes": 0, "wall": 0.0,
+         "next_eval": 0, "next_ckpt": config.checkpoint_every}
+    rows: dict[str, list[list[float]]] = {"train": [], "eval": []}
+    if state is not None:
+        agent.load_state_dict(state["agent"])
+        buffer.load_state_dict(state["buffer"])
+        rng.bit_generator.state = state["numpy_rng"]
+        torch.set_rng_state(state["torch_rng"])
+        c.update({k: state["counters"][k] for k in c})
+        rows = {k: [list(r) for r in v.tolist()] for k, v in state["rows"].items()}
+    logs = _Logs(out, rows, c["atomic"])
+    t_start = time.perf_counter() - c["wall"]
+
+    def save() -> None:
+        c["wall"] = time.perf_counter() - t_start
+        ckpt = {"format": CHECKPOINT_FORMAT, "version": CHECKPOINT_VERSION,
+                "agent": agent.state_dict(), "buffer": buffer.state_dict(),
+                "numpy_rng": rng.bit_generator.state, "torch_rng": torch.get_rng_state(),
+                "counters": dict(c),
+                "rows": {k: torch.tensor(v, dtype=torch.float64).reshape(-1, len(cols))
+                         for (k, v), cols in zip(rows.items(), (TRAIN_COLUMNS, EVAL_COLUMNS),
+                                                 strict=True)}}
+        tmp = out / "checkpoint.pt.tmp"
+        torch.save(ckpt, tmp)
+        os.replace(tmp, out / "checkpoint.pt")
+
+    def run_eval() -> dict:
+        res = evaluate(eval_env, lambda o: agent.act(o, deterministic=True),
+                       config.eval_episodes, seed=EVAL_SEED)
+        logs.add("eval", {**res, "atomic_steps": c["atomic"], "updates": agent.updates,
+                          "wall_s": time.perf_counter() - t_start})
+        return res
+
+    columns = (TextColumn("[bold]{task.description}"), BarColumn(),
+               TextColumn("{task.completed}/{task.total} atomic steps"),
+               TextColumn("{task.fields[info]}"), TimeElapsedColumn())
+    stats: dict[str, float] = {}
+    try:
+        with Progress(*columns, disable=not show_progress, transient=True) as bar:
+            job = bar.add_task(f"{config.task} {config.method}", total=config.steps,
+                               completed=c["atomic"], info="")
+            while c["atomic"] < config.steps:
+                if c["atomic"] >= c["next_eval"]:
+                    run_eval()
+                    c["next_eval"] += config.eval_every
+                obs, _ = env.reset(seed=int(rng.integers(2**31)))
+                ret, done = 0.0, False
+                while not done:
+                    if c["atomic"] < config.random_steps:
+                        k, params = int(rng.integers(n)), rng.uniform(-1.0, 1.0, p)
+                    else:
+                        k, params = agent.act(obs)
+                    before = env.steps
+                    obs2, r, term, trunc, _ = env.step((k, params))
+                    c["atomic"] += env.steps - before
+                    c["calls"] += 1
+                    buffer.add(obs, k, params, r, obs2, term)
+                    obs, ret, done = obs2, ret + r, term or trunc
+                    if len(buffer) >= sac_cfg.batch_size:
+                        for _ in range(config.updates_per_call):
+                            stats = agent.update(buffer.sample(sac_cfg.batch_size, rng))
+                c["episodes"] += 1
+                logs.add("train", {"episode": c["episodes"], "atomic_steps": c["atomic"],
+                                   "calls": c["calls"], "updates": agent.updates,
+                                   "return": ret, "success": float(env.ever_success),
+                                   "wall_s": time.perf_counter() - t_start, **stats})
+                bar.update(job, completed=min(c["atomic"], config.steps),
+                           info=f"return {ret:7.1f}")
+                if c["atomic"] >= c["next_ckpt"]:
+                    save()
+                    c["next_ckpt"] += config.checkpoint_every
+        final = run_eval()
+        save()
+    finally:
+        logs.close()
+    summary = {k: v for k, v in final.items() if k != "episodes"}
+    summary.update({"atomic_steps": c["atomic"], "calls": c["calls"],
+                    "updates": agent.updates, "wall_s": c["wall"]})
+    (out / "metrics.json").write_text(json.dumps(summary, indent=2) + "\n")
+    return summary

@@ -1,0 +1,190 @@
+"""Impedance primitives in the simulator, and the primitive (PAMDP) environment."""
+
+from __future__ import annotations
+
+import warnings
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env
+
+import vistiff
+from vistiff.envs import primitive_env_id
+from vistiff.rl.pamdp import make_env
+from vistiff.rl.primitives import MAX_PUSH, ImpedancePrimitives, make_task
+
+
+@pytest.fixture(scope="module")
+def lift():
+    return make_task("lift", seed=0)
+
+
+def _u(lib: ImpedancePrimitives, pos: np.ndarray) -> np.ndarray:
+    """Parameters in [−1, 1] of a workspace position."""
+    return 2.0 * (np.asarray(pos) - lib.low) / (lib.high - lib.low) - 1.0
+
+
+def _ku(lib: ImpedancePrimitives, k: float) -> np.ndarray:
+    return np.full(3, 2.0 * (k - lib.k_min) / (lib.k_max - lib.k_min) - 1.0)
+
+
+def test_reach_arrives_within_tolerance_and_passes_stiffness_unchanged(lift) -> None:
+    lift.reset(seed=0)
+    lib = ImpedancePrimitives(lift, adaptive=False)
+    goal = np.array([0.50, 0.06, 0.15])  # 0.25 m from the home pose
+    res = lib.execute("reach", np.concatenate((_u(lib, goal), _ku(lib, 300.0))))
+    assert res.success
+    assert np.linalg.norm(lift.robot.tcp_pose()[0] - goal) <= lib.tolerance
+    assert res.atomic_steps <= 30
+    # The policy's stiffness reaches the controller as it is, every step.
+    np.testing.assert_allclose(res.stiffness, 300.0, rtol=1e-12)
+    np.testing.assert_allclose(np.diag(lift.controller.stiffness)[:3], 300.0, rtol=1e-12)
+    np.testing.assert_allclose(np.diag(lift.controller.stiffness)[3:], 150.0)
+
+
+def test_adaptive_stiffness_rescues_a_too_compliant_reach(lift) -> None:
+    results = {}
+    for adaptive in (False, True):
+        lift.reset(seed=0)
+        lib = ImpedancePrimitives(lift, adaptive=adaptive)
+        goal = np.array([0.45, 0.10, 0.20])
+        results[adaptive] = lib.execute("reach", np.concatenate((_u(lib, goal),
+                                                                 _ku(lib, 30.0))))
+    assert not results[False].success  # 30 N/m cannot finish the move within 30 steps
+    assert results[True].success
+    k = results[True].stiffness
+    assert k[0].max() == pytest.approx(30.0) and k.max() > 150.0  # grew from the policy's
+
+
+def test_grasp_picks_the_cube_and_reach_lifts_it(lift) -> None:
+    lift.reset(seed=3)
+    lib = ImpedancePrimitives(lift, adaptive=False)
+    c = lift.cube_pos()
+    grasp = lib.execute("grasp", np.concatenate((_u(lib, c), [2 * lift.cube_yaw / np.pi],
+                                                 _ku(lib, 400.0))))
+    assert grasp.success and lift.grasped()
+    assert lib.affordance("grasp", np.concatenate((_u(lib, c), [0.0], _ku(lib, 0.0)))) \
+        == pytest.approx(1.0)
+    up = lib.execute("reach", np.concatenate((_u(lib, c + [0, 0, 0.1]), _ku(lib, 400.0))))
+    assert up.success and lift.success()
+
+
+def test_push_moves_the_block() -> None:
+    task = make_task("push", seed=1)
+    lib = ImpedancePrimitives(task, adaptive=False)
+    b, g = task.block_pos(), task.goal_pos()
+    d = (g - b)[:2] / np.linalg.norm((g - b)[:2])
+    start = np.array([*(b[:2] - 0.06 * d), 0.02])
+    delta = np.array([*(0.12 * d), 0.0]) / MAX_PUSH
+    res = lib.execute("push", np.concatenate((_u(lib, start), delta, _ku(lib, 400.0))))
+    moved = (task.block_pos() - b)[:2] @ d
+    assert res.success
+    assert moved > 0.04
+
+
+def test_static_mode_has_no_stiffness_parameters(lift) -> None:
+    lift.reset(seed=0)
+    lib = ImpedancePrimitives(lift, variable_stiffness=False, adaptive=False,
+                              static_stiffness=250.0)
+    assert lib.param_dims == {"reach": 3, "grasp": 4, "push": 6, "atomic": 5, "open": 0,
+                              "close": 0}
+    res = lib.execute("reach", _u(lib, [0.5, 0.0, 0.2]))
+    np.testing.assert_allclose(res.stiffness, 250.0)
+    # MAPLE's affordance is position-only: at the cube it is 1 however stiff.
+    assert lib.affordance("grasp", np.concatenate((_u(lib, lift.cube_pos()), [0.0]))) == 1.0
+
+
+def test_affordances_follow_the_formulas(lift) -> None:
+    lift.reset(seed=0)
+    lib = ImpedancePrimitives(lift, adaptive=False)
+    c = lift.cube_pos()
+    far = c + [0.0, 0.0, 0.1]  # 10 cm above: 8 cm past the 2 cm threshold on z
+    a_pos = 1.0 - np.tanh(10.0 * 0.08)
+    half = np.zeros(3)  # mid-range stiffness: stiffness affordance 0.5
+    assert lib.affordance("reach", np.concatenate((_u(lib, far), half))) == \
+        pytest.approx(np.sqrt(a_pos * 0.5), rel=1e-9)
+    assert lib.affordance("atomic", np.ones(8)) == 1.0
+    assert lib.affordance("open", np.zeros(0)) == 1.0
+    assert lib.affordance("reach", np.concatenate((_u(lib, c), np.ones(3)))) == 0.0
+
+
+def test_bad_primitive_input_is_rejected(lift) -> None:
+    lib = ImpedancePrimitives(lift)
+    with pytest.raises(ValueError, match="primitive"):
+        lib.execute("fly", np.zeros(3))
+    with pytest.raises(ValueError, match="params"):
+        lib.execute("reach", np.zeros(4))
+    with pytest.raises(ValueError, match="params"):
+        lib.execute("reach", np.array([0.0, np.nan, 0.0, 0.0, 0.0, 0.0]))
+    with pytest.raises(ValueError, match="adaptive"):
+        ImpedancePrimitives(lift, variable_stiffness=False, adaptive=True)
+    with pytest.raises(ValueError, match="primitive_workspace"):
+        ImpedancePrimitives(vistiff.make("press", seed=0))
+    with pytest.raises(ValueError, match="static_stiffness"):
+        ImpedancePrimitives(lift, variable_stiffness=False, adaptive=False,
+                            static_stiffness=900.0)
+
+
+@pytest.mark.parametrize("task", ["lift", "door", "push", "wipe"])
+def test_primitive_env_passes_check_env(task: str) -> None:
+    env = gym.make(primitive_env_id(task), seed=0).unwrapped
+    with warnings.catch_warnings():
+        warnings.filterwarnings("ignore", message=".*infinity.*")
+        check_env(env, skip_render_check=True)
+
+
+def test_primitive_env_reward_budget_and_logging() -> None:
+    env = make_env("lift", seed=0)
+    assert env.budget == 150 and make_env("wipe", seed=0).budget == 300
+    env.reset(seed=2)
+    rng = np.random.default_rng(0)
+    total_steps, done = 0, False
+    while not done:
+        k = int(rng.integers(len(env.names)))
+        params = rng.uniform(-1, 1, env.max_params)
+        name, own = env.split_action((k, params))
+        score = env.library.affordance(name, own)
+        _, r, term, trunc, info = env.step((k, params))
+        total_steps += info["atomic_steps"]
+        assert info["primitive"] == name and info["affordance"] == pytest.approx(score)
+        assert r <= 2.0 * info["atomic_steps"] - 15.0 * (1.0 - score) + 1e-9
+        assert r >= -15.0 * (1.0 - score) - 1e-9
+        done = term or trunc
+    assert total_steps == env.steps == 150 and trunc and not term
+    assert len(env.episode_log) >= 1
+    with pytest.raises(ValueError, match="budget"):
+        env.step((0, np.zeros(env.max_params)))
+
+
+def test_primitive_env_is_deterministic_per_seed() -> None:
+    env = make_env("push", seed=0)
+    actions = [(int(k), np.random.default_rng(k).uniform(-1, 1, env.max_params))
+               for k in (2, 0, 3, 2)]
+
+    def rollout(seed: int) -> list[float]:
+        env.reset(seed=seed)
+        return [env.step(a)[1] for a in actions]
+
+    first = rollout(4)
+    rollout(8)
+    assert rollout(4) == first
+
+
+def test_primitive_env_rejects_bad_actions_and_options() -> None:
+    env = make_env("lift", seed=0)
+    env.reset()
+    with pytest.raises(ValueError, match="primitive index"):
+        env.step((9, np.zeros(env.max_params)))
+    with pytest.raises(ValueError, match="params"):
+        env.step((0, np.zeros(3)))
+    with pytest.raises(ValueError, match="params"):
+        env.step((0, np.full(env.max_params, np.inf)))
+    with pytest.raises(ValueError, match="method"):
+        make_env("lift", method="ppo")
+    with pytest.raises(ValueError, match="adaptive"):
+        make_env("lift", method="maple", adaptive=True)
+    with pytest.raises(KeyError, match="task"):
+        make_env("groove")
+    with pytest.raises(ValueError, match="budget"):
+        make_env("lift", budget=0)

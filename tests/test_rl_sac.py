@@ -1,0 +1,134 @@
+"""Hybrid SAC: learns a toy PAMDP; training runs resume exactly; checkpoints are safe."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+torch = pytest.importorskip("torch")
+
+from vistiff.rl.evaluate import evaluate, random_policy  # noqa: E402
+from vistiff.rl.pamdp import make_env  # noqa: E402
+from vistiff.rl.replay import ReplayBuffer  # noqa: E402
+from vistiff.rl.sac import HybridSAC, SACConfig  # noqa: E402
+from vistiff.rl.train import (  # noqa: E402
+    CheckpointError,
+    RunExistsError,
+    TrainConfig,
+    load_agent,
+    load_checkpoint,
+    train,
+)
+
+TINY = {"hidden": 32, "batch_size": 16, "lr": 1e-3}
+
+
+def _toy_reward(c: float, k: int, a: np.ndarray) -> float:
+    """Primitive 1 is right for c > 0, primitive 2 for c < 0; its parameter should be c/2."""
+    good = 1 if c > 0 else 2
+    return float(k == good) * (1.0 - (a[0] - c / 2.0) ** 2)
+
+
+def test_hybrid_sac_finds_the_right_primitive_and_parameter() -> None:
+    torch.set_num_threads(1)
+    rng = np.random.default_rng(0)
+    agent = HybridSAC(1, 3, 2, SACConfig(hidden=64, batch_size=64, lr=3e-3, tau=0.01,
+                                         reward_scale=1.0), seed=0)
+    buf = ReplayBuffer(2000, 1, 2)
+    for i in range(900):
+        c = rng.uniform(-1.0, 1.0, 1)
+        k, a = (int(rng.integers(3)), rng.uniform(-1, 1, 2)) if i < 200 else agent.act(c)
+        buf.add(c, k, a, _toy_reward(c[0], k, a), c, True)
+        if len(buf) >= 64:
+            agent.update(buf.sample(64, rng))
+    for c in (-0.8, -0.4, 0.4, 0.8):
+        k, a = agent.act(np.array([c]), deterministic=True)
+        assert k == (1 if c > 0 else 2)
+        assert a[0] == pytest.approx(c / 2.0, abs=0.12)
+
+
+def test_learner_state_round_trips() -> None:
+    a = HybridSAC(5, 3, 4, SACConfig(**TINY), seed=1)
+    b = HybridSAC(5, 3, 4, SACConfig(**TINY), seed=2)
+    assert not np.array_equal(a.parameters_vector(), b.parameters_vector())
+    b.load_state_dict(a.state_dict())
+    np.testing.assert_array_equal(a.parameters_vector(), b.parameters_vector())
+    with pytest.raises(ValueError, match="dims"):
+        HybridSAC(6, 3, 4, SACConfig(**TINY)).load_state_dict(a.state_dict())
+
+
+def _config(**kw) -> TrainConfig:
+    base = dict(task="lift", steps=600, seed=3, random_steps=300, eval_every=10_000,
+                eval_episodes=1, checkpoint_every=300, sac=TINY)
+    return TrainConfig(**{**base, **kw})
+
+
+def test_resumed_run_ends_with_the_same_parameters(tmp_path) -> None:
+    train(tmp_path / "whole", _config(), show_progress=False)
+    train(tmp_path / "split", _config(steps=300), show_progress=False)
+    train(tmp_path / "split", resume=True, steps=600, show_progress=False)
+    _, whole = load_agent(tmp_path / "whole")
+    _, split = load_agent(tmp_path / "split")
+    assert whole.updates == split.updates > 0
+    np.testing.assert_array_equal(whole.parameters_vector(), split.parameters_vector())
+    rows = (tmp_path / "split" / "train.csv").read_text().splitlines()
+    assert len(rows) == 1 + 4  # header + four 150-step episodes, none repeated
+    metrics = json.loads((tmp_path / "whole" / "metrics.json").read_text())
+    assert metrics["atomic_steps"] == 600 and 0.0 <= metrics["success_rate"] <= 1.0
+
+
+def test_short_lift_run_beats_the_random_policy(tmp_path) -> None:
+    """Successes take far longer (see docs/results.md); 1500 atomic steps already learn to
+    stop paying the affordance penalty that a random policy pays on most calls."""
+    env = make_env("lift")
+    rand = evaluate(env, random_policy(env, seed=0), episodes=3, seed=10_000)
+    res = train(tmp_path / "run", _config(steps=1500, eval_episodes=3, sac={**TINY,
+                                                                         "lr": 3e-3}),
+                show_progress=False)
+    assert res["mean_return"] > rand["mean_return"] + 20.0
+
+
+def test_run_folder_is_never_overwritten_without_force(tmp_path) -> None:
+    out = tmp_path / "run"
+    out.mkdir()
+    (out / "notes.txt").write_text("keep me")
+    with pytest.raises(RunExistsError, match="--force"):
+        train(out, _config(), show_progress=False)
+    assert (out / "notes.txt").read_text() == "keep me"
+    with pytest.raises(CheckpointError, match="no checkpoint"):
+        train(out, resume=True, show_progress=False)
+
+
+def test_corrupted_and_foreign_checkpoints_are_rejected(tmp_path) -> None:
+    bad = tmp_path / "bad.pt"
+    bad.write_bytes(b"garbage, not a checkpoint")
+    with pytest.raises(CheckpointError, match="not a readable"):
+        load_checkpoint(bad)
+    foreign = tmp_path / "foreign.pt"
+    torch.save({"model": torch.zeros(3)}, foreign)
+    with pytest.raises(CheckpointError, match="not a vistiff"):
+        load_checkpoint(foreign)
+
+    class Evil:
+        def __reduce__(self):
+            return (print, ("pwned",))
+
+    evil = tmp_path / "evil.pt"
+    torch.save({"format": "vistiff-hrl-checkpoint", "x": Evil()}, evil)
+    with pytest.raises(CheckpointError):
+        load_checkpoint(evil)
+    with pytest.raises(CheckpointError, match="no checkpoint"):
+        load_checkpoint(tmp_path / "missing.pt")
+
+
+@pytest.mark.parametrize("kwargs, match", [
+    ({"task": "groove"}, "task"), ({"method": "ppo"}, "method"), ({"steps": 0}, "steps"),
+    ({"steps": -5}, "steps"), ({"seed": -1}, "seed"), ({"sac": {"lr": float("nan")}}, "lr"),
+    ({"sac": {"batchsize": 3}}, "batchsize"), ({"method": "maple", "adaptive": True},
+                                               "adaptive"),
+])
+def test_bad_training_options_are_rejected(kwargs, match) -> None:
+    with pytest.raises(ValueError, match=match):
+        _config(**kwargs)
