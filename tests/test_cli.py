@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 
+import pytest
 from typer.testing import CliRunner
 
 import vistiff
@@ -94,3 +95,43 @@ def test_teach_without_display_or_device_says_so(monkeypatch, tmp_path) -> None:
 def test_unknown_experiment() -> None:
     result = runner.invoke(app, ["experiment", "juggle"])
     assert result.exit_code == 2 and "groove" in result.output
+
+
+def test_train_eval_and_hrl_experiment(tmp_path) -> None:
+    pytest.importorskip("torch")
+    out = tmp_path / "run"
+    args = ["train", "lift", "--out", str(out), "--steps", "300", "--eval-every", "300",
+            "--eval-episodes", "1", "--preset", "cpu"]
+    result = runner.invoke(app, args)
+    assert result.exit_code == 0, result.output
+    assert (out / "checkpoint.pt").is_file() and (out / "eval.csv").is_file()
+    again = runner.invoke(app, args)  # an existing run is never overwritten silently
+    assert again.exit_code == 2 and "--force" in again.output
+    assert runner.invoke(app, [*args, "--force"]).exit_code == 0
+    result = runner.invoke(app, ["eval", str(out), "--episodes", "1", "--json"])
+    assert result.exit_code == 0, result.output
+    assert set(json.loads(result.output)) >= {"success_rate", "mean_return", "primitive_usage",
+                                              "mean_stiffness", "peak_force",
+                                              "controller_energy"}
+    bad = tmp_path / "bad"
+    bad.mkdir()
+    (bad / "config.json").write_text(json.dumps({"task": "lift"}))
+    (bad / "checkpoint.pt").write_bytes(b"not a checkpoint")
+    result = runner.invoke(app, ["eval", str(bad)])
+    assert result.exit_code == 2 and "not a readable" in result.output
+    for wrong, word in ((["train", "groove", "--out", str(tmp_path / "g")], "task"),
+                        (["train", "lift", "--out", str(tmp_path / "m"), "--method", "ppo"],
+                         "method"),
+                        (["train", "lift", "--out", str(tmp_path / "s"), "--steps", "0"],
+                         "steps")):
+        result = runner.invoke(app, wrong)
+        assert result.exit_code == 2 and word in result.output
+
+    exp = tmp_path / "hrl"
+    result = runner.invoke(app, ["experiment", "hrl", "--quick", "--tasks", "lift",
+                                 "--seeds", "1", "--out", str(exp)])
+    assert result.exit_code == 0, result.output
+    metrics = json.loads((exp / "metrics.json").read_text())
+    assert set(metrics["lift"]) == {"impedance", "maple"}
+    for name in ("hrl_learning_curves.png", "hrl_stiffness_episode.png", "report.md"):
+        assert (exp / name).stat().st_size > 0

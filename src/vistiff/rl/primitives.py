@@ -129,8 +129,6 @@ class ImpedancePrimitives:
         Arrival tolerance of the final stage of reach, grasp and push, m.
     """
 
-    names = NAMES
-
     def __init__(self, task: Task, variable_stiffness: bool = True, adaptive: bool = True,
                  static_stiffness: float | None = None, atomic_dt: float = 0.05,
                  tolerance: float = 0.015) -> None:
@@ -159,8 +157,10 @@ class ImpedancePrimitives:
         low, high = (np.asarray(v, dtype=np.float64) for v in task.primitive_workspace)
         self.low, self.high = low, high
         self._law = AdaptiveStiffness(self.k_min, self.k_max)
+        # Without a gripper (wipe's pad) grasp, open and close would do nothing.
+        self.names = NAMES if task.robot.has_gripper else ("reach", "push", "atomic")
         self.param_dims = {n: MOTION_DIMS[n] + (3 if self.variable and n in STIFF else 0)
-                           for n in NAMES}
+                           for n in self.names}
         self.reset()
 
     # ------------------------------------------------------------ parameters
@@ -177,8 +177,9 @@ class ImpedancePrimitives:
         self.task.controller.set_stiffness(np.array([k, k, k] + [ROT_STIFFNESS] * 3))
 
     def _check(self, name: str, params: np.ndarray) -> np.ndarray:
-        if name not in NAMES:
-            raise InvalidArgumentError(f"primitive must be one of {list(NAMES)}, got {name!r}")
+        if name not in self.names:
+            raise InvalidArgumentError(
+                f"primitive must be one of {list(self.names)}, got {name!r}")
         p = finite_array("params", params, ((self.param_dims[name],),))
         return np.clip(p, -1.0, 1.0)
 
@@ -199,14 +200,16 @@ class ImpedancePrimitives:
         """Affordance score in [0, 1] of calling ``name`` with ``params`` now.
 
         Atomic, open and close score 1. The others score MAPLE's position affordance of
-        their target (for push: its start) against the task's keypoints, coupled by the
-        geometric mean with the stiffness affordance in the variable mode.
+        their target (for push: its start) against the task's keypoints (0 where the task
+        has none for them), coupled by the geometric mean with the stiffness affordance in
+        the variable mode.
         """
         p = self._check(name, params)
         if name in ("atomic", "open", "close"):
             return 1.0
         kp = self.task.keypoints().get(name)
-        a_pos = (1.0 if kp is None else
+        # A primitive the task names no keypoints for has nothing to act on: afforded nowhere.
+        a_pos = (0.0 if kp is None else
                  affordance.position(self.position(p[:3]), kp, self.task.affordance_threshold))
         if not self.variable:
             return a_pos
