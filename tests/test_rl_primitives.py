@@ -107,6 +107,15 @@ def test_affordances_follow_the_formulas(lift) -> None:
     assert lib.affordance("atomic", np.ones(8)) == 1.0
     assert lib.affordance("open", np.zeros(0)) == 1.0
     assert lib.affordance("reach", np.concatenate((_u(lib, c), np.ones(3)))) == 0.0
+    # lift names no keypoints for push: nothing to push, afforded nowhere.
+    assert lib.affordance("push", np.concatenate((_u(lib, c), np.zeros(3), -np.ones(3)))) == 0.0
+
+
+def test_gripperless_tools_get_no_gripper_primitives() -> None:
+    lib = ImpedancePrimitives(make_task("wipe", seed=0))
+    assert lib.names == ("reach", "push", "atomic")
+    with pytest.raises(ValueError, match="primitive"):
+        lib.execute("grasp", np.zeros(7))
 
 
 def test_bad_primitive_input_is_rejected(lift) -> None:

@@ -147,7 +147,8 @@ class Task:
     def keypoints(self) -> dict[str, np.ndarray]:
         """Keypoints (K, 3) in m per primitive name, for the position affordance.
 
-        A primitive without an entry scores position affordance 1 (anywhere is fine).
+        A primitive without an entry is afforded nowhere (position affordance 0); atomic,
+        open and close need no keypoints (always 1).
         """
         return {}
 
