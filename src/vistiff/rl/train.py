@@ -146,16 +146,20 @@ def load_checkpoint(path: Path | str) -> dict:
     return state
 
 
-def load_agent(run: Path | str) -> tuple[TrainConfig, HybridSAC]:
-    """The configuration and learner of a run folder (from its checkpoint)."""
-    run = Path(run)
+def _read_config(run: Path) -> TrainConfig:
     cfg_path = run / "config.json"
     if not cfg_path.is_file():
         raise CheckpointError(f"{run} is not a training run: no config.json")
     try:
-        config = TrainConfig.from_dict(json.loads(cfg_path.read_text()))
+        return TrainConfig.from_dict(json.loads(cfg_path.read_text()))
     except (json.JSONDecodeError, TypeError) as exc:
         raise CheckpointError(f"{cfg_path} is not a valid run configuration: {exc}") from None
+
+
+def load_agent(run: Path | str) -> tuple[TrainConfig, HybridSAC]:
+    """The configuration and learner of a run folder (from its checkpoint)."""
+    run = Path(run)
+    config = _read_config(run)
     state = load_checkpoint(run / "checkpoint.pt")
     obs_dim, n, p = (int(v) for v in state["agent"]["dims"])
     agent = HybridSAC(obs_dim, n, p, SACConfig.from_dict(state["agent"]["config"]))
@@ -242,7 +246,7 @@ def train(out: Path | str, config: TrainConfig | None = None, resume: bool = Fal
     _prepare_run(out, resume, force)
     if resume:
         state = load_checkpoint(out / "checkpoint.pt")
-        config = TrainConfig.from_dict(json.loads((out / "config.json").read_text()))
+        config = _read_config(out)
         if steps is not None:
             config.steps = _positive_int("steps", steps)
     else:
