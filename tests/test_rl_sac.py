@@ -90,6 +90,11 @@ def test_short_lift_run_beats_the_random_policy(tmp_path) -> None:
     assert res["mean_return"] > rand["mean_return"] + 20.0
 
 
+def test_wall_clock_limit_stops_at_an_episode_end(tmp_path) -> None:
+    res = train(tmp_path / "run", _config(steps=100_000, max_wall_s=0.5), show_progress=False)
+    assert 150 <= res["atomic_steps"] < 100_000 and res["atomic_steps"] % 150 == 0
+
+
 def test_run_folder_is_never_overwritten_without_force(tmp_path) -> None:
     out = tmp_path / "run"
     out.mkdir()
@@ -126,8 +131,8 @@ def test_corrupted_and_foreign_checkpoints_are_rejected(tmp_path) -> None:
 @pytest.mark.parametrize("kwargs, match", [
     ({"task": "groove"}, "task"), ({"method": "ppo"}, "method"), ({"steps": 0}, "steps"),
     ({"steps": -5}, "steps"), ({"seed": -1}, "seed"), ({"sac": {"lr": float("nan")}}, "lr"),
-    ({"sac": {"batchsize": 3}}, "batchsize"), ({"method": "maple", "adaptive": True},
-                                               "adaptive"),
+    ({"sac": {"batchsize": 3}}, "batchsize"), ({"max_wall_s": 0.0}, "max_wall_s"),
+    ({"method": "maple", "adaptive": True}, "adaptive"),
 ])
 def test_bad_training_options_are_rejected(kwargs, match) -> None:
     with pytest.raises(ValueError, match=match):

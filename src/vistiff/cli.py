@@ -161,6 +161,8 @@ def experiment(
     steps: Annotated[int | None, typer.Option(min=1, help="hrl: atomic steps per run "
                                                          "(default 200000; quick 900).")]
     = None,
+    minutes: Annotated[float | None, typer.Option(help="hrl: wall-clock limit per run.")]
+    = None,
 ) -> None:
     """Run one of the papers' experiments end to end.
 
@@ -195,7 +197,7 @@ def experiment(
 
         try:
             m = hrl.run(out, tasks=tuple(t.strip() for t in tasks.split(",") if t.strip()),
-                        seeds=seeds, steps=steps, quick=quick, seed=seed)
+                        seeds=seeds, steps=steps, quick=quick, seed=seed, minutes=minutes)
         except ValueError as exc:
             console.print(f"[red]error:[/red] {exc}")
             raise typer.Exit(2) from None
@@ -383,6 +385,8 @@ def train(
     eval_episodes: Annotated[int, typer.Option(help="Episodes per evaluation.")] = 10,
     checkpoint_every: Annotated[int, typer.Option(help="Atomic steps between checkpoints.")]
     = 10_000,
+    minutes: Annotated[float | None, typer.Option(help="Also stop after this much "
+                                                       "wall-clock time.")] = None,
     resume: Annotated[bool, typer.Option(help="Continue the run in OUT from its checkpoint "
                                               "(--steps sets the new total).")] = False,
     force: Annotated[bool, typer.Option(help="Overwrite an existing run folder.")] = False,
@@ -407,7 +411,8 @@ def train(
         config = None if resume else TrainConfig(
             task=task, method=method, adaptive=adaptive, steps=steps, seed=seed,
             eval_every=eval_every, eval_episodes=eval_episodes,
-            checkpoint_every=checkpoint_every, sac=dict(PRESET_SAC[preset]))
+            checkpoint_every=checkpoint_every, sac=dict(PRESET_SAC[preset]),
+            max_wall_s=None if minutes is None else 60.0 * minutes)
         res = run_training(out, config, resume=resume, force=force,
                            steps=steps if resume else None)
     except (ValueError, VistiffError) as exc:

@@ -40,8 +40,10 @@ def run_name(task: str, method: str, seed: int) -> str:
     return f"{task}-{method}-s{seed}"
 
 
-def _config(task: str, method: str, seed: int, steps: int, quick: bool) -> TrainConfig:
+def _config(task: str, method: str, seed: int, steps: int, quick: bool,
+            minutes: float | None = None) -> TrainConfig:
     return TrainConfig(task=task, method=method, steps=steps, seed=seed,
+                       max_wall_s=None if minutes is None else 60.0 * minutes,
                        random_steps=300 if quick else 5_000,
                        eval_every=450 if quick else 10_000,
                        eval_episodes=1 if quick else 10,
@@ -52,7 +54,8 @@ def _config(task: str, method: str, seed: int, steps: int, quick: bool) -> Train
 def _train_or_reuse(path: Path, config: TrainConfig, show_progress: bool) -> None:
     if (path / "metrics.json").is_file():
         done = json.loads((path / "metrics.json").read_text())
-        if done.get("atomic_steps", 0) >= config.steps:
+        if done.get("atomic_steps", 0) >= config.steps or (
+                config.max_wall_s is not None and done.get("wall_s", 0) >= config.max_wall_s):
             return
         train(path, resume=True, steps=config.steps, show_progress=show_progress)
     elif (path / "checkpoint.pt").is_file():
@@ -114,7 +117,8 @@ def _stiffness_episode(task: str, run: Path, seed: int) -> dict:
 
 def run(out: Path | str, tasks: tuple[str, ...] = TASKS, seeds: int = 3,
         steps: int | None = None, quick: bool = False, seed: int = 0,
-        eval_episodes: int | None = None, show_progress: bool = True) -> dict:
+        eval_episodes: int | None = None, minutes: float | None = None,
+        show_progress: bool = True) -> dict:
     """Train both methods on ``tasks`` × ``seeds`` and write the comparison.
 
     Parameters
@@ -131,6 +135,8 @@ def run(out: Path | str, tasks: tuple[str, ...] = TASKS, seeds: int = 3,
         Tiny networks and short runs: checks the pipeline, learns little.
     eval_episodes : int, optional
         Episodes of the final evaluation (default 20; quick 2).
+    minutes : float, optional
+        Wall-clock limit per run; a run stops at the first episode end past it.
 
     Returns
     -------
@@ -148,7 +154,8 @@ def run(out: Path | str, tasks: tuple[str, ...] = TASKS, seeds: int = 3,
     steps = steps or (QUICK_STEPS if quick else STEPS)
     n_eval = eval_episodes or (2 if quick else 20)
     metrics: dict = {"config": {"tasks": list(tasks), "seeds": seeds, "steps": steps,
-                                "quick": quick, "sac": PRESET_SAC["quick" if quick else "cpu"]}}
+                                "minutes": minutes, "quick": quick,
+                                "sac": PRESET_SAC["quick" if quick else "cpu"]}}
     curves: dict = {}
     episodes: dict = {}
     for task in tasks:
@@ -157,12 +164,14 @@ def run(out: Path | str, tasks: tuple[str, ...] = TASKS, seeds: int = 3,
             per_seed = []
             for s in range(seed, seed + seeds):
                 path = out / "runs" / run_name(task, method, s)
-                _train_or_reuse(path, _config(task, method, s, steps, quick), show_progress)
+                _train_or_reuse(path, _config(task, method, s, steps, quick, minutes),
+                                show_progress)
                 curves[(task, method, s)] = _curve(path)
                 config, agent = load_agent(path)
                 env = make_env(task, method=method, adaptive=config.adaptive)
                 res = evaluate(env, lambda o, a=agent: a.act(o, deterministic=True), n_eval)
-                res["wall_s"] = json.loads((path / "metrics.json").read_text())["wall_s"]
+                done = json.loads((path / "metrics.json").read_text())
+                res["wall_s"], res["atomic_steps"] = done["wall_s"], done["atomic_steps"]
                 per_seed.append(res)
             eps = [e for r in per_seed for e in r["episodes"]]
             episodes[(task, method)] = eps
@@ -182,7 +191,7 @@ def run(out: Path | str, tasks: tuple[str, ...] = TASKS, seeds: int = 3,
                 "primitive_usage": {n: float(np.mean([r["primitive_usage"][n]
                                                       for r in per_seed]))
                                     for n in per_seed[0]["primitive_usage"]},
-                "atomic_steps": steps, "wall_s_per_run": mean("wall_s"),
+                "atomic_steps_per_run": mean("atomic_steps"), "wall_s_per_run": mean("wall_s"),
                 "sequences": _sequence_stats(eps),
             }
     traces = {t: _stiffness_episode(t, out / "runs" / run_name(t, "impedance", seed), 10_000)
@@ -250,12 +259,13 @@ def _report(m: dict, tasks) -> str:
     lines = [
         "# HRL over impedance primitives vs. MAPLE",
         "",
-        f"{cfg['seeds']} seed(s) per task and method, {cfg['steps']} atomic steps per run, "
-        f"SAC {cfg['sac'] or 'MAPLE defaults'}{quick}.",
+        f"{cfg['seeds']} seed(s) per task and method, SAC {cfg['sac'] or 'MAPLE defaults'}"
+        f"{quick}. Success: deterministic policy, success at any atomic step; the last two "
+        "columns give what each run trained for.",
         "",
         "| task | method | success | mean force (N) | peak force (N) | energy (J) | "
-        "mean K (N/m) | calls/episode | wall per run (s) |",
-        "|---|---|---|---|---|---|---|---|---|",
+        "mean K (N/m) | calls/episode | atomic steps | wall per run (s) |",
+        "|---|---|---|---|---|---|---|---|---|---|",
     ]
     for t in tasks:
         for method in METHODS:
@@ -264,7 +274,7 @@ def _report(m: dict, tasks) -> str:
                 f"| {t} | {method} | {100 * r['success_rate']:.0f} % | {r['mean_force_N']:.2f} "
                 f"| {r['peak_force_N']:.1f} | {r['controller_energy_J']:.1f} | "
                 f"{r['mean_stiffness_N_per_m']:.0f} | {r['sequences']['mean_calls']:.1f} | "
-                f"{r['wall_s_per_run']:.0f} |")
+                f"{r['atomic_steps_per_run']:.0f} | {r['wall_s_per_run']:.0f} |")
     lines += ["", "Most common primitive sequences (impedance):", ""]
     for t in tasks:
         top = m[t]["impedance"]["sequences"]["top_sequences"]

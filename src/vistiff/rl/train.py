@@ -80,6 +80,9 @@ class TrainConfig:
     buffer_size : int
     threads : int
         torch CPU threads (results are bit-identical only for the same count).
+    max_wall_s : float, optional
+        Also stop at the first episode end past this much wall-clock time (s), counted
+        over resumes; the stopping point then depends on the machine.
     sac : dict
         :class:`SACConfig` fields overriding MAPLE's defaults.
     task_options : dict
@@ -98,6 +101,7 @@ class TrainConfig:
     checkpoint_every: int = 10_000
     buffer_size: int = 1_000_000
     threads: int = 1
+    max_wall_s: float | None = None
     sac: dict = field(default_factory=dict)
     task_options: dict = field(default_factory=dict)
 
@@ -115,6 +119,11 @@ class TrainConfig:
         self.checkpoint_every = _positive_int("checkpoint_every", self.checkpoint_every)
         self.buffer_size = _positive_int("buffer_size", self.buffer_size)
         self.threads = _positive_int("threads", self.threads)
+        if self.max_wall_s is not None and (
+                isinstance(self.max_wall_s, bool) or not isinstance(self.max_wall_s, (int, float))
+                or not math.isfinite(self.max_wall_s) or self.max_wall_s <= 0):
+            raise InvalidArgumentError(
+                f"max_wall_s must be a positive number of seconds, got {self.max_wall_s!r}")
         SACConfig.from_dict(self.sac)
 
     @classmethod
@@ -306,7 +315,11 @@ def train(out: Path | str, config: TrainConfig | None = None, resume: bool = Fal
         with Progress(*columns, disable=not show_progress, transient=True) as bar:
             job = bar.add_task(f"{config.task} {config.method}", total=config.steps,
                                completed=c["atomic"], info="")
-            while c["atomic"] < config.steps:
+            def out_of_time() -> bool:
+                return (config.max_wall_s is not None
+                        and time.perf_counter() - t_start >= config.max_wall_s)
+
+            while c["atomic"] < config.steps and not out_of_time():
                 if c["atomic"] >= c["next_eval"]:
                     run_eval()
                     c["next_eval"] += config.eval_every
