@@ -170,8 +170,7 @@ class ImpedancePrimitives:
         The arm starts holding its pose at the top of the task's range (static mode: at
         the static stiffness); open and close keep whatever stiffness is active.
         """
-        pos, quat = self.task.robot.tcp_pose()
-        self._quat = quat
+        self._quat = self.task.robot.tcp_pose()[1]
         self._gripper = "open"
         k = self.static_k if not self.variable else self.k_max
         self.task.controller.set_stiffness(np.array([k, k, k] + [ROT_STIFFNESS] * 3))
@@ -224,7 +223,7 @@ class ImpedancePrimitives:
         Parameters
         ----------
         name : str
-            One of :data:`NAMES`.
+            One of ``self.names`` (:data:`NAMES`, or reach/push/atomic without a gripper).
         params : ndarray, shape (param_dims[name],)
             In [−1, 1] (clipped).
         on_step : callable, optional
