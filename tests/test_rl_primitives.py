@@ -111,6 +111,16 @@ def test_affordances_follow_the_formulas(lift) -> None:
     assert lib.affordance("push", np.concatenate((_u(lib, c), np.zeros(3), -np.ones(3)))) == 0.0
 
 
+def test_gripper_primitives_keep_the_commanded_stiffness(lift) -> None:
+    lift.reset(seed=0)
+    lib = ImpedancePrimitives(lift, adaptive=False)  # the reset commands the top, 400 N/m
+    lib.execute("open", np.zeros(0))
+    lib.execute("close", np.zeros(0))
+    np.testing.assert_allclose(np.diag(lift.controller.stiffness)[:3], 400.0)
+    # the filter heads there (before the fix it stayed at the default 1000 N/m)
+    np.testing.assert_allclose(np.diag(lift.controller.active_stiffness)[:3], 400.0, rtol=0.1)
+
+
 def test_gripperless_tools_get_no_gripper_primitives() -> None:
     lib = ImpedancePrimitives(make_task("wipe", seed=0))
     assert lib.names == ("reach", "push", "atomic")

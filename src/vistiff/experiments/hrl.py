@@ -108,7 +108,7 @@ def _stiffness_episode(task: str, run: Path, seed: int) -> dict:
         obs, _, term, trunc, info = env.step(agent.act(obs, deterministic=True))
         n = info["atomic_steps"]
         trace = info["stiffness_trace"]
-        held = np.diag(env.task.controller.active_stiffness)[:3]  # open/close keep it
+        held = np.diag(env.task.controller.stiffness)[:3]  # open/close keep it
         k.extend(trace if trace.shape[0] else np.tile(held, (n, 1)))
         names.extend([info["primitive"]] * n)
         done = term or trunc

@@ -293,7 +293,9 @@ class ImpedancePrimitives:
     def _stage(self, target: np.ndarray, tol: float, budget: int) -> bool:
         """Atomic steps towards ``target`` until within ``tol`` m or ``budget`` steps."""
         task, robot = self.task, self.task.robot
-        k = self._k if self._k is not None else np.diag(task.controller.active_stiffness)[:3]
+        # Open and close keep the commanded stiffness; re-commanding the filtered one would
+        # freeze the filter wherever it is.
+        k = self._k if self._k is not None else np.diag(task.controller.stiffness)[:3]
         for _ in range(budget):
             if self._stopped:
                 return False
