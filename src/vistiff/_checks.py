@@ -65,6 +65,15 @@ def finite_scalar(name: str, value: Any, low: float = -np.inf, high: float = np.
     return x
 
 
+def positive_int(name: str, value: Any, zero: bool = False) -> int:
+    """An int ≥ 1 (≥ 0 with ``zero``); bools and non-integers are rejected."""
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) \
+            or value < (0 if zero else 1):
+        kind = "non-negative" if zero else "positive"
+        raise InvalidArgumentError(f"{name} must be a {kind} int, got {_short(value)}")
+    return int(value)
+
+
 def unit_quaternion(name: str, value: Any) -> np.ndarray:
     """Return ``value`` (w, x, y, z) normalised to unit length; zero norm is an error."""
     q = finite_array(name, value, ((4,),))

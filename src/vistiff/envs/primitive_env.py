@@ -16,7 +16,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from vistiff._checks import finite_scalar
+from vistiff._checks import finite_scalar, positive_int
 from vistiff.errors import InvalidArgumentError
 from vistiff.tasks.base import Task
 
@@ -75,9 +75,7 @@ class PrimitiveEnv(gym.Env):
         self.task, self.library = task, library
         if budget is None:
             budget = EPISODE_BUDGET.get(task.name, DEFAULT_BUDGET)
-        if isinstance(budget, bool) or not isinstance(budget, (int, np.integer)) or budget < 1:
-            raise InvalidArgumentError(f"budget must be a positive int, got {budget!r}")
-        self.budget = int(budget)
+        self.budget = positive_int("budget", budget)
         self.aff_penalty = finite_scalar("aff_penalty", aff_penalty, 0.0)
         self.names = tuple(library.names)
         self.param_dims = [int(library.param_dims[n]) for n in self.names]

@@ -19,6 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
+from vistiff._checks import positive_int
 from vistiff.experiments import _output
 from vistiff.rl.evaluate import evaluate
 from vistiff.rl.pamdp import METHODS, TASKS, make_env
@@ -148,8 +149,7 @@ def run(out: Path | str, tasks: tuple[str, ...] = TASKS, seeds: int = 3,
     bad = [t for t in tasks if t not in TASKS]
     if bad or not tasks:
         raise ValueError(f"tasks must be a non-empty subset of {list(TASKS)}, got {tasks!r}")
-    if isinstance(seeds, bool) or not isinstance(seeds, int) or seeds < 1:
-        raise ValueError(f"seeds must be a positive int, got {seeds!r}")
+    seeds = positive_int("seeds", seeds)
     out = _output.prepare(out)
     steps = steps or (QUICK_STEPS if quick else STEPS)
     n_eval = eval_episodes or (2 if quick else 20)

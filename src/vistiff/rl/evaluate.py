@@ -7,6 +7,7 @@ from collections.abc import Callable
 
 import numpy as np
 
+from vistiff._checks import positive_int
 from vistiff.envs.primitive_env import PrimitiveEnv
 
 #: A policy maps an observation to (primitive index, params (P,)).
@@ -63,10 +64,8 @@ def evaluate(env: PrimitiveEnv, policy: Policy, episodes: int, seed: int = 10_00
         ``controller_energy`` (J), ``mean_calls`` and ``episodes`` (the per-episode
         summaries).
     """
-    if isinstance(episodes, bool) or not isinstance(episodes, (int, np.integer)) \
-            or episodes < 1:
-        raise ValueError(f"episodes must be a positive int, got {episodes!r}")
-    eps = [run_episode(env, policy, seed + i) for i in range(int(episodes))]
+    eps = [run_episode(env, policy, seed + i)
+           for i in range(positive_int("episodes", episodes))]
     usage = Counter(name for e in eps for name in e["sequence"])
     total = sum(usage.values())
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import torch
 
+from vistiff._checks import positive_int
 from vistiff.errors import InvalidArgumentError
 
 _FIELDS = ("obs", "k", "params", "reward", "next_obs", "done")
@@ -20,10 +21,7 @@ class ReplayBuffer:
     """
 
     def __init__(self, capacity: int, obs_dim: int, param_dim: int) -> None:
-        if isinstance(capacity, bool) or not isinstance(capacity, (int, np.integer)) \
-                or capacity < 1:
-            raise InvalidArgumentError(f"capacity must be a positive int, got {capacity!r}")
-        self.capacity = int(capacity)
+        self.capacity = capacity = positive_int("capacity", capacity)
         self.obs = np.zeros((capacity, obs_dim), np.float32)
         self.next_obs = np.zeros((capacity, obs_dim), np.float32)
         self.k = np.zeros(capacity, np.int64)

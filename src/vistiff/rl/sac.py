@@ -22,6 +22,7 @@ import torch
 from torch import nn
 from torch.nn import functional as F
 
+from vistiff._checks import positive_int
 from vistiff.errors import InvalidArgumentError
 
 LOG_STD_MIN, LOG_STD_MAX = -20.0, 2.0
@@ -60,14 +61,9 @@ class SACConfig:
     entropy_warmup: int = 0
 
     def __post_init__(self) -> None:
-        for name in ("hidden", "batch_size"):
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, int) or v < 1:
-                raise InvalidArgumentError(f"{name} must be a positive int, got {v!r}")
-        if isinstance(self.entropy_warmup, bool) or not isinstance(self.entropy_warmup, int) \
-                or self.entropy_warmup < 0:
-            raise InvalidArgumentError(
-                f"entropy_warmup must be a non-negative int, got {self.entropy_warmup!r}")
+        self.hidden = positive_int("hidden", self.hidden)
+        self.batch_size = positive_int("batch_size", self.batch_size)
+        self.entropy_warmup = positive_int("entropy_warmup", self.entropy_warmup, zero=True)
         for name, lo, hi, lo_open in (("lr", 0.0, 1.0, True), ("gamma", 0.0, 1.0, True),
                                       ("tau", 0.0, 1.0, True),
                                       ("reward_scale", 0.0, math.inf, True),
@@ -142,12 +138,10 @@ class HybridSAC:
 
     def __init__(self, obs_dim: int, n_discrete: int, param_dim: int,
                  config: SACConfig | None = None, seed: int = 0) -> None:
-        for name, v in (("obs_dim", obs_dim), ("n_discrete", n_discrete),
-                        ("param_dim", param_dim)):
-            if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < 1:
-                raise InvalidArgumentError(f"{name} must be a positive int, got {v!r}")
         self.config = c = config or SACConfig()
-        self.obs_dim, self.n, self.p = int(obs_dim), int(n_discrete), int(param_dim)
+        self.obs_dim = positive_int("obs_dim", obs_dim)
+        self.n = positive_int("n_discrete", n_discrete)
+        self.p = positive_int("param_dim", param_dim)
         torch.manual_seed(seed)
         self.policy = HybridPolicy(self.obs_dim, self.n, self.p, c.hidden)
         q_in = self.obs_dim + self.n + self.p

@@ -18,12 +18,12 @@ import shutil
 import time
 from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 import torch
 from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 
+from vistiff._checks import finite_scalar, positive_int
 from vistiff.errors import InvalidArgumentError, VistiffError
 from vistiff.rl.evaluate import evaluate
 from vistiff.rl.pamdp import TASKS, make_env, resolve_adaptive
@@ -46,13 +46,6 @@ class CheckpointError(VistiffError, ValueError):
 
 class RunExistsError(VistiffError, ValueError):
     """The run folder exists and neither ``resume`` nor ``force`` was given."""
-
-
-def _positive_int(name: str, v: Any, zero: bool = False) -> int:
-    if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < (0 if zero else 1):
-        raise InvalidArgumentError(
-            f"{name} must be a {'non-negative' if zero else 'positive'} int, got {v!r}")
-    return int(v)
 
 
 @dataclass
@@ -109,21 +102,18 @@ class TrainConfig:
         if self.task not in TASKS:
             raise InvalidArgumentError(f"task must be one of {list(TASKS)}, got {self.task!r}")
         self.adaptive = resolve_adaptive(self.method, self.adaptive)
-        self.steps = _positive_int("steps", self.steps)
-        self.seed = _positive_int("seed", self.seed, zero=True)
-        self.random_steps = _positive_int("random_steps", self.random_steps, zero=True)
-        self.updates_per_call = _positive_int("updates_per_call", self.updates_per_call,
+        self.steps = positive_int("steps", self.steps)
+        self.seed = positive_int("seed", self.seed, zero=True)
+        self.random_steps = positive_int("random_steps", self.random_steps, zero=True)
+        self.updates_per_call = positive_int("updates_per_call", self.updates_per_call,
                                               zero=True)
-        self.eval_every = _positive_int("eval_every", self.eval_every)
-        self.eval_episodes = _positive_int("eval_episodes", self.eval_episodes)
-        self.checkpoint_every = _positive_int("checkpoint_every", self.checkpoint_every)
-        self.buffer_size = _positive_int("buffer_size", self.buffer_size)
-        self.threads = _positive_int("threads", self.threads)
-        if self.max_wall_s is not None and (
-                isinstance(self.max_wall_s, bool) or not isinstance(self.max_wall_s, (int, float))
-                or not math.isfinite(self.max_wall_s) or self.max_wall_s <= 0):
-            raise InvalidArgumentError(
-                f"max_wall_s must be a positive number of seconds, got {self.max_wall_s!r}")
+        self.eval_every = positive_int("eval_every", self.eval_every)
+        self.eval_episodes = positive_int("eval_episodes", self.eval_episodes)
+        self.checkpoint_every = positive_int("checkpoint_every", self.checkpoint_every)
+        self.buffer_size = positive_int("buffer_size", self.buffer_size)
+        self.threads = positive_int("threads", self.threads)
+        if self.max_wall_s is not None:
+            self.max_wall_s = finite_scalar("max_wall_s", self.max_wall_s, 0.0, low_open=True)
         SACConfig.from_dict(self.sac)
 
     @classmethod
@@ -257,7 +247,7 @@ def train(out: Path | str, config: TrainConfig | None = None, resume: bool = Fal
         state = load_checkpoint(out / "checkpoint.pt")
         config = _read_config(out)
         if steps is not None:
-            config.steps = _positive_int("steps", steps)
+            config.steps = positive_int("steps", steps)
     else:
         if config is None:
             raise InvalidArgumentError("config is needed to start a new run")
