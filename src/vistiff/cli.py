@@ -375,7 +375,9 @@ def train(
     adaptive: Annotated[bool | None, typer.Option(
         "--adaptive/--no-adaptive", help="Adapt stiffness during primitives (default: on "
                                          "for impedance, off for maple).")] = None,
-    steps: Annotated[int, typer.Option(help="Atomic steps to train for.")] = 100_000,
+    steps: Annotated[int | None, typer.Option(help="Atomic steps to train for (default "
+                                                   "100000; with --resume: the run's own).")]
+    = None,
     seed: Annotated[int, typer.Option(help="Random seed.")] = 0,
     preset: Annotated[str, typer.Option(help="SAC hyperparameters: maple (batch 1024, lr "
                                              "3e-5) or cpu (batch 256, lr 3e-4).")]
@@ -409,12 +411,13 @@ def train(
         raise typer.Exit(2)
     try:
         config = None if resume else TrainConfig(
-            task=task, method=method, adaptive=adaptive, steps=steps, seed=seed,
+            task=task, method=method, adaptive=adaptive,
+            steps=100_000 if steps is None else steps, seed=seed,
             eval_every=eval_every, eval_episodes=eval_episodes,
             checkpoint_every=checkpoint_every, sac=dict(PRESET_SAC[preset]),
             max_wall_s=None if minutes is None else 60.0 * minutes)
         res = run_training(out, config, resume=resume, force=force,
-                           steps=steps if resume else None)
+                           steps=steps if resume else None)  # None keeps the run's total
     except (ValueError, VistiffError) as exc:
         console.print(f"[red]error:[/red] {exc}")
         raise typer.Exit(2) from None
