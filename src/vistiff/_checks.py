@@ -74,6 +74,15 @@ def positive_int(name: str, value: Any, zero: bool = False) -> int:
     return int(value)
 
 
+def known_keys(what: str, given: dict, known: set[str] | frozenset[str]) -> dict:
+    """``given`` unchanged if all its keys are in ``known``, else a clear error."""
+    unknown = set(given) - set(known)
+    if unknown:
+        raise InvalidArgumentError(f"unknown {what} option(s) {sorted(unknown)}; "
+                                   f"valid: {sorted(known)}")
+    return given
+
+
 def unit_quaternion(name: str, value: Any) -> np.ndarray:
     """Return ``value`` (w, x, y, z) normalised to unit length; zero norm is an error."""
     q = finite_array(name, value, ((4,),))

@@ -21,7 +21,7 @@ import numpy as np
 
 from vistiff._checks import positive_int
 from vistiff.experiments import _output
-from vistiff.rl.evaluate import evaluate
+from vistiff.rl.evaluate import evaluate, run_episode
 from vistiff.rl.pamdp import METHODS, TASKS, make_env
 from vistiff.rl.train import TrainConfig, load_agent, train
 
@@ -100,20 +100,10 @@ def _sequence_stats(episodes: list[dict]) -> dict:
 
 
 def _stiffness_episode(task: str, run: Path, seed: int) -> dict:
-    """One deterministic episode: per atomic step stiffness (N/m) and the primitive called."""
+    """One deterministic episode (see :func:`vistiff.rl.evaluate.run_episode`)."""
     config, agent = load_agent(run)
     env = make_env(task, method=config.method, adaptive=config.adaptive)
-    obs, _ = env.reset(seed=seed)
-    done, k, names = False, [], []
-    while not done:
-        obs, _, term, trunc, info = env.step(agent.act(obs, deterministic=True))
-        n = info["atomic_steps"]
-        trace = info["stiffness_trace"]
-        held = np.diag(env.task.controller.stiffness)[:3]  # open/close keep it
-        k.extend(trace if trace.shape[0] else np.tile(held, (n, 1)))
-        names.extend([info["primitive"]] * n)
-        done = term or trunc
-    return {"stiffness": np.array(k), "primitive": names, "success": env.ever_success}
+    return run_episode(env, lambda o: agent.act(o, deterministic=True), seed)
 
 
 def run(out: Path | str, tasks: tuple[str, ...] = TASKS, seeds: int = 3,
@@ -233,18 +223,18 @@ def _figures(out: Path, tasks, seeds: int, seed: int, curves: dict, traces: dict
                              layout="constrained")
     for ax, task in zip(axes[:, 0], tasks, strict=True):
         tr = traces[task]
-        k = tr["stiffness"]
+        k, names = tr["stiffness_steps"], tr["primitive_steps"]
         for i, axis in enumerate("xyz"):
             ax.plot(k[:, i], label=f"K{axis}")
-        change = [i for i in range(1, len(tr["primitive"]))
-                  if tr["primitive"][i] != tr["primitive"][i - 1]]
+        change = [i for i in range(1, len(names))
+                  if names[i] != names[i - 1]]
         for i in change:
             ax.axvline(i, color="grey", lw=0.5)
-        for start, end in zip([0, *change], [*change, len(tr["primitive"])], strict=True):
-            ax.text((start + end) / 2, ax.get_ylim()[1] * 0.95, tr["primitive"][start],
+        for start, end in zip([0, *change], [*change, len(names)], strict=True):
+            ax.text((start + end) / 2, ax.get_ylim()[1] * 0.95, names[start],
                     ha="center", va="top", fontsize=7, rotation=90)
         ax.set_ylabel("N/m")
-        ax.set_xlim(0, len(tr["primitive"]))
+        ax.set_xlim(0, len(names))
         ax.set_title(f"{task}: stiffness over one episode "
                      f"({'success' if tr['success'] else 'no success'})")
     axes[-1][0].set_xlabel("atomic step")

@@ -25,11 +25,19 @@ def random_policy(env: PrimitiveEnv, seed: int = 0) -> Policy:
 
 
 def run_episode(env: PrimitiveEnv, policy: Policy, seed: int) -> dict:
-    """One episode from ``reset(seed)``; returns its summary (see :func:`evaluate`)."""
+    """One episode from ``reset(seed)``; returns its summary (see :func:`evaluate`) plus,
+    per atomic step, ``stiffness_steps`` (T, 3) N/m (open and close hold the commanded
+    one) and ``primitive_steps`` (the primitive running)."""
     obs, _ = env.reset(seed=seed)
     ret, done = 0.0, False
+    k_steps: list[np.ndarray] = []
+    names: list[str] = []
     while not done:
-        obs, r, term, trunc, _ = env.step(policy(obs))
+        obs, r, term, trunc, info = env.step(policy(obs))
+        n, trace = info["atomic_steps"], info["stiffness_trace"]
+        held = np.diag(env.task.controller.stiffness)[:3]
+        k_steps.extend(trace if trace.shape[0] else np.tile(held, (n, 1)))
+        names.extend([info["primitive"]] * n)
         ret += r
         done = term or trunc
     m = env.task.metrics()
@@ -48,6 +56,7 @@ def run_episode(env: PrimitiveEnv, policy: Policy, seed: int) -> dict:
         "peak_force": m["peak_force"], "mean_force": m["mean_force"],
         "peak_object_force": m["peak_object_force"],
         "controller_energy": m["controller_energy"],
+        "stiffness_steps": np.array(k_steps).reshape(-1, 3), "primitive_steps": names,
     }
 
 

@@ -22,7 +22,7 @@ import torch
 from torch import nn
 from torch.nn import functional as F
 
-from vistiff._checks import positive_int
+from vistiff._checks import finite_scalar, known_keys, positive_int
 from vistiff.errors import InvalidArgumentError
 
 LOG_STD_MIN, LOG_STD_MAX = -20.0, 2.0
@@ -64,27 +64,16 @@ class SACConfig:
         self.hidden = positive_int("hidden", self.hidden)
         self.batch_size = positive_int("batch_size", self.batch_size)
         self.entropy_warmup = positive_int("entropy_warmup", self.entropy_warmup, zero=True)
-        for name, lo, hi, lo_open in (("lr", 0.0, 1.0, True), ("gamma", 0.0, 1.0, True),
-                                      ("tau", 0.0, 1.0, True),
-                                      ("reward_scale", 0.0, math.inf, True),
-                                      ("discrete_entropy_factor", 0.0, 1.0, False)):
-            v = getattr(self, name)
-            ok = (not isinstance(v, bool) and isinstance(v, (int, float)) and math.isfinite(v)
-                  and (lo < v if lo_open else lo <= v) and v <= hi)
-            if not ok:
-                bracket = "(" if lo_open else "["
-                raise InvalidArgumentError(
-                    f"{name} must be a finite number in {bracket}{lo}, {hi}], got {v!r}")
+        for name in ("lr", "gamma", "tau"):
+            setattr(self, name, finite_scalar(name, getattr(self, name), 0.0, 1.0, True))
+        self.reward_scale = finite_scalar("reward_scale", self.reward_scale, 0.0, low_open=True)
+        self.discrete_entropy_factor = finite_scalar(
+            "discrete_entropy_factor", self.discrete_entropy_factor, 0.0, 1.0)
 
     @classmethod
     def from_dict(cls, d: dict) -> SACConfig:
         """Build from a dict, rejecting unknown keys."""
-        known = {f.name for f in fields(cls)}
-        unknown = set(d) - known
-        if unknown:
-            raise InvalidArgumentError(f"unknown SAC option(s) {sorted(unknown)}; "
-                                       f"valid: {sorted(known)}")
-        return cls(**d)
+        return cls(**known_keys("SAC", d, {f.name for f in fields(cls)}))
 
 
 def _mlp(n_in: int, n_out: int, hidden: int) -> nn.Sequential:

@@ -23,7 +23,7 @@ import numpy as np
 import torch
 from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 
-from vistiff._checks import finite_scalar, positive_int
+from vistiff._checks import finite_scalar, known_keys, positive_int
 from vistiff.errors import InvalidArgumentError, VistiffError
 from vistiff.rl.evaluate import evaluate
 from vistiff.rl.pamdp import TASKS, make_env, resolve_adaptive
@@ -119,11 +119,7 @@ class TrainConfig:
     @classmethod
     def from_dict(cls, d: dict) -> TrainConfig:
         """Build from a dict (e.g. ``config.json``), rejecting unknown keys."""
-        known = {f.name for f in fields(cls)}
-        unknown = set(d) - known
-        if unknown:
-            raise InvalidArgumentError(f"unknown training option(s) {sorted(unknown)}")
-        return cls(**d)
+        return cls(**known_keys("training", d, {f.name for f in fields(cls)}))
 
 
 def load_checkpoint(path: Path | str) -> dict:
