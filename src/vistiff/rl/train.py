@@ -238,6 +238,8 @@ def train(out: Path | str, config: TrainConfig | None = None, resume: bool = Fal
         per-episode list), plus ``atomic_steps``, ``calls``, ``updates``, ``wall_s``.
     """
     out = Path(out)
+    if not resume and config is None:  # checked before --force may empty the folder
+        raise InvalidArgumentError("config is needed to start a new run")
     _prepare_run(out, resume, force)
     if resume:
         state = load_checkpoint(out / "checkpoint.pt")
@@ -245,8 +247,6 @@ def train(out: Path | str, config: TrainConfig | None = None, resume: bool = Fal
         if steps is not None:
             config.steps = positive_int("steps", steps)
     else:
-        if config is None:
-            raise InvalidArgumentError("config is needed to start a new run")
         state = None
     (out / "config.json").write_text(json.dumps(asdict(config), indent=2) + "\n")
     torch.set_num_threads(config.threads)
@@ -258,7 +258,9 @@ def train(out: Path | str, config: TrainConfig | None = None, resume: bool = Fal
                         **config.task_options)
     obs_dim, n, p = env.observation_space.shape[0], len(env.names), env.max_params
     agent = HybridSAC(obs_dim, n, p, sac_cfg, seed=config.seed)
-    buffer = ReplayBuffer(min(config.buffer_size, 10 * config.steps), obs_dim, p)
+    # Calls never outnumber atomic steps; a resumed buffer keeps at least what it holds.
+    stored = 0 if state is None else int(state["buffer"]["size"])
+    buffer = ReplayBuffer(max(min(config.buffer_size, config.steps), stored), obs_dim, p)
     rng = np.random.default_rng(config.seed)
     c = {"atomic": 0, "calls": 0, "episodes": 0, "wall": 0.0,
          "next_eval": 0, "next_ckpt": config.checkpoint_every}
