@@ -56,13 +56,12 @@ def update_cost(obs_dim: int, n: int, p: int, repeats: int = 10) -> dict:
     """Milliseconds per hybrid-SAC update for the MAPLE and CPU presets (one thread)."""
     import torch
 
-    from vistiff.experiments.hrl import PRESET_SAC
-    from vistiff.rl.sac import HybridSAC, SACConfig
+    from vistiff.rl.sac import SAC_PRESETS, HybridSAC, SACConfig
 
     torch.set_num_threads(1)
     out = {}
     for preset in ("maple", "cpu"):
-        cfg = SACConfig.from_dict(PRESET_SAC[preset])
+        cfg = SACConfig.from_dict(SAC_PRESETS[preset])
         agent = HybridSAC(obs_dim, n, p, cfg)
         b = cfg.batch_size
         batch = {"obs": torch.randn(b, obs_dim), "k": torch.randint(0, n, (b,)),

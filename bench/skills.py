@@ -19,8 +19,8 @@ from pathlib import Path
 import numpy as np
 
 import vistiff
+from vistiff.frames import TOOL_DOWN
 from vistiff.skills import PeriodicDMP, PeriodicSkillPlayer
-from vistiff.tasks._util import DOWN
 
 
 def tick_cost(ticks: int) -> dict:
@@ -30,7 +30,7 @@ def tick_cost(ticks: int) -> dict:
     y = np.column_stack([0.5 + 0.05 * np.sin(2 * np.pi * t / period),
                          0.05 * np.cos(2 * np.pi * t / period), 0.3 + 0.0 * t,
                          *(1000 + 500 * np.sin(2 * np.pi * t / period + k) for k in range(3))])
-    player = PeriodicSkillPlayer(PeriodicDMP(6).fit(t, y, period), DOWN)
+    player = PeriodicSkillPlayer(PeriodicDMP(6).fit(t, y, omega=2 * np.pi / period), TOOL_DOWN)
     task = vistiff.make("empty")
     player.reset()
     omega, dt = 2 * np.pi / period, task.timestep
@@ -56,7 +56,7 @@ def fit_cost(repeats: int = 10) -> dict:
     for _ in range(repeats):
         dmp = PeriodicDMP(6, n_kernels=50)
         start = time.perf_counter()
-        dmp.fit(t, y, 10.0)
+        dmp.fit(t, y, omega=2 * np.pi / 10.0)
         best = min(best, time.perf_counter() - start)
     return {"fit_6ch_50k_10000_samples_ms": best * 1e3}
 

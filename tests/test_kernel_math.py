@@ -10,8 +10,7 @@ from helpers import make_empty
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from vistiff.control import _kernel as kn
-from vistiff.control import double_diagonalization_damping, unit_mass_damping
+from vistiff.control import _linalg, double_diagonalization_damping, unit_mass_damping
 
 quats = st.lists(st.floats(-1, 1), min_size=4, max_size=4).filter(
     lambda v: np.linalg.norm(v) > 0.1
@@ -24,7 +23,7 @@ def test_mat2quat_matches_mujoco(q: np.ndarray) -> None:
     mat = np.empty(9)
     mujoco.mju_quat2Mat(mat, q)
     out = np.empty(4)
-    kn.mat2quat(mat, out)
+    _linalg.mat2quat(mat, out)
     ref = np.empty(4)
     mujoco.mju_mat2Quat(ref, mat)
     assert np.allclose(out, ref, atol=1e-9) or np.allclose(out, -ref, atol=1e-9)
@@ -34,7 +33,7 @@ def test_mat2quat_matches_mujoco(q: np.ndarray) -> None:
 @given(quats, quats)
 def test_rotation_error_is_the_world_frame_log_map(q: np.ndarray, qd: np.ndarray) -> None:
     out = np.zeros(6)
-    kn.rotation_error(q, qd, out, 3)
+    _linalg.rotation_error(q, qd, out, 3)
     r = out[3:]
     assert np.linalg.norm(r) <= np.pi + 1e-9  # short arc
     # Rotating qd by r about a world axis gives q (up to the quaternion's sign).
@@ -56,9 +55,9 @@ def test_sqrtm_matches_scipy() -> None:
     a = rng.normal(size=(6, 6))
     spd = a @ a.T + 0.1 * np.eye(6)
     out = np.empty((6, 6))
-    kn.sqrtm_spd(spd, out)
+    _linalg.sqrtm_spd(spd, out)
     np.testing.assert_allclose(out, scipy.linalg.sqrtm(spd).real, atol=1e-9)
-    kn.sqrtm_spd(np.diag([4.0, 9, 16, 1, 0, 25]), out)
+    _linalg.sqrtm_spd(np.diag([4.0, 9, 16, 1, 0, 25]), out)
     np.testing.assert_allclose(out, np.diag([2.0, 3, 4, 1, 0, 5]))
 
 

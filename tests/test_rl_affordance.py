@@ -37,15 +37,23 @@ def test_adaptive_stiffness_law() -> None:
     law = AdaptiveStiffness(0.0, 400.0)
     law.reset(np.array([100.0, 100.0, 100.0]))
     # 1 mm error on x, power 10 W, one control step: +0.14 N/m on x, −0.09 N/m on every axis.
-    k = law.update(np.array([0.001, 0.0, 0.0]), 10.0)
+    k = law.adapt(np.array([0.001, 0.0, 0.0]), 10.0)
     np.testing.assert_allclose(k, [100.0 + 0.14 - 0.09, 100.0 - 0.09, 100.0 - 0.09])
     for _ in range(100):
-        law.update(np.array([0.05, 0.0, 0.0]), 0.0)
+        law.adapt(np.array([0.05, 0.0, 0.0]), 0.0)
     np.testing.assert_allclose(law.k, [400.0, 100.0 - 0.09, 100.0 - 0.09])  # clipped
     for _ in range(100_000):
-        law.update(np.zeros(3), 10.0)
+        law.adapt(np.zeros(3), 10.0)
     np.testing.assert_allclose(law.k, [0.0, 0.0, 0.0])  # clipped below
     with pytest.raises(ValueError, match="k_min"):
         AdaptiveStiffness(500.0, 100.0)
     with pytest.raises(ValueError, match="power"):
-        law.update(np.zeros(3), float("nan"))
+        law.adapt(np.zeros(3), float("nan"))
+
+
+def test_adaptive_update_is_the_old_name_of_adapt() -> None:
+    a, b = AdaptiveStiffness(0.0, 400.0), AdaptiveStiffness(0.0, 400.0)
+    for law in (a, b):
+        law.reset(np.full(3, 100.0))
+    np.testing.assert_array_equal(a.update(np.array([0.01, 0, 0]), 2.0),
+                                  b.adapt(np.array([0.01, 0, 0]), 2.0))

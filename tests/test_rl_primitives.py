@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import warnings
 
 import gymnasium as gym
@@ -11,8 +12,9 @@ from gymnasium.utils.env_checker import check_env
 
 import vistiff
 from vistiff.envs import primitive_env_id
-from vistiff.rl.pamdp import make_env
-from vistiff.rl.primitives import MAX_PUSH, ImpedancePrimitives, make_task
+from vistiff.rl import primitives, spec
+from vistiff.rl.pamdp import TASKS, make_env
+from vistiff.rl.primitives import MAX_PUSH, NAMES, ImpedancePrimitives, make_task
 
 
 @pytest.fixture(scope="module")
@@ -138,7 +140,7 @@ def test_bad_primitive_input_is_rejected(lift) -> None:
         lib.execute("reach", np.array([0.0, np.nan, 0.0, 0.0, 0.0, 0.0]))
     with pytest.raises(ValueError, match="adaptive"):
         ImpedancePrimitives(lift, variable_stiffness=False, adaptive=True)
-    with pytest.raises(ValueError, match="primitive_workspace"):
+    with pytest.raises(ValueError, match="primitive spec"):
         ImpedancePrimitives(vistiff.make("press", seed=0))
     with pytest.raises(ValueError, match="static_stiffness"):
         ImpedancePrimitives(lift, variable_stiffness=False, adaptive=False,
@@ -207,3 +209,85 @@ def test_primitive_env_rejects_bad_actions_and_options() -> None:
         make_env("groove")
     with pytest.raises(ValueError, match="budget"):
         make_env("lift", budget=0)
+
+
+def test_specs_name_the_primitive_tasks_once() -> None:
+    assert TASKS == spec.TASKS == tuple(spec.SPECS) == ("lift", "door", "push", "wipe")
+    registered = {i for i in gym.registry if i.endswith("Primitives-v0")}
+    assert registered == {primitive_env_id(t) for t in TASKS}
+    # The budget counts atomic steps, which TimeLimit cannot: no max_episode_steps.
+    assert all(gym.spec(i).max_episode_steps is None for i in registered)
+    assert primitives.make_task is spec.make_task  # the old import path
+    with pytest.raises(KeyError, match="lift"):
+        spec.spec_for("press")
+    good = spec.SPECS["lift"]
+    for field, bad in (("workspace_low", (0.7, 0.0, 0.0)), ("affordance_threshold", -0.01),
+                       ("keypoints", None), ("episode_budget", 0),
+                       ("workspace_high", (1.0, np.nan, 1.0))):
+        with pytest.raises(ValueError, match=field.split("_")[0]):
+            dataclasses.replace(good, **{field: bad})
+
+
+def test_keypoints_come_from_the_tasks_public_state() -> None:
+    lift = make_task("lift", seed=4)
+    kp = spec.SPECS["lift"].keypoints(lift)
+    assert set(kp) == {"reach", "grasp"}
+    np.testing.assert_array_equal(kp["grasp"], [lift.cube_pos()])
+    door = make_task("door", seed=4)
+    kp = spec.SPECS["door"].keypoints(door)
+    np.testing.assert_array_equal(kp["push"], [door.lever_point(0.03), door.lever_point(0.07)])
+    wipe = make_task("wipe", seed=4)
+    wipe.wiped[:5] = True  # five markers already clean: only the others are afforded
+    kp = spec.SPECS["wipe"].keypoints(wipe)
+    np.testing.assert_array_equal(kp["reach"], wipe.marker_positions()[5:])
+    assert spec.SPECS["wipe"].episode_budget == 300 and spec.SPECS["lift"].episode_budget == 150
+
+
+def test_workspace_mapping_matches_the_spec_box(lift) -> None:
+    lib = ImpedancePrimitives(lift)
+    low, high = (np.array(v) for v in (spec.SPECS["lift"].workspace_low,
+                                         spec.SPECS["lift"].workspace_high))
+    np.testing.assert_allclose(lib.position(np.array([-1.0, 0.0, 1.0])),
+                               [low[0], (low[1] + high[1]) / 2, high[2]], rtol=0, atol=1e-15)
+    np.testing.assert_allclose(lib.stiffness_of("reach", np.array([0, 0, 0, -1.0, 0.0, 1.0])),
+                               [0.0, 200.0, 400.0])
+
+
+def test_every_primitive_runs_and_a_stopped_call_reports_it(lift) -> None:
+    lift.reset(seed=0)
+    lib = ImpedancePrimitives(lift, adaptive=False)
+    for name in NAMES:
+        res = lib.execute(name, np.zeros(lib.param_dims[name]))
+        assert res.name == name and 1 <= res.atomic_steps <= sum(primitives.BUDGETS[name])
+    calls = []
+    res = lib.execute("reach", np.zeros(6), on_step=lambda: calls.append(1) or True)
+    assert res.stopped and res.atomic_steps == len(calls) == 1
+    # The next call starts afresh: nothing of the stopped one carries over.
+    res = lib.execute("open", np.zeros(0))
+    assert not res.stopped and res.atomic_steps == primitives.BUDGETS["open"][0]
+
+
+def test_primitive_env_reward_terms_sum_to_the_reward() -> None:
+    env = make_env("push", seed=0)
+    env.reset(seed=3)
+    task, execute = env.task, env.library.execute
+    seen: list[tuple[float, float]] = []
+
+    def recording_execute(name, params, on_step):
+        def step() -> bool:
+            seen.append((float(np.clip(task.progress(), 0.0, 1.0)), float(task.success())))
+            return on_step()
+        return execute(name, params, step)
+
+    env.library.execute = recording_execute
+    rng = np.random.default_rng(5)
+    for _ in range(4):
+        seen.clear()
+        action = (int(rng.integers(len(env.names))), rng.uniform(-1, 1, env.max_params))
+        _, r, _, _, info = env.step(action)
+        assert info["reward_progress"] == pytest.approx(sum(p for p, _ in seen), rel=1e-12)
+        assert info["reward_success"] == sum(s for _, s in seen)
+        assert info["reward_affordance_penalty"] == pytest.approx(
+            -15.0 * (1.0 - info["affordance"]), rel=1e-12)
+        assert r == (info["reward_progress"] + info["reward_success"]
+                     + info["reward_affordance_penalty"])

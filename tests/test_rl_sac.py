@@ -15,6 +15,7 @@ from vistiff.rl.replay import ReplayBuffer  # noqa: E402
 from vistiff.rl.sac import HybridSAC, SACConfig  # noqa: E402
 from vistiff.rl.train import (  # noqa: E402
     CheckpointError,
+    Counters,
     RunExistsError,
     TrainConfig,
     load_agent,
@@ -65,9 +66,22 @@ def _config(**kw) -> TrainConfig:
     return TrainConfig(**{**base, **kw})
 
 
+def _as_old_checkpoint(path) -> None:
+    """Rewrite a checkpoint's counters as the pre-``Counters`` code wrote them: a plain
+    dict keyed by name (here in another order)."""
+    state = torch.load(path, weights_only=True)
+    c = state["counters"]
+    assert set(c) == {"atomic", "calls", "episodes", "wall", "next_eval", "next_ckpt"}
+    state["counters"] = {"next_ckpt": int(c["next_ckpt"]), "next_eval": int(c["next_eval"]),
+                         "wall": float(c["wall"]), "episodes": int(c["episodes"]),
+                         "calls": int(c["calls"]), "atomic": int(c["atomic"])}
+    torch.save(state, path)
+
+
 def test_resumed_run_ends_with_the_same_parameters(tmp_path) -> None:
     train(tmp_path / "whole", _config(), show_progress=False)
     train(tmp_path / "split", _config(steps=300), show_progress=False)
+    _as_old_checkpoint(tmp_path / "split" / "checkpoint.pt")
     train(tmp_path / "split", resume=True, steps=600, show_progress=False)
     _, whole = load_agent(tmp_path / "whole")
     _, split = load_agent(tmp_path / "split")
@@ -88,6 +102,16 @@ def test_short_lift_run_beats_the_random_policy(tmp_path) -> None:
                                                                          "lr": 3e-3}),
                 show_progress=False)
     assert res["mean_return"] > rand["mean_return"] + 20.0
+
+
+def test_checkpoint_counters_must_be_complete() -> None:
+    c = Counters.from_dict({"atomic": 450, "calls": 20, "episodes": 3, "wall": 1.5,
+                            "next_eval": 10_000, "next_ckpt": 600})
+    assert (c.atomic, c.calls, c.episodes, c.wall, c.next_eval, c.next_ckpt) == \
+        (450, 20, 3, 1.5, 10_000, 600)
+    with pytest.raises(CheckpointError, match="next_ckpt"):
+        Counters.from_dict({"atomic": 450, "calls": 20, "episodes": 3, "wall": 1.5,
+                            "next_eval": 10_000})
 
 
 def test_wall_clock_limit_stops_at_an_episode_end(tmp_path) -> None:

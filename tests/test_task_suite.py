@@ -254,7 +254,7 @@ def test_press_overshooting_the_reference_is_no_hold() -> None:
 
 
 def test_groove_must_be_entered_at_its_open_end() -> None:
-    from vistiff.tasks._util import DOWN
+    from vistiff.frames import TOOL_DOWN as DOWN
     from vistiff.tasks.expert import ScriptedExpert, Segment
     from vistiff.tasks.groove import FLOOR_TOP, WALL_TOP
 

@@ -8,7 +8,9 @@
 
 from importlib.metadata import PackageNotFoundError, version
 
-from vistiff import envs  # noqa: F401  (registers the Gymnasium environments)
+# Importing these registers the Gymnasium environments: the task ones (envs) and the
+# primitive ones (rl, which owns the list of tasks with primitives; it needs no torch).
+from vistiff import envs, rl  # noqa: F401
 from vistiff.command import Command
 from vistiff.tasks import make
 

@@ -65,11 +65,12 @@ def finite_scalar(name: str, value: Any, low: float = -np.inf, high: float = np.
     return x
 
 
-def positive_int(name: str, value: Any, zero: bool = False) -> int:
-    """An int ≥ 1 (≥ 0 with ``zero``); bools and non-integers are rejected."""
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) \
-            or value < (0 if zero else 1):
-        kind = "non-negative" if zero else "positive"
+def positive_int(name: str, value: Any, zero: bool = False, minimum: int | None = None) -> int:
+    """An int ≥ 1 (≥ 0 with ``zero``, ≥ ``minimum`` if given); bools and non-integers are
+    rejected."""
+    low = minimum if minimum is not None else (0 if zero else 1)
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < low:
+        kind = ("non-negative" if zero else "positive") if minimum is None else f"≥ {low}"
         raise InvalidArgumentError(f"{name} must be a {kind} int, got {_short(value)}")
     return int(value)
 

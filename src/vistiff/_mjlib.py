@@ -53,3 +53,12 @@ if AVAILABLE:
     mj_jacSite.argtypes, mj_jacSite.restype = [_ptr, _ptr, _ptr, _ptr, _int], None
     mj_solveM = _lib.mj_solveM
     mj_solveM.argtypes, mj_solveM.restype = [_ptr, _ptr, _ptr, _ptr, _int], None
+
+
+def address(obj: mujoco.MjModel | mujoco.MjData) -> int:
+    """The C pointer of an MjModel or MjData, for the compiled loop.
+
+    The bindings expose it only as ``_address`` (dm_control reads it the same way);
+    this is the one place vistiff touches it.
+    """
+    return int(obj._address)

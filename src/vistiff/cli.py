@@ -192,51 +192,68 @@ def experiment(
                       + ", ".join(EXPERIMENTS))
         raise typer.Exit(2)
     if name == "hrl":
-        _rl_or_exit()
-        from vistiff.experiments import hrl
+        _experiment_hrl(out, quick, seed, tasks, seeds, steps, minutes)
+    else:
+        _EXPERIMENT_SUMMARIES[name](out, quick, seed)
 
-        try:
-            m = hrl.run(out, tasks=tuple(t.strip() for t in tasks.split(",") if t.strip()),
-                        seeds=seeds, steps=steps, quick=quick, seed=seed, minutes=minutes)
-        except ValueError as exc:
-            console.print(f"[red]error:[/red] {exc}")
-            raise typer.Exit(2) from None
-        for task in m["config"]["tasks"]:
-            row = ", ".join(f"{meth} {100 * m[task][meth]['success_rate']:.0f} % "
-                            f"({m[task][meth]['mean_force_N']:.1f} N)"
-                            for meth in ("impedance", "maple"))
-            console.print(f"  {task}: {row}")
-        console.print(f"report: [bold]{out / 'report.md'}[/bold]")
-        return
-    if name == "force":
-        from vistiff.experiments import force
 
-        metrics = force.run(out, quick=quick, seed=seed)
-        for r in metrics["results"]:
-            console.print(f"  {r['stiffness']:6.0f} N/m, {r['force']:4.0f} N: error "
-                          f"{r['error_mean_N']:+.2f} ± {r['error_std_N']:.2f} N")
-        console.print(f"report: [bold]{out / 'report.md'}[/bold]")
-        return
-    if name == "cut":
-        from vistiff.experiments import cut
+def _experiment_hrl(out: Path, quick: bool, seed: int, tasks: str, seeds: int,
+                    steps: int | None, minutes: float | None) -> None:
+    """Run ``vistiff experiment hrl`` and print success and contact force per task and method."""
+    _rl_or_exit()
+    from vistiff.experiments import hrl
 
-        m = cut.run(out, quick=quick, seed=seed)
-        for key in ("variable", "constant"):
-            r = m[key]
-            console.print(f"  {key:>8}: cut through {r['cut_through']}, max stiffness "
-                          f"{r['max_stiffness_N_per_m']:.0f} N/m, final error "
-                          f"{100 * r['final_error_m']:.2f} cm")
-        console.print(f"report: [bold]{out / 'report.md'}[/bold]")
-        return
-    if name == "screw":
-        from vistiff.experiments import screw
+    try:
+        m = hrl.run(out, tasks=tuple(t.strip() for t in tasks.split(",") if t.strip()),
+                    seeds=seeds, steps=steps, quick=quick, seed=seed, minutes=minutes)
+    except ValueError as exc:
+        console.print(f"[red]error:[/red] {exc}")
+        raise typer.Exit(2) from None
+    for task in m["config"]["tasks"]:
+        row = ", ".join(f"{meth} {100 * m[task][meth]['success_rate']:.0f} % "
+                        f"({m[task][meth]['mean_force_N']:.1f} N)"
+                        for meth in ("impedance", "maple"))
+        console.print(f"  {task}: {row}")
+    console.print(f"report: [bold]{out / 'report.md'}[/bold]")
 
-        rep = screw.run(out, quick=quick, seed=seed)["reproduction"]
-        console.print(f"autonomous screwing: "
-                      f"{'[green]success[/green]' if rep['success'] else '[red]failure[/red]'}, "
-                      f"depth {1000 * rep['depth_m']:.2f} mm in {rep['time_s']:.1f} s")
-        console.print(f"report: [bold]{out / 'report.md'}[/bold]")
-        return
+
+def _experiment_force(out: Path, quick: bool, seed: int) -> None:
+    """Run ``vistiff experiment force`` and print the force error per stiffness and force."""
+    from vistiff.experiments import force
+
+    metrics = force.run(out, quick=quick, seed=seed)
+    for r in metrics["results"]:
+        console.print(f"  {r['stiffness']:6.0f} N/m, {r['force']:4.0f} N: error "
+                      f"{r['error_mean_N']:+.2f} ± {r['error_std_N']:.2f} N")
+    console.print(f"report: [bold]{out / 'report.md'}[/bold]")
+
+
+def _experiment_cut(out: Path, quick: bool, seed: int) -> None:
+    """Run ``vistiff experiment cut`` and print the variable- and constant-stiffness outcomes."""
+    from vistiff.experiments import cut
+
+    m = cut.run(out, quick=quick, seed=seed)
+    for key in ("variable", "constant"):
+        r = m[key]
+        console.print(f"  {key:>8}: cut through {r['cut_through']}, max stiffness "
+                      f"{r['max_stiffness_N_per_m']:.0f} N/m, final error "
+                      f"{100 * r['final_error_m']:.2f} cm")
+    console.print(f"report: [bold]{out / 'report.md'}[/bold]")
+
+
+def _experiment_screw(out: Path, quick: bool, seed: int) -> None:
+    """Run ``vistiff experiment screw`` and print the autonomous screwing outcome."""
+    from vistiff.experiments import screw
+
+    rep = screw.run(out, quick=quick, seed=seed)["reproduction"]
+    console.print(f"autonomous screwing: "
+                  f"{'[green]success[/green]' if rep['success'] else '[red]failure[/red]'}, "
+                  f"depth {1000 * rep['depth_m']:.2f} mm in {rep['time_s']:.1f} s")
+    console.print(f"report: [bold]{out / 'report.md'}[/bold]")
+
+
+def _experiment_groove(out: Path, quick: bool, seed: int) -> None:
+    """Run ``vistiff experiment groove`` and print the reproduction and displacement outcomes."""
     from vistiff.experiments import groove
 
     metrics = groove.run(out, quick=quick, seed=seed)
@@ -248,6 +265,11 @@ def experiment(
         console.print(f"  displaced base, {key.replace('_', ' '):>14}: peak force "
                       f"{value['peak_force_N']:.1f} N")
     console.print(f"report: [bold]{out / 'report.md'}[/bold] (figures and metrics.json beside it)")
+
+
+#: ``vistiff experiment NAME`` for every NAME but hrl (which takes more options).
+_EXPERIMENT_SUMMARIES = {"groove": _experiment_groove, "screw": _experiment_screw,
+                         "force": _experiment_force, "cut": _experiment_cut}
 
 
 @app.command()
@@ -401,7 +423,7 @@ def train(
     """
     _rl_or_exit()
     from vistiff.errors import VistiffError
-    from vistiff.experiments.hrl import PRESET_SAC
+    from vistiff.rl.sac import SAC_PRESETS
     from vistiff.rl.train import TrainConfig
     from vistiff.rl.train import train as run_training
 
@@ -414,7 +436,7 @@ def train(
             task=task, method=method, adaptive=adaptive,
             steps=100_000 if steps is None else steps, seed=seed,
             eval_every=eval_every, eval_episodes=eval_episodes,
-            checkpoint_every=checkpoint_every, sac=dict(PRESET_SAC[preset]),
+            checkpoint_every=checkpoint_every, sac=dict(SAC_PRESETS[preset]),
             max_wall_s=None if minutes is None else 60.0 * minutes)
         res = run_training(out, config, resume=resume, force=force,
                            steps=steps if resume else None)  # None keeps the run's total

@@ -17,12 +17,14 @@ from typing import Literal
 
 import mujoco
 import numpy as np
+from numba import typeof
 
 from vistiff._checks import finite_array, finite_scalar, spd_matrix, unit_quaternion
 from vistiff.command import Command
-from vistiff.control import _kernel as kn
+from vistiff.control._arrays import MATRICES, PARAMS, PRM, SCRATCH, STATE
+from vistiff.control._kernel import KernelArgs, impedance_tick
 from vistiff.errors import InvalidArgumentError, StiffnessLimitWarning
-from vistiff.robot import panda_params as P
+from vistiff.robot import panda_params
 from vistiff.robot.robot import Robot
 
 #: Default stiffness: 1000 N/m translational, 50 Nm/rad rotational.
@@ -34,7 +36,7 @@ DEFAULT_MAX_STIFFNESS = (5000.0, 5000.0, 5000.0, 500.0, 500.0, 500.0)
 class CartesianImpedance:
     """Variable Cartesian impedance controller writing joint torques to ``data.ctrl``.
 
-    Call :meth:`update` once per physics step between ``mj_step1`` and
+    Call :meth:`tick` once per physics step between ``mj_step1`` and
     ``mj_step2`` (``Task.step`` does this). It never touches ``qfrc_applied`` or
     ``xfrc_applied``.
 
@@ -97,96 +99,78 @@ class CartesianImpedance:
         strict: bool = False,
         nullspace_stiffness: float = 10.0,
         nullspace_target: Sequence[float] | None = None,
-        torque_rate_limit: float = P.TAU_RATE_MAX,
+        torque_rate_limit: float = panda_params.TAU_RATE_MAX,
         energy_tank: bool = False,
         tank_capacity: float = 10.0,
         tank_threshold: float = 0.1,
         tank_base_stiffness: Sequence[float] | np.ndarray | None = None,
     ) -> None:
-        if damping not in ("unit", "inertia"):
-            raise InvalidArgumentError(f"damping must be 'unit' or 'inertia', got {damping!r}")
-        if law not in ("impedance", "inertia_shaping"):
-            raise InvalidArgumentError(
-                f"law must be 'impedance' or 'inertia_shaping', got {law!r}"
-            )
-        for name, flag in (("strict", strict), ("energy_tank", energy_tank)):
-            if not isinstance(flag, (bool, np.bool_)):
-                raise InvalidArgumentError(f"{name} must be True or False, got {flag!r}")
+        _check_modes(damping, law, strict, energy_tank)
         self.robot = robot
         self.model, self.data = robot.model, robot.data
-        dt = float(self.model.opt.timestep)
         self.strict = bool(strict)
         self.max_stiffness = finite_array("max_stiffness", max_stiffness, ((6,),))
         if np.any(self.max_stiffness <= 0):
             raise InvalidArgumentError(
                 f"max_stiffness must be positive, got {self.max_stiffness}"
             )
-        prm = np.zeros(kn.PARAM_SIZE)
-        prm[kn.A_TARGET] = finite_scalar("target_filter", target_filter, 0.0, 1.0, True)
-        prm[kn.A_STIFF] = finite_scalar("stiffness_filter", stiffness_filter, 0.0, 1.0, True)
-        prm[kn.K_RATE] = (
-            np.inf if stiffness_rate_limit is None
-            else finite_scalar("stiffness_rate_limit", stiffness_rate_limit, 0.0, np.inf,
-                               True) * dt
-        )
-        prm[kn.ZETA] = finite_scalar("damping_ratio", damping_ratio, 0.0, np.inf, True)
-        prm[kn.DAMP_INERTIA] = float(damping == "inertia")
-        prm[kn.SHAPING] = float(law == "inertia_shaping")
-        k_ns = finite_scalar("nullspace_stiffness", nullspace_stiffness, 0.0)
-        prm[kn.K_NS], prm[kn.D_NS] = k_ns, 2.0 * np.sqrt(k_ns)
-        prm[kn.TAU_RATE] = finite_scalar("torque_rate_limit", torque_rate_limit, 0.0, np.inf,
-                                         True) * dt
-        prm[kn.TANK_ON] = float(bool(energy_tank))
-        prm[kn.TANK_MAX] = finite_scalar("tank_capacity", tank_capacity, 0.0, np.inf, True)
-        prm[kn.TANK_EPS] = finite_scalar("tank_threshold", tank_threshold, 0.0,
-                                         prm[kn.TANK_MAX])
-        prm[kn.DT] = dt
-        self._prm = prm
+        self._prm = _params(
+            float(self.model.opt.timestep), damping=damping, law=law,
+            target_filter=target_filter, stiffness_filter=stiffness_filter,
+            stiffness_rate_limit=stiffness_rate_limit, damping_ratio=damping_ratio,
+            nullspace_stiffness=nullspace_stiffness, torque_rate_limit=torque_rate_limit,
+            energy_tank=energy_tank, tank_capacity=tank_capacity, tank_threshold=tank_threshold)
         self._ns_target = (
             None if nullspace_target is None
-            else finite_array("nullspace_target", nullspace_target, ((7,),))
+            else self._within_joint_limits("nullspace_target", nullspace_target)
         )
-        if self._ns_target is not None and (
-            np.any(self._ns_target < robot.q_min) or np.any(self._ns_target > robot.q_max)
-        ):
-            raise InvalidArgumentError(
-                f"nullspace_target must lie within the joint limits, got {self._ns_target}")
         kbase = (
             np.zeros((6, 6)) if tank_base_stiffness is None
             else self._as_matrix("tank_base_stiffness", tank_base_stiffness, np.zeros((6, 6)))
         )
-        self._inertial = damping == "inertia" or law == "inertia_shaping"
-
-        nv = self.model.nv
-        self._s = np.zeros(kn.STATE_SIZE)
-        self._mats = np.zeros((kn.MAT_LAYERS, 6, 6))
-        self._tmp = np.zeros(kn.TMP_SIZE)
-        self._kcmd, self._k, self._d = (self._mats[i] for i in (kn.K_CMD, kn.K_ACT, kn.DAMP))
-        self._mats[kn.K_BASE] = kbase
-        self._jac = np.zeros((6, nv))
-        self._jacp, self._jacr = self._jac[:3], self._jac[3:]
-        self._jminv = np.zeros((6, nv))
-        self._tau_max = robot.tau_max.copy()
-        self._d0 = int(robot.dof_slice.start)
-        d = self.data
-        # Views into MjData: they stay valid for the data's lifetime and cost nothing per tick.
-        self._p = d.site_xpos[robot.tcp_id]
-        self._r = d.site_xmat[robot.tcp_id]
-        self._q = d.qpos[robot.qpos_slice]
-        self._qd = d.qvel[robot.dof_slice]
-        self._bias = d.qfrc_bias[robot.dof_slice]
-        self._ctrl = d.ctrl[robot.ctrl_slice]
-        # Prebuilt argument tuples: attribute lookups would cost more than the law itself.
-        self._jac_args = (self.model, d, self._jacp, self._jacr, robot.tcp_id)
-        self._solve_args = (self.model, d, self._jminv, self._jac)
-        self._tick_args = (
-            self._p, self._r, self._jac, self._jminv, self._d0, self._q, self._qd, self._bias,
-            self._ctrl, self._s, self._prm, self._mats, self._tau_max, self._tmp,
-        )
+        self._allocate(inertial=damping == "inertia" or law == "inertia_shaping")
+        self._mat.k_base[:] = kbase
         self._kcmd[:] = np.diag(DEFAULT_STIFFNESS)  # what a (3,) stiffness leaves in place
         self._kcmd[:] = self._prepare_stiffness(stiffness)
-        self._initial = (self._kcmd.copy(), float(prm[kn.ZETA]))
+        self._initial = (self._kcmd.copy(), float(self._prm[PRM.zeta]))
         self.reset()
+
+    def _allocate(self, inertial: bool) -> None:
+        """The controller's arrays, their named views, and the tuple the compiled tick takes."""
+        robot, d = self.robot, self.data
+        nv = self.model.nv
+        self._s = np.zeros(STATE.size)
+        self._mats = np.zeros((MATRICES.size, 6, 6))
+        self._st, self._mat = STATE.views(self._s), MATRICES.views(self._mats)
+        self._kcmd, self._k, self._d = self._mat.k_cmd, self._mat.k, self._mat.damping
+        self._jac = np.zeros((6, nv))
+        self._jminv = np.zeros((6, nv))
+        self._inertial = inertial
+        # Views into MjData: they stay valid for the data's lifetime and cost nothing per tick.
+        self._bias = d.qfrc_bias[robot.dof_slice]
+        self._ctrl = d.ctrl[robot.ctrl_slice]
+        self._q = d.qpos[robot.qpos_slice]
+        self._kernel = KernelArgs(
+            tcp_pos=d.site_xpos[robot.tcp_id], tcp_rot=d.site_xmat[robot.tcp_id],
+            jac=self._jac, jminv=self._jminv, d0=int(robot.dof_slice.start), q=self._q,
+            qdot=d.qvel[robot.dof_slice], bias=self._bias, tau=self._ctrl,
+            tau_max=robot.tau_max.copy(), state=self._s, params=self._prm,
+            matrices=self._mats, scratch=np.zeros(SCRATCH.size), tcp_site=int(robot.tcp_id),
+            inertial=inertial)
+        # Prebuilt argument tuples: attribute lookups would cost more than the law itself.
+        self._jac_args = (self.model, d, self._jac[:3], self._jac[3:], robot.tcp_id)
+        self._solve_args = (self.model, d, self._jminv, self._jac)
+        # The compiled entry point for this tuple's types: skips numba's per-call dispatch.
+        self._tick_entry = impedance_tick.compile((typeof(self._kernel),))
+        error = self._st.error.view()
+        error.flags.writeable = False
+        self._error_view = error
+
+    def _within_joint_limits(self, name: str, q: Sequence[float]) -> np.ndarray:
+        q = finite_array(name, q, ((7,),))
+        if np.any(q < self.robot.q_min) or np.any(q > self.robot.q_max):
+            raise InvalidArgumentError(f"{name} must lie within the joint limits, got {q}")
+        return q
 
     # ------------------------------------------------------------------ inputs
     def _as_matrix(self, name: str, k: Sequence[float] | np.ndarray,
@@ -276,12 +260,12 @@ class CartesianImpedance:
 
     def _write_target(self, p: np.ndarray, qt: np.ndarray | None, v: np.ndarray | None,
                       a: np.ndarray | None) -> None:
-        s = self._s
-        s[kn.X_CMD:kn.X_CMD + 3] = p
+        st = self._st
+        st.x_cmd[:] = p
         if qt is not None:
-            s[kn.Q_CMD:kn.Q_CMD + 4] = qt
-        s[kn.V_D:kn.V_D + 6] = 0.0 if v is None else v
-        s[kn.A_D:kn.A_D + 6] = 0.0 if a is None else a
+            st.q_cmd[:] = qt
+        st.v_d[:] = 0.0 if v is None else v
+        st.a_d[:] = 0.0 if a is None else a
 
     def set_stiffness(self, k: Sequence[float] | np.ndarray) -> None:
         """Set the commanded stiffness.
@@ -297,13 +281,13 @@ class CartesianImpedance:
 
     def set_damping_ratio(self, zeta: float) -> None:
         """Set the damping ratio ζ > 0 used by the damping design."""
-        self._prm[kn.ZETA] = finite_scalar("damping_ratio", zeta, 0.0, np.inf, low_open=True)
-        self._s[kn.DIRTY] = 1.0
+        self._prm[PRM.zeta] = finite_scalar("damping_ratio", zeta, 0.0, np.inf, low_open=True)
+        self._st.redesign[0] = 1.0
 
     def set_wrench(self, wrench: Sequence[float] | None) -> None:
         """Set the feed-forward wrench (6,) (N, Nm, world frame) the TCP applies; None = 0."""
         w = np.zeros(6) if wrench is None else finite_array("wrench", wrench, ((6,),))
-        self._s[kn.W_FF:kn.W_FF + 6] = w
+        self._st.w_ff[:] = w
 
     def command(self, cmd: Command) -> None:
         """Apply everything a :class:`~vistiff.Command` carries, atomically."""
@@ -317,9 +301,9 @@ class CartesianImpedance:
         if k is not None:
             self._kcmd[:] = k
         if cmd.damping_ratio is not None:
-            self._prm[kn.ZETA] = cmd.damping_ratio
-            self._s[kn.DIRTY] = 1.0
-        self._s[kn.W_FF:kn.W_FF + 6] = 0.0 if cmd.wrench is None else cmd.wrench
+            self._prm[PRM.zeta] = cmd.damping_ratio
+            self._st.redesign[0] = 1.0
+        self._st.w_ff[:] = 0.0 if cmd.wrench is None else cmd.wrench
         if cmd.gripper is not None:
             self.robot.set_gripper(cmd.gripper)
 
@@ -342,38 +326,45 @@ class CartesianImpedance:
     @property
     def damping_ratio(self) -> float:
         """The damping ratio ζ of the design."""
-        return float(self._prm[kn.ZETA])
+        return float(self._prm[PRM.zeta])
 
     @property
     def target(self) -> tuple[np.ndarray, np.ndarray]:
         """Commanded target: position (3,) m and quaternion (4,) w-x-y-z."""
-        s = self._s
-        return s[kn.X_CMD:kn.X_CMD + 3].copy(), s[kn.Q_CMD:kn.Q_CMD + 4].copy()
+        return self._st.x_cmd.copy(), self._st.q_cmd.copy()
 
     @property
     def pose_error(self) -> np.ndarray:
         """Last pose error x − x_d (6,): m, then rotation vector rad (world)."""
-        return self._s[kn.ERR:kn.ERR + 6].copy()
+        return self._st.error.copy()
+
+    @property
+    def pose_error_view(self) -> np.ndarray:
+        """Read-only view (6,) of the last pose error, updated in place by every tick.
+
+        For per-step meters (``Task.step``'s compiled loop): no copy, no call.
+        """
+        return self._error_view
 
     @property
     def wrench_command(self) -> np.ndarray:
         """Last Cartesian wrench the law asked for (6,), N and Nm, before torque limits."""
-        return self._s[kn.FORCE:kn.FORCE + 6].copy()
+        return self._st.wrench.copy()
 
     @property
     def energy_tank(self) -> bool:
         """Whether the energy tank is on."""
-        return bool(self._prm[kn.TANK_ON])
+        return bool(self._prm[PRM.tank_on])
 
     @property
     def tank_capacity(self) -> float:
         """T̄, the tank's capacity in J."""
-        return float(self._prm[kn.TANK_MAX])
+        return float(self._prm[PRM.tank_capacity])
 
     @property
     def tank_energy(self) -> float:
         """Energy left in the tank, J."""
-        return float(self._s[kn.TANK])
+        return float(self._st.tank[0])
 
     @property
     def energy_injected(self) -> float:
@@ -381,17 +372,17 @@ class CartesianImpedance:
 
         Tracked whether or not the tank is on, so runs with and without it compare.
         """
-        return float(self._s[kn.E_INJ])
+        return float(self._st.e_injected[0])
 
     @property
     def energy_recovered(self) -> float:
         """Dissipated energy returned to the tank since reset, J."""
-        return float(self._s[kn.E_REC])
+        return float(self._st.e_recovered[0])
 
     @property
     def variable_stiffness_active(self) -> bool:
         """False while the tank is empty and only the base stiffness acts."""
-        return not self.energy_tank or bool(self._s[kn.TANK_ON_NOW])
+        return not self.energy_tank or bool(self._st.tank_open[0])
 
     # ------------------------------------------------------------------ loop
     def reset(self, defaults: bool = False) -> None:
@@ -407,31 +398,37 @@ class CartesianImpedance:
         """
         if defaults:
             self._kcmd[:] = self._initial[0]
-            self._prm[kn.ZETA] = self._initial[1]
-        s = self._s
-        s[:] = 0.0
+            self._prm[PRM.zeta] = self._initial[1]
+        st = self._st
+        self._s[:] = 0.0
         pos, quat = self.robot.tcp_pose()
-        s[kn.X_CMD:kn.X_CMD + 3] = pos
-        s[kn.X_D:kn.X_D + 3] = pos
-        s[kn.Q_CMD:kn.Q_CMD + 4] = quat
-        s[kn.Q_D:kn.Q_D + 4] = quat
-        s[kn.TAU_PREV:kn.TAU_PREV + 7] = self._bias
+        st.x_cmd[:] = pos
+        st.x_d[:] = pos
+        st.q_cmd[:] = quat
+        st.q_d[:] = quat
+        st.tau_prev[:] = self._bias
         self._ctrl[:] = self._bias  # start from gravity compensation, within the rate limit
-        q_ns = self._q if self._ns_target is None else self._ns_target
-        s[kn.Q_NS:kn.Q_NS + 7] = q_ns
-        s[kn.TANK] = self._prm[kn.TANK_MAX]
-        s[kn.TANK_ON_NOW] = 1.0
-        s[kn.DIRTY] = 1.0
+        st.q_ns[:] = self._q if self._ns_target is None else self._ns_target
+        st.tank[0] = self._prm[PRM.tank_capacity]
+        st.tank_open[0] = 1.0
+        st.redesign[0] = 1.0
         self._k[:] = self._kcmd
 
     def set_nullspace_target(self, q: Sequence[float]) -> None:
         """Set the posture (7,) rad, within the joint limits, the nullspace term pulls towards."""
-        q = finite_array("q", q, ((7,),))
-        if np.any(q < self.robot.q_min) or np.any(q > self.robot.q_max):
-            raise InvalidArgumentError(f"q must lie within the Panda's joint limits, got {q}")
-        self._s[kn.Q_NS:kn.Q_NS + 7] = q
+        self._st.q_ns[:] = self._within_joint_limits("q", q)
 
-    def update(self) -> None:
+    @property
+    def kernel_args(self) -> KernelArgs:
+        """The one tuple the compiled tick reads and writes (for compiled simulation loops).
+
+        Pass it to :func:`vistiff.control.impedance_tick` from numba code, after ``mj_jacSite`` into
+        ``kernel_args.jac`` (and ``mj_solveM`` into ``kernel_args.jminv`` when
+        ``kernel_args.inertial``): what :meth:`tick` does through the Python bindings.
+        """
+        return self._kernel
+
+    def tick(self) -> None:
         """Compute this tick's torques and write them to ``data.ctrl`` (arm actuators).
 
         Expects MuJoCo's position and velocity stages to be current (after
@@ -440,4 +437,46 @@ class CartesianImpedance:
         mujoco.mj_jacSite(*self._jac_args)
         if self._inertial:
             mujoco.mj_solveM(*self._solve_args)
-        kn.impedance_tick(*self._tick_args)
+        self._tick_entry(self._kernel)
+
+    #: Former name of :meth:`tick`, kept for existing callers.
+    update = tick
+
+
+def _check_modes(damping: str, law: str, strict: object, energy_tank: object) -> None:
+    if damping not in ("unit", "inertia"):
+        raise InvalidArgumentError(f"damping must be 'unit' or 'inertia', got {damping!r}")
+    if law not in ("impedance", "inertia_shaping"):
+        raise InvalidArgumentError(f"law must be 'impedance' or 'inertia_shaping', got {law!r}")
+    for name, flag in (("strict", strict), ("energy_tank", energy_tank)):
+        if not isinstance(flag, (bool, np.bool_)):
+            raise InvalidArgumentError(f"{name} must be True or False, got {flag!r}")
+
+
+def _params(dt: float, *, damping: str, law: str, target_filter: float,
+            stiffness_filter: float, stiffness_rate_limit: float | None, damping_ratio: float,
+            nullspace_stiffness: float, torque_rate_limit: float, energy_tank: bool,
+            tank_capacity: float, tank_threshold: float) -> np.ndarray:
+    """The checked parameter array (layout ``PARAMS``); rates become per-tick steps."""
+    prm = np.zeros(PARAMS.size)
+    prm[PRM.target_alpha] = finite_scalar("target_filter", target_filter, 0.0, 1.0, True)
+    prm[PRM.stiffness_alpha] = finite_scalar("stiffness_filter", stiffness_filter, 0.0, 1.0,
+                                             True)
+    prm[PRM.stiffness_step] = (
+        np.inf if stiffness_rate_limit is None
+        else finite_scalar("stiffness_rate_limit", stiffness_rate_limit, 0.0, np.inf,
+                           True) * dt
+    )
+    prm[PRM.zeta] = finite_scalar("damping_ratio", damping_ratio, 0.0, np.inf, True)
+    prm[PRM.inertia_damping] = float(damping == "inertia")
+    prm[PRM.shaping] = float(law == "inertia_shaping")
+    k_ns = finite_scalar("nullspace_stiffness", nullspace_stiffness, 0.0)
+    prm[PRM.k_ns], prm[PRM.d_ns] = k_ns, 2.0 * np.sqrt(k_ns)
+    prm[PRM.tau_step] = finite_scalar("torque_rate_limit", torque_rate_limit, 0.0, np.inf,
+                                      True) * dt
+    prm[PRM.tank_on] = float(bool(energy_tank))
+    prm[PRM.tank_capacity] = finite_scalar("tank_capacity", tank_capacity, 0.0, np.inf, True)
+    prm[PRM.tank_threshold] = finite_scalar("tank_threshold", tank_threshold, 0.0,
+                                            prm[PRM.tank_capacity])
+    prm[PRM.dt] = dt
+    return prm

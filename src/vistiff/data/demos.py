@@ -32,6 +32,7 @@ from typing import Any
 import h5py
 import numpy as np
 
+from vistiff._checks import positive_int
 from vistiff.errors import InvalidArgumentError
 
 FORMAT = "vistiff-demos-1"
@@ -84,7 +85,7 @@ class DemoRecorder:
             raise InvalidArgumentError(f"flush_every must be > 0 s, got {flush_every!r}")
         self.path = Path(path)
         self.flush_every = float(flush_every)
-        self.chunk = int(chunk)
+        self.chunk = positive_int("chunk", chunk)
         self._file: h5py.File | None = None
         self._sets: dict[str, h5py.Dataset] = {}
         self._buffer: dict[str, list] = {}
@@ -92,8 +93,6 @@ class DemoRecorder:
         self._last_flush = 0.0
         self._last_time = -np.inf
         self._group: str | None = None
-        if isinstance(chunk, bool) or not isinstance(chunk, int) or chunk < 1:
-            raise InvalidArgumentError(f"chunk must be a positive integer, got {chunk!r}")
         if not self.path.exists():
             with h5py.File(self.path, "w", libver="latest") as f:
                 data = f.create_group("data")
@@ -110,8 +109,8 @@ class DemoRecorder:
         for name, value in (("task", task), ("device", device)):
             if not isinstance(value, str) or not value:
                 raise InvalidArgumentError(f"{name} must be a non-empty string, got {value!r}")
-        if seed is not None and (isinstance(seed, bool) or not isinstance(seed, int)):
-            raise InvalidArgumentError(f"seed must be an integer or None, got {seed!r}")
+        if seed is not None:
+            positive_int("seed", seed, zero=True)
         for name, value in (("control_hz", control_hz), ("record_hz", record_hz)):
             if isinstance(value, bool) or not np.isfinite(value) or value <= 0:
                 raise InvalidArgumentError(f"{name} must be a positive rate (Hz), got {value!r}")

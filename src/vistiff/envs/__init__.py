@@ -1,8 +1,10 @@
 """Gymnasium environments: ``gymnasium.make("vistiff/<Task>-v0")`` for every task, and
-``"vistiff/<Task>Primitives-v0"`` (PAMDP over impedance primitives) for lift, door, push
-and wipe.
+``"vistiff/<Task>Primitives-v0"`` (PAMDP over impedance primitives) for the tasks that
+:mod:`vistiff.rl.spec` describes.
 
-Importing :mod:`vistiff` registers them.
+Importing :mod:`vistiff` registers both: the task environments here, the primitive ones
+in :mod:`vistiff.rl.pamdp` (``envs/`` may not import ``rl/``, which owns the list of
+primitive tasks).
 """
 
 from __future__ import annotations
@@ -10,8 +12,9 @@ from __future__ import annotations
 import gymnasium as gym
 
 from vistiff.envs.primitive_env import PrimitiveEnv
-from vistiff.envs.task_env import TaskEnv
+from vistiff.envs.task_env import TaskEnv, episode_steps
 from vistiff.tasks import names
+from vistiff.tasks.registry import task_class
 
 
 def env_id(task: str) -> str:
@@ -27,15 +30,19 @@ def primitive_env_id(task: str) -> str:
 
 
 def register_all() -> None:
-    """Register every task and the primitive environments (idempotent)."""
+    """Register ``vistiff/<Task>-v0`` for every task (idempotent).
+
+    Each id carries ``max_episode_steps``: the task's horizon at the default 20 Hz
+    policy rate, so :class:`gymnasium.wrappers.TimeLimit` truncates and the environment
+    is built with ``time_limit=False``. Change the length with
+    ``gymnasium.make(id, max_episode_steps=n)`` (policy steps). The primitive
+    environments are registered by :func:`vistiff.rl.pamdp.register_primitive_envs`.
+    """
     for task in names():
         if env_id(task) not in gym.registry:
             gym.register(id=env_id(task), entry_point="vistiff.envs.task_env:TaskEnv",
-                         kwargs={"task": task})
-    for task in ("lift", "door", "push", "wipe"):
-        if primitive_env_id(task) not in gym.registry:
-            gym.register(id=primitive_env_id(task), entry_point="vistiff.rl.pamdp:make_env",
-                         kwargs={"task": task})
+                         kwargs={"task": task, "time_limit": False},
+                         max_episode_steps=episode_steps(task_class(task).horizon))
 
 
 register_all()

@@ -3,9 +3,12 @@
 The agent picks a primitive and its continuous parameters; the primitive runs to its
 end and the environment returns MAPLE's reward: the sum of the task's shaped reward over
 the primitive's atomic steps (progress in [0, 1] plus 1 on success, per step) minus
-``aff_penalty`` · (1 − affordance). An episode lasts a budget of atomic steps, not of
-primitive calls (150; ``wipe`` 300), and, as in MAPLE, does not end on success: the
-reward keeps paying for staying successful.
+``aff_penalty`` · (1 − affordance). As in MAPLE, an episode does not end on success (the
+reward keeps paying for staying successful) and lasts a budget of *atomic steps*, not of
+primitive calls. :class:`gymnasium.wrappers.TimeLimit` counts calls, and a call takes
+from 1 to 52 atomic steps, so it cannot express that budget: the environment truncates
+itself, cutting the running primitive short at the step that spends the budget, and the
+primitive ids are registered without ``max_episode_steps``.
 """
 
 from __future__ import annotations
@@ -20,11 +23,18 @@ from vistiff._checks import finite_scalar, positive_int
 from vistiff.errors import InvalidArgumentError
 from vistiff.tasks.base import Task
 
-#: Episode budgets in atomic steps (MAPLE: 150, Wipe 300).
-EPISODE_BUDGET = {"wipe": 300}
-DEFAULT_BUDGET = 150
-#: Force (N) by which the measured TCP force is divided in the observation.
-FORCE_SCALE = 50.0
+#: Episode budget in atomic steps unless the caller gives one (MAPLE's; the per-task
+#: budgets, e.g. wipe's 300, are in :mod:`vistiff.rl.spec`).
+DEFAULT_BUDGET_ATOMIC_STEPS = 150
+#: Old name of :data:`DEFAULT_BUDGET_ATOMIC_STEPS`.
+DEFAULT_BUDGET = DEFAULT_BUDGET_ATOMIC_STEPS
+#: Force by which the measured TCP force is divided in the observation, N.
+FORCE_SCALE_N = 50.0
+#: Old name of :data:`FORCE_SCALE_N`.
+FORCE_SCALE = FORCE_SCALE_N
+#: Weight of the affordance penalty −w · (1 − affordance), reward units per call (MAPLE
+#: and the HRL paper: 15).
+AFFORDANCE_PENALTY = 15.0
 
 
 class PrimitiveLibrary(Protocol):
@@ -52,7 +62,8 @@ class PrimitiveEnv(gym.Env):
     library : PrimitiveLibrary
         Primitives acting on ``task``.
     budget : int, optional
-        Atomic steps per episode (default 150, wipe 300).
+        Atomic steps per episode (default 150; :func:`vistiff.rl.pamdp.make_env` passes
+        the task's budget from :mod:`vistiff.rl.spec`, e.g. wipe 300).
     aff_penalty : float
         Weight of the affordance penalty (MAPLE and the HRL paper: 15).
     seed : int, optional
@@ -63,19 +74,22 @@ class PrimitiveEnv(gym.Env):
     ``info`` after a step holds the call's ``primitive``, ``params``, ``stiffness``
     (mean over the call, N/m, or None), ``stiffness_trace`` (per atomic step,
     (n, 3) N/m; empty for open/close), ``primitive_success``, ``affordance``,
-    ``atomic_steps`` (this call), ``episode_steps`` and ``success`` (the task, now) and
-    ``ever_success`` (at any atomic step of the episode so far). ``episode_log`` keeps
+    ``atomic_steps`` (this call), ``episode_steps`` and ``success`` (the task, now),
+    ``ever_success`` (at any atomic step of the episode so far) and the reward terms, as in
+    Gymnasium's MuJoCo environments: ``reward_progress`` (the clipped progress summed over
+    the call's atomic steps), ``reward_success`` (its atomic steps in success) and
+    ``reward_affordance_penalty`` (−aff_penalty · (1 − affordance)); the reward is
+    ``reward_progress + reward_success + reward_affordance_penalty``. ``episode_log`` keeps
     these dicts for the running episode.
     """
 
     metadata = {"render_modes": []}
 
     def __init__(self, task: Task, library: PrimitiveLibrary, budget: int | None = None,
-                 aff_penalty: float = 15.0, seed: int | None = None) -> None:
+                 aff_penalty: float = AFFORDANCE_PENALTY, seed: int | None = None) -> None:
         self.task, self.library = task, library
-        if budget is None:
-            budget = EPISODE_BUDGET.get(task.name, DEFAULT_BUDGET)
-        self.budget = positive_int("budget", budget)
+        self.budget = positive_int("budget", DEFAULT_BUDGET_ATOMIC_STEPS if budget is None
+                                   else budget)
         self.aff_penalty = finite_scalar("aff_penalty", aff_penalty, 0.0)
         self.names = tuple(library.names)
         self.param_dims = [int(library.param_dims[n]) for n in self.names]
@@ -93,7 +107,7 @@ class PrimitiveEnv(gym.Env):
     def _observe(self) -> np.ndarray:
         t = self.task
         return np.concatenate((t.robot.tcp_pose()[0], [t.robot.gripper_width()],
-                               t.robot.wrench()[:3] / FORCE_SCALE,
+                               t.robot.wrench()[:3] / FORCE_SCALE_N,
                                np.asarray(t.object_state(), dtype=np.float64),
                                [self.steps / self.budget]))
 
@@ -119,15 +133,15 @@ class PrimitiveEnv(gym.Env):
         except (TypeError, ValueError):
             raise InvalidArgumentError(
                 f"action must be a (primitive index, params) pair, got {action!r}") from None
-        if isinstance(index, bool) or not isinstance(index, (int, np.integer)) or \
-                not 0 <= int(index) < len(self.names):
+        index = positive_int("primitive index", index, zero=True)
+        if index >= len(self.names):
             raise InvalidArgumentError(
-                f"primitive index must be an int in [0, {len(self.names)}), got {index!r}")
+                f"primitive index must be an int in [0, {len(self.names)}), got {index}")
         params = np.asarray(params, dtype=np.float64)
         if params.shape != (self.max_params,) or not np.all(np.isfinite(params)):
             raise InvalidArgumentError(
                 f"params must be a finite array of shape ({self.max_params},), got {params!r}")
-        return self.names[int(index)], params[:self.param_dims[int(index)]]
+        return self.names[index], params[:self.param_dims[index]]
 
     def step(self, action: tuple[int, np.ndarray]
              ) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
@@ -135,18 +149,22 @@ class PrimitiveEnv(gym.Env):
         if self.steps >= self.budget:
             raise InvalidArgumentError("the episode's budget is spent; call reset()")
         task = self.task
-        reward = 0.0
+        progress, successes = 0.0, 0.0
 
         def on_step() -> bool:
-            nonlocal reward
+            nonlocal progress, successes
             success = task.success()
             self.ever_success |= success
-            reward += float(np.clip(task.progress(), 0.0, 1.0)) + float(success)
+            progress += float(np.clip(task.progress(), 0.0, 1.0))
+            successes += float(success)
             self.steps += 1
             return self.steps >= self.budget
 
         result = self.library.execute(name, params, on_step)
-        reward -= self.aff_penalty * (1.0 - result.affordance)
+        terms = {"reward_progress": progress, "reward_success": successes,
+                 "reward_affordance_penalty": -self.aff_penalty * (1.0 - result.affordance)}
+        reward = (terms["reward_progress"] + terms["reward_success"]
+                  + terms["reward_affordance_penalty"])
         truncated = self.steps >= self.budget
         k = result.stiffness
         info = {
@@ -155,7 +173,7 @@ class PrimitiveEnv(gym.Env):
             "stiffness_trace": k.copy(),
             "primitive_success": result.success, "affordance": result.affordance,
             "atomic_steps": result.atomic_steps, "episode_steps": self.steps,
-            "success": bool(task.success()), "ever_success": self.ever_success,
+            "success": bool(task.success()), "ever_success": self.ever_success, **terms,
         }
         self.episode_log.append(info)
         return self._observe(), reward, False, truncated, info

@@ -1,4 +1,11 @@
-"""Gymnasium environments over the tasks: VICES-style delta pose + stiffness actions."""
+"""Gymnasium environments over the tasks: VICES-style delta pose + stiffness actions.
+
+Episodes follow Gymnasium's conventions: the registered ids (``vistiff/<Task>-v0``) carry
+``max_episode_steps`` (the task's horizon at the default 20 Hz policy rate) and
+:class:`gymnasium.wrappers.TimeLimit` truncates them; the environment itself only
+terminates (on success). A :class:`TaskEnv` built directly has no TimeLimit around it,
+so by default it truncates itself after the same number of steps (``time_limit=True``).
+"""
 
 from __future__ import annotations
 
@@ -11,29 +18,67 @@ from gymnasium import spaces
 import vistiff
 from vistiff._checks import finite_scalar
 from vistiff._quat import from_rotvec, mul
+from vistiff._scaling import unit_to_range
 from vistiff.command import Command
 from vistiff.errors import InvalidArgumentError
 
-#: Largest TCP translation (m) and rotation (rad) one action may command.
-MAX_DELTA_POS = 0.05
-MAX_DELTA_ROT = 0.3
-#: Rotational stiffness range (Nm/rad) the rotational stiffness actions map into.
-ROT_STIFFNESS = (10.0, 300.0)
-#: Workspace box the target is kept inside (m, world frame).
+#: Largest TCP translation one policy step may command, m (VICES; also the atomic
+#: primitive's step in :mod:`vistiff.rl.primitives`).
+MAX_STEP_TRANSLATION_M = 0.05
+#: Largest TCP rotation one policy step may command, rad (per rotation-vector component;
+#: the atomic primitive's yaw).
+MAX_STEP_ROTATION_RAD = 0.3
+#: Old names of the two step limits.
+MAX_DELTA_POS, MAX_DELTA_ROT = MAX_STEP_TRANSLATION_M, MAX_STEP_ROTATION_RAD
+#: Range (low, high) in Nm/rad that the rotational stiffness actions map into.
+ROT_STIFFNESS_RANGE = (10.0, 300.0)
+#: Old name of :data:`ROT_STIFFNESS_RANGE`.
+ROT_STIFFNESS = ROT_STIFFNESS_RANGE
+#: Workspace box (low, high) the target is kept inside, m, world frame.
 WORKSPACE_LOW = np.array([0.25, -0.45, -0.02])
 WORKSPACE_HIGH = np.array([0.80, 0.45, 0.70])
+#: Policy rate of the environments unless ``control_hz`` says otherwise, Hz (robosuite's).
+DEFAULT_CONTROL_HZ = 20.0
+
+
+def episode_steps(horizon: float, control_hz: float = DEFAULT_CONTROL_HZ) -> int:
+    """Policy steps in an episode of ``horizon`` s at ``control_hz`` Hz (at least 1).
+
+    The registered ``max_episode_steps`` of ``vistiff/<Task>-v0`` is
+    ``episode_steps(task.horizon)``.
+    """
+    return max(1, round(horizon * control_hz))
+
+
+def _check_modes(obs_mode: str, reward: str, render_mode: str | None,
+                 task_options: dict[str, Any] | None, horizon: float | None,
+                 time_limit: bool) -> None:
+    """Reject :class:`TaskEnv` options that need no task to be judged."""
+    if obs_mode not in ("dict", "flat"):
+        raise InvalidArgumentError(f"obs_mode must be 'dict' or 'flat', got {obs_mode!r}")
+    if reward not in ("shaped", "sparse"):
+        raise InvalidArgumentError(f"reward must be 'shaped' or 'sparse', got {reward!r}")
+    if render_mode not in (None, "rgb_array"):
+        raise InvalidArgumentError(f"render_mode must be None or 'rgb_array', got "
+                                   f"{render_mode!r}")
+    if task_options and "seed" in task_options:
+        raise InvalidArgumentError("task_options must not hold 'seed'; pass seed= instead")
+    if not isinstance(time_limit, (bool, np.bool_)):
+        raise InvalidArgumentError(f"time_limit must be True or False, got {time_limit!r}")
+    if horizon is not None and not time_limit:
+        raise InvalidArgumentError(
+            f"horizon={horizon!r} needs time_limit=True; through gymnasium.make (which passes "
+            "time_limit=False and wraps TimeLimit) pass max_episode_steps instead")
 
 
 class TaskEnv(gym.Env):
     """A vistiff task as a Gymnasium environment.
 
     Actions (Box in [−1, 1]): Δposition (3, ×5 cm) and Δrotation vector (3, ×0.3 rad,
-    world frame) from the measured TCP pose to the new impedance target, then
-    per-axis stiffness (3
-    translational mapped linearly into the task's ``stiffness_range`` in N/m, 3
-    rotational into [10, 300] Nm/rad), plus one gripper value (> 0 closes) for
-    tasks with the gripper. The policy acts at ``control_hz`` over the 1 kHz
-    controller.
+    world frame) from the measured TCP pose to the new impedance target, then per-axis
+    stiffness (3 translational mapped linearly into the task's ``stiffness_range`` in
+    N/m, 3 rotational into [10, 300] Nm/rad), plus one gripper value (> 0 closes) for
+    tasks with the gripper. The policy acts at ``control_hz`` over the 1 kHz controller.
 
     Parameters
     ----------
@@ -47,29 +92,35 @@ class TaskEnv(gym.Env):
         "sparse": 1 on success, else 0. "shaped": the task's progress in
         [0, 1] every step plus 1 on success.
     control_hz : float
-        Policy rate (default 20 Hz).
+        Policy rate, Hz (default 20).
     horizon : float, optional
-        Episode length in s (default: the task's).
+        Episode length in s (default: the task's); sets :attr:`max_episode_steps`.
+        Only with ``time_limit=True``: through ``gymnasium.make`` pass
+        ``max_episode_steps`` instead.
     task_options : dict, optional
         Options passed to :func:`vistiff.make`.
+    render_mode : {None, "rgb_array"}
+    time_limit : bool
+        Truncate after :attr:`max_episode_steps` steps. The registered ids pass False:
+        there :class:`gymnasium.wrappers.TimeLimit` truncates, as in Gymnasium's own
+        environments.
+
+    Notes
+    -----
+    ``info`` after a step holds ``success``, ``time`` (s) and the reward terms
+    ``reward_progress`` (the clipped progress; 0 for "sparse") and ``reward_success``
+    (1 on success), whose sum is the reward.
     """
 
-    metadata = {"render_modes": ["rgb_array"], "render_fps": 20}
+    metadata = {"render_modes": ["rgb_array"], "render_fps": int(DEFAULT_CONTROL_HZ)}
 
     def __init__(self, task: str, seed: int | None = None,
                  obs_mode: Literal["dict", "flat"] = "dict",
-                 reward: Literal["shaped", "sparse"] = "shaped", control_hz: float = 20.0,
-                 horizon: float | None = None, task_options: dict[str, Any] | None = None,
-                 render_mode: str | None = None) -> None:
-        if obs_mode not in ("dict", "flat"):
-            raise InvalidArgumentError(f"obs_mode must be 'dict' or 'flat', got {obs_mode!r}")
-        if reward not in ("shaped", "sparse"):
-            raise InvalidArgumentError(f"reward must be 'shaped' or 'sparse', got {reward!r}")
-        if render_mode not in (None, "rgb_array"):
-            raise InvalidArgumentError(f"render_mode must be None or 'rgb_array', got "
-                                       f"{render_mode!r}")
-        if task_options and "seed" in task_options:
-            raise InvalidArgumentError("task_options must not hold 'seed'; pass seed= instead")
+                 reward: Literal["shaped", "sparse"] = "shaped",
+                 control_hz: float = DEFAULT_CONTROL_HZ, horizon: float | None = None,
+                 task_options: dict[str, Any] | None = None, render_mode: str | None = None,
+                 time_limit: bool = True) -> None:
+        _check_modes(obs_mode, reward, render_mode, task_options, horizon, time_limit)
         self.task = vistiff.make(task, seed=seed, **(task_options or {}))
         rate = 1.0 / self.task.timestep
         control_hz = finite_scalar("control_hz", control_hz, 0.0, rate, low_open=True)
@@ -80,7 +131,10 @@ class TaskEnv(gym.Env):
         self.steps_per_action = max(1, round(1.0 / (control_hz * self.task.timestep)))
         self.horizon = (self.task.horizon if horizon is None
                         else finite_scalar("horizon", horizon, 0.0, np.inf, low_open=True))
-        self.max_steps = max(1, round(self.horizon / (self.steps_per_action * self.task.timestep)))
+        #: Steps after which the episode is truncated (by this env with ``time_limit``,
+        #: else by TimeLimit).
+        self.max_episode_steps = episode_steps(self.horizon, control_hz)
+        self.time_limit = bool(time_limit)
         self._steps = 0
         self.has_gripper = self.task.robot.has_gripper
         n_act = 12 + int(self.has_gripper)
@@ -98,6 +152,11 @@ class TaskEnv(gym.Env):
                                              dtype=np.float64))
         self._seed_next = seed
         self._renderer = None
+
+    @property
+    def max_steps(self) -> int:
+        """Old name of :attr:`max_episode_steps`."""
+        return self.max_episode_steps
 
     # ------------------------------------------------------------------ helpers
     def _observe(self) -> dict[str, np.ndarray] | np.ndarray:
@@ -130,22 +189,29 @@ class TaskEnv(gym.Env):
         # Deltas apply to the measured TCP pose (as in VICES/robosuite), so a blocked tool
         # cannot wind its target up: the force stays bounded by K times one delta.
         pos, quat = self.task.robot.tcp_pose()
-        pos = np.clip(pos + MAX_DELTA_POS * a[:3], WORKSPACE_LOW, WORKSPACE_HIGH)
-        quat = mul(from_rotvec(MAX_DELTA_ROT * a[3:6]), quat)
-        lo, hi = self.task.stiffness_range
-        k_t = lo + (a[6:9] + 1.0) / 2.0 * (hi - lo)
-        k_r = ROT_STIFFNESS[0] + (a[9:12] + 1.0) / 2.0 * (ROT_STIFFNESS[1] - ROT_STIFFNESS[0])
+        pos = np.clip(pos + MAX_STEP_TRANSLATION_M * a[:3], WORKSPACE_LOW, WORKSPACE_HIGH)
+        quat = mul(from_rotvec(MAX_STEP_ROTATION_RAD * a[3:6]), quat)
+        k_t = unit_to_range(a[6:9], *self.task.stiffness_range)
+        k_r = unit_to_range(a[9:12], *ROT_STIFFNESS_RANGE)
         gripper = None
         if self.has_gripper:
             gripper = "close" if a[12] > 0.0 else "open"
         return Command(position=pos, orientation=quat, stiffness=np.concatenate((k_t, k_r)),
                        gripper=gripper)
 
-    def _reward(self) -> float:
-        success = float(self.task.success())
-        if self.reward_mode == "sparse":
-            return success
-        return float(np.clip(self.task.progress(), 0.0, 1.0)) + success
+    def reward_terms(self) -> dict[str, float]:
+        """The terms of the reward in the current state; the reward is their sum.
+
+        Returns
+        -------
+        dict
+            ``reward_progress``: the task's progress clipped to [0, 1] ("shaped"; 0 for
+            "sparse"); ``reward_success``: 1 on success, else 0.
+        """
+        shaped = self.reward_mode == "shaped"
+        return {"reward_progress": float(np.clip(self.task.progress(), 0.0, 1.0)) if shaped
+                else 0.0,
+                "reward_success": float(self.task.success())}
 
     # ------------------------------------------------------------------ gym API
     def reset(self, *, seed: int | None = None,
@@ -165,9 +231,12 @@ class TaskEnv(gym.Env):
         self.task.step(self.steps_per_action)
         self._steps += 1
         terminated = bool(self.task.success())
-        truncated = bool(not terminated and self._steps >= self.max_steps)
-        info = {"success": terminated, "time": self.task.time}
-        return self._observe(), self._reward(), terminated, truncated, info
+        truncated = bool(self.time_limit and not terminated
+                         and self._steps >= self.max_episode_steps)
+        terms = self.reward_terms()
+        reward = terms["reward_progress"] + terms["reward_success"]
+        info = {"success": terminated, "time": self.task.time, **terms}
+        return self._observe(), reward, terminated, truncated, info
 
     def render(self) -> np.ndarray | None:
         if self.render_mode != "rgb_array":

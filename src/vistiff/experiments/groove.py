@@ -14,8 +14,8 @@ from rich.progress import Progress
 import vistiff
 from vistiff.data import DemoRecorder, load_demos
 from vistiff.experiments import _output
+from vistiff.frames import TOOL_DOWN
 from vistiff.skills import PeriodicDMP, PeriodicSkillPlayer, variability_stiffness
-from vistiff.tasks._util import DOWN
 from vistiff.tasks.expert import move_to
 from vistiff.tasks.groove import ENTRY
 from vistiff.teach import StiffnessInterface, TeleopLoop, VirtualTutor, groove_strategy
@@ -60,15 +60,15 @@ def _learn(demo, cycles: int) -> PeriodicDMP:
     sel = slice(_cycle(demo, 1).start, _cycle(demo, cycles - 1).stop)
     t = demo["time"][sel] - demo["time"][sel][0]
     y = np.column_stack([demo["cmd_pos"][sel], demo["cmd_stiffness"][sel][:, :3]])
-    return PeriodicDMP(6).fit(t, y, DEMO_PERIOD)
+    return PeriodicDMP(6).fit(t, y, omega=2 * np.pi / DEMO_PERIOD)
 
 
 def _reproduce(dmp: PeriodicDMP, seed: int, schedule: list[tuple[float, float, float]],
                stiffness=None, on_tick=None):
     """Play the skill; ``schedule`` = [(period s or 0 for a stop, duration s, …)]."""
     task = vistiff.make("groove", seed=seed)
-    player = PeriodicSkillPlayer(dmp, DOWN, K_RANGE, stiffness=stiffness)
-    move_to(task, player.reset(), DOWN, [2000.0, 2000.0, 2000.0, 200.0, 200.0, 200.0])
+    player = PeriodicSkillPlayer(dmp, TOOL_DOWN, K_RANGE, stiffness=stiffness)
+    move_to(task, player.reset(), TOOL_DOWN, [2000.0, 2000.0, 2000.0, 200.0, 200.0, 200.0])
     log = {k: [] for k in ("time", "phase", "omega", "tcp", "cmd", "k", "dist", "force",
                            "entry")}
     dt = task.timestep
@@ -123,6 +123,68 @@ def _phase_rmse(log: dict, demo, cycle: int) -> float:
     return float(np.sqrt(((rep - dem) ** 2).sum(axis=1).mean()))
 
 
+def _reproduction(dmp: PeriodicDMP, demo, seed: int) -> tuple[dict, dict]:
+    """Play the skill at T = 6, 10 (stopping at ``STOP_PHASE``) and 18 s; its log and metrics."""
+    schedule = [(6.0, 6.0), (10.0, 10.0 * STOP_PHASE / (2 * np.pi)), (0.0, 5.0),
+                (10.0, 10.0 * (1 - STOP_PHASE / (2 * np.pi))), (18.0, 18.0)]
+    task, rep = _reproduce(dmp, seed, schedule)
+    cycles_ok = _per_cycle_success(rep, task.tolerance)
+    rmse = {f"T{p:.0f}s": _phase_rmse(rep, demo, cycle=c)
+            for c, p in enumerate((6.0, 10.0, 18.0))}
+    # The robot during the stop, after 1 s to settle onto the held target.
+    stop = (rep["omega"] == 0.0) & (rep["time"] >= rep["time"][rep["omega"] == 0.0][0] + 1.0)
+    return rep, {
+        "success": bool(all(cycles_ok) and len(cycles_ok) >= 3),
+        "cycles_reaching_fixation": cycles_ok,
+        "periods_s": [6.0, 10.0, 18.0],
+        "stop_phase_rad": STOP_PHASE,
+        "stop_drift_m": float(np.ptp(rep["tcp"][stop], axis=0).max()),
+        "position_rmse_m": max(rmse.values()),
+        "position_rmse_by_period_m": rmse,
+    }
+
+
+def _strategies(k_var: np.ndarray, grid: np.ndarray) -> dict:
+    """Stiffness laws ``phase -> (3,)`` N/m to compare; None plays the demonstrated one.
+
+    ``k_var`` (len(grid), 3) is the variability-based stiffness on the phase ``grid`` (rad).
+    """
+
+    def variability(phase: float) -> np.ndarray:
+        p = phase % (2 * np.pi)
+        return np.array([np.interp(p, grid, k_var[:, j]) for j in range(3)])
+
+    return {"demonstrated": None,
+            "constant_high": lambda phase: np.full(3, K_RANGE[1]),
+            "variability": variability}
+
+
+def _displaced_run(dmp: PeriodicDMP, seed: int, name: str, stiffness) -> tuple[dict, tuple]:
+    """Displace the base by 1 cm in y once the skill is in the groove; metrics and force trace.
+
+    Returns the peak force (N) and the y stiffness (N/m) at the displacement, and the
+    force magnitude (N) against the time since the displacement (s).
+    """
+    state = {"done": False, "t0": None}
+
+    def on_tick(t, player):
+        if not state["done"] and player.phase >= IN_GROOVE_PHASE:
+            t.reset_metrics()
+            t.perturb("base", displacement=[0.0, 0.01, 0.0], duration=0.3)
+            state["done"], state["t0"] = True, t.time
+
+    ptask, log = _reproduce(dmp, seed, [(DEMO_PERIOD, IN_GROOVE_PHASE / (2 * np.pi)
+                                         * DEMO_PERIOD + 1.0)],
+                            stiffness=stiffness, on_tick=on_tick)
+    if state["t0"] is None:
+        raise RuntimeError(f"the {name} run never reached the groove phase "
+                           f"{IN_GROOVE_PHASE:.2f} rad: no displacement was applied")
+    window = log["time"] >= state["t0"]
+    result = {"peak_force_N": ptask.metrics()["peak_force"],
+              "stiffness_y_N_per_m": float(log["k"][window][0, 1])}
+    return result, (log["time"][window] - state["t0"], log["force"][window])
+
+
 def run(out: Path | str, quick: bool = False, seed: int = 0, show_progress: bool = True) -> dict:
     """Run the groove experiment; write figures, ``metrics.json`` and ``report.md`` to ``out``.
 
@@ -137,59 +199,21 @@ def run(out: Path | str, quick: bool = False, seed: int = 0, show_progress: bool
     """
     out = _output.prepare(out)
     n_demos, cycles = (4, 3) if quick else (15, 3)
+    grid = np.linspace(0, 2 * np.pi, 400, endpoint=False)
     with Progress(disable=not show_progress, transient=True) as progress:
         bar = progress.add_task("groove: teaching", total=n_demos + 5)
         demos = _teach(out, n_demos, cycles, seed, progress, bar)
         dmp = _learn(demos[0], cycles)
-
-        schedule = [(6.0, 6.0), (10.0, 10.0 * STOP_PHASE / (2 * np.pi)), (0.0, 5.0),
-                    (10.0, 10.0 * (1 - STOP_PHASE / (2 * np.pi))), (18.0, 18.0)]
         progress.update(bar, description="groove: reproducing")
-        task, rep = _reproduce(dmp, seed, schedule)
+        rep, reproduction = _reproduction(dmp, demos[0], seed)
         progress.advance(bar)
-        cycles_ok = _per_cycle_success(rep, task.tolerance)
-        rmse = {f"T{p:.0f}s": _phase_rmse(rep, demos[0], cycle=c)
-                for c, p in enumerate((6.0, 10.0, 18.0))}
-        # The robot during the stop, after 1 s to settle onto the held target.
-        stop = (rep["omega"] == 0.0) & (rep["time"] >= rep["time"][rep["omega"] == 0.0][0] + 1.0)
-        stop_drift = float(np.ptp(rep["tcp"][stop], axis=0).max())
-
         # Variability baseline: the measured TCP paths of every demo's second cycle.
         cyc = [np.asarray(d["tcp_pos"][_cycle(d, 1)]) for d in demos]
         k_var = variability_stiffness(cyc, *K_RANGE, n_samples=400)
-        grid = np.linspace(0, 2 * np.pi, 400, endpoint=False)
-
-        def variability(phase: float) -> np.ndarray:
-            p = phase % (2 * np.pi)
-            return np.array([np.interp(p, grid, k_var[:, j]) for j in range(3)])
-
-        strategies = {"demonstrated": None,
-                      "constant_high": lambda phase: np.full(3, K_RANGE[1]),
-                      "variability": variability}
-        perturbation = {}
-        traces = {}
-        for name, stiffness in strategies.items():
+        perturbation, traces = {}, {}
+        for name, stiffness in _strategies(k_var, grid).items():
             progress.update(bar, description=f"groove: displacing the base ({name})")
-            state = {"done": False, "t0": None}
-
-            def on_tick(t, player, state=state):
-                if not state["done"] and player.phase >= IN_GROOVE_PHASE:
-                    t.reset_metrics()
-                    t.perturb("base", displacement=[0.0, 0.01, 0.0], duration=0.3)
-                    state["done"], state["t0"] = True, t.time
-
-            ptask, log = _reproduce(dmp, seed, [(DEMO_PERIOD, IN_GROOVE_PHASE / (2 * np.pi)
-                                                 * DEMO_PERIOD + 1.0)],
-                                    stiffness=stiffness, on_tick=on_tick)
-            if state["t0"] is None:
-                raise RuntimeError(f"the {name} run never reached the groove phase "
-                                   f"{IN_GROOVE_PHASE:.2f} rad: no displacement was applied")
-            window = log["time"] >= state["t0"]
-            perturbation[name] = {
-                "peak_force_N": ptask.metrics()["peak_force"],
-                "stiffness_y_N_per_m": float(log["k"][window][0, 1]),
-            }
-            traces[name] = (log["time"][window] - state["t0"], log["force"][window])
+            perturbation[name], traces[name] = _displaced_run(dmp, seed, name, stiffness)
             progress.advance(bar)
 
     in_groove = (grid > 0.35 * 2 * np.pi) & (grid < 0.55 * 2 * np.pi)
@@ -197,15 +221,7 @@ def run(out: Path | str, quick: bool = False, seed: int = 0, show_progress: bool
     demo_k = np.interp(grid, 2 * np.pi * (demos[0]["time"][sel] - demos[0]["time"][sel][0])
                        / DEMO_PERIOD, demos[0]["cmd_stiffness"][sel][:, 1])
     metrics = {
-        "reproduction": {
-            "success": bool(all(cycles_ok) and len(cycles_ok) >= 3),
-            "cycles_reaching_fixation": cycles_ok,
-            "periods_s": [6.0, 10.0, 18.0],
-            "stop_phase_rad": STOP_PHASE,
-            "stop_drift_m": stop_drift,
-            "position_rmse_m": max(rmse.values()),
-            "position_rmse_by_period_m": rmse,
-        },
+        "reproduction": reproduction,
         "perturbation": perturbation,
         "stiffness_in_groove_N_per_m": {
             "demonstrated": float(demo_k[in_groove].mean()),

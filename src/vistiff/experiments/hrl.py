@@ -21,17 +21,15 @@ import numpy as np
 
 from vistiff._checks import positive_int
 from vistiff.experiments import _output
-from vistiff.rl.evaluate import evaluate, run_episode
-from vistiff.rl.pamdp import METHODS, TASKS, make_env
+from vistiff.rl.evaluate import EVAL_SEED, evaluate, run_episode
+from vistiff.rl.pamdp import METHODS, make_env
+from vistiff.rl.sac import SAC_PRESETS
+from vistiff.rl.spec import TASKS
 from vistiff.rl.train import TrainConfig, load_agent, train
 
-#: SAC settings: MAPLE's (batch 1024, lr 3e-5: 143 ms per update on one core of the
-#: 2-core CI machine) and the faster ones the experiment uses on a CPU (38 ms).
-PRESET_SAC = {
-    "maple": {},
-    "cpu": {"batch_size": 256, "hidden": 256, "lr": 3e-4, "tau": 5e-3},
-    "quick": {"batch_size": 16, "hidden": 32, "lr": 3e-3, "tau": 5e-3},
-}
+#: Old home of :data:`vistiff.rl.sac.SAC_PRESETS` (the experiment uses "cpu", and "quick"
+#: with ``--quick``).
+PRESET_SAC = SAC_PRESETS
 #: Atomic steps per run: full and ``--quick``.
 STEPS, QUICK_STEPS = 200_000, 900
 
@@ -49,7 +47,7 @@ def _config(task: str, method: str, seed: int, steps: int, quick: bool,
                        eval_every=450 if quick else 10_000,
                        eval_episodes=1 if quick else 10,
                        checkpoint_every=450 if quick else 20_000,
-                       sac=dict(PRESET_SAC["quick" if quick else "cpu"]))
+                       sac=dict(SAC_PRESETS["quick" if quick else "cpu"]))
 
 
 def _train_or_reuse(path: Path, config: TrainConfig, show_progress: bool) -> None:
@@ -106,6 +104,45 @@ def _stiffness_episode(task: str, run: Path, seed: int) -> dict:
     return run_episode(env, lambda o: agent.act(o, deterministic=True), seed)
 
 
+def _evaluate_run(path: Path, config: TrainConfig, episodes: int,
+                  show_progress: bool) -> dict:
+    """Train (or reuse) one run and evaluate its deterministic policy on ``episodes``
+    episodes; the evaluation plus the run's own ``wall_s`` and ``atomic_steps``."""
+    _train_or_reuse(path, config, show_progress)
+    trained, agent = load_agent(path)
+    env = make_env(config.task, method=config.method, adaptive=trained.adaptive)
+    res = evaluate(env, lambda o: agent.act(o, deterministic=True), episodes)
+    done = json.loads((path / "metrics.json").read_text())
+    res["wall_s"], res["atomic_steps"] = done["wall_s"], done["atomic_steps"]
+    return res
+
+
+def _finite_mean(results: list[dict], key: str) -> float:
+    """Mean of ``key`` over the results where it is finite (NaN if none is)."""
+    vals = [r[key] for r in results if np.isfinite(r[key])]
+    return float(np.mean(vals)) if vals else float("nan")
+
+
+def _method_metrics(per_seed: list[dict]) -> dict:
+    """One task and method's entry of ``metrics.json`` from its per-seed evaluations."""
+    def mean(key: str) -> float:
+        return _finite_mean(per_seed, key)
+
+    return {
+        "success_rate": mean("success_rate"),
+        "success_rate_per_seed": [r["success_rate"] for r in per_seed],
+        "mean_force_N": mean("mean_force"), "peak_force_N": mean("peak_force"),
+        "peak_object_force_N": mean("peak_object_force"),
+        "controller_energy_J": mean("controller_energy"),
+        "mean_stiffness_N_per_m": mean("mean_stiffness"),
+        "mean_return": mean("mean_return"),
+        "primitive_usage": {n: float(np.mean([r["primitive_usage"][n] for r in per_seed]))
+                            for n in per_seed[0]["primitive_usage"]},
+        "atomic_steps_per_run": mean("atomic_steps"), "wall_s_per_run": mean("wall_s"),
+        "sequences": _sequence_stats([e for r in per_seed for e in r["episodes"]]),
+    }
+
+
 def run(out: Path | str, tasks: tuple[str, ...] = TASKS, seeds: int = 3,
         steps: int | None = None, quick: bool = False, seed: int = 0,
         eval_episodes: int | None = None, minutes: float | None = None,
@@ -145,47 +182,20 @@ def run(out: Path | str, tasks: tuple[str, ...] = TASKS, seeds: int = 3,
     n_eval = eval_episodes or (2 if quick else 20)
     metrics: dict = {"config": {"tasks": list(tasks), "seeds": seeds, "steps": steps,
                                 "minutes": minutes, "quick": quick,
-                                "sac": PRESET_SAC["quick" if quick else "cpu"]}}
+                                "sac": SAC_PRESETS["quick" if quick else "cpu"]}}
     curves: dict = {}
-    episodes: dict = {}
     for task in tasks:
         metrics[task] = {}
         for method in METHODS:
             per_seed = []
             for s in range(seed, seed + seeds):
                 path = out / "runs" / run_name(task, method, s)
-                _train_or_reuse(path, _config(task, method, s, steps, quick, minutes),
-                                show_progress)
+                config = _config(task, method, s, steps, quick, minutes)
+                per_seed.append(_evaluate_run(path, config, n_eval, show_progress))
                 curves[(task, method, s)] = _curve(path)
-                config, agent = load_agent(path)
-                env = make_env(task, method=method, adaptive=config.adaptive)
-                res = evaluate(env, lambda o, a=agent: a.act(o, deterministic=True), n_eval)
-                done = json.loads((path / "metrics.json").read_text())
-                res["wall_s"], res["atomic_steps"] = done["wall_s"], done["atomic_steps"]
-                per_seed.append(res)
-            eps = [e for r in per_seed for e in r["episodes"]]
-            episodes[(task, method)] = eps
-
-            def mean(key: str, rs: list[dict] = per_seed) -> float:
-                vals = [r[key] for r in rs if np.isfinite(r[key])]
-                return float(np.mean(vals)) if vals else float("nan")
-
-            metrics[task][method] = {
-                "success_rate": mean("success_rate"),
-                "success_rate_per_seed": [r["success_rate"] for r in per_seed],
-                "mean_force_N": mean("mean_force"), "peak_force_N": mean("peak_force"),
-                "peak_object_force_N": mean("peak_object_force"),
-                "controller_energy_J": mean("controller_energy"),
-                "mean_stiffness_N_per_m": mean("mean_stiffness"),
-                "mean_return": mean("mean_return"),
-                "primitive_usage": {n: float(np.mean([r["primitive_usage"][n]
-                                                      for r in per_seed]))
-                                    for n in per_seed[0]["primitive_usage"]},
-                "atomic_steps_per_run": mean("atomic_steps"), "wall_s_per_run": mean("wall_s"),
-                "sequences": _sequence_stats(eps),
-            }
-    traces = {t: _stiffness_episode(t, out / "runs" / run_name(t, "impedance", seed), 10_000)
-              for t in tasks}
+            metrics[task][method] = _method_metrics(per_seed)
+    traces = {t: _stiffness_episode(t, out / "runs" / run_name(t, "impedance", seed),
+                                    EVAL_SEED) for t in tasks}
     _figures(out, tasks, seeds, seed, curves, traces)
     _output.write_metrics(out, metrics)
     _output.write_report(out, _report(metrics, tasks))

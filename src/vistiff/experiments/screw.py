@@ -86,14 +86,14 @@ def run(out: Path | str, quick: bool = False, seed: int = 0, show_progress: bool
         sel = (t >= PERIOD) & (t < demo_cycles * PERIOD)
         y = np.column_stack([demo["cmd_pos"], _yaw(demo["cmd_quat"]),
                              demo["cmd_stiffness"][:, 5]])[sel]
-        dmp = PeriodicDMP(5).fit(t[sel] - t[sel][0], y, PERIOD)
+        omega = 2 * np.pi / PERIOD
+        dmp = PeriodicDMP(5).fit(t[sel] - t[sel][0], y, omega=omega)
 
         progress.update(bar, description="screw: reproducing")
         rep = vistiff.make("screw", seed=seed)
-        dmp.reset()
-        start = dmp.a.copy()
+        start = dmp.reset()
         _approach(rep, start[:3], start[3])
-        omega, dt = 2 * np.pi / PERIOD, rep.timestep
+        dt = rep.timestep
         k = np.concatenate((FIXED, [0.0]))
         log = {n: [] for n in ("time", "cmd_z", "z", "force_z", "cmd_yaw", "yaw", "k_rz",
                                "depth")}

@@ -7,6 +7,12 @@ import numpy as np
 from vistiff._checks import finite_array, finite_scalar
 from vistiff.errors import InvalidArgumentError
 
+#: The paper's gains: β in N/m per mm of error per step, γ in N/m per W per step.
+BETA = 0.14
+GAMMA = 9e-3
+#: Millimetres per metre: the law reads the error in mm.
+MM_PER_M = 1000.0
+
 
 class AdaptiveStiffness:
     """Per-axis translational stiffness that grows with tracking error and shrinks with power.
@@ -22,11 +28,12 @@ class AdaptiveStiffness:
     k_min, k_max : float
         Range, N/m.
     beta, gamma : float
-        Gains (the paper: 0.14 and 9e-3).
+        Gains, N/m per mm of error and N/m per W of power, per step (the paper: 0.14 and
+        9e-3).
     """
 
-    def __init__(self, k_min: float, k_max: float, beta: float = 0.14,
-                 gamma: float = 9e-3) -> None:
+    def __init__(self, k_min: float, k_max: float, beta: float = BETA,
+                 gamma: float = GAMMA) -> None:
         self.k_min = finite_scalar("k_min", k_min, 0.0)
         self.k_max = finite_scalar("k_max", k_max, 0.0)
         if self.k_min > self.k_max:
@@ -39,9 +46,25 @@ class AdaptiveStiffness:
         """Start from the policy's stiffness ``k`` (3,) N/m."""
         self.k = np.clip(finite_array("k", k, ((3,),)), self.k_min, self.k_max)
 
-    def update(self, error: np.ndarray, power: float) -> np.ndarray:
-        """One control step: position error (3,) m, joint power W; returns k (3,) N/m."""
-        e = np.abs(finite_array("error", error, ((3,),))) * 1000.0  # m → mm
+    def adapt(self, error: np.ndarray, power: float) -> np.ndarray:
+        """Adapt k over one control step and return it.
+
+        Parameters
+        ----------
+        error : ndarray, shape (3,)
+            Position error to the target over the step, m.
+        power : float
+            Joint power Σ|τᵢ q̇ᵢ| over the step, W.
+
+        Returns
+        -------
+        ndarray, shape (3,)
+            The new stiffness, N/m (a copy).
+        """
+        e = np.abs(finite_array("error", error, ((3,),))) * MM_PER_M
         power = finite_scalar("power", power, 0.0)
         self.k = np.clip(self.k + self.beta * e - self.gamma * power, self.k_min, self.k_max)
         return self.k.copy()
+
+    #: Old name of :meth:`adapt`.
+    update = adapt

@@ -11,9 +11,13 @@ from __future__ import annotations
 import numpy as np
 
 from vistiff._checks import finite_array, finite_scalar
+from vistiff.envs.primitive_env import AFFORDANCE_PENALTY
 from vistiff.errors import InvalidArgumentError
 
-PENALTY = 15.0
+#: Weight of the affordance penalty, reward units per call (the environment applies it).
+PENALTY = AFFORDANCE_PENALTY
+#: Sharpness of MAPLE's position affordance, 1/m: 1 − tanh(10 · excess distance).
+POSITION_SHARPNESS = 10.0
 
 
 def position(x: np.ndarray, keypoints: np.ndarray, threshold: float | np.ndarray) -> float:
@@ -26,7 +30,7 @@ def position(x: np.ndarray, keypoints: np.ndarray, threshold: float | np.ndarray
     if np.any(tau < 0) or not np.all(np.isfinite(tau)):
         raise InvalidArgumentError(f"threshold must be finite and non-negative, got {threshold}")
     excess = np.maximum(np.abs(x - kp) - tau, 0.0).sum(axis=1)
-    return float(1.0 - np.tanh(10.0 * excess.min()))
+    return float(1.0 - np.tanh(POSITION_SHARPNESS * excess.min()))
 
 
 def stiffness(k: np.ndarray, k_min: float, k_max: float) -> float:

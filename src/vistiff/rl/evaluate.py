@@ -12,6 +12,9 @@ from vistiff.envs.primitive_env import PrimitiveEnv
 
 #: A policy maps an observation to (primitive index, params (P,)).
 Policy = Callable[[np.ndarray], tuple[int, np.ndarray]]
+#: Seed of the first evaluation episode (training episodes draw theirs from the run's
+#: own random stream).
+EVAL_SEED = 10_000
 
 
 def random_policy(env: PrimitiveEnv, seed: int = 0) -> Policy:
@@ -60,7 +63,7 @@ def run_episode(env: PrimitiveEnv, policy: Policy, seed: int) -> dict:
     }
 
 
-def evaluate(env: PrimitiveEnv, policy: Policy, episodes: int, seed: int = 10_000) -> dict:
+def evaluate(env: PrimitiveEnv, policy: Policy, episodes: int, seed: int = EVAL_SEED) -> dict:
     """Run ``episodes`` episodes with seeds ``seed, seed + 1, …``.
 
     Returns

@@ -1,18 +1,23 @@
-"""Build the primitive (PAMDP) environment of a task for one of the two methods."""
+"""Build the primitive (PAMDP) environment of a task for one of the two methods, and
+register it with Gymnasium as ``vistiff/<Task>Primitives-v0``."""
 
 from __future__ import annotations
 
 from typing import Any
 
-from vistiff.envs.primitive_env import PrimitiveEnv
-from vistiff.errors import InvalidArgumentError, UnknownTaskError
-from vistiff.rl.primitives import ImpedancePrimitives, make_task
+import gymnasium as gym
+
+from vistiff.envs import primitive_env_id
+from vistiff.envs.primitive_env import AFFORDANCE_PENALTY, PrimitiveEnv
+from vistiff.errors import InvalidArgumentError
+from vistiff.rl.primitives import ImpedancePrimitives
+from vistiff.rl.spec import TASKS, make_task, spec_for
 
 #: "impedance": stiffness in the action and coupled affordance (HRL paper);
 #: "maple": static stiffness, position affordance only (MAPLE).
 METHODS = ("impedance", "maple")
-#: Tasks with primitive workspaces and keypoints.
-TASKS = ("lift", "door", "push", "wipe")
+
+__all__ = ["METHODS", "TASKS", "make_env", "register_primitive_envs", "resolve_adaptive"]
 
 
 def resolve_adaptive(method: str, adaptive: bool | None) -> bool:
@@ -28,8 +33,9 @@ def resolve_adaptive(method: str, adaptive: bool | None) -> bool:
 
 
 def make_env(task: str, method: str = "impedance", adaptive: bool | None = None,
-             seed: int | None = None, budget: int | None = None, aff_penalty: float = 15.0,
-             static_stiffness: float | None = None, **task_options: Any) -> PrimitiveEnv:
+             seed: int | None = None, budget: int | None = None,
+             aff_penalty: float = AFFORDANCE_PENALTY, static_stiffness: float | None = None,
+             **task_options: Any) -> PrimitiveEnv:
     """The PAMDP environment of ``task`` (one of :data:`TASKS`) for ``method``.
 
     Parameters
@@ -42,7 +48,8 @@ def make_env(task: str, method: str = "impedance", adaptive: bool | None = None,
     seed : int, optional
         Seed of the first reset.
     budget : int, optional
-        Atomic steps per episode (default 150; wipe 300).
+        Atomic steps per episode (default: the task's ``episode_budget`` in
+        :mod:`vistiff.rl.spec`, 150; wipe 300).
     aff_penalty : float
         Affordance penalty weight (15).
     static_stiffness : float, optional
@@ -50,10 +57,27 @@ def make_env(task: str, method: str = "impedance", adaptive: bool | None = None,
     **task_options
         Passed to :func:`vistiff.make`.
     """
-    if task not in TASKS:
-        raise UnknownTaskError(f"task must be one of {list(TASKS)} for primitives, got {task!r}")
+    task_spec = spec_for(task)
     adaptive = resolve_adaptive(method, adaptive)
     t = make_task(task, seed=seed, **task_options)
     library = ImpedancePrimitives(t, variable_stiffness=method == "impedance",
-                                  adaptive=adaptive, static_stiffness=static_stiffness)
-    return PrimitiveEnv(t, library, budget=budget, aff_penalty=aff_penalty, seed=seed)
+                                  adaptive=adaptive, static_stiffness=static_stiffness,
+                                  spec=task_spec)
+    return PrimitiveEnv(t, library, budget=task_spec.episode_budget if budget is None
+                        else budget, aff_penalty=aff_penalty, seed=seed)
+
+
+def register_primitive_envs() -> None:
+    """Register ``vistiff/<Task>Primitives-v0`` for every task in :data:`TASKS` (idempotent).
+
+    Without ``max_episode_steps``: the budget is in atomic steps and the environment
+    truncates itself (see :mod:`vistiff.envs.primitive_env`); TimeLimit would count
+    primitive calls.
+    """
+    for task in TASKS:
+        if primitive_env_id(task) not in gym.registry:
+            gym.register(id=primitive_env_id(task), entry_point="vistiff.rl.pamdp:make_env",
+                         kwargs={"task": task})
+
+
+register_primitive_envs()

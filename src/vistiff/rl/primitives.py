@@ -2,10 +2,11 @@
 
 Each primitive is a closed-loop controller over *atomic steps* (one policy step of the
 1 kHz impedance controller, 50 ms by default) with a step budget, and reports whether
-it succeeded. Parameters arrive in [−1, 1]: positions map linearly into the task's
-``primitive_workspace``, translational stiffness into its ``stiffness_range``; damping
-is critical (``damping="inertia"`` with ζ = 1, built by :func:`make_task`) and the
-orientation stiffness is fixed at 150 Nm/rad.
+it succeeded. Parameters arrive in [−1, 1]: positions map linearly into the workspace
+box of the task's :class:`~vistiff.rl.spec.PrimitiveSpec`, translational stiffness into
+the task's ``stiffness_range``; damping is critical (``damping="inertia"`` with ζ = 1,
+built by :func:`vistiff.rl.spec.make_task`) and the orientation stiffness is fixed at
+150 Nm/rad.
 
 =========  =======================  ==========================================
 primitive  parameters               behaviour
@@ -26,16 +27,21 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import ClassVar
 
 import numpy as np
 
-import vistiff
 from vistiff._checks import finite_array, finite_scalar
 from vistiff._quat import about, mul
+from vistiff._scaling import unit_to_range
 from vistiff.command import Command
+from vistiff.envs.task_env import MAX_STEP_ROTATION_RAD, MAX_STEP_TRANSLATION_M
 from vistiff.errors import InvalidArgumentError
+from vistiff.frames import TOOL_DOWN
 from vistiff.rl import affordance
 from vistiff.rl.adaptive import AdaptiveStiffness
+from vistiff.rl.spec import SPECS, TASKS, PrimitiveSpec
+from vistiff.rl.spec import make_task as make_task  # its old home; now in vistiff.rl.spec
 from vistiff.tasks.base import Task
 
 #: Primitive names in action-index order.
@@ -44,21 +50,24 @@ NAMES = ("reach", "grasp", "push", "atomic", "open", "close")
 MOTION_DIMS = {"reach": 3, "grasp": 4, "push": 6, "atomic": 5, "open": 0, "close": 0}
 #: Primitives that carry three translational stiffness parameters.
 STIFF = ("reach", "grasp", "push", "atomic")
-#: Fixed orientation stiffness, Nm/rad (the authors' value).
-ROT_STIFFNESS = 150.0
+#: Fixed orientation stiffness of every primitive, Nm/rad (the authors' value).
+ORIENTATION_STIFFNESS = 150.0
+#: Old name of :data:`ORIENTATION_STIFFNESS`.
+ROT_STIFFNESS = ORIENTATION_STIFFNESS
 #: Approach height above grasp and push starts, m.
 APPROACH = 0.08
 #: Largest push displacement per axis, m.
 MAX_PUSH = 0.15
-#: Largest atomic translation (m) and yaw (rad).
-MAX_ATOMIC = 0.05
-MAX_ATOMIC_YAW = 0.3
+#: Old names of the atomic primitive's step limits: translation per axis (m) and yaw
+#: (rad), the VICES step of :mod:`vistiff.envs.task_env`.
+MAX_ATOMIC, MAX_ATOMIC_YAW = MAX_STEP_TRANSLATION_M, MAX_STEP_ROTATION_RAD
 #: Largest grasp yaw, rad (the gripper is symmetric under half turns).
 MAX_YAW = np.pi / 2
 #: Finger opening above which a closed gripper is taken to hold something, m.
 HOLD_WIDTH = 0.005
-#: Tool pointing straight down (w-x-y-z).
-_DOWN = np.array([0.0, 1.0, 0.0, 0.0])
+#: Arrival tolerance of the approach stages (above grasp and push starts), as a multiple
+#: of the final stages' tolerance.
+APPROACH_TOLERANCE_FACTOR = 2.0
 
 #: Atomic-step budgets of the stages of each primitive. MAPLE gives reach 15 steps of its
 #: OSC; a 0.4 m reach of our impedance law needs 20 steps at 400 N/m and 33 at 100 N/m.
@@ -98,15 +107,30 @@ class PrimitiveResult:
     stopped: bool = False
 
 
-def make_task(name: str, seed: int | None = None, **options) -> Task:
-    """A task built for primitives: critical damping on the arm's own inertia (ζ = 1).
+@dataclass
+class _Call:
+    """The state of one primitive call, shared by its stages.
 
-    Unit-mass damping 2√K under-damps the heavy arm at the HRL stiffness range
-    (≤ 400 N/m): a reach overshot its target by 9 cm in our tests.
+    Attributes
+    ----------
+    k : ndarray, shape (3,), or None
+        Translational stiffness commanded now, N/m (adapted during the call); None for
+        open and close, which keep whatever stiffness is commanded.
+    on_step : callable or None
+        The caller's per-atomic-step callback; returning True stops the call.
+    trace : list of ndarray, shape (3,)
+        ``k`` as commanded in each atomic step, N/m.
+    steps : int
+        Atomic steps done.
+    stopped : bool
+        Whether ``on_step`` asked to stop.
     """
-    controller = dict(options.pop("controller", {}) or {})
-    controller.setdefault("damping", "inertia")
-    return vistiff.make(name, seed=seed, controller=controller, **options)
+
+    k: np.ndarray | None
+    on_step: Callable[[], bool] | None
+    trace: list[np.ndarray] = field(default_factory=list)
+    steps: int = 0
+    stopped: bool = False
 
 
 class ImpedancePrimitives:
@@ -115,7 +139,8 @@ class ImpedancePrimitives:
     Parameters
     ----------
     task : Task
-        A task with ``primitive_workspace`` set (``lift``, ``door``, ``push``, ``wipe``).
+        A task with a :class:`~vistiff.rl.spec.PrimitiveSpec` (``lift``, ``door``,
+        ``push``, ``wipe``).
     variable_stiffness : bool
         True: stiffness is part of each primitive's parameters (the HRL paper). False:
         static stiffness ``static_stiffness`` (MAPLE).
@@ -127,19 +152,24 @@ class ImpedancePrimitives:
         Length of one atomic step, s (a multiple of 10 physics steps).
     tolerance : float
         Arrival tolerance of the final stage of reach, grasp and push, m.
+    spec : PrimitiveSpec, optional
+        Workspace, affordance threshold and keypoints; default ``SPECS[task.name]``.
     """
 
     def __init__(self, task: Task, variable_stiffness: bool = True, adaptive: bool = True,
                  static_stiffness: float | None = None, atomic_dt: float = 0.05,
-                 tolerance: float = 0.015) -> None:
-        if task.primitive_workspace is None:
+                 tolerance: float = 0.015, spec: PrimitiveSpec | None = None) -> None:
+        if spec is None and task.name not in SPECS:
             raise InvalidArgumentError(
-                f"task {task.name!r} has no primitive_workspace; primitives support "
-                "lift, door, push and wipe")
+                f"task {task.name!r} has no primitive spec (workspace, keypoints) in "
+                f"vistiff.rl.spec; primitives support {', '.join(TASKS)}")
+        if spec is not None and not isinstance(spec, PrimitiveSpec):
+            raise InvalidArgumentError(f"spec must be a PrimitiveSpec, got {spec!r}")
         if adaptive and not variable_stiffness:
             raise InvalidArgumentError("adaptive=True needs variable_stiffness=True: the static "
                                        "(MAPLE) mode keeps its stiffness fixed")
         self.task = task
+        self.spec = SPECS[task.name] if spec is None else spec
         self.variable = bool(variable_stiffness)
         self.adaptive = bool(adaptive)
         self.k_min, self.k_max = (float(v) for v in task.stiffness_range)
@@ -154,8 +184,8 @@ class ImpedancePrimitives:
                                        f"({chunk * task.timestep} s), got {atomic_dt}")
         self.physics_steps = n
         self.tolerance = finite_scalar("tolerance", tolerance, 0.0, 1.0, low_open=True)
-        low, high = (np.asarray(v, dtype=np.float64) for v in task.primitive_workspace)
-        self.low, self.high = low, high
+        self.low = np.asarray(self.spec.workspace_low, dtype=np.float64)
+        self.high = np.asarray(self.spec.workspace_high, dtype=np.float64)
         self._law = AdaptiveStiffness(self.k_min, self.k_max)
         # Without a gripper (wipe's pad) grasp, open and close would do nothing.
         self.names = NAMES if task.robot.has_gripper else ("reach", "push", "atomic")
@@ -173,7 +203,7 @@ class ImpedancePrimitives:
         self._quat = self.task.robot.tcp_pose()[1]
         self._gripper = "open"
         k = self.static_k if not self.variable else self.k_max
-        self.task.controller.set_stiffness(np.array([k, k, k] + [ROT_STIFFNESS] * 3))
+        self.task.controller.set_stiffness(np.array([k, k, k] + [ORIENTATION_STIFFNESS] * 3))
 
     def _check(self, name: str, params: np.ndarray) -> np.ndarray:
         if name not in self.names:
@@ -184,7 +214,7 @@ class ImpedancePrimitives:
 
     def position(self, u: np.ndarray) -> np.ndarray:
         """Map (3,) in [−1, 1] into the workspace box, m."""
-        return self.low + (np.clip(u, -1.0, 1.0) + 1.0) / 2.0 * (self.high - self.low)
+        return unit_to_range(np.clip(u, -1.0, 1.0), self.low, self.high)
 
     def stiffness_of(self, name: str, params: np.ndarray) -> np.ndarray | None:
         """Initial translational stiffness (3,) N/m a call asks for; None for open/close."""
@@ -193,23 +223,23 @@ class ImpedancePrimitives:
         if not self.variable:
             return np.full(3, self.static_k)
         u = np.clip(params[MOTION_DIMS[name]:MOTION_DIMS[name] + 3], -1.0, 1.0)
-        return self.k_min + (u + 1.0) / 2.0 * (self.k_max - self.k_min)
+        return unit_to_range(u, self.k_min, self.k_max)
 
     def affordance(self, name: str, params: np.ndarray) -> float:
         """Affordance score in [0, 1] of calling ``name`` with ``params`` now.
 
         Atomic, open and close score 1. The others score MAPLE's position affordance of
-        their target (for push: its start) against the task's keypoints (0 where the task
-        has none for them), coupled by the geometric mean with the stiffness affordance in
+        their target (for push: its start) against the spec's keypoints (0 where it names
+        none for them), coupled by the geometric mean with the stiffness affordance in
         the variable mode.
         """
         p = self._check(name, params)
         if name in ("atomic", "open", "close"):
             return 1.0
-        kp = self.task.keypoints().get(name)
+        kp = self.spec.keypoints(self.task).get(name)
         # A primitive the task names no keypoints for has nothing to act on: afforded nowhere.
         a_pos = (0.0 if kp is None else
-                 affordance.position(self.position(p[:3]), kp, self.task.affordance_threshold))
+                 affordance.position(self.position(p[:3]), kp, self.spec.affordance_threshold))
         if not self.variable:
             return a_pos
         a_stiff = affordance.stiffness(self.stiffness_of(name, p), self.k_min, self.k_max)
@@ -232,86 +262,91 @@ class ImpedancePrimitives:
         """
         p = self._check(name, params)
         score = self.affordance(name, p)
-        self._on_step = on_step
-        self._stopped = False
-        self._trace: list[np.ndarray] = []
-        self._steps = 0
         k0 = self.stiffness_of(name, p)
-        self._k = None if k0 is None else k0.copy()
+        call = _Call(k=None if k0 is None else k0.copy(), on_step=on_step)
         if self.adaptive and k0 is not None:
             self._law.reset(k0)
-        success = getattr(self, f"_{name}")(p)
-        trace = np.array(self._trace) if self._trace else np.zeros((0, 3))
-        return PrimitiveResult(name, p.copy(), bool(success), self._steps, score, trace,
-                               self._stopped)
+        success = self._RUNNERS[name](self, call, p)
+        trace = np.array(call.trace) if call.trace else np.zeros((0, 3))
+        return PrimitiveResult(name, p.copy(), bool(success), call.steps, score, trace,
+                               call.stopped)
 
-    def _reach(self, p: np.ndarray) -> bool:
-        return self._stage(self.position(p[:3]), self.tolerance, BUDGETS["reach"][0])
+    def _reach(self, call: _Call, p: np.ndarray) -> bool:
+        return self._stage(call, self.position(p[:3]), self.tolerance, BUDGETS["reach"][0])
 
-    def _grasp(self, p: np.ndarray) -> bool:
+    def _grasp(self, call: _Call, p: np.ndarray) -> bool:
         goal = self.position(p[:3])
-        self._quat = mul(about("z", MAX_YAW * float(p[3])), _DOWN)
+        self._quat = mul(about("z", MAX_YAW * float(p[3])), TOOL_DOWN)
         self._gripper = "open"
         b = BUDGETS["grasp"]
-        self._stage(goal + [0.0, 0.0, APPROACH], 2 * self.tolerance, b[0])
-        arrived = self._stage(goal, self.tolerance, b[1])
+        self._stage(call, goal + [0.0, 0.0, APPROACH],
+                    APPROACH_TOLERANCE_FACTOR * self.tolerance, b[0])
+        arrived = self._stage(call, goal, self.tolerance, b[1])
         self._gripper = "close"
-        self._hold(b[2])
+        self._hold(call, b[2])
         return arrived and self.task.robot.gripper_width() > HOLD_WIDTH
 
-    def _push(self, p: np.ndarray) -> bool:
+    def _push(self, call: _Call, p: np.ndarray) -> bool:
         start = self.position(p[:3])
         end = np.clip(start + MAX_PUSH * p[3:6], self.low, self.high)
         self._gripper = "close"
         b = BUDGETS["push"]
-        self._stage(start + [0.0, 0.0, APPROACH], 2 * self.tolerance, b[0])
-        self._stage(start, self.tolerance, b[1])
-        return self._stage(end, self.tolerance, b[2])
+        self._stage(call, start + [0.0, 0.0, APPROACH],
+                    APPROACH_TOLERANCE_FACTOR * self.tolerance, b[0])
+        self._stage(call, start, self.tolerance, b[1])
+        return self._stage(call, end, self.tolerance, b[2])
 
-    def _atomic(self, p: np.ndarray) -> bool:
+    def _atomic(self, call: _Call, p: np.ndarray) -> bool:
         pos, quat = self.task.robot.tcp_pose()
-        self._quat = mul(about("z", MAX_ATOMIC_YAW * float(p[3])), quat)
+        self._quat = mul(about("z", MAX_STEP_ROTATION_RAD * float(p[3])), quat)
         self._gripper = "close" if p[4] > 0.0 else "open"
-        target = np.clip(pos + MAX_ATOMIC * p[:3], self.low, self.high + [0, 0, APPROACH])
-        self._stage(target, 0.0, BUDGETS["atomic"][0])
+        target = np.clip(pos + MAX_STEP_TRANSLATION_M * p[:3], self.low,
+                         self.high + [0, 0, APPROACH])
+        self._stage(call, target, 0.0, BUDGETS["atomic"][0])
         return True
 
-    def _open(self, p: np.ndarray) -> bool:
+    def _open(self, call: _Call, p: np.ndarray) -> bool:
         self._gripper = "open"
-        self._hold(BUDGETS["open"][0])
+        self._hold(call, BUDGETS["open"][0])
         return True
 
-    def _close(self, p: np.ndarray) -> bool:
+    def _close(self, call: _Call, p: np.ndarray) -> bool:
         self._gripper = "close"
-        self._hold(BUDGETS["close"][0])
+        self._hold(call, BUDGETS["close"][0])
         return True
 
-    def _hold(self, budget: int) -> None:
-        """Keep the present target while the gripper moves."""
-        self._stage(self.task.controller.target[0], -1.0, budget)
+    #: The function that runs each primitive, by name.
+    _RUNNERS: ClassVar[dict[str, Callable[[ImpedancePrimitives, _Call, np.ndarray], bool]]] = {
+        "reach": _reach, "grasp": _grasp, "push": _push, "atomic": _atomic, "open": _open,
+        "close": _close,
+    }
 
-    def _stage(self, target: np.ndarray, tol: float, budget: int) -> bool:
+    def _hold(self, call: _Call, budget: int) -> None:
+        """Keep the present target while the gripper moves."""
+        self._stage(call, self.task.controller.target[0], -1.0, budget)
+
+    def _stage(self, call: _Call, target: np.ndarray, tol: float, budget: int) -> bool:
         """Atomic steps towards ``target`` until within ``tol`` m or ``budget`` steps."""
         task, robot = self.task, self.task.robot
         # Open and close keep the commanded stiffness; re-commanding the filtered one would
         # freeze the filter wherever it is.
-        k = self._k if self._k is not None else np.diag(task.controller.stiffness)[:3]
+        k = call.k if call.k is not None else np.diag(task.controller.stiffness)[:3]
         for _ in range(budget):
-            if self._stopped:
+            if call.stopped:
                 return False
             gripper = self._gripper if robot.has_gripper else None
             task.controller.command(Command(
                 position=target, orientation=self._quat,
-                stiffness=np.concatenate((k, [ROT_STIFFNESS] * 3)), gripper=gripper))
+                stiffness=np.concatenate((k, [ORIENTATION_STIFFNESS] * 3)), gripper=gripper))
             power = self._atomic_step()
-            self._steps += 1
+            call.steps += 1
             err = target - robot.tcp_pose()[0]
-            if self._k is not None:
-                self._trace.append(k.copy())
-            if self.adaptive and self._k is not None:
-                k = self._k = self._law.update(err, power)
-            if self._on_step is not None and self._on_step():
-                self._stopped = True
+            if call.k is not None:
+                call.trace.append(k.copy())
+            if self.adaptive and call.k is not None:
+                k = call.k = self._law.adapt(err, power)
+            if call.on_step is not None and call.on_step():
+                call.stopped = True
             if np.linalg.norm(err) <= tol:
                 return True
         return False

@@ -25,6 +25,8 @@ from torch.nn import functional as F
 from vistiff._checks import finite_scalar, known_keys, positive_int
 from vistiff.errors import InvalidArgumentError
 
+#: Bounds of the parameter heads' log standard deviation (log of the unit-free [−1, 1]
+#: parameter scale).
 LOG_STD_MIN, LOG_STD_MAX = -20.0, 2.0
 
 
@@ -74,6 +76,17 @@ class SACConfig:
     def from_dict(cls, d: dict) -> SACConfig:
         """Build from a dict, rejecting unknown keys."""
         return cls(**known_keys("SAC", d, {f.name for f in fields(cls)}))
+
+
+#: Hyperparameter presets (:class:`SACConfig` fields over MAPLE's defaults): "maple"
+#: (MAPLE's own: batch 1024, lr 3e-5; 143 ms per update on one core of the 2-core CI
+#: machine), "cpu" (what the ``hrl`` experiment and ``vistiff train --preset cpu`` use on
+#: a CPU: 38 ms) and "quick" (tiny networks for pipeline checks).
+SAC_PRESETS: dict[str, dict[str, float | int]] = {
+    "maple": {},
+    "cpu": {"batch_size": 256, "hidden": 256, "lr": 3e-4, "tau": 5e-3},
+    "quick": {"batch_size": 16, "hidden": 32, "lr": 3e-3, "tau": 5e-3},
+}
 
 
 def _mlp(n_in: int, n_out: int, hidden: int) -> nn.Sequential:

@@ -24,11 +24,13 @@ import torch
 from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 
 from vistiff._checks import finite_scalar, known_keys, positive_int
+from vistiff.envs.primitive_env import PrimitiveEnv
 from vistiff.errors import InvalidArgumentError, VistiffError
-from vistiff.rl.evaluate import evaluate
-from vistiff.rl.pamdp import TASKS, make_env, resolve_adaptive
+from vistiff.rl.evaluate import EVAL_SEED, evaluate
+from vistiff.rl.pamdp import make_env, resolve_adaptive
 from vistiff.rl.replay import ReplayBuffer
 from vistiff.rl.sac import HybridSAC, SACConfig
+from vistiff.rl.spec import TASKS
 
 CHECKPOINT_FORMAT = "vistiff-hrl-checkpoint"
 CHECKPOINT_VERSION = 1
@@ -36,8 +38,6 @@ TRAIN_COLUMNS = ("episode", "atomic_steps", "calls", "updates", "return", "succe
                  "wall_s", "q_loss", "alpha_s", "alpha_p")
 EVAL_COLUMNS = ("atomic_steps", "wall_s", "updates", "success_rate", "mean_return",
                 "mean_stiffness", "peak_force", "mean_force", "controller_energy")
-#: Seeds of evaluation episodes start here, far from the training seeds.
-EVAL_SEED = 10_000
 
 
 class CheckpointError(VistiffError, ValueError):
@@ -212,6 +212,169 @@ def _prepare_run(out: Path, resume: bool, force: bool) -> None:
     out.mkdir(parents=True, exist_ok=True)
 
 
+@dataclass
+class Counters:
+    """How far a run has got; a checkpoint stores it as a dict of these fields.
+
+    Attributes
+    ----------
+    atomic, calls, episodes : int
+        Atomic steps, primitive calls and episodes done.
+    wall : float
+        Wall-clock time spent over all resumes, s, as of the last checkpoint.
+    next_eval, next_ckpt : int
+        Atomic-step counts at which the next evaluation runs and the next checkpoint is
+        written (at the first episode start, resp. end, past them).
+    """
+
+    atomic: int = 0
+    calls: int = 0
+    episodes: int = 0
+    wall: float = 0.0
+    next_eval: int = 0
+    next_ckpt: int = 0
+
+    @classmethod
+    def from_dict(cls, d: dict) -> Counters:
+        """Read the ``counters`` dict of a checkpoint (any version-1 checkpoint has it)."""
+        missing = [f.name for f in fields(cls) if f.name not in d]
+        if missing:
+            raise CheckpointError(f"checkpoint counters lack {missing}")
+        return cls(**{f.name: d[f.name] for f in fields(cls)})
+
+
+def _open_run(out: Path, config: TrainConfig | None, resume: bool, force: bool,
+              steps: int | None) -> tuple[TrainConfig, dict | None]:
+    """Prepare the run folder; the configuration and, on resume, the checkpoint state."""
+    if not resume and config is None:  # checked before --force may empty the folder
+        raise InvalidArgumentError("config is needed to start a new run")
+    _prepare_run(out, resume, force)
+    state = None
+    if resume:
+        state = load_checkpoint(out / "checkpoint.pt")
+        config = _read_config(out)
+        if steps is not None:
+            config.steps = positive_int("steps", steps)
+    (out / "config.json").write_text(json.dumps(asdict(config), indent=2) + "\n")
+    return config, state
+
+
+def _learner(env: PrimitiveEnv, config: TrainConfig, state: dict | None
+             ) -> tuple[HybridSAC, ReplayBuffer, np.random.Generator]:
+    """A fresh learner, replay buffer and random stream for ``env``."""
+    obs_dim, p = env.observation_space.shape[0], env.max_params
+    agent = HybridSAC(obs_dim, len(env.names), p, SACConfig.from_dict(config.sac),
+                      seed=config.seed)
+    # Calls never outnumber atomic steps; a resumed buffer keeps at least what it holds.
+    stored = 0 if state is None else int(state["buffer"]["size"])
+    buffer = ReplayBuffer(max(min(config.buffer_size, config.steps), stored), obs_dim, p)
+    return agent, buffer, np.random.default_rng(config.seed)
+
+
+def _restore(state: dict, agent: HybridSAC, buffer: ReplayBuffer,
+             rng: np.random.Generator) -> tuple[Counters, dict[str, list[list[float]]]]:
+    """Load a checkpoint into the learner, buffer and random streams; its counters and
+    log rows."""
+    agent.load_state_dict(state["agent"])
+    buffer.load_state_dict(state["buffer"])
+    rng.bit_generator.state = state["numpy_rng"]
+    torch.set_rng_state(state["torch_rng"])
+    rows = {k: [list(r) for r in v.tolist()] for k, v in state["rows"].items()}
+    return Counters.from_dict(state["counters"]), rows
+
+
+def save_checkpoint(path: Path, agent: HybridSAC, buffer: ReplayBuffer,
+                    rng: np.random.Generator, counters: Counters,
+                    rows: dict[str, list[list[float]]]) -> None:
+    """Write a checkpoint atomically (through ``<path>.tmp``).
+
+    Parameters
+    ----------
+    path : Path
+        Checkpoint file, e.g. ``run/checkpoint.pt``.
+    agent, buffer, rng
+        The learner, its replay buffer and the training random stream (numpy); the
+        torch random state is taken from the process.
+    counters : Counters
+    rows : dict
+        Log rows ``{"train": [[...], ...], "eval": [...]}`` in the columns of
+        :data:`TRAIN_COLUMNS` and :data:`EVAL_COLUMNS`.
+    """
+    ckpt = {"format": CHECKPOINT_FORMAT, "version": CHECKPOINT_VERSION,
+            "agent": agent.state_dict(), "buffer": buffer.state_dict(),
+            "numpy_rng": rng.bit_generator.state, "torch_rng": torch.get_rng_state(),
+            "counters": asdict(counters),
+            "rows": {k: torch.tensor(v, dtype=torch.float64).reshape(-1, len(cols))
+                     for (k, v), cols in zip(rows.items(), (TRAIN_COLUMNS, EVAL_COLUMNS),
+                                             strict=True)}}
+    tmp = path.with_name(path.name + ".tmp")
+    torch.save(ckpt, tmp)
+    os.replace(tmp, path)
+
+
+def _checkpoint(out: Path, agent: HybridSAC, buffer: ReplayBuffer, rng: np.random.Generator,
+                counters: Counters, rows: dict[str, list[list[float]]], t_start: float) -> None:
+    """Count the wall-clock time up to now and write ``out/checkpoint.pt``."""
+    counters.wall = time.perf_counter() - t_start
+    save_checkpoint(out / "checkpoint.pt", agent, buffer, rng, counters, rows)
+
+
+def _write_summary(out: Path, final: dict, counters: Counters, updates: int) -> dict:
+    """The final evaluation (without its episodes) and the run's totals, also written to
+    ``out/metrics.json``."""
+    summary = {k: v for k, v in final.items() if k != "episodes"}
+    summary.update({"atomic_steps": counters.atomic, "calls": counters.calls,
+                    "updates": updates, "wall_s": counters.wall})
+    (out / "metrics.json").write_text(json.dumps(summary, indent=2) + "\n")
+    return summary
+
+
+def _evaluate(env: PrimitiveEnv, agent: HybridSAC, episodes: int, counters: Counters,
+              logs: _Logs, t_start: float) -> dict:
+    """Evaluate the deterministic policy on seeds from :data:`EVAL_SEED` and log it."""
+    res = evaluate(env, lambda o: agent.act(o, deterministic=True), episodes, seed=EVAL_SEED)
+    logs.add("eval", {**res, "atomic_steps": counters.atomic, "updates": agent.updates,
+                      "wall_s": time.perf_counter() - t_start})
+    return res
+
+
+def _train_episode(env: PrimitiveEnv, agent: HybridSAC, buffer: ReplayBuffer,
+                   rng: np.random.Generator, config: TrainConfig, counters: Counters,
+                   stats: dict[str, float]) -> tuple[float, dict[str, float]]:
+    """One training episode: act (uniformly at random for the first ``random_steps``),
+    store, update after every call; returns the return and the last update's stats."""
+    n, p, batch = len(env.names), env.max_params, agent.config.batch_size
+    obs, _ = env.reset(seed=int(rng.integers(2**31)))
+    ret, done = 0.0, False
+    while not done:
+        if counters.atomic < config.random_steps:
+            k, params = int(rng.integers(n)), rng.uniform(-1.0, 1.0, p)
+        else:
+            k, params = agent.act(obs)
+        before = env.steps
+        obs2, r, term, trunc, _ = env.step((k, params))
+        counters.atomic += env.steps - before
+        counters.calls += 1
+        buffer.add(obs, k, params, r, obs2, term)
+        obs, ret, done = obs2, ret + r, term or trunc
+        if len(buffer) >= batch:
+            for _ in range(config.updates_per_call):
+                stats = agent.update(buffer.sample(batch, rng))
+    counters.episodes += 1
+    return ret, stats
+
+
+def _out_of_time(config: TrainConfig, t_start: float) -> bool:
+    return config.max_wall_s is not None and time.perf_counter() - t_start >= config.max_wall_s
+
+
+def _progress_bar(show: bool) -> Progress:
+    return Progress(TextColumn("[bold]{task.description}"), BarColumn(),
+                    TextColumn("{task.completed}/{task.total} atomic steps"),
+                    TextColumn("{task.fields[info]}"), TimeElapsedColumn(),
+                    disable=not show, transient=True)
+
+
 def train(out: Path | str, config: TrainConfig | None = None, resume: bool = False,
           force: bool = False, steps: int | None = None, show_progress: bool = True) -> dict:
     """Train (or resume) a run in folder ``out``.
@@ -238,111 +401,37 @@ def train(out: Path | str, config: TrainConfig | None = None, resume: bool = Fal
         per-episode list), plus ``atomic_steps``, ``calls``, ``updates``, ``wall_s``.
     """
     out = Path(out)
-    if not resume and config is None:  # checked before --force may empty the folder
-        raise InvalidArgumentError("config is needed to start a new run")
-    _prepare_run(out, resume, force)
-    if resume:
-        state = load_checkpoint(out / "checkpoint.pt")
-        config = _read_config(out)
-        if steps is not None:
-            config.steps = positive_int("steps", steps)
-    else:
-        state = None
-    (out / "config.json").write_text(json.dumps(asdict(config), indent=2) + "\n")
+    config, state = _open_run(out, config, resume, force, steps)
     torch.set_num_threads(config.threads)
-    sac_cfg = SACConfig.from_dict(config.sac)
-
-    env = make_env(config.task, method=config.method, adaptive=config.adaptive,
-                   **config.task_options)
-    eval_env = make_env(config.task, method=config.method, adaptive=config.adaptive,
-                        **config.task_options)
-    obs_dim, n, p = env.observation_space.shape[0], len(env.names), env.max_params
-    agent = HybridSAC(obs_dim, n, p, sac_cfg, seed=config.seed)
-    # Calls never outnumber atomic steps; a resumed buffer keeps at least what it holds.
-    stored = 0 if state is None else int(state["buffer"]["size"])
-    buffer = ReplayBuffer(max(min(config.buffer_size, config.steps), stored), obs_dim, p)
-    rng = np.random.default_rng(config.seed)
-    c = {"atomic": 0, "calls": 0, "episodes": 0, "wall": 0.0,
-         "next_eval": 0, "next_ckpt": config.checkpoint_every}
-    rows: dict[str, list[list[float]]] = {"train": [], "eval": []}
+    env, eval_env = (make_env(config.task, method=config.method, adaptive=config.adaptive,
+                              **config.task_options) for _ in range(2))
+    agent, buffer, rng = _learner(env, config, state)
+    counters, rows = Counters(next_ckpt=config.checkpoint_every), {"train": [], "eval": []}
     if state is not None:
-        agent.load_state_dict(state["agent"])
-        buffer.load_state_dict(state["buffer"])
-        rng.bit_generator.state = state["numpy_rng"]
-        torch.set_rng_state(state["torch_rng"])
-        c.update({k: state["counters"][k] for k in c})
-        rows = {k: [list(r) for r in v.tolist()] for k, v in state["rows"].items()}
-    logs = _Logs(out, rows, c["atomic"])
-    t_start = time.perf_counter() - c["wall"]
-
-    def save() -> None:
-        c["wall"] = time.perf_counter() - t_start
-        ckpt = {"format": CHECKPOINT_FORMAT, "version": CHECKPOINT_VERSION,
-                "agent": agent.state_dict(), "buffer": buffer.state_dict(),
-                "numpy_rng": rng.bit_generator.state, "torch_rng": torch.get_rng_state(),
-                "counters": dict(c),
-                "rows": {k: torch.tensor(v, dtype=torch.float64).reshape(-1, len(cols))
-                         for (k, v), cols in zip(rows.items(), (TRAIN_COLUMNS, EVAL_COLUMNS),
-                                                 strict=True)}}
-        tmp = out / "checkpoint.pt.tmp"
-        torch.save(ckpt, tmp)
-        os.replace(tmp, out / "checkpoint.pt")
-
-    def run_eval() -> dict:
-        res = evaluate(eval_env, lambda o: agent.act(o, deterministic=True),
-                       config.eval_episodes, seed=EVAL_SEED)
-        logs.add("eval", {**res, "atomic_steps": c["atomic"], "updates": agent.updates,
-                          "wall_s": time.perf_counter() - t_start})
-        return res
-
-    columns = (TextColumn("[bold]{task.description}"), BarColumn(),
-               TextColumn("{task.completed}/{task.total} atomic steps"),
-               TextColumn("{task.fields[info]}"), TimeElapsedColumn())
+        counters, rows = _restore(state, agent, buffer, rng)
+    logs = _Logs(out, rows, counters.atomic)
+    t_start = time.perf_counter() - counters.wall
     stats: dict[str, float] = {}
     try:
-        with Progress(*columns, disable=not show_progress, transient=True) as bar:
+        with _progress_bar(show_progress) as bar:
             job = bar.add_task(f"{config.task} {config.method}", total=config.steps,
-                               completed=c["atomic"], info="")
-            def out_of_time() -> bool:
-                return (config.max_wall_s is not None
-                        and time.perf_counter() - t_start >= config.max_wall_s)
-
-            while c["atomic"] < config.steps and not out_of_time():
-                if c["atomic"] >= c["next_eval"]:
-                    run_eval()
-                    c["next_eval"] += config.eval_every
-                obs, _ = env.reset(seed=int(rng.integers(2**31)))
-                ret, done = 0.0, False
-                while not done:
-                    if c["atomic"] < config.random_steps:
-                        k, params = int(rng.integers(n)), rng.uniform(-1.0, 1.0, p)
-                    else:
-                        k, params = agent.act(obs)
-                    before = env.steps
-                    obs2, r, term, trunc, _ = env.step((k, params))
-                    c["atomic"] += env.steps - before
-                    c["calls"] += 1
-                    buffer.add(obs, k, params, r, obs2, term)
-                    obs, ret, done = obs2, ret + r, term or trunc
-                    if len(buffer) >= sac_cfg.batch_size:
-                        for _ in range(config.updates_per_call):
-                            stats = agent.update(buffer.sample(sac_cfg.batch_size, rng))
-                c["episodes"] += 1
-                logs.add("train", {"episode": c["episodes"], "atomic_steps": c["atomic"],
-                                   "calls": c["calls"], "updates": agent.updates,
+                               completed=counters.atomic, info="")
+            while counters.atomic < config.steps and not _out_of_time(config, t_start):
+                if counters.atomic >= counters.next_eval:
+                    _evaluate(eval_env, agent, config.eval_episodes, counters, logs, t_start)
+                    counters.next_eval += config.eval_every
+                ret, stats = _train_episode(env, agent, buffer, rng, config, counters, stats)
+                logs.add("train", {"episode": counters.episodes, "atomic_steps": counters.atomic,
+                                   "calls": counters.calls, "updates": agent.updates,
                                    "return": ret, "success": float(env.ever_success),
                                    "wall_s": time.perf_counter() - t_start, **stats})
-                bar.update(job, completed=min(c["atomic"], config.steps),
+                bar.update(job, completed=min(counters.atomic, config.steps),
                            info=f"return {ret:7.1f}")
-                if c["atomic"] >= c["next_ckpt"]:
-                    save()
-                    c["next_ckpt"] += config.checkpoint_every
-        final = run_eval()
-        save()
+                if counters.atomic >= counters.next_ckpt:
+                    _checkpoint(out, agent, buffer, rng, counters, rows, t_start)
+                    counters.next_ckpt += config.checkpoint_every
+        final = _evaluate(eval_env, agent, config.eval_episodes, counters, logs, t_start)
+        _checkpoint(out, agent, buffer, rng, counters, rows, t_start)
     finally:
         logs.close()
-    summary = {k: v for k, v in final.items() if k != "episodes"}
-    summary.update({"atomic_steps": c["atomic"], "calls": c["calls"],
-                    "updates": agent.updates, "wall_s": c["wall"]})
-    (out / "metrics.json").write_text(json.dumps(summary, indent=2) + "\n")
-    return summary
+    return _write_summary(out, final, counters, agent.updates)

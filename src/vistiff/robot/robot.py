@@ -106,6 +106,11 @@ class Robot:
             body = int(self.model.body_parentid[body])
         return ancestor == 0
 
+    @property
+    def load_bodies(self) -> np.ndarray:
+        """Ids (n,) of the bodies at and below the F/T sensor: what it carries and feels."""
+        return self._load_bodies
+
     def owns_body(self, body: int) -> bool:
         """Whether ``body`` (id) is part of the robot (arm, sensor, tool, fingers)."""
         return self._is_descendant(body, self.base_id)

@@ -14,7 +14,7 @@ from __future__ import annotations
 import numpy as np
 from scipy import signal
 
-from vistiff._checks import finite_scalar
+from vistiff._checks import finite_scalar, positive_int
 from vistiff.errors import InvalidArgumentError
 
 HIGH_PASS, LOW_PASS = 30.0, 500.0
@@ -29,10 +29,7 @@ def rms_length(n_samples: int, window: int, shift: int) -> int:
 
 
 def _check_window(window: int, shift: int) -> tuple[int, int]:
-    for name, v in (("window", window), ("shift", shift)):
-        if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < 1:
-            raise InvalidArgumentError(f"{name} must be a positive integer (samples), got {v!r}")
-    return int(window), int(shift)
+    return positive_int("window", window), positive_int("shift", shift)
 
 
 def windowed_rms(x: np.ndarray, window: int, shift: int) -> np.ndarray:
@@ -132,9 +129,7 @@ class EMGStream:
 
     def __init__(self, channels: int, fs: float, mvc: float | np.ndarray, window: int,
                  shift: int, mains: float = 50.0) -> None:
-        if isinstance(channels, bool) or not isinstance(channels, int) or channels < 1:
-            raise InvalidArgumentError(f"channels must be a positive integer, got {channels!r}")
-        self.channels = channels
+        self.channels = positive_int("channels", channels)
         self.window, self.shift = _check_window(window, shift)
         self.sos = design_filters(fs, mains)
         self.mvc = _check_mvc(mvc, channels)

@@ -7,7 +7,7 @@ from collections.abc import Iterator
 
 import numpy as np
 
-from vistiff._checks import finite_scalar
+from vistiff._checks import finite_scalar, positive_int
 from vistiff.errors import InvalidArgumentError
 
 
@@ -34,9 +34,7 @@ class FileReplaySource:
         if self.data.ndim != 2 or self.data.shape[0] < 1:
             raise InvalidArgumentError(f"data must be (T, channels), got {np.shape(data)}")
         self.fs = finite_scalar("fs", fs, 0.0, np.inf, low_open=True)
-        if isinstance(chunk, bool) or not isinstance(chunk, int) or chunk < 1:
-            raise InvalidArgumentError(f"chunk must be a positive integer, got {chunk!r}")
-        self.chunk, self.realtime = chunk, bool(realtime)
+        self.chunk, self.realtime = positive_int("chunk", chunk), bool(realtime)
 
     @property
     def channels(self) -> int:

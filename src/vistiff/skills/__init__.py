@@ -1,6 +1,9 @@
-"""Skills: DMPs (periodic, discrete), variability-based stiffness, skill players."""
+"""Skills: DMPs (periodic, discrete; one contract, :class:`DMP`), variability-based
+stiffness, skill players.
+"""
 
 from vistiff.skills.discrete_dmp import DiscreteDMP
+from vistiff.skills.dmp import DMP
 from vistiff.skills.dual_stage import DualStageSkill
 from vistiff.skills.gmr import GMR
 from vistiff.skills.periodic_dmp import PeriodicDMP
@@ -8,6 +11,7 @@ from vistiff.skills.player import PeriodicSkillPlayer
 from vistiff.skills.variability import variability_stiffness
 
 __all__ = [
+    "DMP",
     "GMR",
     "DiscreteDMP",
     "DualStageSkill",

@@ -16,9 +16,8 @@ import numpy as np
 from vistiff._checks import finite_array, finite_scalar
 from vistiff.command import Command
 from vistiff.errors import InvalidArgumentError
+from vistiff.frames import TOOL_DOWN
 from vistiff.skills.gmr import GMR
-
-_DOWN = np.array([0.0, 1.0, 0.0, 0.0])  # TCP pointing down (w-x-y-z)
 
 
 class DualStageSkill:
@@ -112,4 +111,5 @@ class DualStageSkill:
         else:  # α = 1: constant
             k = self.k_constant
         r = self.k_rot
-        return Command(position=target, orientation=_DOWN, stiffness=np.array([k, k, k, r, r, r]))
+        return Command(position=target, orientation=TOOL_DOWN,
+                       stiffness=np.array([k, k, k, r, r, r]))

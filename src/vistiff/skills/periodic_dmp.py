@@ -16,17 +16,22 @@ import numpy as np
 from vistiff._checks import finite_array, finite_scalar
 from vistiff.errors import InvalidArgumentError
 from vistiff.skills import _validate
+from vistiff.skills.dmp import DMP
 
 
-class PeriodicDMP:
+class PeriodicDMP(DMP):
     """A periodic DMP over ``n_dims`` channels (positions, stiffness, …).
+
+    Follows the :class:`~vistiff.skills.dmp.DMP` contract; its rate is always the
+    angular frequency Ω in rad/s (``omega``). ``fit`` and ``rollout`` also take
+    the older spelling ``period`` (s, Ω = 2π/period), positionally as before.
 
     Parameters
     ----------
     n_dims : int
         Number of channels.
     n_kernels : int
-        Gaussian kernels N per channel (the paper uses 50).
+        Gaussian kernels N per channel (the paper uses 50), ≥ 2.
     alpha, beta : float
         Gains of the transformation system (α = 8, β = 2 as in Gams et al. 2009,
         critically damped for α = 4β).
@@ -34,15 +39,26 @@ class PeriodicDMP:
         Kernel width h; default 2.5 N (Petrič et al. 2011).
     forgetting : float
         Forgetting factor λ of the recursive least squares (paper: 0.99995).
+    integration_step : float
+        Largest Euler sub-step in phase, rad (> 0; default 0.002). The system is
+        integrated in φ, so the path does not depend on Ω.
+
+    Attributes
+    ----------
+    a, b : (n_dims,) arrays
+        State: value and velocity per unit phase (dy/dφ).
+    phase : float
+        Phase φ, rad (growing; ``phase % 2π`` within the cycle).
+    omega : float or None
+        Frequency Ω of the latest demonstration learned (``fit`` or ``update``),
+        rad/s: the default rate of ``step`` and ``rollout``; None before learning.
     """
 
     def __init__(self, n_dims: int, n_kernels: int = 50, alpha: float = 8.0, beta: float = 2.0,
-                 width: float | None = None, forgetting: float = 0.99995) -> None:
-        if isinstance(n_dims, bool) or not isinstance(n_dims, int) or n_dims < 1:
-            raise InvalidArgumentError(f"n_dims must be a positive integer, got {n_dims!r}")
-        if isinstance(n_kernels, bool) or not isinstance(n_kernels, int) or n_kernels < 2:
-            raise InvalidArgumentError(f"n_kernels must be an integer ≥ 2, got {n_kernels!r}")
-        self.n_dims, self.n_kernels = n_dims, n_kernels
+                 width: float | None = None, forgetting: float = 0.99995,
+                 integration_step: float = 0.002) -> None:
+        super().__init__(n_dims, n_kernels, integration_step)
+        n_dims, n_kernels = self.n_dims, self.n_kernels
         self.alpha = finite_scalar("alpha", alpha, 0.0, np.inf, low_open=True)
         self.beta = finite_scalar("beta", beta, 0.0, np.inf, low_open=True)
         self.h = (2.5 * n_kernels if width is None
@@ -54,8 +70,24 @@ class PeriodicDMP:
         self.phase = 0.0
         self.a = np.zeros(n_dims)
         self.b = np.zeros(n_dims)
+        self.omega: float | None = None
         self._start: tuple[np.ndarray, np.ndarray] | None = None
         self._start_phase = 0.0
+
+    def _rate(self, what: str, period: float | None, omega: float | None) -> float:
+        """Ω in rad/s from ``omega`` or its alias ``period`` (s); the learned Ω if neither."""
+        if period is not None and omega is not None:
+            raise InvalidArgumentError(
+                f"{what} takes omega (rad/s) or period (s), not both: "
+                f"got omega={omega!r}, period={period!r}")
+        if omega is not None:
+            return finite_scalar("omega", omega, 0.0, np.inf, low_open=True)
+        if period is not None:
+            return 2 * np.pi / finite_scalar("period", period, 0.0, np.inf, low_open=True)
+        if self.omega is None:
+            raise InvalidArgumentError(
+                f"{what} needs omega (rad/s, > 0) before the DMP has learned a rate, got None")
+        return self.omega
 
     # ------------------------------------------------------------------ model
     def kernels(self, phase: float | np.ndarray) -> np.ndarray:
@@ -73,7 +105,8 @@ class PeriodicDMP:
         return ydd / omega**2 - self.alpha * (self.beta * (-y) - yd / omega)
 
     # ------------------------------------------------------------------ learning
-    def fit(self, t: np.ndarray, y: np.ndarray, period: float) -> PeriodicDMP:
+    def fit(self, t: np.ndarray, y: np.ndarray, period: float | None = None, *,
+            omega: float | None = None) -> PeriodicDMP:
         """Batch fit (locally weighted regression) to one or more periods of a demonstration.
 
         Parameters
@@ -82,12 +115,23 @@ class PeriodicDMP:
             Time stamps, s, strictly increasing.
         y : (T, n_dims) array
             Samples (any unit; each channel independently).
-        period : float
-            Period of the demonstration, s (> 0); the phase is 2πt/period.
+        period : float, optional
+            Alias of ``omega`` kept for older callers: the period, s (> 0), Ω = 2π/period.
+        omega : float, optional
+            Frequency Ω of the demonstration, rad/s (> 0); the phase is Ω(t − t₀).
+            Exactly one of ``omega`` and ``period`` is given.
+
+        Returns
+        -------
+        PeriodicDMP
+            ``self``, with :attr:`omega` set to the demonstration's Ω.
         """
         t, y = _validate.demo(t, y, self.n_dims)
-        period = finite_scalar("period", period, 0.0, np.inf, low_open=True)
-        omega = 2 * np.pi / period
+        if period is None and omega is None:
+            raise InvalidArgumentError(
+                "fit needs the demonstration's rate: omega (rad/s, > 0) or period (s, > 0), "
+                "got neither")
+        omega = self._rate("fit", period, omega)
         yd = np.gradient(y, t, axis=0)
         ydd = np.gradient(yd, t, axis=0)
         fd = self._target(y, yd, ydd, omega)
@@ -95,6 +139,7 @@ class PeriodicDMP:
         self.weights = (psi.T @ fd) / psi.sum(axis=0)[:, None]
         self._start = (y[0].copy(), yd[0] / omega)
         self._start_phase = 0.0
+        self.omega = omega
         return self
 
     def update(self, phase: float, y: np.ndarray, yd: np.ndarray, ydd: np.ndarray,
@@ -108,7 +153,7 @@ class PeriodicDMP:
         y, yd, ydd : (n_dims,) arrays
             Demonstrated value and its first and second time derivatives.
         omega : float
-            Frequency Ω of the demonstration, rad/s (> 0).
+            Frequency Ω of the demonstration, rad/s (> 0); becomes :attr:`omega`.
         """
         omega = finite_scalar("omega", omega, 0.0, np.inf, low_open=True)
         phase = finite_scalar("phase", phase)
@@ -121,16 +166,22 @@ class PeriodicDMP:
         P = self.P
         P[:] = (P - (P * P * r * r) / (lam / np.maximum(psi, 1e-300) + P * r * r)) / lam
         self.weights += psi * P * r * (fd - self.weights * r)
+        self.omega = omega
         if self._start is None:
             self._start = (y.copy(), yd / omega)
             self._start_phase = phase % (2 * np.pi)
 
     # ------------------------------------------------------------------ execution
     def reset(self, y0: np.ndarray | None = None, yd0: np.ndarray | None = None,
-              phase: float | None = None) -> None:
-        """Set the state: value ``y0``, velocity ``yd0`` (per unit phase), phase φ.
+              phase: float | None = None) -> np.ndarray:
+        """Set the state: value ``y0`` (n_dims,), velocity ``yd0`` (n_dims,) per rad, phase φ.
 
         Defaults: the first learned sample and its phase (0 after :meth:`fit`).
+
+        Returns
+        -------
+        (n_dims,) array
+            The start value.
         """
         if y0 is None:
             if self._start is None:
@@ -143,22 +194,36 @@ class PeriodicDMP:
                       else finite_array("yd0", yd0, ((self.n_dims,),)))
             default_phase = 0.0
         self.phase = default_phase if phase is None else finite_scalar("phase", phase)
+        return self.a.copy()
 
-    def step(self, dt: float, omega: float) -> np.ndarray:
-        """Advance by ``dt`` s at frequency ``omega`` (rad/s, ≥ 0); return the value (n_dims,).
+    def step(self, dt: float, omega: float | None = None) -> np.ndarray:
+        """Advance by ``dt`` s at frequency ``omega``.
 
-        Integrates in the phase (Δφ = Ω dt, sub-steps of at most 2 mrad), so
-        the path does not depend on Ω, and Ω = 0 holds the current value.
+        Integrates in the phase (Δφ = Ω dt, equal sub-steps of at most
+        ``integration_step`` rad), so the path does not depend on Ω.
+
+        Parameters
+        ----------
+        dt : float
+            Time step, s (≥ 0); Ω·dt may not exceed one cycle (2π).
+        omega : float, optional
+            Frequency Ω, rad/s (≥ 0; 0 holds the current value). Default: the
+            learned :attr:`omega`.
+
+        Returns
+        -------
+        (n_dims,) array
+            The new value.
         """
-        if omega < 0.0 or not np.isfinite(omega) or not np.isfinite(dt) or dt < 0.0:
-            raise InvalidArgumentError(
-                f"dt and omega must be finite and non-negative, got dt={dt}, omega={omega}")
+        dt = finite_scalar("dt", dt, 0.0)
+        omega = self._rate("step", None, None) if omega is None else finite_scalar(
+            "omega", omega, 0.0)
         dphi = omega * dt
         if dphi > 2 * np.pi:
             raise InvalidArgumentError(
                 f"one step may advance at most one cycle (dt·omega ≤ 2π), got {dphi:.3g} rad")
         if dphi > 0.0:
-            n = int(np.ceil(dphi / 0.002))
+            n = int(np.ceil(dphi / self.integration_step))
             sub = dphi / n
             for _ in range(n):
                 f = self.forcing(self.phase)
@@ -167,16 +232,26 @@ class PeriodicDMP:
                 self.phase += sub
         return self.a.copy()
 
-    def rollout(self, t: np.ndarray, period: float) -> np.ndarray:
-        """Reset to the learned start and integrate over ``t`` (T,) at ``period``; (T, n_dims)."""
+    def rollout(self, t: np.ndarray, period: float | None = None, *,
+                omega: float | None = None) -> np.ndarray:
+        """Reset to the learned start and integrate over ``t`` at Ω.
+
+        Parameters
+        ----------
+        t : (T,) array
+            Time stamps, s, non-decreasing.
+        period : float, optional
+            Alias of ``omega`` kept for older callers: the period, s (> 0).
+        omega : float, optional
+            Frequency Ω, rad/s (> 0). Default (neither given): the learned :attr:`omega`.
+
+        Returns
+        -------
+        (T, n_dims) array
+            The values at ``t``: the start, then one :meth:`step` per interval.
+        """
         t = finite_array("t", t, (np.shape(t),))
-        period = finite_scalar("period", period, 0.0, np.inf, low_open=True)
+        omega = self._rate("rollout", period, omega)
         if t.ndim != 1 or t.size < 1:
             raise InvalidArgumentError("t must be a non-empty 1-D array")
-        self.reset()
-        omega = 2 * np.pi / period
-        out = np.empty((t.size, self.n_dims))
-        out[0] = self.a
-        for i in range(1, t.size):
-            out[i] = self.step(t[i] - t[i - 1], omega)
-        return out
+        return self._play(t, self.reset(), omega=omega)

@@ -41,16 +41,18 @@ class PeriodicSkillPlayer:
 
     def reset(self) -> np.ndarray:
         """Reset the DMP to its learned start; return the start position (3,)."""
-        self.dmp.reset()
-        return self.dmp.a[:3].copy()
+        return self.dmp.reset()[:3]
 
     @property
     def phase(self) -> float:
         """Current phase φ, rad (growing; ``phase % 2π`` within the cycle)."""
         return self.dmp.phase
 
-    def step(self, dt: float, omega: float) -> Command:
-        """Advance the skill by ``dt`` s at ``omega`` rad/s and return the Command."""
+    def step(self, dt: float, omega: float | None = None) -> Command:
+        """Advance the skill by ``dt`` s at ``omega`` rad/s and return the Command.
+
+        ``omega`` (≥ 0; 0 holds the pose) defaults to the DMP's learned rate.
+        """
         y = self.dmp.step(dt, omega)
         if self.stiffness is None:
             self._k[:3] = np.clip(y[3:], *self.k_range)

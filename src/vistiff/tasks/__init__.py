@@ -12,6 +12,7 @@ from vistiff.tasks import (  # noqa: F401  (registers the tasks)
     wipe,
 )
 from vistiff.tasks.base import Task
+from vistiff.tasks.physics import Physics
 from vistiff.tasks.registry import make, names, register
 
-__all__ = ["Task", "make", "names", "register"]
+__all__ = ["Physics", "Task", "make", "names", "register"]

@@ -1,13 +1,15 @@
-"""The compiled physics + control loop behind :meth:`vistiff.tasks.Task.step`."""
+"""The compiled physics + control loop behind :meth:`vistiff.tasks.Physics.step`."""
 
 from __future__ import annotations
 
-import numpy as np
-from numba import njit
+from collections.abc import Callable
+from functools import partial
+
+from numba import njit, typeof, types
 
 from vistiff import _mjlib
-from vistiff.control import _kernel as kn
-from vistiff.tasks import metrics as M
+from vistiff.control import KernelArgs, impedance_tick
+from vistiff.tasks.metrics import MeterArgs, accumulate
 
 AVAILABLE = _mjlib.AVAILABLE
 
@@ -17,28 +19,31 @@ if AVAILABLE:
 
     # Not cached on disk: numba cannot cache functions that call ctypes pointers.
     @njit(cache=False)
-    def run_steps(
-        n: int, model: int, data: int, site: int, inertial: bool, p: np.ndarray,
-        rmat: np.ndarray, jac: np.ndarray, jminv: np.ndarray, d0: int, q: np.ndarray,
-        qdot: np.ndarray, bias: np.ndarray, tau: np.ndarray, s: np.ndarray, prm: np.ndarray,
-        mats: np.ndarray, tau_max: np.ndarray, tmp: np.ndarray, cfrc_ext: np.ndarray,
-        bodies: np.ndarray, dt: float, acc: np.ndarray,
-    ) -> None:
-        """``n`` × (mj_step1, Jacobian, impedance tick, mj_step2, metrics), no Python in between.
+    def run_steps(model: int, data: int, ctrl: KernelArgs, meter: MeterArgs, n: int) -> None:
+        """``n`` × (mj_step1, Jacobian, impedance tick, mj_step2, meter), no Python in between.
 
-        ``model``/``data`` are the MjModel/MjData addresses; ``p`` … ``tmp`` are the
-        controller's tick arguments in their order (``CartesianImpedance._tick_args``).
+        ``model`` and ``data`` are the MjModel and MjData addresses; ``ctrl`` is the
+        controller's :attr:`~vistiff.control.CartesianImpedance.kernel_args`.
         """
-        jacp = jac.ctypes.data
-        jacr = jacp + 3 * jac.shape[1] * 8
-        jm = jminv.ctypes.data
-        err = s[kn.ERR:kn.ERR + 3]
+        jacp = ctrl.jac.ctypes.data
+        jacr = jacp + 3 * ctrl.jac.shape[1] * 8
+        jm = ctrl.jminv.ctypes.data
         for _ in range(n):
             _step1(model, data)
-            _jac_site(model, data, jacp, jacr, site)
-            if inertial:
+            _jac_site(model, data, jacp, jacr, ctrl.tcp_site)
+            if ctrl.inertial:
                 _solve_m(model, data, jm, jacp, 6)
-            kn.impedance_tick(p, rmat, jac, jminv, d0, q, qdot, bias, tau, s, prm, mats,
-                              tau_max, tmp)
+            impedance_tick(ctrl)
             _step2(model, data)
-            M.accumulate(cfrc_ext, bodies, err, tau, qdot, dt, acc)
+            accumulate(meter)
+
+
+def bind(model: int, data: int, ctrl: KernelArgs, meter: MeterArgs) -> Callable[[int], None]:
+    """:func:`run_steps` compiled for these arguments, as a function of ``n`` alone.
+
+    Calling the compiled entry point directly skips numba's per-call type dispatch,
+    which for tuple arguments costs more (~2.5 µs) than the unboxing itself.
+    """
+    args = (model, data, ctrl, meter)
+    entry = run_steps.compile((*(typeof(a) for a in args), types.int64))
+    return partial(entry, *args)

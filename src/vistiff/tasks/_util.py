@@ -6,14 +6,12 @@ import numpy as np
 
 from vistiff._checks import finite_scalar
 from vistiff._quat import about, mul
-
-#: TCP orientation pointing straight down, tool x along world x (w-x-y-z).
-DOWN = np.array([0.0, 1.0, 0.0, 0.0])
+from vistiff.frames import TOOL_DOWN
 
 
 def down_yaw(yaw: float) -> np.ndarray:
     """TCP pointing down, turned by ``yaw`` (rad) about the world z axis."""
-    return mul(about("z", yaw), DOWN)
+    return mul(about("z", yaw), TOOL_DOWN)
 
 
 def option(name: str, value: float | None, low: float, high: float,

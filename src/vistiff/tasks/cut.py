@@ -6,8 +6,9 @@ import mujoco
 import numpy as np
 
 from vistiff._checks import finite_scalar
+from vistiff.frames import TOOL_DOWN
 from vistiff.robot.panda import TOOL_ONLY_CONAFFINITY
-from vistiff.tasks._util import DOWN, option, stiffness
+from vistiff.tasks._util import option, stiffness
 from vistiff.tasks.base import Task
 from vistiff.tasks.expert import ScriptedExpert, Segment
 from vistiff.tasks.registry import register
@@ -125,7 +126,7 @@ class Cut(Task):
             x, y = task.cut_xy
             top = BOARD_TOP + task.thickness
             return [
-                Segment(pos=[x, y, top + 0.06], quat=DOWN, stiffness=stiffness(1000.0),
+                Segment(pos=[x, y, top + 0.06], quat=TOOL_DOWN, stiffness=stiffness(1000.0),
                         duration=1.5),
                 Segment(pos=[x, y, top + 0.003], duration=1.0),
                 Segment(pos=[x, y, BOARD_TOP - 0.015],

@@ -38,8 +38,6 @@ class Door(Task):
     tool = "gripper"
     horizon = 10.0
     object_bodies = ("door", "handle")
-    primitive_workspace = ((0.35, -0.30, 0.10), (0.75, 0.30, 0.45))
-    affordance_threshold = 0.03
     stiffness_range = (0.0, 400.0)
 
     def __init__(self, friction: float | None = None, **kwargs) -> None:
@@ -102,7 +100,7 @@ class Door(Task):
         body = self.data.body("handle")
         return body.xpos + body.xmat.reshape(3, 3) @ np.array([0.0, along, 0.0])
 
-    def update(self) -> None:
+    def on_logic_tick(self) -> None:
         eq = self.model.equality("latch").id
         if self.latched and self.handle_angle() > LATCH_ANGLE:
             self.data.eq_active[eq] = 0
@@ -124,11 +122,6 @@ class Door(Task):
         """Hinge angle, handle angle, latched flag, lever point (3)."""
         return np.array([self.hinge_angle(), self.handle_angle(), float(self.latched),
                          *self.lever_point()])
-
-    def keypoints(self) -> dict[str, np.ndarray]:
-        """Reach, grasp and push are afforded along the lever."""
-        lever = np.array([self.lever_point(a) for a in (0.03, 0.07)])
-        return {"reach": lever, "grasp": lever, "push": lever}
 
     def progress(self) -> float:
         """robosuite Door-like staged reward: 0.25 reach (1 − tanh(10 · distance to the lever

@@ -6,7 +6,8 @@ import mujoco
 import numpy as np
 
 from vistiff._checks import finite_scalar
-from vistiff.tasks._util import DOWN, stiffness
+from vistiff.frames import TOOL_DOWN
+from vistiff.tasks._util import stiffness
 from vistiff.tasks.base import Task
 from vistiff.tasks.expert import ScriptedExpert, Segment
 from vistiff.tasks.registry import register
@@ -67,7 +68,7 @@ class Groove(Task):
         self.data.mocap_pos[self.model.body("base").mocapid[0]] = [x, y, 0.0]
         self.entered = False
 
-    def update(self) -> None:
+    def on_logic_tick(self) -> None:
         tip = self.data.site_xpos[self.robot.tcp_id]
         if self.in_groove() and tip[0] - self.base_pos()[0] < ENTRY:
             self.entered = True  # the bolt went in at the groove's open end
@@ -115,7 +116,7 @@ class Groove(Task):
             tip_z = FLOOR_TOP + 0.006
             end = task.fixation_point()
             return [
-                Segment(pos=[b[0] + 0.015, y, WALL_TOP + 0.05], quat=DOWN,
+                Segment(pos=[b[0] + 0.015, y, WALL_TOP + 0.05], quat=TOOL_DOWN,
                         stiffness=stiffness(k_air), duration=1.5),
                 Segment(pos=[b[0] + 0.015, y, tip_z], stiffness=stiffness(k_insert),
                         duration=1.5),

@@ -27,7 +27,6 @@ class Lift(Task):
     object_bodies = ("cube",)
     stiffness_range = (0.0, 400.0)  # the HRL paper's Lift range
     lift_height = 0.04
-    primitive_workspace = ((0.40, -0.15, 0.0), (0.65, 0.15, 0.25))
 
     def build_scene(self, spec: mujoco.MjSpec) -> None:
         cube = spec.worldbody.add_body(name="cube", pos=[0.5, 0.0, CUBE_HALF])
@@ -58,11 +57,6 @@ class Lift(Task):
     def object_state(self) -> np.ndarray:
         """Cube position (3) and quaternion (4)."""
         return np.concatenate((self.cube_pos(), self.data.body("cube").xquat))
-
-    def keypoints(self) -> dict[str, np.ndarray]:
-        """Reach and grasp are afforded at the cube."""
-        c = self.cube_pos()[None, :]
-        return {"reach": c, "grasp": c}
 
     def on_compiled(self) -> None:
         m = self.model

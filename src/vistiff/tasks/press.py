@@ -8,7 +8,8 @@ import mujoco
 import numpy as np
 
 from vistiff._checks import finite_scalar
-from vistiff.tasks._util import DOWN, option, stiffness
+from vistiff.frames import TOOL_DOWN
+from vistiff.tasks._util import option, stiffness
 from vistiff.tasks.base import Task
 from vistiff.tasks.expert import ScriptedExpert, Segment
 from vistiff.tasks.registry import register
@@ -71,7 +72,7 @@ class Press(Task):
         """Force the plate exerts on the tool along +z (world), N."""
         return float(self.robot.wrench()[2])
 
-    def update(self) -> None:
+    def on_logic_tick(self) -> None:
         force = self.normal_force()
         if not self._samples and force < 1.0:
             return  # the hold window starts at first contact
@@ -126,7 +127,7 @@ class Press(Task):
             top = task.surface_z
             depth = (task.reference_force if force is None else force) / k_z
             return [
-                Segment(pos=[*xy, top + 0.08], quat=DOWN, stiffness=stiffness(1500.0),
+                Segment(pos=[*xy, top + 0.08], quat=TOOL_DOWN, stiffness=stiffness(1500.0),
                         duration=1.2),
                 Segment(pos=[*xy, top + 0.003], duration=1.0),
                 # Slow enough that the tool meets the rigid plate at ~1.5 cm/s.

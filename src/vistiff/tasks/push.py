@@ -28,8 +28,6 @@ class Push(Task):
     object_bodies = ("block",)
     stiffness_range = (0.0, 400.0)
     tolerance = 0.05
-    primitive_workspace = ((0.30, -0.30, 0.0), (0.70, 0.30, 0.15))
-    affordance_threshold = 0.03
 
     def build_scene(self, spec: mujoco.MjSpec) -> None:
         block = spec.worldbody.add_body(name="block", pos=[0.5, 0.0, HALF[2]])
@@ -77,11 +75,6 @@ class Push(Task):
     def object_state(self) -> np.ndarray:
         """Block position (3), block quaternion (4), target position (3)."""
         return np.concatenate((self.block_pos(), self.data.body("block").xquat, self.goal_pos()))
-
-    def keypoints(self) -> dict[str, np.ndarray]:
-        """A push is afforded when it starts at the block."""
-        b = self.block_pos()[None, :]
-        return {"reach": b, "push": b}
 
     def progress(self) -> float:
         return float(np.clip(1.0 - (self.distance() - self.tolerance) / 0.2, 0.0, 1.0))

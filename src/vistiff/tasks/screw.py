@@ -148,7 +148,7 @@ class Screw(Task):
         eq = m.equality("thread").id
         m.eq_data[eq, :5] = [0.0, self.pitch / (2 * np.pi), 0.0, 0.0, 0.0]
         self.data.eq_active[eq] = False
-        self.update()
+        self.on_logic_tick()
 
     @property
     def depth(self) -> float:
@@ -172,7 +172,7 @@ class Screw(Task):
         """Downward force of the tool on the screw head, N (the head pushes the tool up)."""
         return float(self.robot.wrench()[2])
 
-    def update(self) -> None:
+    def on_logic_tick(self) -> None:
         m, eq = self.model, self._eq
         m.dof_frictionloss[self._turn_dof] = self.torque0 + self.torque_per_m * self.depth
         # A self-tapping thread bites only while pressed: below the bite force the screw

@@ -6,7 +6,8 @@ import mujoco
 import numpy as np
 
 from vistiff._checks import finite_scalar
-from vistiff.tasks._util import DOWN, stiffness
+from vistiff.frames import TOOL_DOWN
+from vistiff.tasks._util import stiffness
 from vistiff.tasks.base import Task
 from vistiff.tasks.expert import ScriptedExpert, Segment
 from vistiff.tasks.registry import register
@@ -37,8 +38,6 @@ class Wipe(Task):
     horizon = 16.0
     object_bodies = ("surface",)
     stiffness_range = (30.0, 200.0)  # the HRL paper's Wipe range
-    primitive_workspace = ((0.30, -0.20, 0.0), (0.70, 0.20, 0.15))
-    affordance_threshold = 0.03
     excessive_force = 60.0
 
     def __init__(self, strict: bool = False, force_band: tuple[float, float] = (2.0, 60.0),
@@ -93,7 +92,7 @@ class Wipe(Task):
         """The plate's origin (3,): centre of the marker grid at table level, m."""
         return self._surface.copy()
 
-    def update(self) -> None:
+    def on_logic_tick(self) -> None:
         force = float(self.robot.wrench()[2])
         if force > self.excessive_force:
             self._excessive_ticks += 1
@@ -125,12 +124,6 @@ class Wipe(Task):
         """Surface position (3) and wiped fraction (1)."""
         return np.concatenate((self.surface_pos(), [self.wiped_fraction()]))
 
-    def keypoints(self) -> dict[str, np.ndarray]:
-        """Reach and push are afforded at the markers still dirty (all once clean)."""
-        pts = self.marker_positions()
-        dirty = pts[~self.wiped] if not self.wiped.all() else pts
-        return {"reach": dirty, "push": dirty}
-
     def marker_positions(self) -> np.ndarray:
         """World positions (N, 3) of the markers on the surface, m."""
         return self.data.site_xpos[self._markers].copy()
@@ -148,7 +141,7 @@ class Wipe(Task):
             # Rotation stiff (robosuite: 150 Nm/rad) so friction cannot tip the flat pad.
             k_air, k_wipe = stiffness(1000.0, 150.0), stiffness((1000.0, 1000.0, k_z), 150.0)
             rows = [c[1] - 0.05, c[1], c[1] + 0.05]
-            segs = [Segment(pos=[c[0] - half_x, rows[0], 0.08], quat=DOWN, stiffness=k_air,
+            segs = [Segment(pos=[c[0] - half_x, rows[0], 0.08], quat=TOOL_DOWN, stiffness=k_air,
                             duration=1.5),
                     Segment(pos=[c[0] - half_x, rows[0], SURFACE_TOP + 0.005], duration=1.0),
                     Segment(pos=[c[0] - half_x, rows[0], depth], stiffness=k_wipe,

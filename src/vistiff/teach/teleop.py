@@ -11,7 +11,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-from vistiff._checks import finite_scalar
+from vistiff._checks import finite_scalar, positive_int
 from vistiff._quat import from_rotvec, mul
 from vistiff.command import Command
 from vistiff.data import DemoRecorder
@@ -46,9 +46,7 @@ class TeleopLoop:
         self.interface = interface or StiffnessInterface()
         self.k_ff = finite_scalar("k_ff", k_ff, 0.0, np.inf, low_open=True)
         self.recorder = recorder
-        if isinstance(record_every, bool) or not isinstance(record_every, int) or record_every < 1:
-            raise ValueError(f"record_every must be a positive integer, got {record_every!r}")
-        self.record_every = record_every
+        self.record_every = positive_int("record_every", record_every)
 
     def run(self, seconds: float, on_tick: Callable[[Task], None] | None = None) -> None:
         """Teleoperate for ``seconds`` s of simulated time, one Command per physics step."""

@@ -1,0 +1,50 @@
+"""numba's disk cache for the controller, invalidated when *any* of its source files change.
+
+numba stamps a cached function with its own source file only. The tick inlines the
+stages of ``_stages.py`` and ``_linalg.py`` and freezes the offsets of ``_arrays.py``
+into its machine code, so editing one of those would leave a stale tick in the cache,
+computing with the old law or the old layout. The locators below stamp every compiled
+function of this package with all of the package's files (and ``vistiff._layout``),
+so that any edit recompiles them. They wrap numba's own locators, keep their cache
+folders, and touch no function outside ``vistiff.control``.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+from typing import Any
+
+from numba.core import caching
+
+_FOLDER = Path(__file__).resolve().parent
+_DEPENDENCIES = (*sorted(_FOLDER.glob("*.py")), _FOLDER.parent / "_layout.py")
+
+
+def dependency_stamp() -> tuple[tuple[str, float, int], ...]:
+    """(name, modification time, size) of every file the compiled controller depends on."""
+    return tuple((p.name, os.stat(p).st_mtime, os.stat(p).st_size) for p in _DEPENDENCIES)
+
+
+def _package_aware(base: type) -> type:
+    class Locator(base):
+        @classmethod
+        def from_function(cls, py_func: Any, py_file: str) -> Any:
+            if Path(py_file).resolve().parent != _FOLDER:
+                return None
+            return super().from_function(py_func, py_file)
+
+        def get_source_stamp(self) -> Any:
+            return super().get_source_stamp(), dependency_stamp()
+
+    Locator.__name__ = Locator.__qualname__ = f"Control{base.__name__}"
+    return Locator
+
+
+def install() -> None:
+    """Put a package-aware locator before each of numba's own (idempotent)."""
+    classes = caching.CacheImpl._locator_classes
+    if any(k.__name__.startswith("Control") for k in classes):
+        return
+    for base in list(classes):
+        classes.insert(classes.index(base), _package_aware(base))
