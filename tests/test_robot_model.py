@@ -7,14 +7,13 @@ import numpy as np
 import pytest
 from helpers import make_empty, push_tcp
 
-from vistiff.robot import TOOLS, Robot, panda_spec
-from vistiff.robot import panda_params as P
+from vistiff.robot import TOOLS, Robot, panda_params, panda_spec
 
 
 def _dh_flange(q: np.ndarray) -> np.ndarray:
     """Flange pose (4, 4) from the modified DH table, independent of MuJoCo."""
     t = np.eye(4)
-    for i, (a, d, alpha) in enumerate(P.DH):
+    for i, (a, d, alpha) in enumerate(panda_params.DH):
         theta = q[i] if i < 7 else 0.0
         ca, sa, ct, st = np.cos(alpha), np.sin(alpha), np.cos(theta), np.sin(theta)
         t = t @ np.array([
@@ -36,7 +35,7 @@ def test_forward_kinematics_matches_dh_table(bare) -> None:
     model, data = bare
     rng = np.random.default_rng(0)
     for _ in range(20):
-        q = rng.uniform(P.Q_MIN, P.Q_MAX)
+        q = rng.uniform(panda_params.Q_MIN, panda_params.Q_MAX)
         data.qpos[:7] = q
         mujoco.mj_kinematics(model, data)
         t = _dh_flange(q)
@@ -56,14 +55,15 @@ def test_dynamics_and_limits_are_the_published_ones(bare) -> None:
     model, _ = bare
     for i in range(7):
         body = model.body(f"link{i + 1}")
-        assert body.mass[0] == pytest.approx(P.MASS[i])
+        assert body.mass[0] == pytest.approx(panda_params.MASS[i])
         jnt = model.joint(f"joint{i + 1}")
-        np.testing.assert_allclose(jnt.range, [P.Q_MIN[i], P.Q_MAX[i]])
+        np.testing.assert_allclose(jnt.range, [panda_params.Q_MIN[i], panda_params.Q_MAX[i]])
         act = model.actuator(f"motor{i + 1}")
-        np.testing.assert_allclose(act.ctrlrange, [-P.TAU_MAX[i], P.TAU_MAX[i]])
+        tau_max = panda_params.TAU_MAX[i]
+        np.testing.assert_allclose(act.ctrlrange, [-tau_max, tau_max])
         assert act.gear[0] == 1.0
         assert model.dof_armature[i] > 0 and model.dof_damping[i] > 0
-    np.testing.assert_array_equal(P.TAU_MAX, [87, 87, 87, 87, 12, 12, 12])
+    np.testing.assert_array_equal(panda_params.TAU_MAX, [87, 87, 87, 87, 12, 12, 12])
     assert model.opt.timestep == 0.001
 
 
@@ -73,7 +73,7 @@ def test_robot_collides_with_the_table_but_not_with_itself() -> None:
                    if task.robot.owns_body(int(task.model.geom_bodyid[g]))}
     rng = np.random.default_rng(1)
     for _ in range(50):  # random postures overlap links often; none may count as contact
-        task.data.qpos[:7] = rng.uniform(P.Q_MIN, P.Q_MAX)
+        task.data.qpos[:7] = rng.uniform(panda_params.Q_MIN, panda_params.Q_MAX)
         mujoco.mj_forward(task.model, task.data)
         for c in task.data.contact[: task.data.ncon]:
             assert not (c.geom1 in robot_geoms and c.geom2 in robot_geoms)
@@ -90,7 +90,7 @@ def test_every_tool_compiles_with_tcp_and_ft_sensor(tool: str) -> None:
     model = panda_spec(tool).compile()
     data = mujoco.MjData(model)
     robot = Robot(model, data)
-    robot.set_joint_positions(P.Q_READY)
+    robot.set_joint_positions(panda_params.Q_READY)
     pos, _ = robot.tcp_pose()
     flange = data.site("ft").xpos
     assert pos[2] <= flange[2]  # the working point is below the flange when pointing down
@@ -133,7 +133,7 @@ def test_grasp_force_is_the_hands_70_newtons() -> None:
     # The cube's width, less the soft contacts' penetration.
     assert task.robot.gripper_width() == pytest.approx(0.05, abs=5e-3)
     squeeze = task.object_contact_force()  # both fingers, magnitudes
-    assert squeeze == pytest.approx(2 * P.HAND_FORCE, rel=0.1)
+    assert squeeze == pytest.approx(2 * panda_params.HAND_FORCE, rel=0.1)
 
 
 def test_set_joint_positions_rejects_out_of_limit_angles() -> None:

@@ -14,7 +14,7 @@ import mujoco
 import numpy as np
 
 from vistiff._quat import about
-from vistiff.robot import panda_params as P
+from vistiff.robot import panda_params
 from vistiff.robot.tools import TOOLS, add_tool
 
 #: Names shared with :class:`vistiff.robot.Robot` and the tasks.
@@ -94,20 +94,21 @@ def add_panda(
     )
     parent = base
     for i in range(7):
-        a, d, alpha = P.DH[i]
+        a, d, alpha = panda_params.DH[i]
         body = parent.add_body(
             name=f"link{i + 1}",
             pos=[a, -np.sin(alpha) * d, np.cos(alpha) * d],
             quat=about("x", alpha),
         )
         body.explicitinertial = True
-        body.mass = float(P.MASS[i])
-        body.ipos = P.COM[i].tolist()
-        body.fullinertia = P.INERTIA[i].tolist()
+        body.mass = float(panda_params.MASS[i])
+        body.ipos = panda_params.COM[i].tolist()
+        body.fullinertia = panda_params.INERTIA[i].tolist()
         body.add_joint(
             name=JOINTS[i], type=mujoco.mjtJoint.mjJNT_HINGE, axis=[0, 0, 1],
-            range=[float(P.Q_MIN[i]), float(P.Q_MAX[i])], limited=mujoco.mjtLimited.mjLIMITED_TRUE,
-            armature=float(P.ARMATURE[i]), damping=float(P.JOINT_DAMPING[i]),
+            range=[float(panda_params.Q_MIN[i]), float(panda_params.Q_MAX[i])],
+            limited=mujoco.mjtLimited.mjLIMITED_TRUE, armature=float(panda_params.ARMATURE[i]),
+            damping=float(panda_params.JOINT_DAMPING[i]),
         )
         start, end, radius = _LINK_CAPSULES[i]
         body.add_geom(
@@ -119,11 +120,11 @@ def add_panda(
         spec.add_actuator(
             name=ACTUATORS[i], target=JOINTS[i], trntype=mujoco.mjtTrn.mjTRN_JOINT,
             gear=[1, 0, 0, 0, 0, 0], ctrllimited=mujoco.mjtLimited.mjLIMITED_TRUE,
-            ctrlrange=[-float(P.TAU_MAX[i]), float(P.TAU_MAX[i])],
+            ctrlrange=[-float(panda_params.TAU_MAX[i]), float(panda_params.TAU_MAX[i])],
         )
         parent = body
 
-    a, d, _ = P.DH[7]
+    a, d, _ = panda_params.DH[7]
     flange = parent.add_body(name="ft_sensor", pos=[a, 0.0, d])
     flange.add_site(name=FT_SITE, size=[0.01, 0, 0], rgba=[1, 0.3, 0.1, 1])
     spec.add_sensor(name=FT_FORCE_SENSOR, type=mujoco.mjtSensor.mjSENS_FORCE,

@@ -8,7 +8,7 @@ from numba import njit
 
 from vistiff._checks import finite_array
 from vistiff.command import gripper_width
-from vistiff.robot import panda_params as P
+from vistiff.robot import panda_params
 from vistiff.robot.panda import (
     ACTUATORS,
     FT_FORCE_SENSOR,
@@ -91,9 +91,9 @@ class Robot:
             )
         except KeyError:
             self._gripper_act, self._finger_qadr = None, np.zeros(0, dtype=int)
-        self.tau_max = P.TAU_MAX.copy()
-        self.qd_max = P.QD_MAX.copy()
-        self.q_min, self.q_max = P.Q_MIN.copy(), P.Q_MAX.copy()
+        self.tau_max = panda_params.TAU_MAX.copy()
+        self.qd_max = panda_params.QD_MAX.copy()
+        self.q_min, self.q_max = panda_params.Q_MIN.copy(), panda_params.Q_MAX.copy()
         self._vel = np.zeros(6)
         # Views for wrench(): com-based forces refer to the root body's subtree COM.
         self._com_ref = data.subtree_com[model.body_rootid[self.ft_body_id]]

@@ -11,7 +11,7 @@ import mujoco
 import numpy as np
 
 from vistiff._quat import about
-from vistiff.robot import panda_params as P
+from vistiff.robot import panda_params
 
 TOOLS = frozenset({"gripper", "bolt", "screwdriver", "knife", "pad", "none"})
 
@@ -83,13 +83,13 @@ def _add_gripper(spec: mujoco.MjSpec, flange: mujoco.MjsBody, tcp: str, col: dic
     """Franka Hand: two fingers on slide joints, coupled, one force-limited actuator."""
     hand = flange.add_body(name="hand", quat=about("z", -np.pi / 4))
     hand.explicitinertial = True
-    hand.mass = P.HAND_MASS
-    hand.ipos = P.HAND_COM.tolist()
+    hand.mass = panda_params.HAND_MASS
+    hand.ipos = panda_params.HAND_COM.tolist()
     hand.fullinertia = [1.9e-3, 1.2e-3, 2.5e-3, 0.0, 0.0, 0.0]
     box = mujoco.mjtGeom.mjGEOM_BOX
     hand.add_geom(name="hand_body", type=box, size=[0.025, 0.1, 0.025], pos=[0, 0, 0.033],
                   rgba=[0.95, 0.95, 0.95, 1], **col)
-    finger_base = P.HAND_TCP_OFFSET - 0.045
+    finger_base = panda_params.HAND_TCP_OFFSET - 0.045
     for name, side in zip(FINGER_JOINTS, (1.0, -1.0), strict=True):
         finger = hand.add_body(name=name + "_body",
                                pos=[0, 0, finger_base])
@@ -97,7 +97,8 @@ def _add_gripper(spec: mujoco.MjSpec, flange: mujoco.MjsBody, tcp: str, col: dic
         finger.mass = 0.015
         finger.fullinertia = [2.4e-6, 2.4e-6, 0.5e-6, 0.0, 0.0, 0.0]
         finger.add_joint(name=name, type=mujoco.mjtJoint.mjJNT_SLIDE, axis=[0, side, 0],
-                         range=[0.0, P.FINGER_STROKE], limited=mujoco.mjtLimited.mjLIMITED_TRUE,
+                         range=[0.0, panda_params.FINGER_STROKE],
+                         limited=mujoco.mjtLimited.mjLIMITED_TRUE,
                          armature=0.01, damping=2.0)
         finger.add_geom(name=name + "_pad", type=box, size=[0.01, 0.005, 0.0225],
                         pos=[0, side * 0.005, 0.0225], friction=[1.5, 0.01, 0.001], condim=4,
@@ -113,9 +114,9 @@ def _add_gripper(spec: mujoco.MjSpec, flange: mujoco.MjsBody, tcp: str, col: dic
     act = spec.add_actuator(name=GRIPPER_ACTUATOR, target="gripper_split",
                             trntype=mujoco.mjtTrn.mjTRN_TENDON,
                             ctrllimited=mujoco.mjtLimited.mjLIMITED_TRUE,
-                            ctrlrange=[0.0, P.FINGER_STROKE],
+                            ctrlrange=[0.0, panda_params.FINGER_STROKE],
                             forcelimited=mujoco.mjtLimited.mjLIMITED_TRUE,
-                            forcerange=[-2 * P.HAND_FORCE, 2 * P.HAND_FORCE])
+                            forcerange=[-2 * panda_params.HAND_FORCE, 2 * panda_params.HAND_FORCE])
     # Stiff enough to reach the force limit after 1 cm of squeeze: grasps hold at 70 N.
     act.set_to_position(kp=14000.0, kv=100.0)
-    hand.add_site(name=tcp, pos=[0, 0, P.HAND_TCP_OFFSET], size=[0.005, 0, 0])
+    hand.add_site(name=tcp, pos=[0, 0, panda_params.HAND_TCP_OFFSET], size=[0.005, 0, 0])

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from vistiff._checks import finite_scalar
+from vistiff._checks import finite_scalar, positive_int
 from vistiff.command import Command
 from vistiff.tasks.base import Task
 
@@ -183,8 +183,7 @@ def evaluate(name: str, episodes: int = 20, seed: int = 0,
     """
     import vistiff
 
-    if isinstance(episodes, bool) or not isinstance(episodes, int) or episodes < 1:
-        raise ValueError(f"episodes must be a positive integer, got {episodes!r}")
+    episodes = positive_int("episodes", episodes)
     task = vistiff.make(name, seed=seed, **options)
     runs = []
     for i in range(episodes):

@@ -261,61 +261,71 @@ class ScrewExpert:
         x_axis = task.data.site_xmat[task.robot.tcp_id].reshape(3, 3)[:, 0]
         return float(np.arctan2(x_axis[1], x_axis[0]))
 
+    def _begin(self, task: Screw, now: float) -> None:
+        """A new episode: approach from wherever the arm holds, lined up with the slot."""
+        self._episode = (id(task), task.episode)
+        self.phase, self._t0 = "approach", now
+        self._start = task.controller.target[0]
+        self._yaw = _nearest_arm(task.slot_yaw(), 0.0) + self.misalign
+        self._from = self._yaw
+
+    def _go(self, phase: str, now: float) -> None:
+        self.phase, self._t0 = phase, now
+
     def __call__(self, task: Screw) -> Command:
         now = task.time
-        if self._episode != (id(task), task.episode):  # a new episode
-            self._episode = (id(task), task.episode)
-            self.phase, self._t0 = "approach", now
-            self._start = task.controller.target[0]
-            self._yaw = _nearest_arm(task.slot_yaw(), 0.0) + self.misalign
-            self._from = self._yaw
+        if self._episode != (id(task), task.episode):
+            self._begin(task, now)
         top = task.head_top()
         above = top + [0.0, 0.0, 0.02]
         clear = top + [0.0, 0.0, 0.004]  # blades out of the slot
         pressing = top + [0.0, 0.0, -SLOT_DEPTH - self.offset]
         elapsed = now - self._t0
         pos, yaw, k_rz = above, self._yaw, self.k_turn
-
-        def go(phase: str) -> None:
-            self.phase, self._t0 = phase, now
-
         if self.phase == "approach":
             s = min(elapsed / 1.5, 1.0)
             pos = self._start + s * (above - self._start)
             if s >= 1.0:
                 self._start = above
-                go("descend")
+                self._go("descend", now)
         elif self.phase == "descend":  # down to just above the head, slowly from high up
             s = min(elapsed / (0.6 if self._start[2] > clear[2] + 1e-6 else 0.25), 1.0)
             pos = self._start + s * (top + [0.0, 0.0, 0.002] - self._start)
             if s >= 1.0:
-                go("seat")
+                self._go("seat", now)
         elif self.phase == "seat":
             # Compliant about z while the tip finds its way into the slot.
             pos, k_rz = pressing, self.k_engage
             if task.seated() and elapsed > 0.15:
                 self._yaw = self.tool_yaw(task)
-                go("turn")
+                self._go("turn", now)
             elif elapsed > 3.0:  # not seated: lift and line up again
                 self._yaw += self.stroke  # the lift phase turns by −stroke from here
-                go("lift")
-        elif self.phase == "turn":
+                self._go("lift", now)
+        else:
+            pos, yaw = self._after_seat(task, now, elapsed, above, clear, pressing)
+        return Command(position=pos, orientation=down_yaw(yaw), stiffness=self._stiffness(k_rz))
+
+    def _after_seat(self, task: Screw, now: float, elapsed: float, above: np.ndarray,
+                    clear: np.ndarray, pressing: np.ndarray) -> tuple[np.ndarray, float]:
+        """Target position (3,) m and yaw (rad) of the turn, lift, return and done phases."""
+        if self.phase == "turn":
             s = min(elapsed / 0.7, 1.0)
             pos, yaw = pressing, self._yaw - self.stroke * s  # clockwise from above tightens
             if s >= 1.0 or task.success():
-                go("lift")
+                self._go("lift", now)
         elif self.phase == "lift":
             pos, yaw = clear, self._yaw - self.stroke
             if elapsed > 0.3:
                 self._from = self.tool_yaw(task)
-                go("done" if task.success() else "return")
+                self._go("done" if task.success() else "return", now)
         elif self.phase == "return":
             s = min(elapsed / 0.4, 1.0)
             goal = _nearest_arm(task.slot_yaw(), 0.0)
             pos, yaw = clear, self._from + s * (goal - self._from)
             if s >= 1.0:
                 self._yaw, self._start = goal, clear
-                go("descend")
+                self._go("descend", now)
         else:  # done: back off
-            pos = above + [0.0, 0.0, 0.03]
-        return Command(position=pos, orientation=down_yaw(yaw), stiffness=self._stiffness(k_rz))
+            pos, yaw = above + [0.0, 0.0, 0.03], self._yaw
+        return pos, yaw
