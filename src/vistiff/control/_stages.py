@@ -201,6 +201,16 @@ def tank_step(level: float, p_var: float, p_dis: float, dt: float, capacity: flo
 
 
 @njit(cache=True, inline="always")
+def arm_product(m: np.ndarray, d0: int, v: np.ndarray, out: np.ndarray) -> None:
+    """out (6,) = m[:, d0:d0 + 7] @ v (7,): a (6, nv) Jacobian-like matrix on the arm's joints."""
+    for i in range(6):
+        acc = 0.0
+        for c in range(7):
+            acc += m[i, d0 + c] * v[c]
+        out[i] = acc
+
+
+@njit(cache=True, inline="always")
 def nullspace_torque(k_ns: float, d_ns: float, q_ns: np.ndarray, q: np.ndarray,
                      qdot: np.ndarray, jac: np.ndarray, jminv: np.ndarray, d0: int,
                      dynamic: bool, lam: np.ndarray, jjt: np.ndarray, jt: np.ndarray,
@@ -214,22 +224,15 @@ def nullspace_torque(k_ns: float, d_ns: float, q_ns: np.ndarray, q: np.ndarray,
     for c in range(7):
         tau_ns[c] = k_ns * (q_ns[c] - q[c]) - d_ns * qdot[c]
     if dynamic:
-        for i in range(6):
-            acc = 0.0
-            for c in range(7):
-                acc += jminv[i, d0 + c] * tau_ns[c]
-            jt[i] = acc
+        arm_product(jminv, d0, tau_ns, jt)
         for i in range(6):
             acc = 0.0
             for j in range(6):
                 acc += lam[i, j] * jt[j]
             y[i] = acc
     else:
+        arm_product(jac, d0, tau_ns, jt)
         for i in range(6):
-            acc = 0.0
-            for c in range(7):
-                acc += jac[i, d0 + c] * tau_ns[c]
-            jt[i] = acc
             for j in range(6):
                 acc = 0.0
                 for c in range(7):
