@@ -138,3 +138,12 @@ def test_train_eval_and_hrl_experiment(tmp_path) -> None:
     assert set(metrics["lift"]) == {"impedance", "maple"}
     for name in ("hrl_learning_curves.png", "hrl_stiffness_episode.png", "report.md"):
         assert (exp / name).stat().st_size > 0
+
+
+def test_install_hints_keep_their_extras(monkeypatch) -> None:
+    import sys
+
+    monkeypatch.setitem(sys.modules, "torch", None)  # import torch raises ImportError
+    result = runner.invoke(app, ["train", "lift", "--out", "never-written", "--steps", "10"])
+    assert result.exit_code == 1 and "vistiff[rl]" in result.output
+    assert "vistiff[devices]" in runner.invoke(app, ["teach", "--help"]).output

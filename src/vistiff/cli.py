@@ -5,11 +5,13 @@ from __future__ import annotations
 import json
 import os
 import sys
+from contextlib import nullcontext
 from pathlib import Path
 from typing import Annotated
 
 import typer
 from rich.console import Console
+from rich.markup import escape
 from rich.table import Table
 
 import vistiff
@@ -104,7 +106,7 @@ def teach(
     """Teleoperate TASK in the viewer and record a demonstration (motion + stiffness).
 
     keyboard: arrows and PgUp/PgDn move the target, +/- set the stiffness channel.
-    spacemouse / gamepad need their optional packages (pip install 'vistiff[devices]').
+    spacemouse / gamepad need their optional packages (pip install 'vistiff\\[devices]').
     """
     _check_task(task)
     if device not in DEVICES:
@@ -290,28 +292,62 @@ def expert(
     task: Annotated[str, typer.Argument(help="Task name, see `vistiff tasks`.")],
     episodes: Annotated[int, typer.Option(min=1, help="Randomised episodes.")] = 20,
     seed: Annotated[int, typer.Option(min=0, help="Seed of the first episode.")] = 0,
+    primitives: Annotated[bool, typer.Option(
+        "--primitives", help="Run the primitive oracle instead: scripted primitives and "
+        "parameters from the privileged object state, through the same primitive "
+        "environment a learner uses (lift, door, push, wipe).")] = False,
+    method: Annotated[str, typer.Option(help="With --primitives: impedance (stiffness in "
+                                              "the action) or maple (static).")] = "impedance",
+    stiffness: Annotated[float | None, typer.Option(
+        help="With --primitives --method impedance: the oracle's stiffness, N/m "
+             "(default: the top of the task's range).")] = None,
     json_out: Annotated[bool, typer.Option("--json", help="Print JSON.")] = False,
 ) -> None:
-    """Run TASK's scripted expert over randomised episodes: success rate and mean metrics."""
+    """Run TASK's scripted expert (or, with --primitives, its primitive oracle) over
+    randomised episodes: success rate and mean metrics."""
+    _check_task(task)
+    if primitives:
+        result = _oracle(task, method, episodes, seed, stiffness, json_out)
+    else:
+        result = _scripted_expert(task, episodes, seed, json_out)
+    if json_out:
+        typer.echo(json.dumps(_finite(result), indent=2))
+        return
+    kind = f"primitive oracle ({method})" if primitives else "scripted expert"
+    table = Table(title=f"{task}: {kind}, {episodes} episodes from seed {seed}")
+    table.add_column("metric")
+    table.add_column("mean", justify="right")
+    table.add_row("success rate", f"{100 * result['success_rate']:.0f} %")
+    values = result["metrics"] if not primitives else result
+    for key, value in values.items():
+        if key != "success" and isinstance(value, float) and key != "success_rate":
+            table.add_row(key, f"{value:.4g}")
+    console.print(table)
+
+
+def _scripted_expert(task: str, episodes: int, seed: int, quiet: bool) -> dict:
     from rich.progress import Progress
 
     from vistiff.tasks.expert import evaluate
 
-    _check_task(task)
-    with Progress(disable=json_out, transient=True, console=console) as progress:
+    with Progress(disable=quiet, transient=True, console=console) as progress:
         bar = progress.add_task(f"{task}: expert episodes", total=episodes)
-        result = evaluate(task, episodes, seed, on_episode=lambda i, m: progress.advance(bar))
-    if json_out:
-        typer.echo(json.dumps(_finite(result), indent=2))
-        return
-    table = Table(title=f"{task}: scripted expert, {episodes} episodes from seed {seed}")
-    table.add_column("metric")
-    table.add_column("mean", justify="right")
-    table.add_row("success rate", f"{100 * result['success_rate']:.0f} %")
-    for key, value in result["metrics"].items():
-        if key != "success":
-            table.add_row(key, f"{value:.4g}")
-    console.print(table)
+        return evaluate(task, episodes, seed, on_episode=lambda i, m: progress.advance(bar))
+
+
+def _oracle(task: str, method: str, episodes: int, seed: int, stiffness: float | None,
+            quiet: bool) -> dict:
+    from vistiff.errors import VistiffError
+    from vistiff.rl.oracle import evaluate_oracle
+
+    try:
+        with console.status(f"{task}: primitive oracle, {episodes} episodes",
+                            spinner="dots") if not quiet else nullcontext():
+            return evaluate_oracle(task, method=method, episodes=episodes, seed=seed,
+                                   stiffness=stiffness)
+    except (VistiffError, ValueError) as exc:
+        console.print(f"[red]{escape(str(exc))}[/red]")
+        raise typer.Exit(2) from None
 
 
 def _finite(value: object) -> object:
@@ -381,8 +417,10 @@ def _rl_or_exit() -> None:
     try:
         import torch  # noqa: F401
     except ImportError:
-        console.print("[red]training needs PyTorch[/red]: pip install 'vistiff[rl]' (on a CPU "
-                      "machine: pip install torch==2.13.0 first, for the CPU build)")
+        # escape(): the console's markup would swallow "[rl]" and print "pip install 'vistiff'".
+        console.print("[red]training needs PyTorch[/red]: " + escape(
+            "pip install 'vistiff[rl]' (on a CPU machine: pip install torch==2.13.0 first, for "
+            "the CPU build)"))
         raise typer.Exit(1) from None
 
 

@@ -19,6 +19,10 @@ class NotSPDError(InvalidArgumentError):
     """A matrix that must be symmetric positive (semi-)definite is not."""
 
 
+class SkillFileError(VistiffError, ValueError):
+    """A skill file is missing, corrupted, foreign, or of an unknown version or kind."""
+
+
 class SimulationError(VistiffError, RuntimeError):
     """The physics became invalid (NaN/inf or diverging accelerations) during a step."""
 
@@ -32,3 +36,14 @@ class UnknownTaskError(VistiffError, KeyError):
 
     def __str__(self) -> str:  # KeyError quotes its message; keep it readable
         return str(self.args[0]) if self.args else ""
+
+
+class BackendError(VistiffError, RuntimeError):
+    """A robot backend was used in the wrong state (before ``connect``, after ``close``), or
+    refused to start (e.g. the robot stands outside the safety workspace)."""
+
+
+class UnsupportedCommandError(BackendError, ValueError):
+    """A Command asks for something the backend cannot realise (a feed-forward wrench, a
+    full stiffness matrix, a gripper width, a stiffness above its range): it is refused,
+    never dropped silently."""

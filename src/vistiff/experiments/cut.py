@@ -23,7 +23,7 @@ from vistiff.command import Command
 from vistiff.data import DemoRecorder, load_demos
 from vistiff.experiments import _output
 from vistiff.signals import antagonist_activation, emg_activation, synthetic_emg
-from vistiff.skills import DualStageSkill
+from vistiff.skills import DualStageSkill, save_skill
 from vistiff.tasks.cut import BOARD_TOP
 from vistiff.teach import StiffnessInterface, TeleopLoop, TutorPhase, VirtualTutor
 
@@ -161,6 +161,7 @@ def run(out: Path | str, quick: bool = False, seed: int = 0, show_progress: bool
                "seed": seed, "quick": quick, "object": OBJECT}
     _figures(out, demos, skill, logs)
     _output.write_metrics(out, metrics)
+    save_skill(out / "skill.npz", skill, task="cut", seed=seed, task_options=OBJECT)
     v, c = variable, constant
     _output.write_report(out, "\n".join([
         "# Cutting with sEMG-guided stiffness (dual-stage GMM/GMR)", "",
@@ -169,6 +170,9 @@ def run(out: Path | str, quick: bool = False, seed: int = 0, show_progress: bool
         *(f"| {name} | {r['cut_through']} | {r['max_stiffness_N_per_m']:.0f} | "
           f"{r['final_stiffness_N_per_m']:.0f} | {100 * r['final_error_m']:.2f} | "
           f"{r['peak_force_N']:.1f} |" for name, r in (("variable", v), ("constant", c))),
+        "", f"The learned dual-stage skill ({skill.motion.priors_.size} Gaussians for time → "
+        f"motion, {skill.activation.priors_.size} for distance → activation) is in "
+        "`skill.npz` (`vistiff.skills.load_skill` rebuilds it).",
         "", "![motion](cut_motion.png)", "", "![activation](cut_activation.png)", "",
         "![reproduction](cut_reproduction.png)"]))
     return metrics

@@ -15,7 +15,7 @@ import vistiff
 from vistiff.data import DemoRecorder, load_demos
 from vistiff.experiments import _output
 from vistiff.frames import TOOL_DOWN
-from vistiff.skills import PeriodicDMP, PeriodicSkillPlayer, variability_stiffness
+from vistiff.skills import PeriodicDMP, PeriodicSkillPlayer, save_skill, variability_stiffness
 from vistiff.tasks.expert import move_to
 from vistiff.tasks.groove import ENTRY
 from vistiff.teach import StiffnessInterface, TeleopLoop, VirtualTutor, groove_strategy
@@ -63,11 +63,23 @@ def _learn(demo, cycles: int) -> PeriodicDMP:
     return PeriodicDMP(6).fit(t, y, omega=2 * np.pi / DEMO_PERIOD)
 
 
+def _player(dmp: PeriodicDMP, stiffness=None) -> PeriodicSkillPlayer:
+    """The learned skill as a player: tool down, stiffness kept in ``K_RANGE``."""
+    return PeriodicSkillPlayer(dmp, TOOL_DOWN, K_RANGE, stiffness=stiffness)
+
+
+def _save_skill(out: Path, dmp: PeriodicDMP, seed: int) -> Path:
+    """Write the learned skill (its player, demonstrated stiffness) to ``out/skill.npz``."""
+    return save_skill(out / "skill.npz", _player(dmp), task="groove", seed=seed,
+                      source="groove experiment: the first demonstration, its first cycle "
+                             "(from the robot's home) left out")
+
+
 def _reproduce(dmp: PeriodicDMP, seed: int, schedule: list[tuple[float, float, float]],
                stiffness=None, on_tick=None):
     """Play the skill; ``schedule`` = [(period s or 0 for a stop, duration s, …)]."""
     task = vistiff.make("groove", seed=seed)
-    player = PeriodicSkillPlayer(dmp, TOOL_DOWN, K_RANGE, stiffness=stiffness)
+    player = _player(dmp, stiffness)
     move_to(task, player.reset(), TOOL_DOWN, [2000.0, 2000.0, 2000.0, 200.0, 200.0, 200.0])
     log = {k: [] for k in ("time", "phase", "omega", "tcp", "cmd", "k", "dist", "force",
                            "entry")}
@@ -233,7 +245,8 @@ def run(out: Path | str, quick: bool = False, seed: int = 0, show_progress: bool
     }
     _figures(out, demos[0], rep, traces, grid, demo_k, k_var)
     _output.write_metrics(out, metrics)
-    _output.write_report(out, _report(metrics))
+    _save_skill(out, dmp, seed)
+    _output.write_report(out, _report(metrics, dmp))
     return metrics
 
 
@@ -295,7 +308,7 @@ def _figures(out: Path, demo, rep: dict, traces: dict, grid, demo_k, k_var) -> N
     plt.close(fig)
 
 
-def _report(m: dict) -> str:
+def _report(m: dict, dmp: PeriodicDMP) -> str:
     r, p = m["reproduction"], m["perturbation"]
     lines = [
         "# Groove: teaching, DMP learning, autonomous reproduction",
@@ -320,6 +333,10 @@ def _report(m: dict) -> str:
               f"the variability-based one {g['variability']:.0f} N/m: the demonstrations agree "
               "there because the walls constrain them, so that method makes the robot stiff "
               "exactly where it should be compliant (the paper's finding).", "",
+              f"The learned skill is in `skill.npz` (a periodic DMP of {dmp.n_kernels} "
+              f"kernels over x, y, z and k_x, k_y, k_z; Ω = {dmp.omega:.3f} rad/s, a "
+              f"{2 * np.pi / dmp.omega:.0f} s cycle): `vistiff.skills.load_skill` rebuilds "
+              "its player, which emits the same Commands.", "",
               "![demonstration](demonstration.png)", "", "![reproduction](reproduction.png)",
               "", "![perturbation](perturbation.png)"]
     return "\n".join(lines)

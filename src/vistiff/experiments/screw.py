@@ -19,7 +19,7 @@ import vistiff
 from vistiff.command import Command
 from vistiff.data import DemoRecorder, load_demos
 from vistiff.experiments import _output
-from vistiff.skills import PeriodicDMP
+from vistiff.skills import PeriodicDMP, save_skill
 from vistiff.tasks._util import down_yaw
 from vistiff.tasks.expert import move_to
 from vistiff.tasks.screw import SLOT_DEPTH, _nearest_arm
@@ -129,15 +129,37 @@ def run(out: Path | str, quick: bool = False, seed: int = 0, show_progress: bool
     }
     _figure(out / "screw.png", log)
     _output.write_metrics(out, metrics)
-    r = metrics["reproduction"]
-    _output.write_report(out, "\n".join([
+    _save_skill(out, dmp, seed)
+    _output.write_report(out, _report(metrics, dmp))
+    return metrics
+
+
+def _report(metrics: dict, dmp: PeriodicDMP) -> str:
+    """The report (Markdown) from the metrics and the learned DMP."""
+    d, r = metrics["demonstration"], metrics["reproduction"]
+    return "\n".join([
         "# Screw: teaching with modulated rotational stiffness, autonomous driving", "",
-        f"- The tutor drove the screw {1000 * demo_depth:.2f} mm in {demo_cycles} ratchet "
-        f"cycles of {PERIOD} s, the rotational stiffness at 0 Nm/rad to seat and 50 to turn.",
+        f"- The tutor drove the screw {1000 * d['depth_m']:.2f} mm in {d['cycles']} ratchet "
+        f"cycles of {d['period_s']} s, the rotational stiffness at 0 Nm/rad to seat and 50 to "
+        "turn.",
         f"- Reproduced by the periodic DMP: **{'success' if r['success'] else 'failure'}**, "
         f"depth {1000 * r['depth_m']:.2f} mm (target {1000 * r['target_depth_m']:.1f} mm) "
-        f"in {r['time_s']:.1f} s.", "", "![screw](screw.png)"]))
-    return metrics
+        f"in {r['time_s']:.1f} s.",
+        f"- The learned skill is in `skill.npz`: a periodic DMP of {dmp.n_kernels} kernels over "
+        f"x, y, z, the rotation about z and its stiffness, Ω = {dmp.omega:.3f} rad/s "
+        "(`vistiff.skills.load_skill` rebuilds it).", "", "![screw](screw.png)"])
+
+
+def _save_skill(out: Path, dmp: PeriodicDMP, seed: int) -> Path:
+    """Write the learned DMP with what its channels mean to ``out/skill.npz``."""
+    return save_skill(
+        out / "skill.npz", dmp, task="screw", seed=seed,
+        channels=["x", "y", "z", "yaw", "k_rz"], units=["m", "m", "m", "rad", "Nm/rad"],
+        stiffness_channels=[4], stiffness_range=list(K_ROT), stiffness_unit="Nm/rad",
+        orientation="tool pointing down, turned by the yaw channel about the world z axis",
+        fixed_stiffness=FIXED.tolist(),
+        fixed_stiffness_axes=["x (N/m)", "y (N/m)", "z (N/m)", "rot x (Nm/rad)",
+                              "rot y (Nm/rad)"])
 
 
 def _figure(path: Path, log: dict) -> None:

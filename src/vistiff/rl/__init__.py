@@ -7,7 +7,7 @@ does) registers the primitive environments ``vistiff/<Task>Primitives-v0``. The 
 the ``rl`` extra.
 """
 
-from vistiff.rl import affordance
+from vistiff.rl import affordance, policy_file  # noqa: F401  (adds the hrl-policy kind)
 from vistiff.rl.adaptive import AdaptiveStiffness
 from vistiff.rl.pamdp import METHODS, make_env
 from vistiff.rl.primitives import ImpedancePrimitives, PrimitiveResult

@@ -28,7 +28,8 @@ def random_policy(env: PrimitiveEnv, seed: int = 0) -> Policy:
 
 
 def run_episode(env: PrimitiveEnv, policy: Policy, seed: int) -> dict:
-    """One episode from ``reset(seed)``; returns its summary (see :func:`evaluate`) plus,
+    """One episode from ``reset(seed)``; returns its summary (see :func:`evaluate`: ``success``
+    holds at the episode's end, ``ever_success`` at any atomic step) plus,
     per atomic step, ``stiffness_steps`` (T, 3) N/m (open and close hold the commanded
     one) and ``primitive_steps`` (the primitive running)."""
     obs, _ = env.reset(seed=seed)
@@ -51,7 +52,8 @@ def run_episode(env: PrimitiveEnv, policy: Policy, seed: int) -> dict:
     mean_k = (float(sum(k.mean() * n for k, n in ks) / sum(n for _, n in ks)) if ks
               else float("nan"))
     return {
-        "success": bool(env.ever_success), "return": ret,
+        "success": bool(env.task.success()), "ever_success": bool(env.ever_success),
+        "return": ret,
         "sequence": [e["primitive"] for e in log],
         "primitive_success": [bool(e["primitive_success"]) for e in log],
         "affordance": [float(e["affordance"]) for e in log],
@@ -69,7 +71,9 @@ def evaluate(env: PrimitiveEnv, policy: Policy, episodes: int, seed: int = EVAL_
     Returns
     -------
     dict
-        ``success_rate`` (success at any atomic step of the episode), ``mean_return``,
+        ``success_rate`` (the task's success holds at the end of the episode: a cube lifted
+        and still held, not one tossed through the success height),
+        ``success_rate_any_step`` (success at any atomic step), ``mean_return``,
         ``primitive_usage`` (share of calls per primitive), ``mean_stiffness`` (N/m,
         atomic-step weighted over stiffness-carrying calls), ``peak_force`` and
         ``mean_force`` (N, F/T sensor, mean over episodes), ``peak_object_force`` (N),
@@ -87,6 +91,7 @@ def evaluate(env: PrimitiveEnv, policy: Policy, episodes: int, seed: int = EVAL_
 
     return {
         "success_rate": float(np.mean([e["success"] for e in eps])),
+        "success_rate_any_step": float(np.mean([e["ever_success"] for e in eps])),
         "mean_return": mean("return"),
         "primitive_usage": {n: usage.get(n, 0) / total for n in env.names},
         "mean_stiffness": mean("mean_stiffness"),

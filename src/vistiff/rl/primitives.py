@@ -63,15 +63,21 @@ MAX_PUSH = 0.15
 MAX_ATOMIC, MAX_ATOMIC_YAW = MAX_STEP_TRANSLATION_M, MAX_STEP_ROTATION_RAD
 #: Largest grasp yaw, rad (the gripper is symmetric under half turns).
 MAX_YAW = np.pi / 2
+#: Arrival tolerance of the descents of grasp and push, m: the pads are 4.5 cm long, and
+#: at the general tolerance (1.5 cm) a grasp closed on a cube's top edge and a push rode
+#: over a 4 cm block.
+CONTACT_TOLERANCE = 0.005
 #: Finger opening above which a closed gripper is taken to hold something, m.
 HOLD_WIDTH = 0.005
 #: Arrival tolerance of the approach stages (above grasp and push starts), as a multiple
 #: of the final stages' tolerance.
 APPROACH_TOLERANCE_FACTOR = 2.0
 
+#: Atomic steps at most of the retreat upwards before grasp and push approach from low.
+RETRACT_BUDGET = 10
 #: Atomic-step budgets of the stages of each primitive. MAPLE gives reach 15 steps of its
 #: OSC; a 0.4 m reach of our impedance law needs 20 steps at 400 N/m and 33 at 100 N/m.
-BUDGETS = {"reach": (30,), "grasp": (20, 15, 6), "push": (20, 12, 20), "atomic": (1,),
+BUDGETS = {"reach": (30,), "grasp": (20, 20, 6), "push": (20, 20, 20), "atomic": (1,),
            "open": (6,), "close": (6,)}
 
 
@@ -279,9 +285,11 @@ class ImpedancePrimitives:
         self._quat = mul(about("z", MAX_YAW * float(p[3])), TOOL_DOWN)
         self._gripper = "open"
         b = BUDGETS["grasp"]
-        self._stage(call, goal + [0.0, 0.0, APPROACH],
-                    APPROACH_TOLERANCE_FACTOR * self.tolerance, b[0])
-        arrived = self._stage(call, goal, self.tolerance, b[1])
+        # Straight above first, then down to within a few mm: fingers that close 1 cm
+        # high pinch the object's top edge instead of its sides.
+        self._retract(call, goal[2] + APPROACH)
+        self._stage(call, goal + [0.0, 0.0, APPROACH], self.tolerance, b[0])
+        arrived = self._stage(call, goal, CONTACT_TOLERANCE, b[1])
         self._gripper = "close"
         self._hold(call, b[2])
         return arrived and self.task.robot.gripper_width() > HOLD_WIDTH
@@ -291,9 +299,11 @@ class ImpedancePrimitives:
         end = np.clip(start + MAX_PUSH * p[3:6], self.low, self.high)
         self._gripper = "close"
         b = BUDGETS["push"]
-        self._stage(call, start + [0.0, 0.0, APPROACH],
-                    APPROACH_TOLERANCE_FACTOR * self.tolerance, b[0])
-        self._stage(call, start, self.tolerance, b[1])
+        self._retract(call, start[2] + APPROACH)
+        # Above the start within the general tolerance: 3 cm off, a descent behind a block
+        # landed on its edge.
+        self._stage(call, start + [0.0, 0.0, APPROACH], self.tolerance, b[0])
+        self._stage(call, start, CONTACT_TOLERANCE, b[1])
         return self._stage(call, end, self.tolerance, b[2])
 
     def _atomic(self, call: _Call, p: np.ndarray) -> bool:
@@ -320,6 +330,14 @@ class ImpedancePrimitives:
         "reach": _reach, "grasp": _grasp, "push": _push, "atomic": _atomic, "open": _open,
         "close": _close,
     }
+
+    def _retract(self, call: _Call, height: float) -> None:
+        """Straight up to ``height`` (m) first when below it: going over diagonally from
+        low down swept the hand through the object it had just pushed."""
+        pos = self.task.robot.tcp_pose()[0]
+        if pos[2] < height - self.tolerance:
+            self._stage(call, np.array([pos[0], pos[1], height]), self.tolerance,
+                        RETRACT_BUDGET)
 
     def _hold(self, call: _Call, budget: int) -> None:
         """Keep the present target while the gripper moves."""

@@ -95,13 +95,18 @@ def _wipe_keypoints(task: Wipe) -> dict[str, np.ndarray]:
     return {"reach": dirty, "push": dirty}
 
 
+#: Lowest wipe target, m: below the plate, so that a compliant pad (30–200 N/m) can press
+#: into the 2–60 N band that wipes; with the floor at the table (0) it pressed ≤ 2 N.
+WIPE_WORKSPACE_FLOOR = -0.15
+
 #: The tasks with impedance primitives and their metadata (workspaces: what the arm
 #: reaches above each scene; τ: MAPLE's 2 cm, 3 cm where the target is larger).
 SPECS: dict[str, PrimitiveSpec] = {
     "lift": PrimitiveSpec((0.40, -0.15, 0.0), (0.65, 0.15, 0.25), 0.02, _lift_keypoints),
     "door": PrimitiveSpec((0.35, -0.30, 0.10), (0.75, 0.30, 0.45), 0.03, _door_keypoints),
     "push": PrimitiveSpec((0.30, -0.30, 0.0), (0.70, 0.30, 0.15), 0.03, _push_keypoints),
-    "wipe": PrimitiveSpec((0.30, -0.20, 0.0), (0.70, 0.20, 0.15), 0.03, _wipe_keypoints,
+    "wipe": PrimitiveSpec((0.30, -0.20, WIPE_WORKSPACE_FLOOR), (0.70, 0.20, 0.15), 0.03,
+                          _wipe_keypoints,
                           episode_budget=300),
 }
 #: Tasks with primitive workspaces and keypoints, in the order experiments run them.

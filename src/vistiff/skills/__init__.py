@@ -1,10 +1,12 @@
 """Skills: DMPs (periodic, discrete; one contract, :class:`DMP`), variability-based
-stiffness, skill players.
+stiffness, skill players, and skills as versioned files (:func:`save_skill`,
+:func:`load_skill`).
 """
 
 from vistiff.skills.discrete_dmp import DiscreteDMP
 from vistiff.skills.dmp import DMP
 from vistiff.skills.dual_stage import DualStageSkill
+from vistiff.skills.files import load_skill, read_header, save_skill
 from vistiff.skills.gmr import GMR
 from vistiff.skills.periodic_dmp import PeriodicDMP
 from vistiff.skills.player import PeriodicSkillPlayer
@@ -17,5 +19,8 @@ __all__ = [
     "DualStageSkill",
     "PeriodicDMP",
     "PeriodicSkillPlayer",
+    "load_skill",
+    "read_header",
+    "save_skill",
     "variability_stiffness",
 ]

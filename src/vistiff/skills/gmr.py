@@ -81,6 +81,31 @@ class GMR:
         self._prepare()
         return self
 
+    @classmethod
+    def from_parameters(cls, d_in: int, priors: np.ndarray, means: np.ndarray,
+                        covariances: np.ndarray, **options: object) -> GMR:
+        """A GMR ready to predict from a fitted model's parameters (e.g. a skill file's).
+
+        Parameters
+        ----------
+        d_in : int
+            Input dimension; the rest of each Gaussian is the output.
+        priors : (K,) array
+            Mixture weights (positive).
+        means : (K, D) array
+            Joint means over [input, output].
+        covariances : (K, D, D) array
+            Joint covariances (SPD).
+        **options
+            The constructor's options (``n_components``, ``candidates``, ``seed``,
+            ``reg_covar``), kept for the record.
+        """
+        gmr = cls(**options)
+        gmr.d_in = d_in
+        gmr.priors_, gmr.means_, gmr.covariances_ = priors, means, covariances
+        gmr._prepare()
+        return gmr
+
     def _prepare(self) -> None:
         d = self.d_in
         sii = self.covariances_[:, :d, :d]

@@ -171,6 +171,23 @@ class PeriodicDMP(DMP):
             self._start = (y.copy(), yd / omega)
             self._start_phase = phase % (2 * np.pi)
 
+    @property
+    def learned_start(self) -> tuple[np.ndarray, np.ndarray, float] | None:
+        """Where :meth:`reset` starts by default: value (n_dims,), velocity per unit phase
+        dy/dφ (n_dims,) and phase (rad, in [0, 2π)); None before anything was learned."""
+        if self._start is None:
+            return None
+        return self._start[0].copy(), self._start[1].copy(), self._start_phase
+
+    def set_learned_start(self, value: np.ndarray, velocity: np.ndarray, phase: float) -> None:
+        """Set :attr:`learned_start` (e.g. when a skill file is read back)."""
+        value = finite_array("value", value, ((self.n_dims,),))
+        velocity = finite_array("velocity", velocity, ((self.n_dims,),))
+        phase = finite_scalar("phase", phase, 0.0, 2 * np.pi)
+        if phase == 2 * np.pi:
+            raise InvalidArgumentError("phase must be in [0, 2π), got 2π")
+        self._start, self._start_phase = (value, velocity), phase
+
     # ------------------------------------------------------------------ execution
     def reset(self, y0: np.ndarray | None = None, yd0: np.ndarray | None = None,
               phase: float | None = None) -> np.ndarray:

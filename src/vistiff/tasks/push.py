@@ -54,6 +54,10 @@ class Push(Task):
         """Block centre (3,), m."""
         return self.data.body("block").xpos.copy()
 
+    def block_half_extent(self) -> np.ndarray:
+        """Half sizes (3,) of the block along its own axes, m."""
+        return np.array(HALF)
+
     def goal_pos(self) -> np.ndarray:
         """Target centre on the table (3,), m."""
         return self.data.mocap_pos[self.model.body("goal").mocapid[0]].copy()

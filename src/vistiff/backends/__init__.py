@@ -1,0 +1,20 @@
+"""Where Commands go: the :class:`Backend` interface, the simulation, the safety layer.
+
+>>> from vistiff.backends import SafetyLayer, SimBackend
+>>> with SimBackend("empty") as robot:
+...     layer = SafetyLayer(robot)
+...     counts = layer.run(lambda state: None, duration=0.2)  # no producer: the watchdog holds
+>>> counts["watchdog"]
+1
+
+Every Command passes :class:`SafetyLayer` between its producer and the backend, in
+simulation and on hardware alike. Backends for real robots (``FrankyBackend``,
+``PandaPyBackend``, optional extras) subclass :class:`Backend`; see ``docs/robot.md``.
+"""
+
+from vistiff.backends.base import Backend, Capabilities, RobotState, check_realisable
+from vistiff.backends.safety import LIMIT_NAMES, Producer, SafetyLayer, SafetyLimits
+from vistiff.backends.sim import SimBackend
+
+__all__ = ["LIMIT_NAMES", "Backend", "Capabilities", "Producer", "RobotState", "SafetyLayer",
+           "SafetyLimits", "SimBackend", "check_realisable"]
