@@ -9,6 +9,7 @@ from contextlib import nullcontext
 from pathlib import Path
 from typing import Annotated
 
+import numpy as np
 import typer
 from rich.console import Console
 from rich.markup import escape
@@ -272,6 +273,71 @@ def _experiment_groove(out: Path, quick: bool, seed: int) -> None:
 #: ``vistiff experiment NAME`` for every NAME but hrl (which takes more options).
 _EXPERIMENT_SUMMARIES = {"groove": _experiment_groove, "screw": _experiment_screw,
                          "force": _experiment_force, "cut": _experiment_cut}
+
+
+@app.command()
+def play(
+    skill: Annotated[Path, typer.Argument(help="A skill file (skill.npz, docs/skills.md).")],
+    backend: Annotated[str, typer.Option(help="sim, franky or panda-py.")] = "sim",
+    host: Annotated[str | None, typer.Option(help="Robot address (franky, panda-py).")] = None,
+    duration: Annotated[float, typer.Option(min=0.001, help="Seconds to play.")] = 10.0,
+    dry_run: Annotated[bool, typer.Option(
+        "--dry-run", help="Print the first Commands and their safety-limited versions; "
+        "move nothing.")] = False,
+    task: Annotated[str | None, typer.Option(
+        help="With --backend sim: the scene (default: the skill's own task, else empty).")]
+    = None,
+    json_out: Annotated[bool, typer.Option("--json", help="Print JSON.")] = False,
+) -> None:
+    """Replay a saved skill on a backend, every Command through the safety layer.
+
+    The robot is first brought to the skill's start pose, paced by the safety limits
+    (docs/robot.md), then the skill runs at the backend's control rate.
+    """
+    from vistiff.backends.factory import make_backend
+    from vistiff.backends.play import dry_run as preview
+    from vistiff.backends.play import play as run
+    from vistiff.errors import VistiffError
+    from vistiff.skills import load_skill, read_header
+
+    try:
+        options = {}
+        if backend == "sim":
+            own = read_header(skill).get("metadata", {}).get("task")
+            options["task"] = task or (own if own in vistiff.tasks.names() else "empty")
+        robot = make_backend(backend, host, **options)
+        with robot:
+            if dry_run:
+                _print_preview(preview(load_skill(skill), robot), json_out)
+                return
+            result = run(skill, robot, duration)
+    except (VistiffError, ValueError, ImportError, OSError) as exc:
+        console.print(f"[red]{escape(str(exc))}[/red]")
+        raise typer.Exit(2) from None
+    if json_out:
+        typer.echo(json.dumps(result, indent=2))
+        return
+    acted = {k: v for k, v in result["limits"].items() if v}
+    console.print(f"played {skill} on {backend} for {duration:g} s ({result['ticks']} ticks); "
+                  f"TCP at {np.round(result['tcp_position'], 4).tolist()} m; limits that "
+                  f"acted: {acted or 'none'}")
+
+
+def _print_preview(pairs: list, json_out: bool) -> None:
+    rows = [{"requested": _command_dict(a), "sent": _command_dict(b)} for a, b in pairs]
+    if json_out:
+        typer.echo(json.dumps(rows, indent=2))
+        return
+    for i, row in enumerate(rows):
+        console.print(f"[bold]{i}[/bold] requested {row['requested']}\n  sent      {row['sent']}")
+
+
+def _command_dict(cmd: vistiff.Command) -> dict:
+    k = cmd.stiffness
+    if k is not None:
+        k = np.round(k if k.ndim == 1 else np.diag(k), 1).tolist()
+    return {"position": np.round(cmd.position, 4).tolist(),
+            "orientation": np.round(cmd.orientation, 4).tolist(), "stiffness": k}
 
 
 @app.command()
