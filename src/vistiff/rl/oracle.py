@@ -118,12 +118,13 @@ def _yaw_of(quat: np.ndarray) -> float:
     return float((yaw + np.pi / 4) % (np.pi / 2) - np.pi / 4)
 
 
-#: Height above its rest to which the oracle lifts the cube, m (success: 4 cm).
+#: TCP height above the table the oracle lifts the cube to, m (success: the cube 4 cm
+#: above its rest, i.e. its centre above 6.5 cm).
 LIFT_TO = 0.10
 
 
 def _lift_plan(task, memory: dict) -> Call:
-    """Grasp the cube where it is, lift it 10 cm and keep it there."""
+    """Grasp the cube where it is, lift it to 10 cm and keep it there."""
     cube = task.cube_pos()
     if not task.grasped():
         return Call("grasp", target=cube + [0.0, 0.0, -0.005],
