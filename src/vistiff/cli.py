@@ -24,6 +24,8 @@ app = typer.Typer(
 )
 bench_app = typer.Typer(help="Measure performance.", no_args_is_help=True)
 app.add_typer(bench_app, name="bench")
+robot_app = typer.Typer(help="Talk to a robot (or its simulator).", no_args_is_help=True)
+app.add_typer(robot_app, name="robot")
 console = Console()
 
 
@@ -627,6 +629,60 @@ def bench_sim(
             f"{r['ratio']:.2f}", f"{r['controlled_real_time_factor']:.0f}",
         )
     console.print(table)
+
+
+@robot_app.command("check")
+def robot_check(
+    backend: Annotated[str, typer.Option(help="sim, franky or panda-py.")] = "franky",
+    host: Annotated[str | None, typer.Option(help="Robot address (franky, panda-py).")] = None,
+    json_out: Annotated[bool, typer.Option("--json", help="Print JSON.")] = False,
+) -> None:
+    """Connection, control mode, TCP pose and joint state; takes no control, moves nothing.
+
+    Exits 1 with the reason when the robot cannot be reached or read within 10 s.
+    """
+    from vistiff.backends.factory import BACKENDS
+    from vistiff.errors import VistiffError
+
+    if backend not in BACKENDS:
+        console.print(f"[red]unknown backend {backend!r}[/red]; choose one of: "
+                      + ", ".join(BACKENDS))
+        raise typer.Exit(2)
+    try:
+        info = _robot_info(backend, host)
+    except (VistiffError, ImportError, OSError) as exc:
+        console.print(f"[red]robot check failed:[/red] {escape(str(exc))}")
+        raise typer.Exit(1) from None
+    if json_out:
+        typer.echo(json.dumps(info, indent=2))
+        return
+    for key in ("connection", "robot_mode", "control_signal", "errors"):
+        console.print(f"{key:>14}: {escape(str(info[key]))}")
+    for key in ("position", "orientation", "q", "dq"):
+        console.print(f"{key:>14}: {np.round(info[key], 4).tolist()}")
+
+
+def _robot_info(backend: str, host: str | None) -> dict:
+    """What ``robot check`` prints, from the sim or (read-only) from a robot."""
+    from vistiff.errors import InvalidArgumentError
+
+    if backend == "sim":
+        from vistiff.backends.sim import SimBackend
+
+        with SimBackend("empty") as robot:
+            s = robot.state()
+        return {"connection": "simulation (vistiff task 'empty')", "robot_mode": "simulated",
+                "control_signal": "vistiff Cartesian impedance (torques)", "errors": "[]",
+                "position": s.position.tolist(), "orientation": s.orientation.tolist(),
+                "q": s.q.tolist(), "dq": s.dq.tolist(), "time": s.time}
+    if not host:
+        raise InvalidArgumentError(f"backend {backend!r} needs --host, the robot's address")
+    if backend == "franky":
+        from vistiff.backends.franky import check
+
+        return check(host, timeout=5.0)
+    raise InvalidArgumentError("the panda-py backend is not implemented yet; use "
+                               "--backend franky (libfranka through franky) or sim")
 
 
 if __name__ == "__main__":
