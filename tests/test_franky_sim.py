@@ -9,7 +9,10 @@ safety layer:
 - Commands move the simulated TCP to a target within ``TRACK_TOL``;
 - a stiffness step changes the deflection under a known external force at the TCP
   (applied by the server in MuJoCo) by the inverse stiffness ratio within ``RATIO_TOL``;
-- a Command outside the workspace is clipped before it reaches franky.
+- a Command outside the workspace is clipped before it reaches franky;
+- ``vistiff play`` of a groove-like periodic skill (a learned DMP, the groove
+  experiment's player) moves the simulated TCP along the learned path within
+  ``PATH_TOL``.
 
 Skipped only where franky (or franky-sim) cannot be imported.
 """
@@ -32,6 +35,9 @@ pytest.importorskip("franky_sim", reason="franky-sim is not installed (pip insta
 
 from vistiff import Command  # noqa: E402
 from vistiff.backends import FrankyBackend, SafetyLayer, SafetyLimits  # noqa: E402
+from vistiff.backends.play import play  # noqa: E402
+from vistiff.experiments.groove import _player as groove_player  # noqa: E402
+from vistiff.skills import PeriodicDMP, load_skill, save_skill  # noqa: E402
 
 SERVER = Path(__file__).parent / "franky_sim_server.py"
 #: m: distance of the settled TCP from the target after a 6.2 cm move at 2000 N/m. The
@@ -41,6 +47,14 @@ TRACK_TOL = 3e-3
 #: Relative tolerance on the deflection ratio (joint friction, nullspace creep).
 RATIO_TOL = 0.10
 FORCE = np.array([0.0, 20.0, 0.0])  # N at the TCP, base frame
+#: m: largest distance of the played TCP from the learned path over the last cycle, and
+#: the mean. franky-sim's FR3 has Coulomb joint friction (MuJoCo ``frictionloss`` 1.14 Nm
+#: on joints 1-4, 0.25-0.76 Nm on the wrist) that franky's model does not compensate:
+#: some 10 N at the TCP, against 1000-2000 N/m, so the TCP cuts the turns short by ~5 mm.
+PATH_TOL = 8e-3
+PATH_MEAN_TOL = 4e-3
+#: s: the groove-like skill's period (the groove experiment's is 10 s; 2 s keeps the test short).
+SKILL_PERIOD = 2.0
 
 
 def _free_hosts() -> list[str]:
@@ -188,3 +202,71 @@ def test_safety_layer_clips_workspace_before_the_robot(server):
         assert np.all(np.array(sent) <= limits.workspace_max + 1e-12)
         assert np.all(np.asarray(reference) <= limits.workspace_max + 1e-12)
         assert robot.state().position[0] < limits.workspace_max[0] + 0.005
+
+
+def _groove_like_skill(path: Path) -> np.ndarray:
+    """Fit and save a groove-like periodic skill; return its learned path (n, 3), m.
+
+    A slide of ±3 cm along x with a 3 cm sideways excursion, 1 cm below franky-sim's
+    start pose, with the stiffness along the slide high (2000 N/m) at the ends and
+    lower (1000 N/m) in the middle, 2000 N/m across it, learned by a 6-channel PeriodicDMP and played through the
+    groove experiment's player (tool down, stiffness kept in its 0–2000 N/m range).
+    The learned path is the DMP's own reproduction over one period, at 1 ms.
+    """
+    t = np.arange(0.0, 2 * SKILL_PERIOD, 0.002)
+    phi = 2 * np.pi * t / SKILL_PERIOD
+    k = 1500.0 + 500.0 * np.cos(2 * phi)
+    y = np.column_stack([0.55 + 0.03 * np.sin(phi), 0.015 * (1.0 - np.cos(phi)),
+                         np.full_like(t, 0.51), k, np.full_like(t, 2000.0),
+                         np.full_like(t, 2000.0)])
+    save_skill(path, groove_player(PeriodicDMP(6).fit(t, y, omega=2 * np.pi / SKILL_PERIOD)))
+    player = load_skill(path)
+    player.reset()
+    return np.array([player.step(0.001).position for _ in range(int(SKILL_PERIOD * 1000))])
+
+
+def _path_error(tcp: np.ndarray, learned: np.ndarray) -> np.ndarray:
+    """Distance, m, of each TCP sample (n, 3) from the nearest point of ``learned`` (m, 3)."""
+    return np.linalg.norm(tcp[:, None, :] - learned[None, :, :], axis=2).min(axis=1)
+
+
+def test_play_moves_the_robot_along_the_learned_path(server, tmp_path):
+    """``play`` and ``vistiff play`` of a groove-like skill through franky-sim.
+
+    Measured on this machine: over the last 2 s cycle of a 5 s ``play`` (the approach to
+    the start takes ~0.2 s), the TCP stays within 1.6 mm of the learned path (mean
+    0.7 mm); its time-aligned lag behind the commanded target is larger (~6 mm at the
+    path's 0.1 m/s: franky's unit-mass damping on franky-sim's own arm dynamics), which is
+    why the test measures the distance to the path, not to the target of the same tick.
+    The CLI run (1 s) ends with the TCP within 3 mm of the learned path.
+    """
+    skill = tmp_path / "skill.npz"
+    learned = _groove_like_skill(skill)
+    with FrankyBackend(server.host, realtime=False) as robot:
+        samples = []
+        read = robot.state
+
+        def recording():
+            state = read()
+            samples.append(state.position)
+            return state
+
+        robot.state = recording  # play's safety layer reads the state once per tick
+        result = play(skill, robot, duration=4.0)
+    tcp = np.array(samples[-int(SKILL_PERIOD * 1000):])
+    error = _path_error(tcp, learned)
+    print(f"\nfranky-sim play: TCP from the learned path over the last cycle: max "
+          f"{1e3 * error.max():.2f} mm, mean {1e3 * error.mean():.2f} mm "
+          f"(x span {1e3 * np.ptp(tcp[:, 0]):.1f} mm, learned {1e3 * np.ptp(learned[:, 0]):.1f})")
+    assert result["ticks"] == 4000
+    assert np.ptp(tcp[:, 0]) > 0.75 * np.ptp(learned[:, 0])  # it slid (nearly) end to end
+    assert error.max() < PATH_TOL and error.mean() < PATH_MEAN_TOL
+    out = subprocess.run([sys.executable, "-m", "vistiff.cli", "play", str(skill),
+                          "--backend", "franky", "--host", server.host, "--duration", "1",
+                          "--json"], capture_output=True, text=True, timeout=60)
+    assert out.returncode == 0, out.stdout + out.stderr
+    cli = json.loads(out.stdout)
+    end = _path_error(np.array([cli["tcp_position"]]), learned)[0]
+    print(f"vistiff play --backend franky: {cli['ticks']} ticks, TCP "
+          f"{1e3 * end:.2f} mm from the learned path")
+    assert cli["ticks"] == 1000 and end < 2 * PATH_TOL

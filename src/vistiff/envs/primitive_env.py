@@ -6,7 +6,7 @@ the primitive's atomic steps (progress in [0, 1] plus 1 on success, per step) mi
 ``aff_penalty`` · (1 − affordance). As in MAPLE, an episode does not end on success (the
 reward keeps paying for staying successful) and lasts a budget of *atomic steps*, not of
 primitive calls. :class:`gymnasium.wrappers.TimeLimit` counts calls, and a call takes
-from 1 to 52 atomic steps, so it cannot express that budget: the environment truncates
+from 1 to 70 atomic steps, so it cannot express that budget: the environment truncates
 itself, cutting the running primitive short at the step that spends the budget, and the
 primitive ids are registered without ``max_episode_steps``.
 """
