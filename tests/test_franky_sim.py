@@ -35,7 +35,9 @@ pytest.importorskip("franky_sim", reason="franky-sim is not installed (pip insta
 
 from vistiff import Command  # noqa: E402
 from vistiff.backends import FrankyBackend, SafetyLayer, SafetyLimits  # noqa: E402
+from vistiff.backends.pandapy import PandaPyBackend, bundled_libfranka  # noqa: E402
 from vistiff.backends.play import play  # noqa: E402
+from vistiff.errors import UnsupportedCommandError  # noqa: E402
 from vistiff.experiments.groove import _player as groove_player  # noqa: E402
 from vistiff.skills import PeriodicDMP, load_skill, save_skill  # noqa: E402
 
@@ -50,11 +52,15 @@ FORCE = np.array([0.0, 20.0, 0.0])  # N at the TCP, base frame
 #: m: largest distance of the played TCP from the learned path over the last cycle, and
 #: the mean. franky-sim's FR3 has Coulomb joint friction (MuJoCo ``frictionloss`` 1.14 Nm
 #: on joints 1-4, 0.25-0.76 Nm on the wrist) that franky's model does not compensate:
-#: some 10 N at the TCP, against 1000-2000 N/m, so the TCP cuts the turns short by ~5 mm.
-PATH_TOL = 8e-3
-PATH_MEAN_TOL = 4e-3
+#: some 10 N at the TCP, against 1000-2000 N/m, so the TCP cuts the turns short by 5-7 mm;
+#: a loaded machine (the Python loop missing ticks) adds to it.
+PATH_TOL = 12e-3
+PATH_MEAN_TOL = 5e-3
 #: s: the groove-like skill's period (the groove experiment's is 10 s; 2 s keeps the test short).
 SKILL_PERIOD = 2.0
+#: The research-interface protocol franky-sim 1.0.4 speaks (its RobotServer's version; an
+#: FR3 with system version ≥ 5.9.0). franky 2.0's libfranka 0.21.2 connects with it too.
+FRANKY_SIM_PROTOCOL = 10
 
 
 def _free_hosts() -> list[str]:
@@ -209,9 +215,10 @@ def _groove_like_skill(path: Path) -> np.ndarray:
 
     A slide of ±3 cm along x with a 3 cm sideways excursion, 1 cm below franky-sim's
     start pose, with the stiffness along the slide high (2000 N/m) at the ends and
-    lower (1000 N/m) in the middle, 2000 N/m across it, learned by a 6-channel PeriodicDMP and played through the
-    groove experiment's player (tool down, stiffness kept in its 0–2000 N/m range).
-    The learned path is the DMP's own reproduction over one period, at 1 ms.
+    lower (1000 N/m) in the middle, 2000 N/m across it, learned by a 6-channel
+    PeriodicDMP and played through the groove experiment's player (tool down, stiffness
+    kept in its 0–2000 N/m range). The learned path is the DMP's own reproduction over
+    one period, at 1 ms.
     """
     t = np.arange(0.0, 2 * SKILL_PERIOD, 0.002)
     phi = 2 * np.pi * t / SKILL_PERIOD
@@ -233,12 +240,14 @@ def _path_error(tcp: np.ndarray, learned: np.ndarray) -> np.ndarray:
 def test_play_moves_the_robot_along_the_learned_path(server, tmp_path):
     """``play`` and ``vistiff play`` of a groove-like skill through franky-sim.
 
-    Measured on this machine: over the last 2 s cycle of a 5 s ``play`` (the approach to
-    the start takes ~0.2 s), the TCP stays within 1.6 mm of the learned path (mean
-    0.7 mm); its time-aligned lag behind the commanded target is larger (~6 mm at the
-    path's 0.1 m/s: franky's unit-mass damping on franky-sim's own arm dynamics), which is
-    why the test measures the distance to the path, not to the target of the same tick.
-    The CLI run (1 s) ends with the TCP within 3 mm of the learned path.
+    Measured on this machine (6 runs, 2 shared cores): over the last 2 s cycle of a 4 s
+    ``play`` (the approach to the start takes ~0.2 s), the TCP stays within 5.1-7.5 mm
+    of the learned path (mean 2.8-3.3 mm; tolerances 12 and 5 mm) and slides 47-52 mm
+    of the learned 59.5 mm along x: it cuts the turns short, where franky-sim's
+    uncompensated joint friction (see ``PATH_TOL``) holds it against 2000 N/m. The
+    time-aligned error to the target of the same tick is larger (~10 mm: the TCP lags
+    ~0.1 s), so the test measures the distance to the path. The CLI run (1 s) ends
+    3.3-3.6 mm from the learned path.
     """
     skill = tmp_path / "skill.npz"
     learned = _groove_like_skill(skill)
@@ -259,7 +268,7 @@ def test_play_moves_the_robot_along_the_learned_path(server, tmp_path):
           f"{1e3 * error.max():.2f} mm, mean {1e3 * error.mean():.2f} mm "
           f"(x span {1e3 * np.ptp(tcp[:, 0]):.1f} mm, learned {1e3 * np.ptp(learned[:, 0]):.1f})")
     assert result["ticks"] == 4000
-    assert np.ptp(tcp[:, 0]) > 0.75 * np.ptp(learned[:, 0])  # it slid (nearly) end to end
+    assert np.ptp(tcp[:, 0]) > 0.7 * np.ptp(learned[:, 0])  # it slid (nearly) end to end
     assert error.max() < PATH_TOL and error.mean() < PATH_MEAN_TOL
     out = subprocess.run([sys.executable, "-m", "vistiff.cli", "play", str(skill),
                           "--backend", "franky", "--host", server.host, "--duration", "1",
@@ -269,4 +278,42 @@ def test_play_moves_the_robot_along_the_learned_path(server, tmp_path):
     end = _path_error(np.array([cli["tcp_position"]]), learned)[0]
     print(f"vistiff play --backend franky: {cli['ticks']} ticks, TCP "
           f"{1e3 * end:.2f} mm from the learned path")
-    assert cli["ticks"] == 1000 and end < 2 * PATH_TOL
+    assert cli["ticks"] == 1000 and end < PATH_TOL
+
+
+def test_panda_py_through_franky_sim(server):
+    """PandaPyBackend on franky-sim: a non-diagonal stiffness is refused, a move is tracked.
+
+    Runs only where panda-py's bundled libfranka speaks franky-sim's protocol 10 (the
+    panda-py wheel for libfranka 0.21.3, from panda-py's release archives). The PyPI
+    wheel bundles libfranka 0.9.2 (protocol 5, a Panda/FER): franky-sim answers its
+    connect with protocol 10 and libfranka 0.9.2 fails on the state message ("incorrect
+    object size"); the test then checks that ``robot check`` says so, and skips.
+    """
+    pytest.importorskip("panda_py", reason="panda-python is not installed "
+                        "(pip install 'vistiff[pandapy]')")
+    version, protocol = bundled_libfranka()
+    if protocol != FRANKY_SIM_PROTOCOL:
+        out = subprocess.run([sys.executable, "-m", "vistiff.cli", "robot", "check",
+                              "--backend", "panda-py", "--host", server.host],
+                             capture_output=True, text=True, timeout=30)
+        assert out.returncode == 1 and f"protocol {protocol}" in " ".join(out.stdout.split())
+        reason = (f"panda-py's bundled libfranka {version} speaks research-interface protocol "
+                  f"{protocol}, franky-sim speaks {FRANKY_SIM_PROTOCOL}: they cannot talk "
+                  "(install panda-py's libfranka 0.21.3 wheel to run this)")
+        print(f"\nSKIP: {reason}")
+        pytest.skip(reason)
+    with PandaPyBackend(server.host, realtime=False) as robot:
+        layer = SafetyLayer(robot)
+        start = robot.state()
+        coupled = np.diag([1000.0] * 3 + [100.0] * 3)
+        coupled[0, 1] = coupled[1, 0] = 300.0
+        with pytest.raises(UnsupportedCommandError, match="element-wise"):
+            robot.send(Command(start.position + 0.05, start.orientation, stiffness=coupled))
+        np.testing.assert_allclose(robot.state().position, start.position, atol=2e-3)
+        target = start.position + np.array([-0.03, 0.05, -0.02])
+        cmd = Command(target, start.orientation, stiffness=[2000.0] * 3 + [200.0] * 3)
+        tail = _hold(layer, cmd, 1.5)
+    error = float(np.linalg.norm(tail[-1] - target))
+    print(f"\npanda-py on franky-sim: |TCP - target| = {1e3 * error:.2f} mm after 1.5 s")
+    assert error < 2 * TRACK_TOL

@@ -681,8 +681,9 @@ def _robot_info(backend: str, host: str | None) -> dict:
         from vistiff.backends.franky import check
 
         return check(host, timeout=5.0)
-    raise InvalidArgumentError("the panda-py backend is not implemented yet; use "
-                               "--backend franky (libfranka through franky) or sim")
+    from vistiff.backends.pandapy import check as check_pandapy
+
+    return check_pandapy(host, timeout=5.0)
 
 
 if __name__ == "__main__":

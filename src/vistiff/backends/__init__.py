@@ -14,8 +14,10 @@ simulation and on hardware alike. Backends for real robots (``FrankyBackend``,
 
 from vistiff.backends.base import Backend, Capabilities, RobotState, check_realisable
 from vistiff.backends.franky import FrankyBackend
+from vistiff.backends.pandapy import PandaPyBackend
 from vistiff.backends.safety import LIMIT_NAMES, Producer, SafetyLayer, SafetyLimits
 from vistiff.backends.sim import SimBackend
 
-__all__ = ["LIMIT_NAMES", "Backend", "Capabilities", "FrankyBackend", "Producer", "RobotState",
-           "SafetyLayer", "SafetyLimits", "SimBackend", "check_realisable"]
+__all__ = ["LIMIT_NAMES", "Backend", "Capabilities", "FrankyBackend", "PandaPyBackend",
+           "Producer", "RobotState", "SafetyLayer", "SafetyLimits", "SimBackend",
+           "check_realisable"]

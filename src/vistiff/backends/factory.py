@@ -41,5 +41,6 @@ def make_backend(name: str, host: str | None = None, **options: Any) -> Backend:
         from vistiff.backends.franky import FrankyBackend
 
         return FrankyBackend(host, **options)
-    raise InvalidArgumentError("the panda-py backend is not implemented yet; use "
-                               "--backend franky (libfranka through franky) or sim")
+    from vistiff.backends.pandapy import PandaPyBackend
+
+    return PandaPyBackend(host, **options)
