@@ -69,9 +69,6 @@ MAX_YAW = np.pi / 2
 CONTACT_TOLERANCE = 0.005
 #: Finger opening above which a closed gripper is taken to hold something, m.
 HOLD_WIDTH = 0.005
-#: Arrival tolerance of the approach stages (above grasp and push starts), as a multiple
-#: of the final stages' tolerance.
-APPROACH_TOLERANCE_FACTOR = 2.0
 
 #: Atomic steps at most of the retreat upwards before grasp and push approach from low.
 RETRACT_BUDGET = 10
