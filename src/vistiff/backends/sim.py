@@ -10,6 +10,7 @@ from vistiff.backends.base import Backend, Capabilities, RobotState
 from vistiff.command import Command
 from vistiff.errors import InvalidArgumentError
 from vistiff.tasks import Task, make, names
+from vistiff.tasks.mismatch import PlantMismatch
 
 
 class SimBackend(Backend):
@@ -28,6 +29,10 @@ class SimBackend(Backend):
         table) or a Task instance, used as it is (not reset).
     seed : int, optional
         Seed for :func:`vistiff.make` (only with a task name).
+    plant : PlantMismatch, optional
+        Run a perturbed plant under the nominal-model controller (only with a task
+        name; see :mod:`vistiff.tasks.mismatch`): the reported wrench then carries
+        the F/T noise and bias. None (default): plant = model.
     **options
         Task options for :func:`vistiff.make` (only with a task name), e.g.
         ``controller={...}`` or ``timestep``.
@@ -36,8 +41,10 @@ class SimBackend(Backend):
     name = "sim"
 
     def __init__(self, task: str | Task = "empty", seed: int | None = None,
-                 **options: Any) -> None:
+                 plant: PlantMismatch | None = None, **options: Any) -> None:
         super().__init__()
+        if plant is not None:
+            options["plant"] = plant
         if isinstance(task, Task):
             if seed is not None or options:
                 raise InvalidArgumentError(

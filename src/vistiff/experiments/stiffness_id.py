@@ -18,6 +18,7 @@ from rich.progress import Progress
 import vistiff
 from vistiff.experiments import _output
 from vistiff.tasks import Task
+from vistiff.tasks.mismatch import DEFAULT, PlantMismatch
 from vistiff.tasks.perturb import push_tcp, release
 
 AXES = ("x", "y", "z")
@@ -63,6 +64,71 @@ def measure_deflection(task: Task, force: np.ndarray, torque: np.ndarray | None 
             drot += rot @ local
     release(task)
     return dpos / tail, drot / tail
+
+
+#: One mismatch at a time, then the default set (see :mod:`vistiff.tasks.mismatch`).
+MISMATCHES: dict[str, PlantMismatch | None] = {
+    "none": None,
+    "link masses +10 %": PlantMismatch(mass_scale=1.1),
+    "payload 0.5 kg": PlantMismatch(payload_kg=0.5),
+    "joint friction 0.3 Nm": PlantMismatch(joint_friction_nm=0.3),
+    "latency 1 ms": PlantMismatch(latency_steps=1),
+    "latency 2 ms": PlantMismatch(latency_steps=2),
+    "F/T noise 0.5 N": PlantMismatch(ft_noise_n=0.5),
+    "F/T bias 1 N": PlantMismatch(ft_bias_n=1.0),
+    "default set": DEFAULT,
+}
+
+
+def _tail_mean(task: Task, steps: int, tail: int, force: np.ndarray,
+               axis: int) -> tuple[float, float]:
+    """Step ``steps`` pushing ``force``; mean TCP coordinate and F/T force on ``axis``."""
+    pos = read = 0.0
+    for i in range(steps):
+        push_tcp(task, force)
+        task.step()
+        if i >= steps - tail:
+            pos += float(task.robot.tcp_pose()[0][axis])
+            read += float(task.robot.wrench()[axis])
+    return pos / tail, read / tail
+
+
+def identify_under_mismatch(k: float = 1000.0, seed: int = 0, seconds: float = 3.0,
+                            labels: tuple[str, ...] | None = None
+                            ) -> dict[str, dict[str, float]]:
+    """Identify a commanded translational stiffness on a mismatched plant.
+
+    For each entry of :data:`MISMATCHES` and axis: settle 1 s, push 1.5 cm worth of
+    force at the TCP for ``seconds``, and take k = F/Δx with F the mean F/T reading
+    (as a lab would, bias and noise included) and Δx the displacement from the rest
+    pose before the push (a gravity sag cancels out).
+
+    ``labels`` picks entries of :data:`MISMATCHES` (default: all).
+
+    Returns
+    -------
+    dict
+        Per mismatch: ``k_x``, ``k_y``, ``k_z`` (N/m) and ``max_relative_error``.
+    """
+    table: dict[str, dict[str, float]] = {}
+    for label in labels or tuple(MISMATCHES):
+        plant = MISMATCHES[label]
+        task = vistiff.make("empty", seed=seed, plant=plant,
+                            controller={"stiffness_filter": 1.0, "target_filter": 1.0})
+        row: dict[str, float] = {}
+        for axis, name in enumerate(AXES):
+            task.reset()
+            task.controller.set_stiffness([k] * 3 + [50.0] * 3)
+            tail = int(round(0.3 / task.timestep))
+            rest, _ = _tail_mean(task, int(round(1.0 / task.timestep)), tail, np.zeros(3), axis)
+            push = np.zeros(3)
+            push[axis] = 0.015 * k
+            pos, read = _tail_mean(task, int(round(seconds / task.timestep)), tail, push, axis)
+            release(task)
+            row[f"k_{name}"] = read / (pos - rest)
+        row["max_relative_error"] = max(abs(row[f"k_{a}"] - k) / k for a in AXES)
+        table[label] = row
+    return table
 
 
 @dataclass
@@ -135,6 +201,9 @@ def run(out: Path | str = "vistiff-demo", quick: bool = False, seed: int = 0,
                           "max_relative_error": float(trans.relative_errors().max())},
         "rotational": {"commanded_Nm_per_rad": rot.commanded, "measured_Nm_per_rad": rot.measured,
                        "max_relative_error": float(rot.relative_errors().max())},
+        # Quick: no mismatch against the default set only (the full table takes ~10 s).
+        "mismatch": {"commanded_N_per_m": 1000.0, "identified": identify_under_mismatch(
+            1000.0, seed, labels=("none", "default set") if quick else None)},
         "quick": quick, "seed": seed, "timestep_s": task.timestep,
         "vistiff_version": vistiff.__version__,
     }
@@ -192,5 +261,13 @@ def _report(metrics: dict, trans: Sweep, rot: Sweep) -> str:
         for i, k in enumerate(sweep.commanded):
             row = " | ".join(f"{sweep.measured[a][i]:.1f}" for a in AXES)
             lines.append(f"| {kind} | {k:.0f} | {row} |")
+    lines += ["", "## Under plant mismatch", "",
+              "k = 1000 N/m commanded; the plant perturbed, the controller nominal; k from",
+              "the F/T reading over the displacement from the rest pose",
+              "(see `vistiff.tasks.mismatch`).",
+              "", "| mismatch | k_x | k_y | k_z | worst error |", "|---|---|---|---|---|"]
+    for label, row in metrics["mismatch"]["identified"].items():
+        ks = " | ".join(f"{row[f'k_{a}']:.1f}" for a in AXES)
+        lines.append(f"| {label} | {ks} | {100 * row['max_relative_error']:.2f} % |")
     lines += ["", "![stiffness identification](stiffness_id.png)"]
     return "\n".join(lines)

@@ -12,13 +12,21 @@ import numpy as np
 from vistiff._checks import finite_scalar, positive_int
 from vistiff.command import Command
 from vistiff.control import CartesianImpedance
+from vistiff.errors import InvalidArgumentError
 from vistiff.robot import Robot, add_panda, configure_options, panda_params
+from vistiff.tasks.mismatch import PlantMismatch, perturb_model
 from vistiff.tasks.physics import Physics
 from vistiff.tasks.scene import add_room
 
 
 def _check_seed(seed: object) -> int | None:
     return None if seed is None else positive_int("seed", seed, zero=True)
+
+
+def _plant_model(spec: mujoco.MjSpec, plant: PlantMismatch) -> mujoco.MjModel:
+    model = spec.compile()
+    perturb_model(model, plant)
+    return model
 
 
 class Task:
@@ -40,6 +48,11 @@ class Task:
         Keyword options of :class:`~vistiff.control.CartesianImpedance`.
     tool : str, optional
         Override the task's tool (see :data:`vistiff.robot.TOOLS`).
+    plant : PlantMismatch, optional
+        Step a perturbed plant (heavier links, payload, friction, latency, F/T
+        noise and bias) while the controller keeps the nominal model; see
+        :mod:`vistiff.tasks.mismatch`. :attr:`model`/:attr:`data` are then the
+        plant's, :attr:`spec` stays nominal.
     """
 
     name: ClassVar[str] = "task"
@@ -57,7 +70,8 @@ class Task:
     #: Bodies whose contact force with the robot is reported as ``peak_object_force``.
     object_bodies: ClassVar[tuple[str, ...]] = ()
     def __init__(self, seed: int | None = None, timestep: float = 0.001,
-                 controller: dict[str, Any] | None = None, tool: str | None = None) -> None:
+                 controller: dict[str, Any] | None = None, tool: str | None = None,
+                 plant: PlantMismatch | None = None) -> None:
         timestep = finite_scalar("timestep", timestep, 0.0, 0.01, low_open=True)
         self.rng = np.random.default_rng(_check_seed(seed))
         self.seed = seed
@@ -68,9 +82,21 @@ class Task:
         add_room(spec)
         self.build_scene(spec)
         self.spec = spec
-        self._physics = Physics(spec.compile(), controller, object_bodies=self.object_bodies,
-                                logic_every=self.logic_every, home=self.home,
-                                hook_argument=self)
+        if plant is None:
+            self._physics = Physics(spec.compile(), controller,
+                                    object_bodies=self.object_bodies,
+                                    logic_every=self.logic_every, home=self.home,
+                                    hook_argument=self)
+        else:
+            if not isinstance(plant, PlantMismatch):
+                raise InvalidArgumentError(
+                    f"plant must be a PlantMismatch or None, got {type(plant).__name__}")
+            self._physics = Physics(_plant_model(spec, plant), controller,
+                                    object_bodies=self.object_bodies,
+                                    logic_every=self.logic_every, home=self.home,
+                                    hook_argument=self, plant=plant, nominal=spec.compile())
+        #: The plant mismatch this task runs with (None: plant = model).
+        self.plant = plant
         #: Incremented by every reset: policies use it to notice a new episode.
         self.episode = 0
         self._time_to_success = float("nan")

@@ -23,6 +23,7 @@ from vistiff.errors import InvalidArgumentError, SimulationError
 from vistiff.robot import Robot, panda_params
 from vistiff.tasks import _loop
 from vistiff.tasks.metrics import METER, MeterArgs, accumulate, summary
+from vistiff.tasks.mismatch import PlantCoupling, PlantMismatch, SensedRobot
 
 _FATAL_WARNINGS = (
     mujoco.mjtWarning.mjWARN_BADQACC,
@@ -68,17 +69,35 @@ class Physics:
         Joint angles (rad) to place the arm at before the controller takes over.
     hook_argument : object, optional
         What step hooks are called with (the task); default this object.
+    plant : PlantMismatch, optional
+        Run ``model`` as a perturbed plant while the controller uses ``nominal``
+        (see :mod:`vistiff.tasks.mismatch`); the loop then runs through the Python
+        bindings. None (default): the controller drives ``model`` directly.
+    nominal : mujoco.MjModel, optional
+        The controller's model, with the same joints and actuators as ``model``;
+        required with ``plant``.
     """
 
     def __init__(self, model: mujoco.MjModel, controller: dict[str, Any] | None = None,
                  object_bodies: tuple[str, ...] = (), logic_every: int = 10,
-                 home: np.ndarray | None = None, hook_argument: object = None) -> None:
+                 home: np.ndarray | None = None, hook_argument: object = None,
+                 plant: PlantMismatch | None = None,
+                 nominal: mujoco.MjModel | None = None) -> None:
         self._model = model
         self._data = mujoco.MjData(model)
-        self._robot = Robot(model, self._data)
+        self._coupling: PlantCoupling | None = None
+        self._robot = (Robot(model, self._data) if plant is None
+                       else SensedRobot(model, self._data, plant))
         self.logic_every = positive_int("logic_every", logic_every)
         self.place_robot(panda_params.Q_READY if home is None else home)
-        self._controller = CartesianImpedance(self._robot, **(controller or {}))
+        if plant is None:
+            self._controller = CartesianImpedance(self._robot, **(controller or {}))
+        else:
+            if nominal is None:
+                raise InvalidArgumentError("plant needs the nominal model (nominal=...)")
+            self._coupling = PlantCoupling(nominal, self._robot, plant)
+            self._controller = CartesianImpedance(self._coupling.robot, **(controller or {}))
+            self._coupling.bind(self._controller)
         self._hooks: list[Callable[[Any], None]] = []
         self._hook_argument = self if hook_argument is None else hook_argument
         self._object_geoms = self._geoms(lambda b: model.body(b).name in object_bodies)
@@ -98,7 +117,7 @@ class Physics:
         self._run_compiled = (
             _loop.bind(_mjlib.address(model), _mjlib.address(d),
                        self._controller.kernel_args, self._meter)
-            if _loop.AVAILABLE else None)
+            if _loop.AVAILABLE and self._coupling is None else None)
 
     def _geoms(self, body_test: Callable[[int], bool]) -> np.ndarray:
         m = self._model
@@ -127,6 +146,11 @@ class Physics:
         return self._controller
 
     @property
+    def coupling(self) -> PlantCoupling | None:
+        """The nominal-model controller coupling of a mismatched plant (None without)."""
+        return self._coupling
+
+    @property
     def timestep(self) -> float:
         """Physics step, s."""
         return float(self._model.opt.timestep)
@@ -148,7 +172,12 @@ class Physics:
         """Start an episode from the present state: the controller holds the pose, the
         disturbances end, the meter restarts. Call after placing and randomising."""
         mujoco.mj_forward(self._model, self._data)
+        if self._coupling is not None:
+            self._coupling.sync()
+            self._robot.reseed()  # type: ignore[attr-defined]
         self._controller.reset(defaults=True)
+        if self._coupling is not None:
+            self._coupling.start()
         self._pushes.clear()
         self._ramps.clear()
         self._since_logic = 0
@@ -213,7 +242,8 @@ class Physics:
 
     def _python_steps(self, n: int) -> None:
         m, d = self._model, self._data
-        tick, meter, accumulate_step = self._controller.tick, self._meter, self._accumulate
+        tick = self._controller.tick if self._coupling is None else self._coupling.tick
+        meter, accumulate_step = self._meter, self._accumulate
         step1, step2 = mujoco.mj_step1, mujoco.mj_step2
         hooks, argument = self._hooks, self._hook_argument
         for _ in range(n):
