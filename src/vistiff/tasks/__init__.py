@@ -12,7 +12,8 @@ from vistiff.tasks import (  # noqa: F401  (registers the tasks)
     wipe,
 )
 from vistiff.tasks.base import Task
+from vistiff.tasks.mismatch import PlantMismatch
 from vistiff.tasks.physics import Physics
 from vistiff.tasks.registry import make, names, register
 
-__all__ = ["Physics", "Task", "make", "names", "register"]
+__all__ = ["Physics", "PlantMismatch", "Task", "make", "names", "register"]
