@@ -113,3 +113,33 @@ def spd_matrix(name: str, value: np.ndarray, semidefinite: bool = True,
             f"{name} must be {kind}; its smallest eigenvalue is {lowest:.4g}: {_short(m)}"
         )
     return m
+
+
+def stiffness_matrix(name: str, arr: np.ndarray, current: np.ndarray) -> np.ndarray:
+    """A (3,), (6,), (3, 3) or (6, 6) stiffness, already finite, as a (6, 6) SPD matrix.
+
+    A (3,) diagonal or (3, 3) block replaces the translational part of ``current``
+    (6, 6) and keeps its rotation; (6,) is the full diagonal. N/m and Nm/rad.
+
+    Raises
+    ------
+    InvalidArgumentError
+        Negative diagonal entries, or a matrix that is not symmetric positive semi-definite.
+    """
+    if arr.ndim == 1:
+        if np.any(arr < 0):
+            raise InvalidArgumentError(f"{name} must be non-negative, got {arr}")
+        out = current.copy()
+        n = arr.shape[0]
+        out[:n, :] = 0.0
+        out[:, :n] = 0.0
+        out[np.arange(n), np.arange(n)] = arr
+        return out
+    arr = spd_matrix(name, arr)
+    if arr.shape == (6, 6):
+        return arr
+    out = current.copy()
+    out[:3, :] = 0.0
+    out[:, :3] = 0.0
+    out[:3, :3] = arr
+    return out

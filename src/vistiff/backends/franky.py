@@ -30,15 +30,15 @@ from __future__ import annotations
 
 import logging
 import threading
-import time
 from collections.abc import Callable, Sequence
 from typing import Any, TypeVar
 
 import numpy as np
 
-from vistiff._checks import finite_array, finite_scalar, spd_matrix
+from vistiff._checks import finite_array, finite_scalar, stiffness_matrix
 from vistiff._quat import about
-from vistiff.backends.base import Backend, Capabilities, RobotState
+from vistiff.backends._libfranka import LibfrankaBackend, to_xyzw, wrench_at_tcp
+from vistiff.backends.base import Capabilities, RobotState
 from vistiff.command import Command
 from vistiff.control.damping import unit_mass_damping
 from vistiff.errors import BackendError, InvalidArgumentError
@@ -129,8 +129,7 @@ def connect_robot(host: str, timeout: float = 8.0, realtime: bool = True) -> Any
 # ------------------------------------------------------------------ conversions
 def to_affine(franky: Any, position: np.ndarray, quat_wxyz: np.ndarray) -> Any:
     """A franky ``Affine`` from a position (3,) m and a w-x-y-z quaternion (4,)."""
-    q = np.asarray(quat_wxyz, dtype=float)
-    return franky.Affine(np.asarray(position, dtype=float), np.array([q[1], q[2], q[3], q[0]]))
+    return franky.Affine(np.asarray(position, dtype=float), to_xyzw(quat_wxyz))
 
 
 def from_affine(affine: Any) -> tuple[np.ndarray, np.ndarray]:
@@ -157,22 +156,7 @@ def column_major(mat: np.ndarray) -> list[float]:
     return [float(v) for v in np.asarray(mat).flatten(order="F")]
 
 
-def _full_stiffness(k: np.ndarray, current: np.ndarray) -> np.ndarray:
-    """(6, 6) stiffness of a Command's (3,), (6,) or (6, 6) field (a (3,) keeps rotation)."""
-    if k.ndim == 2:
-        return spd_matrix("cmd.stiffness", k)
-    if np.any(k < 0):
-        raise InvalidArgumentError(f"cmd.stiffness must be non-negative, got {k}")
-    if k.shape[0] == 6:
-        return np.diag(k)
-    mat = current.copy()
-    mat[:3, :] = 0.0
-    mat[:, :3] = 0.0
-    mat[:3, :3] = np.diag(k)
-    return mat
-
-
-class FrankyBackend(Backend):
+class FrankyBackend(LibfrankaBackend):
     """A Franka robot through franky's Cartesian impedance tracker (see the module doc).
 
     :meth:`connect` connects (within ``timeout``), makes libfranka's EE frame the TCP,
@@ -239,11 +223,6 @@ class FrankyBackend(Backend):
 
     # ------------------------------------------------------------- properties
     @property
-    def control_period(self) -> float:
-        """libfranka's 1 ms."""
-        return 0.001
-
-    @property
     def capabilities(self) -> Capabilities:
         """Full SPD stiffness up to libfranka's ranges; no feed-forward wrench."""
         return self._capabilities
@@ -309,10 +288,8 @@ class FrankyBackend(Backend):
         pos, quat = from_affine(s.O_T_EE)
         dq = np.asarray(s.dq, dtype=float)
         jac = np.asarray(self._robot.model.zero_jacobian(self._franky.Frame.EndEffector, s))
-        wrench = np.asarray(s.O_F_ext_hat_K, dtype=float).copy()
-        # O_F_ext_hat_K's torque is about the stiffness frame K; RobotState wants the TCP.
         o_t_k = np.asarray(s.O_T_EE.matrix) @ np.asarray(s.EE_T_K.matrix)
-        wrench[3:] += np.cross(o_t_k[:3, 3] - pos, wrench[:3])
+        wrench = wrench_at_tcp(s.O_F_ext_hat_K, o_t_k, pos)
         return RobotState(q=np.asarray(s.q, dtype=float), dq=dq, position=pos,
                           orientation=quat, twist=jac @ dq, wrench=wrench,
                           stiffness=self._k, time=s.time.to_sec())
@@ -320,8 +297,8 @@ class FrankyBackend(Backend):
     def _apply(self, cmd: Command) -> None:
         self._raise_if_stopped()
         franky = self._franky
-        k = self._k if cmd.stiffness is None else _full_stiffness(np.asarray(cmd.stiffness),
-                                                                  self._k)
+        k = self._k if cmd.stiffness is None else stiffness_matrix(
+            "cmd.stiffness", np.asarray(cmd.stiffness, dtype=float), self._k)
         zeta = self._zeta if cmd.damping_ratio is None else float(cmd.damping_ratio)
         if zeta != self._zeta or not np.array_equal(k, self._k):
             self._k, self._zeta = k, zeta
@@ -333,19 +310,6 @@ class FrankyBackend(Backend):
         self._tracker.set_target(to_affine(franky, cmd.position, cmd.orientation), twist)
         if cmd.gripper is not None and cmd.gripper != self._width:
             self._grip(float(cmd.gripper))
-
-    def _wait(self, ticks: int) -> None:
-        """Wait until the robot clock reaches the next due time (no catch-up bursts)."""
-        now = self._clock()
-        self._due = max(self._due + ticks * self.control_period, now - self.control_period)
-        deadline = time.monotonic() + self._timeout + ticks * self.control_period
-        while now < self._due - 1e-9:
-            if time.monotonic() > deadline:
-                raise BackendError(f"the robot clock stopped at {now:.3f} s: connection to "
-                                   f"{self.host} lost?")
-            time.sleep(1e-4)
-            now = self._clock()
-        self._raise_if_stopped()
 
     # ------------------------------------------------------------- helpers
     def _clock(self) -> float:

@@ -35,15 +35,15 @@ from __future__ import annotations
 
 import logging
 import re
-import time
 from collections.abc import Sequence
 from importlib import metadata
 from typing import Any
 
 import numpy as np
 
-from vistiff._checks import finite_scalar
-from vistiff.backends.base import Backend, Capabilities, RobotState
+from vistiff._checks import finite_scalar, stiffness_matrix
+from vistiff.backends._libfranka import LibfrankaBackend, to_xyzw, wrench_at_tcp
+from vistiff.backends.base import Capabilities, RobotState
 from vistiff.backends.franky import (
     FRANKY_MAX_STIFFNESS,
     HAND_TCP,
@@ -114,12 +114,6 @@ def _explain(exc: BaseException, host: str) -> BackendError:
                         f"{type(exc).__name__}: {text}")
 
 
-def to_xyzw(quat_wxyz: np.ndarray) -> np.ndarray:
-    """x-y-z-w quaternion (4,) of a w-x-y-z one."""
-    q = np.asarray(quat_wxyz, dtype=float)
-    return np.array([q[1], q[2], q[3], q[0]])
-
-
 def pose_of(o_t_ee: Sequence[float]) -> tuple[np.ndarray, np.ndarray]:
     """Position (3,) m and w-x-y-z quaternion (4,) of libfranka's column-major (16,) pose."""
     import mujoco
@@ -142,11 +136,7 @@ def diagonal_stiffness(k: np.ndarray, current: np.ndarray) -> np.ndarray:
         if np.count_nonzero(k - np.diag(np.diag(k))):
             raise UnsupportedCommandError(_NON_DIAGONAL + f": {np.round(k, 3).tolist()}")
         k = np.diag(k)
-    if np.any(k < 0):
-        raise InvalidArgumentError(f"cmd.stiffness must be non-negative, got {k}")
-    diag = np.diag(current).copy()
-    diag[:k.shape[0]] = k
-    return np.diag(diag)
+    return stiffness_matrix("cmd.stiffness", k, current)
 
 
 _NON_DIAGONAL = ("the panda-py backend realises only a diagonal stiffness: panda-py damps "
@@ -154,7 +144,7 @@ _NON_DIAGONAL = ("the panda-py backend realises only a diagonal stiffness: panda
                  "diagonal; cmd.stiffness has off-diagonal terms")
 
 
-class PandaPyBackend(Backend):
+class PandaPyBackend(LibfrankaBackend):
     """A Panda through panda-py's Cartesian impedance controller (see the module doc).
 
     :meth:`connect` connects (within ``timeout``), makes libfranka's EE frame the TCP,
@@ -208,11 +198,6 @@ class PandaPyBackend(Backend):
         self._zeta = 1.0
         self._q0 = np.zeros(7)
         self._due = 0.0
-
-    @property
-    def control_period(self) -> float:
-        """libfranka's 1 ms."""
-        return 0.001
 
     @property
     def capabilities(self) -> Capabilities:
@@ -309,9 +294,7 @@ class PandaPyBackend(Backend):
         dq = np.asarray(s.dq, dtype=float)
         jac = np.asarray(self._panda.get_model().zero_jacobian(
             self._pp.libfranka.Frame.kEndEffector, s), dtype=float).reshape(6, 7, order="F")
-        wrench = np.asarray(s.O_F_ext_hat_K, dtype=float).copy()
-        o_t_k = _matrix(s.O_T_EE) @ _matrix(s.EE_T_K)
-        wrench[3:] += np.cross(o_t_k[:3, 3] - pos, wrench[:3])
+        wrench = wrench_at_tcp(s.O_F_ext_hat_K, _matrix(s.O_T_EE) @ _matrix(s.EE_T_K), pos)
         return RobotState(q=np.asarray(s.q, dtype=float), dq=dq, position=pos,
                           orientation=quat, twist=jac @ dq, wrench=wrench,
                           stiffness=self._k, time=s.time.to_sec())
@@ -332,19 +315,6 @@ class PandaPyBackend(Backend):
             self._ctrl.set_damping_ratio(self._zeta)
         self._ctrl.set_control(np.asarray(cmd.position, dtype=float),
                                to_xyzw(cmd.orientation), self._q0)
-
-    def _wait(self, ticks: int) -> None:
-        """Wait until the robot clock reaches the next due time (no catch-up bursts)."""
-        now = self._clock()
-        self._due = max(self._due + ticks * self.control_period, now - self.control_period)
-        deadline = time.monotonic() + self._timeout + ticks * self.control_period
-        while now < self._due - 1e-9:
-            if time.monotonic() > deadline:
-                raise BackendError(f"the robot clock stopped at {now:.3f} s: connection to "
-                                   f"{self.host} lost?")
-            time.sleep(1e-4)
-            now = self._clock()
-        self._raise_if_stopped()
 
     def _clock(self) -> float:
         return float(self._panda.get_state().time.to_sec())

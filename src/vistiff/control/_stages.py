@@ -84,12 +84,7 @@ def filter_stiffness(alpha: float, max_step: float, k_cmd: np.ndarray, k: np.nda
 def task_inertia(jac: np.ndarray, jminv: np.ndarray, d0: int, lam_inv: np.ndarray,
                  lam: np.ndarray) -> None:
     """Λ⁻¹ = J M⁻¹ Jᵀ (regularised, symmetrised) into ``lam_inv`` and Λ into ``lam``."""
-    for i in range(6):
-        for j in range(6):
-            acc = 0.0
-            for c in range(7):
-                acc += jminv[i, d0 + c] * jac[j, d0 + c]
-            lam_inv[i, j] = acc + (SINGULAR_EPS if i == j else 0.0)
+    arm_gram(jminv, jac, d0, lam_inv)
     lam_inv[:, :] = 0.5 * (lam_inv + lam_inv.T)
     lam[:, :] = np.linalg.inv(lam_inv)
 
@@ -211,6 +206,18 @@ def arm_product(m: np.ndarray, d0: int, v: np.ndarray, out: np.ndarray) -> None:
 
 
 @njit(cache=True, inline="always")
+def arm_gram(a: np.ndarray, b: np.ndarray, d0: int, out: np.ndarray) -> None:
+    """out (6, 6) = a[:, arm] b[:, arm]ᵀ + ε I: J M⁻¹ Jᵀ or J Jᵀ, regularised near
+    singularities (``a``, ``b`` (6, nv), the arm's 7 columns from ``d0``)."""
+    for i in range(6):
+        for j in range(6):
+            acc = 0.0
+            for c in range(7):
+                acc += a[i, d0 + c] * b[j, d0 + c]
+            out[i, j] = acc + (SINGULAR_EPS if i == j else 0.0)
+
+
+@njit(cache=True, inline="always")
 def nullspace_torque(k_ns: float, d_ns: float, q_ns: np.ndarray, q: np.ndarray,
                      qdot: np.ndarray, jac: np.ndarray, jminv: np.ndarray, d0: int,
                      dynamic: bool, lam: np.ndarray, jjt: np.ndarray, jt: np.ndarray,
@@ -232,12 +239,7 @@ def nullspace_torque(k_ns: float, d_ns: float, q_ns: np.ndarray, q: np.ndarray,
             y[i] = acc
     else:
         arm_product(jac, d0, tau_ns, jt)
-        for i in range(6):
-            for j in range(6):
-                acc = 0.0
-                for c in range(7):
-                    acc += jac[i, d0 + c] * jac[j, d0 + c]
-                jjt[i, j] = acc + (SINGULAR_EPS if i == j else 0.0)
+        arm_gram(jac, jac, d0, jjt)
         cholesky_solve(jjt, jt, y)
 
 

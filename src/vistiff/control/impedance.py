@@ -19,7 +19,12 @@ import mujoco
 import numpy as np
 from numba import typeof
 
-from vistiff._checks import finite_array, finite_scalar, spd_matrix, unit_quaternion
+from vistiff._checks import (
+    finite_array,
+    finite_scalar,
+    stiffness_matrix,
+    unit_quaternion,
+)
 from vistiff.command import Command
 from vistiff.control._arrays import MATRICES, PARAMS, PRM, SCRATCH, STATE
 from vistiff.control._kernel import KernelArgs, impedance_tick
@@ -176,29 +181,8 @@ class CartesianImpedance:
     def _as_matrix(self, name: str, k: Sequence[float] | np.ndarray,
                    current: np.ndarray) -> np.ndarray:
         """Turn a (3,), (6,), (3,3) or (6,6) stiffness into a (6,6) SPD matrix."""
-        return self._to_matrix(name, finite_array(name, k, ((3,), (6,), (3, 3), (6, 6))),
+        return stiffness_matrix(name, finite_array(name, k, ((3,), (6,), (3, 3), (6, 6))),
                                current)
-
-    @staticmethod
-    def _to_matrix(name: str, arr: np.ndarray, current: np.ndarray) -> np.ndarray:
-        """:meth:`_as_matrix` for an array already checked for shape and finiteness."""
-        if arr.ndim == 1:
-            if np.any(arr < 0):
-                raise InvalidArgumentError(f"{name} must be non-negative, got {arr}")
-            out = current.copy()
-            n = arr.shape[0]
-            out[:n, :] = 0.0
-            out[:, :n] = 0.0
-            out[np.arange(n), np.arange(n)] = arr
-            return out
-        arr = spd_matrix(name, arr)
-        if arr.shape == (6, 6):
-            return arr
-        out = current.copy()
-        out[:3, :] = 0.0
-        out[:, :3] = 0.0
-        out[:3, :3] = arr
-        return out
 
     def _prepare_stiffness(self, k: Sequence[float] | np.ndarray) -> np.ndarray:
         arr = finite_array("stiffness", k, ((3,), (6,), (3, 3), (6, 6)))
@@ -207,7 +191,7 @@ class CartesianImpedance:
                 raise InvalidArgumentError(f"stiffness must be non-negative, got {arr}")
             if np.all(arr <= self.max_stiffness):
                 return np.diag(arr)
-        mat = self._to_matrix("stiffness", arr, self._kcmd)
+        mat = stiffness_matrix("stiffness", arr, self._kcmd)
         diag = np.diag(mat)
         if np.count_nonzero(mat - np.diag(diag)) == 0:
             if np.all(diag <= self.max_stiffness):
