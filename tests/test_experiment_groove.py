@@ -39,3 +39,30 @@ def test_outputs_are_written(result) -> None:
     for png in ("demonstration.png", "reproduction.png", "perturbation.png"):
         assert (out / png).stat().st_size > 10_000
     assert "Groove" in (out / "report.md").read_text()
+
+
+def test_the_calibrated_skill_survives_the_default_plant_mismatch(result) -> None:
+    """The learned skill, replayed on a plant with the default mismatch set (heavier links,
+    an unmodelled payload, joint friction, latency, F/T errors), reaches the fixation point
+    once the load calibration has measured what the model does not know."""
+    from vistiff.backends import SimBackend
+    from vistiff.backends.play import producer
+    from vistiff.backends.safety import SafetyLayer
+    from vistiff.skills import load_skill
+    from vistiff.tasks.mismatch import DEFAULT
+
+    _, out = result
+    backend = SimBackend("groove", seed=0, plant=DEFAULT)
+    make = producer(load_skill(out / "skill.npz"), backend.control_period, calibrate=True)
+    reached = []
+
+    def watch(state):
+        reached.append(backend.task.success())
+        return make(state)
+
+    with backend:
+        SafetyLayer(backend).run(watch, 11.0)
+    assert any(reached)
+    # What the probe measured is the plant's extra weight, upwards: links +10 % and the
+    # 0.5 kg payload (4.9 N) at this pose.
+    assert 0.5 * 9.81 < make.offset.force[2] < 20.0

@@ -96,7 +96,7 @@ def _recording_child(path: str) -> str:
         from vistiff.data import DemoRecorder, FIELDS
         rec = DemoRecorder({path!r}, flush_every=0.2)
         rec.start("groove", 0, "virtual", 1000, 1000)
-        i = 0
+        i, t0, told = 0, time.monotonic(), False
         q = np.array([1.0, 0.0, 0.0, 0.0])
         while True:
             s = {{k: np.full(sh, float(i)) for k, sh in FIELDS.items()}}
@@ -105,14 +105,21 @@ def _recording_child(path: str) -> str:
             i += 1
             if i % 100 == 0:
                 time.sleep(0.005)
+            if not told and i > 2000 and time.monotonic() - t0 > 1.0:
+                print("recording", flush=True)  # several flushes are on disk by now
+                told = True
     """)
 
 
 def test_recording_killed_mid_demo_keeps_all_flushed_data(tmp_path) -> None:
     path = str(tmp_path / "killed.h5")
-    child = subprocess.Popen([sys.executable, "-c", _recording_child(path)])
+    child = subprocess.Popen([sys.executable, "-c", _recording_child(path)],
+                             stdout=subprocess.PIPE, text=True)
     try:
-        time.sleep(2.5)
+        # Wait for the child to say it is recording (its start-up time depends on the
+        # machine's load), not for a fixed time.
+        assert child.stdout.readline().strip() == "recording"
+        time.sleep(0.3)
     finally:
         os.kill(child.pid, signal.SIGKILL)
         child.wait()

@@ -17,6 +17,7 @@ import numpy as np
 
 from vistiff._checks import finite_scalar, positive_int
 from vistiff.backends.base import Backend, RobotState
+from vistiff.backends.calibration import LoadOffset, LoadProbe
 from vistiff.backends.safety import Producer, SafetyLayer, SafetyLimits
 from vistiff.command import Command
 from vistiff.errors import InvalidArgumentError
@@ -46,8 +47,35 @@ class _Approach:
         return self.done
 
 
-def producer(skill: Any, control_period: float) -> Producer:
-    """A producer ``state -> Command`` that plays ``skill`` from its start pose.
+def _skill_steps(skill: Any, dt: float) -> tuple[Command, Producer]:
+    """The skill's start Command and its ``state -> Command`` step, from its start."""
+    if isinstance(skill, PeriodicSkillPlayer):
+        start = skill.reset()
+        first = skill.step(0.0)
+        return (Command(position=start, orientation=first.orientation,
+                        stiffness=first.stiffness), lambda state: skill.step(dt))
+    if isinstance(skill, DualStageSkill):
+        skill.reset()
+        first = skill.command(0.0, np.full(3, np.inf), np.zeros(3))
+        skill.reset()
+        clock: dict[str, float] = {}
+
+        def step(state: RobotState) -> Command:
+            t0 = clock.setdefault("t0", state.time)
+            return skill.command(state.time - t0, state.position, state.wrench[:3])
+
+        return first, step
+    raise InvalidArgumentError(f"cannot play a {type(skill).__name__}: playable skill kinds "
+                               f"are {list(PLAYABLE)}")
+
+
+class SkillProducer:
+    """A producer ``state -> Command`` that plays a skill from its start pose.
+
+    It brings the TCP to the skill's start pose (:class:`_Approach`), optionally holds
+    it to measure the unmodelled static load (:class:`~vistiff.backends.calibration.
+    LoadProbe`), then steps the skill, shifting its targets by the measured
+    :attr:`offset` when there is one.
 
     Parameters
     ----------
@@ -55,30 +83,34 @@ def producer(skill: Any, control_period: float) -> Producer:
         A loaded skill (see :data:`PLAYABLE`).
     control_period : float
         The backend's period, s: how far the skill advances per call.
+    calibrate : bool
+        Measure and compensate the static load before the skill starts (3 s
+        circling 1 cm around the start pose; ``docs/robot.md``).
     """
-    dt = finite_scalar("control_period", control_period, 0.0, 1.0, low_open=True)
-    if isinstance(skill, PeriodicSkillPlayer):
-        start = skill.reset()
-        first = skill.step(0.0)
-        approach = _Approach(Command(position=start, orientation=first.orientation,
-                                     stiffness=first.stiffness))
-        return lambda state: skill.step(dt) if approach(state) else approach.start
-    if isinstance(skill, DualStageSkill):
-        skill.reset()
-        clock: dict[str, float] = {}
-        first = skill.command(0.0, np.full(3, np.inf), np.zeros(3))
-        skill.reset()
-        approach = _Approach(first)
 
-        def act(state: RobotState) -> Command:
-            if not approach(state):
-                return approach.start
-            t0 = clock.setdefault("t0", state.time)
-            return skill.command(state.time - t0, state.position, state.wrench[:3])
+    def __init__(self, skill: Any, control_period: float, calibrate: bool = False) -> None:
+        dt = finite_scalar("control_period", control_period, 0.0, 1.0, low_open=True)
+        start, self._step = _skill_steps(skill, dt)
+        self._approach = _Approach(start)
+        self._probe = LoadProbe(start) if calibrate else None
+        self.offset: LoadOffset | None = None
 
-        return act
-    raise InvalidArgumentError(f"cannot play a {type(skill).__name__}: playable skill kinds "
-                               f"are {list(PLAYABLE)}")
+    def __call__(self, state: RobotState) -> Command:
+        """The next Command for the robot in ``state``."""
+        if not self._approach(state):
+            return self._approach.start
+        if self._probe is not None and self.offset is None:
+            hold = self._probe.step(state)
+            if hold is not None:
+                return hold
+            self.offset = self._probe.offset
+        cmd = self._step(state)
+        return cmd if self.offset is None else self.offset.apply(cmd, state.stiffness)
+
+
+def producer(skill: Any, control_period: float, calibrate: bool = False) -> SkillProducer:
+    """A :class:`SkillProducer` for ``skill`` (see there for the parameters)."""
+    return SkillProducer(skill, control_period, calibrate)
 
 
 def dry_run(skill: Any, backend: Backend, n: int = 5,
@@ -100,17 +132,23 @@ def dry_run(skill: Any, backend: Backend, n: int = 5,
 
 
 def play(path: Path | str, backend: Backend, duration: float,
-         limits: SafetyLimits | None = None) -> dict:
+         limits: SafetyLimits | None = None, calibrate: bool = False) -> dict:
     """Run the skill file ``path`` on a connected ``backend`` for ``duration`` s.
+
+    ``calibrate`` first measures the static load the model does not know and shifts
+    the skill's targets for it (:class:`SkillProducer`); ``duration`` includes it.
 
     Returns
     -------
     dict
-        ``ticks`` run, ``limits`` (how often each safety limit acted) and the final
-        ``tcp_position`` (3,) m.
+        ``ticks`` run, ``limits`` (how often each safety limit acted), the final
+        ``tcp_position`` (3,) m and ``load_offset_n``, the measured load (3,) N
+        (``None`` without ``calibrate``, or if the skill never started).
     """
     skill = load_skill(path)
     layer = SafetyLayer(backend, limits)
-    counts = layer.run(producer(skill, backend.control_period), duration)
+    make = producer(skill, backend.control_period, calibrate)
+    counts = layer.run(make, duration)
     return {"ticks": max(1, round(duration / backend.control_period)), "limits": counts,
-            "tcp_position": backend.state().position.tolist()}
+            "tcp_position": backend.state().position.tolist(),
+            "load_offset_n": None if make.offset is None else make.offset.force.tolist()}

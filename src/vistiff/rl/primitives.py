@@ -27,7 +27,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import ClassVar
+from typing import ClassVar, Protocol
 
 import numpy as np
 
@@ -136,6 +136,60 @@ class _Call:
     stopped: bool = False
 
 
+class Drive(Protocol):
+    """Where the primitives' Commands go and how time advances.
+
+    :class:`TaskDrive` (the default) commands the task's controller directly; a
+    backend drive (:class:`vistiff.backends.policy.SafetyDrive`) sends every Command
+    through the safety layer, as ``vistiff play`` does.
+    """
+
+    def reset(self) -> None:
+        """The task was reset: start again from its present state."""
+
+    def command(self, cmd: Command) -> None:
+        """Ask for ``cmd`` from now on."""
+
+    def step(self, n: int) -> None:
+        """Advance ``n`` physics steps (1 ms each by default)."""
+
+    @property
+    def target(self) -> np.ndarray:
+        """The position (3,) m last asked for."""
+
+    @property
+    def stiffness(self) -> np.ndarray:
+        """The stiffness (6, 6) last asked for, N/m and Nm/rad."""
+
+
+class TaskDrive:
+    """The default :class:`Drive`: the task's own controller and physics."""
+
+    def __init__(self, task: Task) -> None:
+        self.task = task
+
+    def reset(self) -> None:
+        """Nothing to do: the controller was reset with the task."""
+
+    def command(self, cmd: Command) -> None:
+        """Hand ``cmd`` to the controller."""
+        self.task.controller.command(cmd)
+
+    def step(self, n: int) -> None:
+        """Step the task's physics (the compiled loop)."""
+        self.task.step(n)
+
+    @property
+    def target(self) -> np.ndarray:
+        """The controller's target position (3,), m."""
+        return self.task.controller.target[0]
+
+    @property
+    def stiffness(self) -> np.ndarray:
+        """The controller's commanded stiffness (6, 6)."""
+        return self.task.controller.stiffness
+
+
 class ImpedancePrimitives:
     """The primitive library acting on one task.
 
@@ -172,6 +226,8 @@ class ImpedancePrimitives:
             raise InvalidArgumentError("adaptive=True needs variable_stiffness=True: the static "
                                        "(MAPLE) mode keeps its stiffness fixed")
         self.task = task
+        #: Where Commands go (:class:`Drive`); replace it to play through a backend.
+        self.drive: Drive = TaskDrive(task)
         self.spec = SPECS[task.name] if spec is None else spec
         self.variable = bool(variable_stiffness)
         self.adaptive = bool(adaptive)
@@ -207,6 +263,7 @@ class ImpedancePrimitives:
         self._gripper = "open"
         k = self.static_k if not self.variable else self.k_max
         self.task.controller.set_stiffness(np.array([k, k, k] + [ORIENTATION_STIFFNESS] * 3))
+        self.drive.reset()
 
     def _check(self, name: str, params: np.ndarray) -> np.ndarray:
         if name not in self.names:
@@ -338,19 +395,19 @@ class ImpedancePrimitives:
 
     def _hold(self, call: _Call, budget: int) -> None:
         """Keep the present target while the gripper moves."""
-        self._stage(call, self.task.controller.target[0], -1.0, budget)
+        self._stage(call, self.drive.target, -1.0, budget)
 
     def _stage(self, call: _Call, target: np.ndarray, tol: float, budget: int) -> bool:
         """Atomic steps towards ``target`` until within ``tol`` m or ``budget`` steps."""
-        task, robot = self.task, self.task.robot
+        robot = self.task.robot
         # Open and close keep the commanded stiffness; re-commanding the filtered one would
         # freeze the filter wherever it is.
-        k = call.k if call.k is not None else np.diag(task.controller.stiffness)[:3]
+        k = call.k if call.k is not None else np.diag(self.drive.stiffness)[:3]
         for _ in range(budget):
             if call.stopped:
                 return False
             gripper = self._gripper if robot.has_gripper else None
-            task.controller.command(Command(
+            self.drive.command(Command(
                 position=target, orientation=self._quat,
                 stiffness=np.concatenate((k, [ORIENTATION_STIFFNESS] * 3)), gripper=gripper))
             power = self._atomic_step()
@@ -372,6 +429,6 @@ class ImpedancePrimitives:
         chunk = task.logic_every
         power = 0.0
         for _ in range(self.physics_steps // chunk):
-            task.step(chunk)
+            self.drive.step(chunk)
             power += float(np.abs(robot.joint_torques() * robot.joint_velocities()).sum())
         return power / (self.physics_steps // chunk)

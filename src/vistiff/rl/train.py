@@ -3,7 +3,8 @@
 A run folder holds ``config.json``, ``checkpoint.pt`` (written at episode ends, state
 dicts and tensors only: loading never unpickles arbitrary objects), ``train.csv`` (one
 row per episode), ``eval.csv`` (one row per evaluation), ``tb/`` (TensorBoard, when the
-``tensorboard`` package is installed) and, when done, ``metrics.json``. A run resumed
+``tensorboard`` package is installed) and, when done, ``metrics.json`` and
+``policy.npz`` (the actor, an ``hrl-policy`` skill file). A run resumed
 from its checkpoint continues exactly: the learner, optimiser, replay buffer and every
 random stream are restored, so it ends with the same parameters as an uninterrupted run.
 """
@@ -31,6 +32,7 @@ from vistiff.rl.pamdp import make_env, resolve_adaptive
 from vistiff.rl.replay import ReplayBuffer
 from vistiff.rl.sac import HybridSAC, SACConfig
 from vistiff.rl.spec import TASKS
+from vistiff.skills import save_skill
 
 CHECKPOINT_FORMAT = "vistiff-hrl-checkpoint"
 CHECKPOINT_VERSION = 1
@@ -319,6 +321,14 @@ def _checkpoint(out: Path, agent: HybridSAC, buffer: ReplayBuffer, rng: np.rando
     save_checkpoint(out / "checkpoint.pt", agent, buffer, rng, counters, rows)
 
 
+def save_policy(path: Path, agent: HybridSAC, config: TrainConfig) -> Path:
+    """Write the actor as an ``hrl-policy`` skill file (``docs/skills.md``), with what
+    :func:`vistiff.backends.policy.play_run` needs to rebuild its environment."""
+    return save_skill(path, agent, task=config.task, method=config.method,
+                      adaptive=resolve_adaptive(config.method, config.adaptive),
+                      task_options=config.task_options)
+
+
 def _write_summary(out: Path, final: dict, counters: Counters, updates: int) -> dict:
     """The final evaluation (without its episodes) and the run's totals, also written to
     ``out/metrics.json``."""
@@ -432,6 +442,7 @@ def train(out: Path | str, config: TrainConfig | None = None, resume: bool = Fal
                     counters.next_ckpt += config.checkpoint_every
         final = _evaluate(eval_env, agent, config.eval_episodes, counters, logs, t_start)
         _checkpoint(out, agent, buffer, rng, counters, rows, t_start)
+        save_policy(out / "policy.npz", agent, config)
     finally:
         logs.close()
     return _write_summary(out, final, counters, agent.updates)
