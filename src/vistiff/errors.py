@@ -47,3 +47,7 @@ class UnsupportedCommandError(BackendError, ValueError):
     """A Command asks for something the backend cannot realise (a feed-forward wrench, a
     full stiffness matrix, a gripper width, a stiffness above its range): it is refused,
     never dropped silently."""
+
+
+class RenderError(VistiffError, RuntimeError):
+    """Offscreen rendering is unavailable (no EGL or OSMesa) or a video cannot be written."""
