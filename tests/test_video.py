@@ -25,8 +25,8 @@ def test_filmed_rollout_decodes_to_every_frame(tmp_path) -> None:
         run_policy(task, task.expert(), seconds=2.0, stop_on_success=False)
     info = rec.write(tmp_path / "lift.mp4", progress=False)
     frames = _decode(info.path)
-    # One frame at attach, then one every 40 physics steps of the 2000.
-    assert len(frames) == info.frames == 51
+    # One frame every 40 physics steps of the 2000.
+    assert len(frames) == info.frames == 50
     assert frames[0].shape == (240, 320, 3)
     assert info.fps == 25.0
     # The arm moves: the first and the last frame differ in many pixels.
@@ -46,7 +46,7 @@ def test_recorder_adds_no_hook_until_attached_and_removes_it() -> None:
     with rec:
         task.step(250)
     task.step(250)
-    assert len(rec.snapshots) == 1 + 2  # attach, then steps 100 and 200
+    assert len(rec.snapshots) == 2  # after steps 100 and 200
 
 
 def test_bad_video_arguments_are_refused() -> None:
@@ -57,3 +57,36 @@ def test_bad_video_arguments_are_refused() -> None:
         video.VideoRecorder(task, fps=float("nan"))
     with pytest.raises(InvalidArgumentError, match="no frames"):
         video.VideoRecorder(task).write("never.mp4")
+
+
+def test_expert_cli_writes_a_video_of_its_first_episode(tmp_path) -> None:
+    from typer.testing import CliRunner
+
+    from vistiff.cli import app
+
+    path = tmp_path / "push.mp4"
+    result = CliRunner().invoke(app, ["expert", "push", "--episodes", "1", "--video", str(path)])
+    assert result.exit_code == 0, result.output
+    frames = _decode(path)
+    # The episode runs to success or the horizon; either way at 25 fps on the 1 kHz clock.
+    task = vistiff.make("push", seed=0)
+    metrics = run_policy(task, task.expert())
+    assert len(frames) == int(round(metrics["sim_time"] * 1000)) // 40
+    assert frames[0].shape == (360, 480, 3)
+    assert not np.array_equal(frames[0], frames[-1])
+
+
+def test_experiment_films_are_linked_from_the_report(tmp_path) -> None:
+    from vistiff.experiments._films import Films
+
+    films = Films(tmp_path, enabled=True)
+    task = vistiff.make("press", seed=0)
+    with films.film(task, "hold", "holding the plate"):
+        run_policy(task, task.expert(), seconds=0.6, stop_on_success=False)
+    films.write(show_progress=False)
+    assert len(_decode(tmp_path / "hold.mp4")) == 15 == films.metrics()["hold"]["frames"]
+    assert "[holding the plate](hold.mp4)" in films.report()
+    off = Films(tmp_path / "off", enabled=False)
+    with off.film(task, "none", "not filmed"):
+        task.step(100)
+    assert off.write() == {} and off.report() == ""

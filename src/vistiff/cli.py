@@ -92,6 +92,29 @@ def demo(
 
 
 EXPERIMENTS = ("groove", "screw", "force", "cut", "hrl")
+#: ``--video FILE.mp4`` of expert, play and eval.
+VideoOption = Annotated[Path | None, typer.Option(
+    "--video", help="Also write an MP4 (25 fps, with time, commanded stiffness and contact "
+    "force drawn in) of the first episode to this file (needs vistiff[video]).")]
+
+
+def _check_video_path(path: Path | None) -> None:
+    if path is not None and path.suffix.lower() != ".mp4":
+        console.print(f"[red]--video must name an .mp4 file, got {escape(str(path))}[/red]")
+        raise typer.Exit(2)
+
+
+def _write_video(recorder, path: Path) -> None:
+    """Render and encode ``recorder``'s snapshots to ``path``; exit 1 when it cannot."""
+    from vistiff.errors import VistiffError
+
+    try:
+        info = recorder.write(path, console=console)
+    except (VistiffError, ValueError) as exc:
+        console.print(f"[red]no video:[/red] {escape(str(exc))}")
+        raise typer.Exit(1) from None
+    console.print(f"video: [bold]{path}[/bold] ({info.frames} frames, {info.seconds:.1f} s, "
+                  f"{info.bytes / 1e3:.0f} kB, rendered and encoded in {info.encode_s:.1f} s)")
 DEVICES = ("keyboard", "spacemouse", "gamepad")
 
 
@@ -168,6 +191,10 @@ def experiment(
     = None,
     minutes: Annotated[float | None, typer.Option(help="hrl: wall-clock limit per run.")]
     = None,
+    video: Annotated[bool, typer.Option(
+        "--video", help="Also write MP4s of the key rollouts (demonstration, reproduction, "
+        "perturbation trials; hrl: an evaluation episode per task and method) next to the "
+        "figures, linked from report.md (needs vistiff[video]).")] = False,
 ) -> None:
     """Run one of the papers' experiments end to end.
 
@@ -197,20 +224,26 @@ def experiment(
                       + ", ".join(EXPERIMENTS))
         raise typer.Exit(2)
     if name == "hrl":
-        _experiment_hrl(out, quick, seed, tasks, seeds, steps, minutes)
+        _experiment_hrl(out, quick, seed, tasks, seeds, steps, minutes, video)
     else:
-        _EXPERIMENT_SUMMARIES[name](out, quick, seed)
+        _EXPERIMENT_SUMMARIES[name](out, quick, seed, video)
+    if video:
+        metrics = json.loads((out / "metrics.json").read_text())
+        for key, v in metrics.get("videos", {}).items():
+            console.print(f"  video {key}: [bold]{out / v['file']}[/bold] ({v['frames']} "
+                          f"frames, {v['bytes'] / 1e6:.1f} MB, encoded in {v['encode_s']:.0f} s)")
 
 
 def _experiment_hrl(out: Path, quick: bool, seed: int, tasks: str, seeds: int,
-                    steps: int | None, minutes: float | None) -> None:
+                    steps: int | None, minutes: float | None, video: bool) -> None:
     """Run ``vistiff experiment hrl`` and print success and contact force per task and method."""
     _rl_or_exit()
     from vistiff.experiments import hrl
 
     try:
         m = hrl.run(out, tasks=tuple(t.strip() for t in tasks.split(",") if t.strip()),
-                    seeds=seeds, steps=steps, quick=quick, seed=seed, minutes=minutes)
+                    seeds=seeds, steps=steps, quick=quick, seed=seed, minutes=minutes,
+                    video=video)
     except ValueError as exc:
         console.print(f"[red]error:[/red] {exc}")
         raise typer.Exit(2) from None
@@ -222,22 +255,22 @@ def _experiment_hrl(out: Path, quick: bool, seed: int, tasks: str, seeds: int,
     console.print(f"report: [bold]{out / 'report.md'}[/bold]")
 
 
-def _experiment_force(out: Path, quick: bool, seed: int) -> None:
+def _experiment_force(out: Path, quick: bool, seed: int, video: bool) -> None:
     """Run ``vistiff experiment force`` and print the force error per stiffness and force."""
     from vistiff.experiments import force
 
-    metrics = force.run(out, quick=quick, seed=seed)
+    metrics = force.run(out, quick=quick, seed=seed, video=video)
     for r in metrics["results"]:
         console.print(f"  {r['stiffness']:6.0f} N/m, {r['force']:4.0f} N: error "
                       f"{r['error_mean_N']:+.2f} ± {r['error_std_N']:.2f} N")
     console.print(f"report: [bold]{out / 'report.md'}[/bold]")
 
 
-def _experiment_cut(out: Path, quick: bool, seed: int) -> None:
+def _experiment_cut(out: Path, quick: bool, seed: int, video: bool) -> None:
     """Run ``vistiff experiment cut`` and print the variable- and constant-stiffness outcomes."""
     from vistiff.experiments import cut
 
-    m = cut.run(out, quick=quick, seed=seed)
+    m = cut.run(out, quick=quick, seed=seed, video=video)
     for key in ("variable", "constant"):
         r = m[key]
         console.print(f"  {key:>8}: cut through {r['cut_through']}, max stiffness "
@@ -246,22 +279,22 @@ def _experiment_cut(out: Path, quick: bool, seed: int) -> None:
     console.print(f"report: [bold]{out / 'report.md'}[/bold]")
 
 
-def _experiment_screw(out: Path, quick: bool, seed: int) -> None:
+def _experiment_screw(out: Path, quick: bool, seed: int, video: bool) -> None:
     """Run ``vistiff experiment screw`` and print the autonomous screwing outcome."""
     from vistiff.experiments import screw
 
-    rep = screw.run(out, quick=quick, seed=seed)["reproduction"]
+    rep = screw.run(out, quick=quick, seed=seed, video=video)["reproduction"]
     console.print(f"autonomous screwing: "
                   f"{'[green]success[/green]' if rep['success'] else '[red]failure[/red]'}, "
                   f"depth {1000 * rep['depth_m']:.2f} mm in {rep['time_s']:.1f} s")
     console.print(f"report: [bold]{out / 'report.md'}[/bold]")
 
 
-def _experiment_groove(out: Path, quick: bool, seed: int) -> None:
+def _experiment_groove(out: Path, quick: bool, seed: int, video: bool) -> None:
     """Run ``vistiff experiment groove`` and print the reproduction and displacement outcomes."""
     from vistiff.experiments import groove
 
-    metrics = groove.run(out, quick=quick, seed=seed)
+    metrics = groove.run(out, quick=quick, seed=seed, video=video)
     rep, pert = metrics["reproduction"], metrics["perturbation"]
     console.print(f"reproduction at T = 6/10/18 s with a stop: "
                   f"{'[green]success[/green]' if rep['success'] else '[red]failure[/red]'}, "
@@ -290,6 +323,7 @@ def play(
         help="With --backend sim: the scene (default: the skill's own task, else empty).")]
     = None,
     json_out: Annotated[bool, typer.Option("--json", help="Print JSON.")] = False,
+    video: VideoOption = None,
 ) -> None:
     """Replay a saved skill on a backend, every Command through the safety layer.
 
@@ -302,6 +336,12 @@ def play(
     from vistiff.errors import VistiffError
     from vistiff.skills import load_skill, read_header
 
+    _check_video_path(video)
+    if video is not None and (backend != "sim" or dry_run):
+        console.print("[red]--video films the simulation: use it with --backend sim and "
+                      "without --dry-run[/red]")
+        raise typer.Exit(2)
+    recorder = None
     try:
         options = {}
         if backend == "sim":
@@ -312,10 +352,17 @@ def play(
             if dry_run:
                 _print_preview(preview(load_skill(skill), robot), json_out)
                 return
+            if video is not None:
+                from vistiff.video import VideoRecorder
+
+                recorder = VideoRecorder(robot.task).attach()
             result = run(skill, robot, duration)
     except (VistiffError, ValueError, ImportError, OSError) as exc:
         console.print(f"[red]{escape(str(exc))}[/red]")
         raise typer.Exit(2) from None
+    if recorder is not None:
+        recorder.detach()
+        _write_video(recorder, video)
     if json_out:
         typer.echo(json.dumps(result, indent=2))
         return
@@ -370,10 +417,18 @@ def expert(
         help="With --primitives --method impedance: the oracle's stiffness, N/m "
              "(default: the top of the task's range).")] = None,
     json_out: Annotated[bool, typer.Option("--json", help="Print JSON.")] = False,
+    video: VideoOption = None,
 ) -> None:
     """Run TASK's scripted expert (or, with --primitives, its primitive oracle) over
-    randomised episodes: success rate and mean metrics."""
+    randomised episodes: success rate and mean metrics. --video films the scripted
+    expert's first episode (seed SEED)."""
     _check_task(task)
+    _check_video_path(video)
+    if video is not None and primitives:
+        console.print("[red]--video films the scripted expert; leave out --primitives[/red]")
+        raise typer.Exit(2)
+    if video is not None:
+        _film_expert(task, seed, video)
     if primitives:
         result = _oracle(task, method, episodes, seed, stiffness, json_out)
     else:
@@ -391,6 +446,18 @@ def expert(
         if key != "success" and isinstance(value, float) and key != "success_rate":
             table.add_row(key, f"{value:.4g}")
     console.print(table)
+
+
+def _film_expert(task: str, seed: int, path: Path) -> None:
+    """Film one episode of TASK's scripted expert from ``seed`` to ``path``."""
+    from vistiff.tasks.expert import run_policy
+    from vistiff.video import VideoRecorder
+
+    t = vistiff.make(task, seed=seed)
+    recorder = VideoRecorder(t)
+    with recorder, console.status(f"{task}: filming the expert's episode (seed {seed})"):
+        run_policy(t, t.expert())
+    _write_video(recorder, path)
 
 
 def _scripted_expert(task: str, episodes: int, seed: int, quiet: bool) -> dict:
@@ -563,10 +630,12 @@ def eval_run(
     episodes: Annotated[int, typer.Option(min=1, help="Evaluation episodes.")] = 20,
     seed: Annotated[int, typer.Option(min=0, help="Seed of the first episode.")] = 10_000,
     json_out: Annotated[bool, typer.Option("--json", help="Print JSON.")] = False,
+    video: VideoOption = None,
 ) -> None:
     """Evaluate a trained run's deterministic policy: success rate, return, primitive
     usage, mean stiffness, contact force and controller energy."""
     _rl_or_exit()
+    _check_video_path(video)
     from vistiff.errors import VistiffError
     from vistiff.rl.evaluate import evaluate
     from vistiff.rl.pamdp import make_env
@@ -579,7 +648,16 @@ def eval_run(
         raise typer.Exit(2) from None
     env = make_env(config.task, method=config.method, adaptive=config.adaptive,
                    **config.task_options)
-    res = evaluate(env, lambda o: agent.act(o, deterministic=True), episodes, seed=seed)
+    policy = lambda o: agent.act(o, deterministic=True)  # noqa: E731
+    if video is not None:
+        from vistiff.rl.evaluate import run_episode
+        from vistiff.video import VideoRecorder
+
+        recorder = VideoRecorder(env.task)
+        with recorder:
+            run_episode(env, policy, seed)
+        _write_video(recorder, video)
+    res = evaluate(env, policy, episodes, seed=seed)
     res.pop("episodes")
     if json_out:
         typer.echo(json.dumps(_finite(res), indent=2))

@@ -13,6 +13,7 @@ for comparison, with a constant 300 N/m.
 
 from __future__ import annotations
 
+from contextlib import nullcontext
 from pathlib import Path
 
 import numpy as np
@@ -22,6 +23,7 @@ import vistiff
 from vistiff.command import Command
 from vistiff.data import DemoRecorder, load_demos
 from vistiff.experiments import _output
+from vistiff.experiments._films import Films
 from vistiff.signals import antagonist_activation, emg_activation, synthetic_emg
 from vistiff.skills import DualStageSkill, save_skill
 from vistiff.tasks.cut import BOARD_TOP
@@ -82,7 +84,8 @@ def _muscles(co: np.ndarray) -> np.ndarray:
     return np.array([0.08, 0.06]) + co[:, None]
 
 
-def _demonstrate(out: Path, n: int, seed: int, progress, bar) -> tuple[list, list]:
+def _demonstrate(out: Path, n: int, seed: int, progress, bar,
+                films: Films) -> tuple[list, list]:
     path = out / "demos.h5"
     if path.exists():
         path.unlink()
@@ -100,7 +103,9 @@ def _demonstrate(out: Path, n: int, seed: int, progress, bar) -> tuple[list, lis
         activations.append(co)
         tutor = EMGTutor(phases, _interface(), rng, activation=co, activation_dt=SHIFT / EMG_FS,
                          position_noise=0.001, channel_noise=0.0, force_feedback=0.02)
-        TeleopLoop(task, tutor, _interface(), recorder=rec, record_every=10).run(DURATION)
+        with (films.film(task, "demonstration", "demonstration by the sEMG tutor") if i == 0
+              else nullcontext()):
+            TeleopLoop(task, tutor, _interface(), recorder=rec, record_every=10).run(DURATION)
         progress.advance(bar)
     return load_demos(path), activations
 
@@ -113,26 +118,28 @@ def _learn(demos, goal: np.ndarray) -> DualStageSkill:
     return DualStageSkill(goal, DURATION, K_MIN, K_MAX, k_constant=K_MIN, k_rot=K_ROT).fit(data)
 
 
-def _reproduce(skill: DualStageSkill, seed: int, variable: bool) -> dict:
+def _reproduce(skill: DualStageSkill, seed: int, variable: bool, films: Films) -> dict:
     """Play the skill at 1 kHz; ``variable=False`` keeps 300 N/m throughout (α = 1)."""
     task = vistiff.make("cut", seed=seed, **OBJECT)
     dt = task.timestep
     skill.reset()
     log = {k: [] for k in ("time", "force", "error", "k")}
-    for i in range(int(DURATION / dt)):
-        pos = task.data.site_xpos[task.robot.tcp_id].copy()
-        force = task.robot.wrench()[:3]
-        cmd = skill.command(i * dt, pos, force)
-        if not variable:
-            cmd = Command(position=cmd.position, orientation=cmd.orientation,
-                          stiffness=[K_MIN] * 3 + [K_ROT] * 3)
-        task.controller.command(cmd)
-        task.step(1)
-        if i % 10 == 0:
-            log["time"].append(task.time)
-            log["force"].append(float(np.linalg.norm(force)))
-            log["error"].append(float(np.linalg.norm(cmd.position - pos)))
-            log["k"].append(float(cmd.stiffness[0]))
+    kind = "variable (sEMG-learned)" if variable else "constant 300 N/m"
+    with films.film(task, f"reproduction_{kind.split()[0]}", f"reproduction, {kind} stiffness"):
+        for i in range(int(DURATION / dt)):
+            pos = task.data.site_xpos[task.robot.tcp_id].copy()
+            force = task.robot.wrench()[:3]
+            cmd = skill.command(i * dt, pos, force)
+            if not variable:
+                cmd = Command(position=cmd.position, orientation=cmd.orientation,
+                              stiffness=[K_MIN] * 3 + [K_ROT] * 3)
+            task.controller.command(cmd)
+            task.step(1)
+            if i % 10 == 0:
+                log["time"].append(task.time)
+                log["force"].append(float(np.linalg.norm(force)))
+                log["error"].append(float(np.linalg.norm(cmd.position - pos)))
+                log["k"].append(float(cmd.stiffness[0]))
     log = {k: np.asarray(v) for k, v in log.items()}
     return {"cut_through": bool(task.success()), "depth_m": task.depth,
             "max_stiffness_N_per_m": float(log["k"].max()),
@@ -141,25 +148,30 @@ def _reproduce(skill: DualStageSkill, seed: int, variable: bool) -> dict:
             "peak_force_N": task.metrics()["peak_force"], "log": log}
 
 
-def run(out: Path | str, quick: bool = False, seed: int = 0, show_progress: bool = True) -> dict:
-    """Demonstrate, learn the dual-stage model, reproduce with variable and constant stiffness."""
+def run(out: Path | str, quick: bool = False, seed: int = 0, show_progress: bool = True,
+        video: bool = False) -> dict:
+    """Demonstrate, learn the dual-stage model, reproduce with variable and constant stiffness
+    (``video``: MP4s of the first demonstration and both reproductions)."""
     out = _output.prepare(out)
+    films = Films(out, video)
     n = 3 if quick else 6
     with Progress(disable=not show_progress, transient=True) as progress:
         bar = progress.add_task("cut: demonstrations", total=n + 2)
-        demos, _ = _demonstrate(out, n, seed, progress, bar)
+        demos, _ = _demonstrate(out, n, seed, progress, bar, films)
         _, goal = _plan(vistiff.make("cut", seed=seed, **OBJECT))
         skill = _learn(demos, goal)
         progress.update(bar, description="cut: reproducing")
-        variable = _reproduce(skill, seed, variable=True)
+        variable = _reproduce(skill, seed, variable=True, films=films)
         progress.advance(bar)
-        constant = _reproduce(skill, seed, variable=False)
+        constant = _reproduce(skill, seed, variable=False, films=films)
         progress.advance(bar)
     logs = {"variable": variable.pop("log"), "constant": constant.pop("log")}
     metrics = {"variable": variable, "constant": constant, "demonstrations": n,
                "demo_cut_through": [bool(d["cmd_stiffness"][:, 2].max() > 1500) for d in demos],
                "seed": seed, "quick": quick, "object": OBJECT}
     _figures(out, demos, skill, logs)
+    if films.write(show_progress):
+        metrics["videos"] = films.metrics()
     _output.write_metrics(out, metrics)
     save_skill(out / "skill.npz", skill, task="cut", seed=seed, task_options=OBJECT)
     v, c = variable, constant
@@ -174,7 +186,7 @@ def run(out: Path | str, quick: bool = False, seed: int = 0, show_progress: bool
         f"motion, {skill.activation.priors_.size} for distance → activation) is in "
         "`skill.npz` (`vistiff.skills.load_skill` rebuilds it).",
         "", "![motion](cut_motion.png)", "", "![activation](cut_activation.png)", "",
-        "![reproduction](cut_reproduction.png)"]))
+        "![reproduction](cut_reproduction.png)"]) + films.report())
     return metrics
 
 

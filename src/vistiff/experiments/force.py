@@ -12,6 +12,7 @@ letting the tutor command the stiffness.
 
 from __future__ import annotations
 
+from contextlib import nullcontext
 from pathlib import Path
 
 import numpy as np
@@ -19,6 +20,7 @@ from rich.progress import Progress
 
 import vistiff
 from vistiff.experiments import _output
+from vistiff.experiments._films import Films
 from vistiff.teach import StiffnessInterface, TeleopLoop, TutorPhase, VirtualTutor
 
 STIFFNESS = (100.0, 300.0, 1000.0)
@@ -54,9 +56,12 @@ class ForceSeekingTutor(VirtualTutor):
         return super().read(t, dt)
 
 
-def run(out: Path | str, quick: bool = False, seed: int = 0, show_progress: bool = True) -> dict:
-    """Run the 3 × 3 force-holding study; write ``force.png``, ``metrics.json``, ``report.md``."""
+def run(out: Path | str, quick: bool = False, seed: int = 0, show_progress: bool = True,
+        video: bool = False) -> dict:
+    """Run the 3 × 3 force-holding study; write ``force.png``, ``metrics.json``, ``report.md``
+    (``video``: an MP4 of the middle reference force at each stiffness)."""
     out = _output.prepare(out)
+    films = Films(out, video)
     hold = 3.0 if quick else 6.0
     results = []
     traces = {}
@@ -82,7 +87,10 @@ def run(out: Path | str, quick: bool = False, seed: int = 0, show_progress: bool
                         forces.append(t.robot.wrench()[2])
                         times.append(t.time)
 
-                TeleopLoop(task, tutor, iface).run(3.5 + hold + 1.0, on_tick=on_tick)
+                with (films.film(task, f"hold_{f:.0f}N_{k:.0f}N_per_m",
+                                f"holding {f:.0f} N at {k:.0f} N/m") if f == FORCES[1]
+                      else nullcontext()):
+                    TeleopLoop(task, tutor, iface).run(3.5 + hold + 1.0, on_tick=on_tick)
                 arr, tt = np.asarray(forces), np.asarray(times)
                 window = tt >= tt[-1] - hold
                 err = arr[window] - f
@@ -98,6 +106,8 @@ def run(out: Path | str, quick: bool = False, seed: int = 0, show_progress: bool
     metrics = {"results": results, "std_grows_with_stiffness": grows, "hold_s": hold,
                "seed": seed, "quick": quick}
     _figure(out / "force.png", results, traces)
+    if films.write(show_progress):
+        metrics["videos"] = films.metrics()
     _output.write_metrics(out, metrics)
     lines = ["# Force production through the impedance (paper §2.3, Fig. 3)", "",
              "| stiffness (N/m) | reference (N) | error mean (N) | error std (N) |",
@@ -106,7 +116,7 @@ def run(out: Path | str, quick: bool = False, seed: int = 0, show_progress: bool
               f"{r['error_std_N']:.2f} |" for r in results]
     lines += ["", f"Error std grows with stiffness for every reference force: **{grows}**.",
               "", "![force](force.png)"]
-    _output.write_report(out, "\n".join(lines))
+    _output.write_report(out, "\n".join(lines) + films.report())
     return metrics
 
 

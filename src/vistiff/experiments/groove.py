@@ -6,6 +6,7 @@ Figs. 5-8).
 
 from __future__ import annotations
 
+from contextlib import nullcontext
 from pathlib import Path
 
 import numpy as np
@@ -14,6 +15,7 @@ from rich.progress import Progress
 import vistiff
 from vistiff.data import DemoRecorder, load_demos
 from vistiff.experiments import _output
+from vistiff.experiments._films import Films
 from vistiff.frames import TOOL_DOWN
 from vistiff.skills import PeriodicDMP, PeriodicSkillPlayer, save_skill, variability_stiffness
 from vistiff.tasks.expert import move_to
@@ -26,7 +28,8 @@ STOP_PHASE = 6 * np.pi / 5
 IN_GROOVE_PHASE = 0.52 * 2 * np.pi  # at the fixation point, in the tutor's cycle
 
 
-def _teach(out: Path, n_demos: int, cycles: int, seed: int, progress, bar) -> list:
+def _teach(out: Path, n_demos: int, cycles: int, seed: int, progress, bar,
+           films: Films) -> list:
     path = out / "demos.h5"
     if path.exists():
         path.unlink()
@@ -41,7 +44,9 @@ def _teach(out: Path, n_demos: int, cycles: int, seed: int, progress, bar) -> li
                              np.random.default_rng(seed * 1000 + i),
                              tempo_noise=0.0 if i == 0 else 0.08)
         duration = cycles * DEMO_PERIOD * (1.0 if i == 0 else 1.3)
-        TeleopLoop(task, tutor, iface, recorder=rec, record_every=10).run(duration)
+        with (films.film(task, "demonstration", "demonstration by the virtual tutor")
+              if i == 0 else nullcontext()):
+            TeleopLoop(task, tutor, iface, recorder=rec, record_every=10).run(duration)
         starts.append(tutor.cycle_starts)
         progress.advance(bar)
     demos = load_demos(path)
@@ -76,13 +81,21 @@ def _save_skill(out: Path, dmp: PeriodicDMP, seed: int) -> Path:
 
 
 def _reproduce(dmp: PeriodicDMP, seed: int, schedule: list[tuple[float, float, float]],
-               stiffness=None, on_tick=None):
-    """Play the skill; ``schedule`` = [(period s or 0 for a stop, duration s, …)]."""
+               stiffness=None, on_tick=None, film=None):
+    """Play the skill; ``schedule`` = [(period s or 0 for a stop, duration s, …)];
+    ``film`` = (Films, name, caption) films the rollout after the approach."""
     task = vistiff.make("groove", seed=seed)
     player = _player(dmp, stiffness)
     move_to(task, player.reset(), TOOL_DOWN, [2000.0, 2000.0, 2000.0, 200.0, 200.0, 200.0])
     log = {k: [] for k in ("time", "phase", "omega", "tcp", "cmd", "k", "dist", "force",
                            "entry")}
+    with nullcontext() if film is None else film[0].film(task, *film[1:]):
+        _play_schedule(task, player, schedule, on_tick, log)
+    return task, {k: np.asarray(v) for k, v in log.items()}
+
+
+def _play_schedule(task, player: PeriodicSkillPlayer, schedule, on_tick, log: dict) -> None:
+    """Run ``schedule`` on ``task``, appending to ``log`` every 10 ms."""
     dt = task.timestep
     for period, duration in schedule:
         omega = 0.0 if period == 0 else 2 * np.pi / period
@@ -104,7 +117,6 @@ def _reproduce(dmp: PeriodicDMP, seed: int, schedule: list[tuple[float, float, f
                                    if task.in_groove() else np.inf)
                 log["force"].append(np.linalg.norm(task.robot.wrench()[:3]))
                 log["entry"].append(task.in_groove() and tip[0] - task.base_pos()[0] < ENTRY)
-    return task, {k: np.asarray(v) for k, v in log.items()}
 
 
 def _per_cycle_success(log: dict, tolerance: float) -> list[bool]:
@@ -135,11 +147,12 @@ def _phase_rmse(log: dict, demo, cycle: int) -> float:
     return float(np.sqrt(((rep - dem) ** 2).sum(axis=1).mean()))
 
 
-def _reproduction(dmp: PeriodicDMP, demo, seed: int) -> tuple[dict, dict]:
+def _reproduction(dmp: PeriodicDMP, demo, seed: int, films: Films) -> tuple[dict, dict]:
     """Play the skill at T = 6, 10 (stopping at ``STOP_PHASE``) and 18 s; its log and metrics."""
     schedule = [(6.0, 6.0), (10.0, 10.0 * STOP_PHASE / (2 * np.pi)), (0.0, 5.0),
                 (10.0, 10.0 * (1 - STOP_PHASE / (2 * np.pi))), (18.0, 18.0)]
-    task, rep = _reproduce(dmp, seed, schedule)
+    task, rep = _reproduce(dmp, seed, schedule, film=(
+        films, "reproduction", "autonomous reproduction at T = 6, 10 (with the stop), 18 s"))
     cycles_ok = _per_cycle_success(rep, task.tolerance)
     rmse = {f"T{p:.0f}s": _phase_rmse(rep, demo, cycle=c)
             for c, p in enumerate((6.0, 10.0, 18.0))}
@@ -171,7 +184,8 @@ def _strategies(k_var: np.ndarray, grid: np.ndarray) -> dict:
             "variability": variability}
 
 
-def _displaced_run(dmp: PeriodicDMP, seed: int, name: str, stiffness) -> tuple[dict, tuple]:
+def _displaced_run(dmp: PeriodicDMP, seed: int, name: str, stiffness,
+                   films: Films) -> tuple[dict, tuple]:
     """Displace the base by 1 cm in y once the skill is in the groove; metrics and force trace.
 
     Returns the peak force (N) and the y stiffness (N/m) at the displacement, and the
@@ -187,7 +201,9 @@ def _displaced_run(dmp: PeriodicDMP, seed: int, name: str, stiffness) -> tuple[d
 
     ptask, log = _reproduce(dmp, seed, [(DEMO_PERIOD, IN_GROOVE_PHASE / (2 * np.pi)
                                          * DEMO_PERIOD + 1.0)],
-                            stiffness=stiffness, on_tick=on_tick)
+                            stiffness=stiffness, on_tick=on_tick,
+                            film=(films, f"perturbation_{name}",
+                                  f"base displaced by 1 cm, {name.replace('_', ' ')} stiffness"))
     if state["t0"] is None:
         raise RuntimeError(f"the {name} run never reached the groove phase "
                            f"{IN_GROOVE_PHASE:.2f} rad: no displacement was applied")
@@ -197,7 +213,8 @@ def _displaced_run(dmp: PeriodicDMP, seed: int, name: str, stiffness) -> tuple[d
     return result, (log["time"][window] - state["t0"], log["force"][window])
 
 
-def run(out: Path | str, quick: bool = False, seed: int = 0, show_progress: bool = True) -> dict:
+def run(out: Path | str, quick: bool = False, seed: int = 0, show_progress: bool = True,
+        video: bool = False) -> dict:
     """Run the groove experiment; write figures, ``metrics.json`` and ``report.md`` to ``out``.
 
     Parameters
@@ -208,16 +225,20 @@ def run(out: Path | str, quick: bool = False, seed: int = 0, show_progress: bool
         4 demonstrations for the variability baseline instead of 15.
     seed : int
         Seed of the scene and of the tutor's noise.
+    video : bool
+        Also write MP4s of the first demonstration, the reproduction and each
+        displaced-base trial, linked from ``report.md``.
     """
     out = _output.prepare(out)
+    films = Films(out, video)
     n_demos, cycles = (4, 3) if quick else (15, 3)
     grid = np.linspace(0, 2 * np.pi, 400, endpoint=False)
     with Progress(disable=not show_progress, transient=True) as progress:
         bar = progress.add_task("groove: teaching", total=n_demos + 5)
-        demos = _teach(out, n_demos, cycles, seed, progress, bar)
+        demos = _teach(out, n_demos, cycles, seed, progress, bar, films)
         dmp = _learn(demos[0], cycles)
         progress.update(bar, description="groove: reproducing")
-        rep, reproduction = _reproduction(dmp, demos[0], seed)
+        rep, reproduction = _reproduction(dmp, demos[0], seed, films)
         progress.advance(bar)
         # Variability baseline: the measured TCP paths of every demo's second cycle.
         cyc = [np.asarray(d["tcp_pos"][_cycle(d, 1)]) for d in demos]
@@ -225,7 +246,7 @@ def run(out: Path | str, quick: bool = False, seed: int = 0, show_progress: bool
         perturbation, traces = {}, {}
         for name, stiffness in _strategies(k_var, grid).items():
             progress.update(bar, description=f"groove: displacing the base ({name})")
-            perturbation[name], traces[name] = _displaced_run(dmp, seed, name, stiffness)
+            perturbation[name], traces[name] = _displaced_run(dmp, seed, name, stiffness, films)
             progress.advance(bar)
 
     in_groove = (grid > 0.35 * 2 * np.pi) & (grid < 0.55 * 2 * np.pi)
@@ -244,9 +265,11 @@ def run(out: Path | str, quick: bool = False, seed: int = 0, show_progress: bool
         "quick": quick,
     }
     _figures(out, demos[0], rep, traces, grid, demo_k, k_var)
+    if films.write(show_progress):
+        metrics["videos"] = films.metrics()
     _output.write_metrics(out, metrics)
     _save_skill(out, dmp, seed)
-    _output.write_report(out, _report(metrics, dmp))
+    _output.write_report(out, _report(metrics, dmp) + films.report())
     return metrics
 
 

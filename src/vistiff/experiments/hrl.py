@@ -21,6 +21,7 @@ import numpy as np
 
 from vistiff._checks import positive_int
 from vistiff.experiments import _output
+from vistiff.experiments._films import Films
 from vistiff.rl.evaluate import EVAL_SEED, evaluate, run_episode
 from vistiff.rl.pamdp import METHODS, make_env
 from vistiff.rl.sac import SAC_PRESETS
@@ -104,6 +105,15 @@ def _stiffness_episode(task: str, run: Path, seed: int) -> dict:
     return run_episode(env, lambda o: agent.act(o, deterministic=True), seed)
 
 
+def _film_episode(films: Films, task: str, method: str, run: Path) -> None:
+    """Film the deterministic policy of ``run`` on the first evaluation episode."""
+    config, agent = load_agent(run)
+    env = make_env(task, method=config.method, adaptive=config.adaptive)
+    with films.film(env.task, f"{task}_{method}",
+                    f"{task}, {method}: evaluation episode (seed {EVAL_SEED})"):
+        run_episode(env, lambda o: agent.act(o, deterministic=True), EVAL_SEED)
+
+
 def _evaluate_run(path: Path, config: TrainConfig, episodes: int,
                   show_progress: bool) -> dict:
     """Train (or reuse) one run and evaluate its deterministic policy on ``episodes``
@@ -146,7 +156,7 @@ def _method_metrics(per_seed: list[dict]) -> dict:
 def run(out: Path | str, tasks: tuple[str, ...] = TASKS, seeds: int = 3,
         steps: int | None = None, quick: bool = False, seed: int = 0,
         eval_episodes: int | None = None, minutes: float | None = None,
-        show_progress: bool = True) -> dict:
+        show_progress: bool = True, video: bool = False) -> dict:
     """Train both methods on ``tasks`` × ``seeds`` and write the comparison.
 
     Parameters
@@ -165,6 +175,9 @@ def run(out: Path | str, tasks: tuple[str, ...] = TASKS, seeds: int = 3,
         Episodes of the final evaluation (default 20; quick 2).
     minutes : float, optional
         Wall-clock limit per run; a run stops at the first episode end past it.
+    video : bool
+        Also write an MP4 of one evaluation episode per task and method (the first
+        seed's run), linked from ``report.md``.
 
     Returns
     -------
@@ -197,8 +210,14 @@ def run(out: Path | str, tasks: tuple[str, ...] = TASKS, seeds: int = 3,
     traces = {t: _stiffness_episode(t, out / "runs" / run_name(t, "impedance", seed),
                                     EVAL_SEED) for t in tasks}
     _figures(out, tasks, seeds, seed, curves, traces)
+    films = Films(out, video)
+    for task in tasks if video else ():
+        for method in METHODS:
+            _film_episode(films, task, method, out / "runs" / run_name(task, method, seed))
+    if films.write(show_progress):
+        metrics["videos"] = films.metrics()
     _output.write_metrics(out, metrics)
-    _output.write_report(out, _report(metrics, tasks))
+    _output.write_report(out, _report(metrics, tasks) + films.report())
     return metrics
 
 

@@ -19,6 +19,7 @@ import vistiff
 from vistiff.command import Command
 from vistiff.data import DemoRecorder, load_demos
 from vistiff.experiments import _output
+from vistiff.experiments._films import Films
 from vistiff.skills import PeriodicDMP, save_skill
 from vistiff.tasks._util import down_yaw
 from vistiff.tasks.expert import move_to
@@ -62,9 +63,12 @@ def _yaw(quat: np.ndarray) -> np.ndarray:
     return np.unwrap(np.arctan2(2 * (x * y + w * z), 1 - 2 * (y * y + z * z)))
 
 
-def run(out: Path | str, quick: bool = False, seed: int = 0, show_progress: bool = True) -> dict:
-    """Teach, learn and reproduce the screw; write figures, ``metrics.json``, ``report.md``."""
+def run(out: Path | str, quick: bool = False, seed: int = 0, show_progress: bool = True,
+        video: bool = False) -> dict:
+    """Teach, learn and reproduce the screw; write figures, ``metrics.json``, ``report.md``
+    (``video``: MP4s of the demonstration and the reproduction)."""
     out = _output.prepare(out)
+    films = Films(out, video)
     demo_cycles, max_cycles = 4, 16
     with Progress(disable=not show_progress, transient=True) as progress:
         bar = progress.add_task("screw: teaching", total=2)
@@ -77,7 +81,8 @@ def run(out: Path | str, quick: bool = False, seed: int = 0, show_progress: bool
         path = out / "demos.h5"
         if path.exists():
             path.unlink()
-        TeleopLoop(task, tutor, iface, recorder=DemoRecorder(path)).run(demo_cycles * PERIOD)
+        with films.film(task, "demonstration", "demonstration by the virtual tutor"):
+            TeleopLoop(task, tutor, iface, recorder=DemoRecorder(path)).run(demo_cycles * PERIOD)
         demo_depth = task.depth
         demo = load_demos(path)[0]
         progress.advance(bar)
@@ -97,24 +102,25 @@ def run(out: Path | str, quick: bool = False, seed: int = 0, show_progress: bool
         k = np.concatenate((FIXED, [0.0]))
         log = {n: [] for n in ("time", "cmd_z", "z", "force_z", "cmd_yaw", "yaw", "k_rz",
                                "depth")}
-        for i in range(int(max_cycles * PERIOD / dt)):
-            v = dmp.step(dt, omega)
-            k[5] = np.clip(v[4], *K_ROT)
-            rep.controller.command(Command(position=v[:3], orientation=down_yaw(v[3]),
-                                           stiffness=k))
-            rep.step(1)
-            if i % 10 == 0:
-                pos, quat = rep.robot.tcp_pose()
-                log["time"].append(rep.time)
-                log["cmd_z"].append(v[2])
-                log["z"].append(pos[2])
-                log["force_z"].append(rep.robot.wrench()[2])
-                log["cmd_yaw"].append(v[3])
-                log["yaw"].append(float(_yaw(quat[None, :])[0]))
-                log["k_rz"].append(k[5])
-                log["depth"].append(rep.depth)
-            if rep.success():
-                break
+        with films.film(rep, "reproduction", "the learned skill screws alone"):
+            for i in range(int(max_cycles * PERIOD / dt)):
+                v = dmp.step(dt, omega)
+                k[5] = np.clip(v[4], *K_ROT)
+                rep.controller.command(Command(position=v[:3], orientation=down_yaw(v[3]),
+                                               stiffness=k))
+                rep.step(1)
+                if i % 10 == 0:
+                    pos, quat = rep.robot.tcp_pose()
+                    log["time"].append(rep.time)
+                    log["cmd_z"].append(v[2])
+                    log["z"].append(pos[2])
+                    log["force_z"].append(rep.robot.wrench()[2])
+                    log["cmd_yaw"].append(v[3])
+                    log["yaw"].append(float(_yaw(quat[None, :])[0]))
+                    log["k_rz"].append(k[5])
+                    log["depth"].append(rep.depth)
+                if rep.success():
+                    break
         progress.advance(bar)
     log = {n: np.asarray(v) for n, v in log.items()}
     metrics = {
@@ -128,9 +134,11 @@ def run(out: Path | str, quick: bool = False, seed: int = 0, show_progress: bool
         "quick": quick,
     }
     _figure(out / "screw.png", log)
+    if films.write(show_progress):
+        metrics["videos"] = films.metrics()
     _output.write_metrics(out, metrics)
     _save_skill(out, dmp, seed)
-    _output.write_report(out, _report(metrics, dmp))
+    _output.write_report(out, _report(metrics, dmp) + films.report())
     return metrics
 
 

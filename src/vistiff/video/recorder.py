@@ -64,9 +64,8 @@ class VideoRecorder:
         self._attached = False
 
     def attach(self) -> VideoRecorder:
-        """Start filming (the first frame is the present state)."""
+        """Start filming: a frame after every :attr:`every` physics steps from now on."""
         if not self._attached:
-            self._snap(self.task)
             self.task.add_step_hook(self)
             self._attached = True
         return self
