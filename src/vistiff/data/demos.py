@@ -246,7 +246,7 @@ def load_demos(path: str | Path, allow_incomplete: bool = True) -> list[Demo]:
         raise InvalidArgumentError(f"no demonstration file at {path}")
     try:
         f = h5py.File(path, "r", libver="latest", swmr=True)
-    except OSError as exc:
+    except (OSError, RuntimeError) as exc:  # a truncated superblock raises RuntimeError
         raise InvalidArgumentError(f"{path} is not a readable HDF5 file: {exc}") from exc
     demos = []
     with f:

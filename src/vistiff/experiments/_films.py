@@ -59,7 +59,7 @@ class Films:
         """Markdown lines linking the videos ('' when none was written)."""
         if not self.written:
             return ""
-        lines = ["", "## Videos", ""]
+        lines = ["", "", "## Videos", ""]
         for name, info in self.written.items():
             lines.append(f"- [{self._captions[name]}]({info.path.name}) ({info.seconds:.1f} s, "
                          f"{info.frames} frames at {info.fps:.0f} fps)")

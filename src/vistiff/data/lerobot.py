@@ -1,0 +1,336 @@
+"""LeRobot v3.0 datasets: export vistiff demonstrations, import LeRobot datasets back.
+
+The layout is LeRobot's (``codebase_version`` v3.0)::
+
+    meta/info.json                          features, fps, path templates, totals
+    meta/stats.json                         per feature: min max mean std count q01…q99
+    meta/tasks.parquet                      task string → task_index
+    meta/episodes/chunk-000/file-000.parquet  one row per episode (length, index range, stats)
+    data/chunk-000/file-000.parquet         one row per frame
+
+Parquet files are written with Hugging Face ``datasets`` and the feature types LeRobot
+derives from ``info.json`` (``Sequence(Value("float32"), length=n)``), so LeRobot's own
+loader reads them as it reads its own. Features and units: :mod:`vistiff.data.features`.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+
+from vistiff.data._staging import staged
+from vistiff.data.demos import Demo, load_demos
+from vistiff.data.features import FEATURES, action_names, feature_arrays
+from vistiff.errors import InvalidArgumentError
+
+CODEBASE_VERSION = "v3.0"
+DATA_PATH = "data/chunk-{chunk_index:03d}/file-{file_index:03d}.parquet"
+EPISODES_PATH = "meta/episodes/chunk-{chunk_index:03d}/file-{file_index:03d}.parquet"
+VIDEO_PATH = "videos/{video_key}/chunk-{chunk_index:03d}/file-{file_index:03d}.mp4"
+QUANTILES = (0.01, 0.10, 0.50, 0.90, 0.99)
+_INDEX = {"timestamp": "float32", "frame_index": "int64", "episode_index": "int64",
+          "index": "int64", "task_index": "int64"}
+
+
+def _features() -> dict:
+    """``info.json``'s ``features``: the vistiff features, ``action`` and LeRobot's indices."""
+    feats = {key: {"dtype": "float32", "shape": [len(names)], "names": names}
+             for key, (names, _, _) in FEATURES.items()}
+    feats["action"] = {"dtype": "float32", "shape": [len(action_names())],
+                       "names": action_names()}
+    feats.update({k: {"dtype": d, "shape": [1], "names": None} for k, d in _INDEX.items()})
+    return feats
+
+
+def hf_features(features: dict):
+    """The ``datasets.Features`` LeRobot builds from ``info.json``'s features."""
+    import datasets
+
+    out = {}
+    for key, ft in features.items():
+        if ft["dtype"] in ("video", "image"):
+            continue
+        if list(ft["shape"]) == [1]:
+            out[key] = datasets.Value(ft["dtype"])
+        else:
+            out[key] = datasets.Sequence(datasets.Value(ft["dtype"]), length=ft["shape"][0])
+    return datasets.Features(out)
+
+
+def _fps(demos: list[Demo]) -> int:
+    rates = {float(d.attrs["record_hz"]) for d in demos}
+    if len(rates) != 1 or not float(next(iter(rates))).is_integer():
+        raise InvalidArgumentError(f"LeRobot needs one integer frame rate; the demos were "
+                                   f"recorded at {sorted(rates)} Hz")
+    fps = int(rates.pop())
+    for d in demos:
+        t = d["time"] - d["time"][0]
+        worst = float(np.abs(t - np.arange(len(d)) / fps).max())
+        if worst > 1e-4:  # LeRobot's timestamp tolerance
+            raise InvalidArgumentError(f"{d.name} is not sampled at a steady {fps} Hz "
+                                       f"(timestamps off by up to {worst:.2e} s)")
+    return fps
+
+
+def _stats(arrays: dict[str, np.ndarray]) -> dict:
+    """LeRobot's per-feature statistics over the frames in ``arrays``."""
+    out = {}
+    for key, a in arrays.items():
+        a = np.asarray(a, dtype=np.float64).reshape(len(a), -1)
+        s = {"min": a.min(0), "max": a.max(0), "mean": a.mean(0), "std": a.std(0),
+             "count": np.array([len(a)])}
+        s.update({f"q{round(100 * q):02d}": np.quantile(a, q, axis=0) for q in QUANTILES})
+        out[key] = {k: v.tolist() for k, v in s.items()}
+    return out
+
+
+def _task_string(name: str) -> str:
+    from vistiff.tasks import registry
+
+    try:
+        return f"{name}: {registry.task_class(name).description}"
+    except KeyError:
+        return name
+
+
+def _episode_columns(demo: Demo, episode: int, start: int, task_index: int,
+                     fps: int) -> dict[str, np.ndarray]:
+    """The frame rows of one episode: every feature plus LeRobot's index columns."""
+    n = len(demo)
+    # A one-value feature is a scalar column in LeRobot (shape [1] → Value, not Sequence).
+    cols = {k: (v[:, 0] if v.shape[1] == 1 else v).astype(np.float32)
+            for k, v in feature_arrays(demo).items()}
+    cols["timestamp"] = (np.arange(n) / fps).astype(np.float32)
+    cols["frame_index"] = np.arange(n, dtype=np.int64)
+    cols["episode_index"] = np.full(n, episode, dtype=np.int64)
+    cols["index"] = np.arange(start, start + n, dtype=np.int64)
+    cols["task_index"] = np.full(n, task_index, dtype=np.int64)
+    return cols
+
+
+def _episode_row(demo: Demo, episode: int, start: int, task: str,
+                 cols: dict[str, np.ndarray]) -> dict:
+    """One row of ``meta/episodes``: LeRobot's columns, flattened stats, vistiff's attrs."""
+    row = {"episode_index": episode, "tasks": [task], "length": len(demo),
+           "data/chunk_index": 0, "data/file_index": 0,
+           "dataset_from_index": start, "dataset_to_index": start + len(demo),
+           "meta/episodes/chunk_index": 0, "meta/episodes/file_index": 0}
+    for key, stat in _stats(cols).items():
+        row.update({f"stats/{key}/{name}": value for name, value in stat.items()})
+    row.update({"vistiff/source": demo.name, "vistiff/task": str(demo.attrs["task"]),
+                "vistiff/seed": int(demo.attrs["seed"]),
+                "vistiff/device": str(demo.attrs["device"]),
+                "vistiff/control_hz": float(demo.attrs["control_hz"]),
+                "vistiff/complete": bool(demo.attrs["complete"])})
+    return row
+
+
+def export_lerobot(source: str | Path, out: str | Path, force: bool = False,
+                   robot_type: str = "franka_panda") -> dict:
+    """Write the demonstrations in ``source`` (a vistiff demo file) as a LeRobot v3.0 dataset.
+
+    Parameters
+    ----------
+    source : path
+        HDF5 file written by :class:`~vistiff.data.DemoRecorder`.
+    out : path
+        Dataset folder to create; built beside it and renamed when complete.
+    force : bool
+        Replace an existing ``out``.
+
+    Returns
+    -------
+    dict
+        ``info.json`` as written.
+    """
+    import datasets
+
+    demos = load_demos(source)
+    if not demos:
+        raise InvalidArgumentError(f"source={str(source)!r} holds no demonstration")
+    fps = _fps(demos)
+    tasks = sorted({_task_string(str(d.attrs["task"])) for d in demos})
+    features = _features()
+    frames, episodes, start = [], [], 0
+    for i, d in enumerate(demos):
+        task = _task_string(str(d.attrs["task"]))
+        cols = _episode_columns(d, i, start, tasks.index(task), fps)
+        frames.append(cols)
+        episodes.append(_episode_row(d, i, start, task, cols))
+        start += len(d)
+    table = {k: np.concatenate([f[k] for f in frames]) for k in features}
+    info = {"codebase_version": CODEBASE_VERSION, "robot_type": robot_type,
+            "total_episodes": len(demos), "total_frames": start, "total_tasks": len(tasks),
+            "chunks_size": 1000, "data_files_size_in_mb": 100, "video_files_size_in_mb": 200,
+            "fps": fps, "splits": {"train": f"0:{len(demos)}"}, "data_path": DATA_PATH,
+            "video_path": None, "features": features,
+            "vistiff": {"source_format": "vistiff-demos-1", "units": {
+                k: units for k, (_, units, _) in FEATURES.items()}}}
+    datasets.disable_progress_bars()  # the export shows its own progress
+    with staged(Path(out), force) as root:
+        (root / "meta" / "episodes" / "chunk-000").mkdir(parents=True)
+        (root / "data" / "chunk-000").mkdir(parents=True)
+        data = datasets.Dataset.from_dict({k: table[k] for k in features},
+                                          features=hf_features(features), split="train")
+        data.to_parquet(str(root / DATA_PATH.format(chunk_index=0, file_index=0)))
+        datasets.Dataset.from_list(episodes).to_parquet(
+            str(root / EPISODES_PATH.format(chunk_index=0, file_index=0)))
+        _write_tasks(root, tasks)
+        (root / "meta" / "stats.json").write_text(json.dumps(
+            _stats({k: table[k] for k in features}), indent=2))
+        (root / "meta" / "info.json").write_text(json.dumps(info, indent=2))  # last: complete
+    return info
+
+
+def _write_tasks(root: Path, tasks: list[str]) -> None:
+    """``meta/tasks.parquet``: indexed by the task string, one ``task_index`` column."""
+    import pandas as pd
+
+    pd.DataFrame({"task_index": range(len(tasks))},
+                 index=pd.Index(tasks, name="task")).to_parquet(root / "meta" / "tasks.parquet")
+
+
+#: Stiffness for an imported dataset without ``action.stiffness``.
+STIFFNESS_METHODS = ("dataset", "variability")
+_ROT_STIFFNESS = 200.0  # Nm/rad, the groove and screw tasks' rotational stiffness
+
+
+def read_lerobot(root: str | Path) -> tuple[dict, list[dict[str, np.ndarray]]]:
+    """``info.json`` and the frames of every episode (feature → (T, n) float64 array).
+
+    Raises
+    ------
+    InvalidArgumentError
+        When ``root`` is no LeRobot v3 dataset (missing ``meta/info.json`` or data
+        files, another codebase version) or lacks ``action.pose``.
+    """
+    import pyarrow.parquet as pq
+
+    root = Path(root)
+    info_path = root / "meta" / "info.json"
+    if not info_path.is_file():
+        raise InvalidArgumentError(f"root={str(root)!r} is no LeRobot dataset: "
+                                   "meta/info.json is missing")
+    info = json.loads(info_path.read_text())
+    if not str(info.get("codebase_version", "")).startswith("v3"):
+        raise InvalidArgumentError(f"{info_path} has codebase_version "
+                                   f"{info.get('codebase_version')!r}; only v3.x is read")
+    if "action.pose" not in info.get("features", {}):
+        raise InvalidArgumentError(f"{root} lacks the feature 'action.pose' (7 values: x y z "
+                                   f"qw qx qy qz); it has {sorted(info.get('features', {}))}")
+    paths = sorted((root / "data").glob("*/*.parquet"))
+    if not paths:
+        raise InvalidArgumentError(f"{root}/data holds no parquet file")
+    table = pq.ParquetDataset(paths).read().sort_by([("episode_index", "ascending"),
+                                                     ("frame_index", "ascending")])
+    columns = {k: np.asarray(table.column(k).to_pylist(), dtype=np.float64)
+               for k in info["features"] if k in table.column_names
+               and info["features"][k]["dtype"] not in ("video", "image", "string")}
+    ep = columns["episode_index"].astype(int)
+    return info, [{k: v[ep == e] for k, v in columns.items()} for e in np.unique(ep)]
+
+
+def _stiffness(episodes: list[dict], method: str) -> list[np.ndarray]:
+    """Per episode (T, 6) stiffness: the dataset's own, or from across-episode variability."""
+    if method not in STIFFNESS_METHODS:
+        raise InvalidArgumentError(f"stiffness={method!r}; choose one of {STIFFNESS_METHODS}")
+    if method == "dataset":
+        missing = [i for i, e in enumerate(episodes) if "action.stiffness" not in e]
+        if missing:
+            raise InvalidArgumentError("the dataset has no 'action.stiffness'; choose "
+                                       "stiffness='variability' to estimate it")
+        return [e["action.stiffness"] for e in episodes]
+    from vistiff.skills import variability_stiffness
+
+    if len(episodes) < 2:
+        raise InvalidArgumentError("stiffness='variability' needs at least 2 episodes")
+    k = variability_stiffness([e["action.pose"][:, :3] for e in episodes], 0.0, 2000.0,
+                              n_samples=400)
+    grid = np.linspace(0.0, 1.0, len(k))
+    out = []
+    for e in episodes:
+        s = np.linspace(0.0, 1.0, len(e["action.pose"]))
+        trans = np.column_stack([np.interp(s, grid, k[:, j]) for j in range(3)])
+        out.append(np.column_stack([trans, np.full((len(s), 3), _ROT_STIFFNESS)]))
+    return out
+
+
+def _fields(e: dict[str, np.ndarray], k: np.ndarray) -> tuple[dict[str, np.ndarray], list[str]]:
+    """Demo fields of one episode, and the names of those the dataset did not have."""
+    pose, n = e["action.pose"], len(e["action.pose"])
+    filled = []
+    state = e.get("observation.state")
+    if state is None or state.shape[1] < 13:
+        filled.append("tcp_pos, tcp_quat (= the commanded pose), tcp_twist (= 0)")
+        state = np.column_stack([pose, np.zeros((n, 6))])
+    if "observation.wrench" not in e:
+        filled.append("wrench (= 0)")
+    if "action.gripper" not in e:
+        filled.append("gripper (= 0)")
+    fields = {"time": e["timestamp"], "cmd_pos": pose[:, :3], "cmd_quat": pose[:, 3:7],
+              "cmd_stiffness": k, "tcp_pos": state[:, :3], "tcp_quat": state[:, 3:7],
+              "tcp_twist": state[:, 7:13],
+              "wrench": e.get("observation.wrench", np.zeros((n, 6))),
+              "gripper": e.get("action.gripper", np.zeros(n)).reshape(n)}
+    for key in ("cmd_quat", "tcp_quat"):  # float32 storage: renormalise
+        fields[key] = fields[key] / np.linalg.norm(fields[key], axis=1, keepdims=True)
+    return fields, filled
+
+
+def import_lerobot(root: str | Path, out: str | Path, stiffness: str = "dataset",
+                   task: str | None = None, force: bool = False) -> dict:
+    """Write the episodes of the LeRobot dataset ``root`` as a vistiff demo file ``out``.
+
+    Parameters
+    ----------
+    root : path
+        A LeRobot v3 dataset folder with at least ``action.pose``.
+    out : path
+        HDF5 file to create (see :mod:`vistiff.data.demos`).
+    stiffness : {"dataset", "variability"}
+        Take ``action.stiffness`` from the dataset, or estimate the translational
+        stiffness from the across-episode variability of the commanded path
+        (0–2000 N/m; rotational 200 Nm/rad), for datasets recorded without one.
+    task : str, optional
+        Task name stored with each demo (default: the dataset's ``vistiff/task``, else
+        ``"imported"``).
+
+    Returns
+    -------
+    dict
+        ``episodes``, ``frames`` and ``filled`` (fields absent from the dataset and how
+        they were filled).
+    """
+    from vistiff.data.demos import DemoRecorder
+
+    info, episodes = read_lerobot(root)
+    ks = _stiffness(episodes, stiffness)
+    names = _episode_tasks(Path(root), len(episodes), task)
+    filled: set[str] = set()
+    with staged(Path(out), force) as path:
+        rec = DemoRecorder(path)
+        for e, k, name in zip(episodes, ks, names, strict=True):
+            fields, missing = _fields(e, k)
+            filled.update(missing)
+            rec.start(name, None, "lerobot", float(info["fps"]), float(info["fps"]))
+            for i in range(len(k)):
+                rec.append(**{f: v[i] for f, v in fields.items()})
+            rec.stop()
+    return {"episodes": len(episodes), "frames": int(sum(len(k) for k in ks)),
+            "filled": sorted(filled), "stiffness": stiffness}
+
+
+def _episode_tasks(root: Path, n: int, task: str | None) -> list[str]:
+    if task is not None:
+        return [task] * n
+    import pyarrow.parquet as pq
+
+    paths = sorted((root / "meta" / "episodes").glob("*/*.parquet"))
+    if paths:
+        table = pq.ParquetDataset(paths).read()
+        if "vistiff/task" in table.column_names and table.num_rows == n:
+            order = np.argsort(table.column("episode_index").to_numpy())
+            return [table.column("vistiff/task").to_pylist()[i] for i in order]
+    return ["imported"] * n
