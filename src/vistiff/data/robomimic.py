@@ -1,0 +1,80 @@
+"""robomimic datasets: export vistiff demonstrations in robomimic's HDF5 layout.
+
+::
+
+    /data                      attrs: total (frames), env_args (JSON)
+    /data/demo_<i>             attrs: num_samples, vistiff_task, vistiff_seed, complete
+        actions        (T, 14) action.pose (7, w-x-y-z) | action.stiffness (6) | gripper (1)
+        action_dict/pose (T, 7), action_dict/stiffness (T, 6), action_dict/gripper (T, 1)
+        obs/robot0_eef_pos (T, 3) m, obs/robot0_eef_quat (T, 4) x-y-z-w (robosuite order),
+        obs/robot0_eef_twist (T, 6) m/s, rad/s, obs/ft_wrench (T, 6) N, Nm
+        states         (T, 13) the measured TCP state (pos, quat w-x-y-z, twist): vistiff
+                       demo files hold no MuJoCo state, so robomimic cannot reset a sim from it
+        rewards (T,) 0, dones (T,) 1 at the last frame
+    /mask/train                every demo name
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import h5py
+import numpy as np
+
+from vistiff.data._staging import staged
+from vistiff.data.demos import Demo, load_demos
+from vistiff.data.features import feature_arrays
+from vistiff.errors import InvalidArgumentError
+
+
+def _env_args(demos: list[Demo]) -> dict:
+    """robomimic's ``env_args``: a Gymnasium env (type 2) named ``vistiff/<Task>-v0``."""
+    task = str(demos[0].attrs["task"])
+    return {"env_name": f"vistiff/{task.capitalize()}-v0", "type": 2,
+            "env_kwargs": {"control_hz": float(demos[0].attrs["control_hz"]),
+                           "record_hz": float(demos[0].attrs["record_hz"])}}
+
+
+def _write_demo(g: h5py.Group, demo: Demo) -> None:
+    f = feature_arrays(demo)
+    n = len(demo)
+    g.attrs.update({"num_samples": n, "vistiff_task": str(demo.attrs["task"]),
+                    "vistiff_seed": int(demo.attrs["seed"]),
+                    "complete": bool(demo.attrs["complete"])})
+    g.create_dataset("actions", data=f["action"])
+    for key in ("pose", "stiffness", "gripper"):
+        g.create_dataset(f"action_dict/{key}", data=f[f"action.{key}"])
+    g.create_dataset("obs/robot0_eef_pos", data=demo["tcp_pos"])
+    g.create_dataset("obs/robot0_eef_quat", data=demo["tcp_quat"][:, [1, 2, 3, 0]])
+    g.create_dataset("obs/robot0_eef_twist", data=demo["tcp_twist"])
+    g.create_dataset("obs/ft_wrench", data=demo["wrench"])
+    g.create_dataset("states", data=f["observation.state"])
+    g.create_dataset("rewards", data=np.zeros(n))
+    dones = np.zeros(n)
+    dones[-1] = 1.0
+    g.create_dataset("dones", data=dones)
+
+
+def export_robomimic(source: str | Path, out: str | Path, force: bool = False) -> dict:
+    """Write the demonstrations in ``source`` as a robomimic HDF5 file ``out``.
+
+    Returns
+    -------
+    dict
+        ``demos``, ``frames`` and ``env_args``.
+    """
+    demos = load_demos(source)
+    if not demos:
+        raise InvalidArgumentError(f"source={str(source)!r} holds no demonstration")
+    env_args = _env_args(demos)
+    with staged(Path(out), force) as path, h5py.File(path, "w") as h5:
+        data = h5.create_group("data")
+        for i, demo in enumerate(demos):
+            _write_demo(data.create_group(f"demo_{i}"), demo)
+        data.attrs["total"] = sum(len(d) for d in demos)
+        data.attrs["env_args"] = json.dumps(env_args)
+        h5.create_dataset("mask/train", data=np.array(
+            [f"demo_{i}" for i in range(len(demos))], dtype="S"))
+    return {"demos": len(demos), "frames": int(sum(len(d) for d in demos)),
+            "env_args": env_args}
