@@ -153,3 +153,23 @@ def test_foreign_and_truncated_inputs_are_named(tmp_path) -> None:
     with pytest.raises(InvalidArgumentError, match="not a readable HDF5"):
         lerobot.export_lerobot(bad, tmp_path / "out")
     assert not (tmp_path / "out").exists() and not list(tmp_path.glob(".out.*"))
+
+
+def test_data_cli_exports_summarises_and_imports(exported, tmp_path) -> None:
+    from typer.testing import CliRunner
+
+    from vistiff.cli import app
+
+    run = CliRunner().invoke
+    src = str(exported / "demos.h5")
+    assert run(app, ["data", "export", src, "--out", str(tmp_path / "ds")]).exit_code == 0
+    again = run(app, ["data", "export", src, "--out", str(tmp_path / "ds")])
+    assert again.exit_code == 2 and "--force" in again.output
+    res = run(app, ["data", "info", str(tmp_path / "ds"), "--json"])
+    summary = json.loads(res.output)
+    k = np.concatenate([d["cmd_stiffness"] for d in load_demos(src)])
+    assert summary["episodes"] == 2 and summary["frames"] == 120 and summary["rate_hz"] == 100
+    assert summary["stiffness_range"]["translational_N_per_m"] == pytest.approx(
+        [k[:, :3].min(), k[:, :3].max()])
+    back = run(app, ["data", "import", str(tmp_path / "ds"), "--out", str(tmp_path / "b.h5")])
+    assert back.exit_code == 0 and len(load_demos(tmp_path / "b.h5")) == 2

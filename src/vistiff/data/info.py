@@ -1,0 +1,68 @@
+"""``vistiff data info``: a summary of a demo file, a LeRobot dataset or a robomimic file."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import h5py
+import numpy as np
+
+from vistiff.data.demos import FORMAT, load_demos
+from vistiff.data.features import FEATURES
+from vistiff.errors import InvalidArgumentError
+
+
+def _summary(kind: str, lengths: list[int], rate: float, k: np.ndarray,
+             complete: list[bool]) -> dict:
+    return {"kind": kind, "episodes": len(lengths), "frames": int(sum(lengths)),
+            "rate_hz": rate, "duration_s": float(sum(lengths) / rate),
+            "features": {key: units for key, (_, units, _) in FEATURES.items()},
+            "stiffness_range": {"translational_N_per_m": [float(k[:, :3].min()),
+                                                          float(k[:, :3].max())],
+                                "rotational_Nm_per_rad": [float(k[:, 3:].min()),
+                                                          float(k[:, 3:].max())]},
+            "all_complete": bool(all(complete))}
+
+
+def info(path: str | Path) -> dict:
+    """Episodes, frames, rate, duration, features with units, stiffness range, completeness.
+
+    Raises
+    ------
+    InvalidArgumentError
+        When ``path`` is none of the three kinds.
+    """
+    path = Path(path)
+    if path.is_dir():
+        from vistiff.data.lerobot import read_lerobot
+
+        meta, eps = read_lerobot(path)
+        if "action.stiffness" not in meta["features"]:
+            raise InvalidArgumentError(f"{path} has no 'action.stiffness' feature")
+        k = np.concatenate([e["action.stiffness"] for e in eps])
+        return _summary("lerobot v3", [len(e["timestamp"]) for e in eps], float(meta["fps"]),
+                        k, [True] * len(eps))
+    try:
+        with h5py.File(path, "r") as f:
+            kind = f["data"].attrs.get("format") if "data" in f else None
+            robomimic = "env_args" in f["data"].attrs if "data" in f else False
+    except (OSError, RuntimeError) as exc:
+        raise InvalidArgumentError(f"{path} is no readable HDF5 file or dataset folder: "
+                                   f"{exc}") from exc
+    if kind == FORMAT:
+        demos = load_demos(path)
+        k = np.concatenate([d["cmd_stiffness"] for d in demos])
+        return _summary("vistiff demos", [len(d) for d in demos],
+                        float(demos[0].attrs["record_hz"]), k,
+                        [bool(d.attrs["complete"]) for d in demos])
+    if robomimic:
+        with h5py.File(path, "r") as f:
+            env = json.loads(f["data"].attrs["env_args"])
+            groups = [f["data"][n] for n in f["data"]]
+            k = np.concatenate([g["action_dict/stiffness"][()] for g in groups])
+            return _summary("robomimic", [int(g.attrs["num_samples"]) for g in groups],
+                            float(env["env_kwargs"]["record_hz"]), k,
+                            [bool(g.attrs.get("complete", True)) for g in groups])
+    raise InvalidArgumentError(f"{path} is neither a vistiff demo file, a robomimic file "
+                               "nor a LeRobot dataset folder")
