@@ -26,6 +26,9 @@ bench_app = typer.Typer(help="Measure performance.", no_args_is_help=True)
 app.add_typer(bench_app, name="bench")
 robot_app = typer.Typer(help="Talk to a robot (or its simulator).", no_args_is_help=True)
 app.add_typer(robot_app, name="robot")
+data_app = typer.Typer(help="Demonstration datasets: export to LeRobot / robomimic, import, "
+                            "summarise (docs/data.md).", no_args_is_help=True)
+app.add_typer(data_app, name="data")
 console = Console()
 
 
@@ -92,6 +95,29 @@ def demo(
 
 
 EXPERIMENTS = ("groove", "screw", "force", "cut", "hrl")
+#: ``--video FILE.mp4`` of expert, play and eval.
+VideoOption = Annotated[Path | None, typer.Option(
+    "--video", help="Also write an MP4 (25 fps, with time, commanded stiffness and contact "
+    "force drawn in) of the first episode to this file (needs vistiff[video]).")]
+
+
+def _check_video_path(path: Path | None) -> None:
+    if path is not None and path.suffix.lower() != ".mp4":
+        console.print(f"[red]--video must name an .mp4 file, got {escape(str(path))}[/red]")
+        raise typer.Exit(2)
+
+
+def _write_video(recorder, path: Path) -> None:
+    """Render and encode ``recorder``'s snapshots to ``path``; exit 1 when it cannot."""
+    from vistiff.errors import VistiffError
+
+    try:
+        info = recorder.write(path, console=console)
+    except (VistiffError, ValueError) as exc:
+        console.print(f"[red]no video:[/red] {escape(str(exc))}")
+        raise typer.Exit(1) from None
+    console.print(f"video: [bold]{path}[/bold] ({info.frames} frames, {info.seconds:.1f} s, "
+                  f"{info.bytes / 1e3:.0f} kB, rendered and encoded in {info.encode_s:.1f} s)")
 DEVICES = ("keyboard", "spacemouse", "gamepad")
 
 
@@ -168,6 +194,10 @@ def experiment(
     = None,
     minutes: Annotated[float | None, typer.Option(help="hrl: wall-clock limit per run.")]
     = None,
+    video: Annotated[bool, typer.Option(
+        "--video", help="Also write MP4s of the key rollouts (demonstration, reproduction, "
+        "perturbation trials; hrl: an evaluation episode per task and method) next to the "
+        "figures, linked from report.md (needs vistiff[video]).")] = False,
 ) -> None:
     """Run one of the papers' experiments end to end.
 
@@ -197,20 +227,26 @@ def experiment(
                       + ", ".join(EXPERIMENTS))
         raise typer.Exit(2)
     if name == "hrl":
-        _experiment_hrl(out, quick, seed, tasks, seeds, steps, minutes)
+        _experiment_hrl(out, quick, seed, tasks, seeds, steps, minutes, video)
     else:
-        _EXPERIMENT_SUMMARIES[name](out, quick, seed)
+        _EXPERIMENT_SUMMARIES[name](out, quick, seed, video)
+    if video:
+        metrics = json.loads((out / "metrics.json").read_text())
+        for key, v in metrics.get("videos", {}).items():
+            console.print(f"  video {key}: [bold]{out / v['file']}[/bold] ({v['frames']} "
+                          f"frames, {v['bytes'] / 1e6:.1f} MB, encoded in {v['encode_s']:.0f} s)")
 
 
 def _experiment_hrl(out: Path, quick: bool, seed: int, tasks: str, seeds: int,
-                    steps: int | None, minutes: float | None) -> None:
+                    steps: int | None, minutes: float | None, video: bool) -> None:
     """Run ``vistiff experiment hrl`` and print success and contact force per task and method."""
     _rl_or_exit()
     from vistiff.experiments import hrl
 
     try:
         m = hrl.run(out, tasks=tuple(t.strip() for t in tasks.split(",") if t.strip()),
-                    seeds=seeds, steps=steps, quick=quick, seed=seed, minutes=minutes)
+                    seeds=seeds, steps=steps, quick=quick, seed=seed, minutes=minutes,
+                    video=video)
     except ValueError as exc:
         console.print(f"[red]error:[/red] {exc}")
         raise typer.Exit(2) from None
@@ -222,22 +258,22 @@ def _experiment_hrl(out: Path, quick: bool, seed: int, tasks: str, seeds: int,
     console.print(f"report: [bold]{out / 'report.md'}[/bold]")
 
 
-def _experiment_force(out: Path, quick: bool, seed: int) -> None:
+def _experiment_force(out: Path, quick: bool, seed: int, video: bool) -> None:
     """Run ``vistiff experiment force`` and print the force error per stiffness and force."""
     from vistiff.experiments import force
 
-    metrics = force.run(out, quick=quick, seed=seed)
+    metrics = force.run(out, quick=quick, seed=seed, video=video)
     for r in metrics["results"]:
         console.print(f"  {r['stiffness']:6.0f} N/m, {r['force']:4.0f} N: error "
                       f"{r['error_mean_N']:+.2f} ± {r['error_std_N']:.2f} N")
     console.print(f"report: [bold]{out / 'report.md'}[/bold]")
 
 
-def _experiment_cut(out: Path, quick: bool, seed: int) -> None:
+def _experiment_cut(out: Path, quick: bool, seed: int, video: bool) -> None:
     """Run ``vistiff experiment cut`` and print the variable- and constant-stiffness outcomes."""
     from vistiff.experiments import cut
 
-    m = cut.run(out, quick=quick, seed=seed)
+    m = cut.run(out, quick=quick, seed=seed, video=video)
     for key in ("variable", "constant"):
         r = m[key]
         console.print(f"  {key:>8}: cut through {r['cut_through']}, max stiffness "
@@ -246,22 +282,22 @@ def _experiment_cut(out: Path, quick: bool, seed: int) -> None:
     console.print(f"report: [bold]{out / 'report.md'}[/bold]")
 
 
-def _experiment_screw(out: Path, quick: bool, seed: int) -> None:
+def _experiment_screw(out: Path, quick: bool, seed: int, video: bool) -> None:
     """Run ``vistiff experiment screw`` and print the autonomous screwing outcome."""
     from vistiff.experiments import screw
 
-    rep = screw.run(out, quick=quick, seed=seed)["reproduction"]
+    rep = screw.run(out, quick=quick, seed=seed, video=video)["reproduction"]
     console.print(f"autonomous screwing: "
                   f"{'[green]success[/green]' if rep['success'] else '[red]failure[/red]'}, "
                   f"depth {1000 * rep['depth_m']:.2f} mm in {rep['time_s']:.1f} s")
     console.print(f"report: [bold]{out / 'report.md'}[/bold]")
 
 
-def _experiment_groove(out: Path, quick: bool, seed: int) -> None:
+def _experiment_groove(out: Path, quick: bool, seed: int, video: bool) -> None:
     """Run ``vistiff experiment groove`` and print the reproduction and displacement outcomes."""
     from vistiff.experiments import groove
 
-    metrics = groove.run(out, quick=quick, seed=seed)
+    metrics = groove.run(out, quick=quick, seed=seed, video=video)
     rep, pert = metrics["reproduction"], metrics["perturbation"]
     console.print(f"reproduction at T = 6/10/18 s with a stop: "
                   f"{'[green]success[/green]' if rep['success'] else '[red]failure[/red]'}, "
@@ -298,6 +334,7 @@ def play(
     seed: Annotated[int, typer.Option(min=0, help="Policies: seed of the first episode.")]
     = 10_000,
     json_out: Annotated[bool, typer.Option("--json", help="Print JSON.")] = False,
+    video: VideoOption = None,
 ) -> None:
     """Replay a saved skill on a backend, every Command through the safety layer.
 
@@ -306,29 +343,22 @@ def play(
     policy (a run folder or its policy.npz) plays --episodes episodes in simulation:
     it observes the object's state, which no robot backend measures.
     """
+    _check_video_path(video)
     if _is_policy(skill):
+        if video is not None:
+            console.print("[red]--video films a skill; for a policy use vistiff eval RUN "
+                          "--video[/red]")
+            raise typer.Exit(2)
         _play_policy(skill, backend, episodes, seed, dry_run, json_out)
         return
-    from vistiff.backends.factory import make_backend
-    from vistiff.backends.play import dry_run as preview
-    from vistiff.backends.play import play as run
-    from vistiff.errors import VistiffError
-    from vistiff.skills import load_skill, read_header
-
-    try:
-        options = {}
-        if backend == "sim":
-            own = read_header(skill).get("metadata", {}).get("task")
-            options["task"] = task or (own if own in vistiff.tasks.names() else "empty")
-        robot = make_backend(backend, host, **options)
-        with robot:
-            if dry_run:
-                _print_preview(preview(load_skill(skill), robot), json_out)
-                return
-            result = run(skill, robot, duration, calibrate=calibrate)
-    except (VistiffError, ValueError, ImportError, OSError) as exc:
-        console.print(f"[red]{escape(str(exc))}[/red]")
-        raise typer.Exit(2) from None
+    if video is not None and (backend != "sim" or dry_run):
+        console.print("[red]--video films the simulation: use it with --backend sim and "
+                      "without --dry-run[/red]")
+        raise typer.Exit(2)
+    result = _play_skill(skill, backend, host, duration, dry_run, task, calibrate, json_out,
+                         video)
+    if result is None:
+        return
     if json_out:
         typer.echo(json.dumps(result, indent=2))
         return
@@ -339,6 +369,41 @@ def play(
     if result["load_offset_n"] is not None:
         console.print(f"measured unmodelled load {np.round(result['load_offset_n'], 2).tolist()}"
                       " N (carried by shifted targets)")
+
+
+def _play_skill(skill: Path, backend: str, host: str | None, duration: float, dry_run: bool,
+                task: str | None, calibrate: bool, json_out: bool,
+                video: Path | None) -> dict | None:
+    """Play (or dry-run: print and return None) a skill file; exit 2 on bad input."""
+    from vistiff.backends.factory import make_backend
+    from vistiff.backends.play import dry_run as preview
+    from vistiff.backends.play import play as run
+    from vistiff.errors import VistiffError
+    from vistiff.skills import load_skill, read_header
+
+    recorder = None
+    try:
+        options = {}
+        if backend == "sim":
+            own = read_header(skill).get("metadata", {}).get("task")
+            options["task"] = task or (own if own in vistiff.tasks.names() else "empty")
+        robot = make_backend(backend, host, **options)
+        with robot:
+            if dry_run:
+                _print_preview(preview(load_skill(skill), robot), json_out)
+                return None
+            if video is not None:
+                from vistiff.video import VideoRecorder
+
+                recorder = VideoRecorder(robot.task).attach()
+            result = run(skill, robot, duration, calibrate=calibrate)
+    except (VistiffError, ValueError, ImportError, OSError) as exc:
+        console.print(f"[red]{escape(str(exc))}[/red]")
+        raise typer.Exit(2) from None
+    if recorder is not None:
+        recorder.detach()
+        _write_video(recorder, video)
+    return result
 
 
 def _is_policy(path: Path) -> bool:
@@ -428,10 +493,18 @@ def expert(
         help="With --primitives --method impedance: the oracle's stiffness, N/m "
              "(default: the top of the task's range).")] = None,
     json_out: Annotated[bool, typer.Option("--json", help="Print JSON.")] = False,
+    video: VideoOption = None,
 ) -> None:
     """Run TASK's scripted expert (or, with --primitives, its primitive oracle) over
-    randomised episodes: success rate and mean metrics."""
+    randomised episodes: success rate and mean metrics. --video films the scripted
+    expert's first episode (seed SEED)."""
     _check_task(task)
+    _check_video_path(video)
+    if video is not None and primitives:
+        console.print("[red]--video films the scripted expert; leave out --primitives[/red]")
+        raise typer.Exit(2)
+    if video is not None:
+        _film_expert(task, seed, video)
     if primitives:
         result = _oracle(task, method, episodes, seed, stiffness, json_out)
     else:
@@ -449,6 +522,18 @@ def expert(
         if key != "success" and isinstance(value, float) and key != "success_rate":
             table.add_row(key, f"{value:.4g}")
     console.print(table)
+
+
+def _film_expert(task: str, seed: int, path: Path) -> None:
+    """Film one episode of TASK's scripted expert from ``seed`` to ``path``."""
+    from vistiff.tasks.expert import run_policy
+    from vistiff.video import VideoRecorder
+
+    t = vistiff.make(task, seed=seed)
+    recorder = VideoRecorder(t)
+    with recorder, console.status(f"{task}: filming the expert's episode (seed {seed})"):
+        run_policy(t, t.expert())
+    _write_video(recorder, path)
 
 
 def _scripted_expert(task: str, episodes: int, seed: int, quiet: bool) -> dict:
@@ -621,10 +706,12 @@ def eval_run(
     episodes: Annotated[int, typer.Option(min=1, help="Evaluation episodes.")] = 20,
     seed: Annotated[int, typer.Option(min=0, help="Seed of the first episode.")] = 10_000,
     json_out: Annotated[bool, typer.Option("--json", help="Print JSON.")] = False,
+    video: VideoOption = None,
 ) -> None:
     """Evaluate a trained run's deterministic policy: success rate, return, primitive
     usage, mean stiffness, contact force and controller energy."""
     _rl_or_exit()
+    _check_video_path(video)
     from vistiff.errors import VistiffError
     from vistiff.rl.evaluate import evaluate
     from vistiff.rl.pamdp import make_env
@@ -637,7 +724,16 @@ def eval_run(
         raise typer.Exit(2) from None
     env = make_env(config.task, method=config.method, adaptive=config.adaptive,
                    **config.task_options)
-    res = evaluate(env, lambda o: agent.act(o, deterministic=True), episodes, seed=seed)
+    policy = lambda o: agent.act(o, deterministic=True)  # noqa: E731
+    if video is not None:
+        from vistiff.rl.evaluate import run_episode
+        from vistiff.video import VideoRecorder
+
+        recorder = VideoRecorder(env.task)
+        with recorder:
+            run_episode(env, policy, seed)
+        _write_video(recorder, video)
+    res = evaluate(env, policy, episodes, seed=seed)
     res.pop("episodes")
     if json_out:
         typer.echo(json.dumps(_finite(res), indent=2))
@@ -742,6 +838,103 @@ def _robot_info(backend: str, host: str | None) -> dict:
     from vistiff.backends.pandapy import check as check_pandapy
 
     return check_pandapy(host, timeout=5.0)
+
+
+FORMATS = ("lerobot", "robomimic")
+
+
+@data_app.command("export")
+def data_export(
+    demos: Annotated[Path, typer.Argument(help="A vistiff demo file (HDF5).")],
+    out: Annotated[Path, typer.Option(help="Dataset folder (lerobot) or HDF5 file (robomimic).")],
+    format_: Annotated[str, typer.Option("--format", help="lerobot (v3.0) or robomimic.")]
+    = "lerobot",
+    force: Annotated[bool, typer.Option(help="Replace an existing OUT.")] = False,
+) -> None:
+    """Export demonstrations, stiffness as its own feature (action.stiffness; robomimic:
+    action_dict/stiffness). Written beside OUT and renamed when complete."""
+    import time
+
+    from vistiff.errors import VistiffError
+
+    if format_ not in FORMATS:
+        console.print(f"[red]unknown format {format_!r}[/red]; choose one of: "
+                      + ", ".join(FORMATS))
+        raise typer.Exit(2)
+    start = time.perf_counter()
+    try:
+        with console.status(f"exporting {demos} as {format_}"):
+            if format_ == "lerobot":
+                from vistiff.data.lerobot import export_lerobot
+
+                res = export_lerobot(demos, out, force=force)
+                n, frames = res["total_episodes"], res["total_frames"]
+            else:
+                from vistiff.data.robomimic import export_robomimic
+
+                res = export_robomimic(demos, out, force=force)
+                n, frames = res["demos"], res["frames"]
+    except (VistiffError, ValueError, ImportError) as exc:
+        console.print(f"[red]error:[/red] {escape(str(exc))}")
+        raise typer.Exit(2) from None
+    console.print(f"{n} episodes, {frames} frames → [bold]{out}[/bold] ({format_}, "
+                  f"{time.perf_counter() - start:.1f} s)")
+
+
+@data_app.command("import")
+def data_import(
+    root: Annotated[Path, typer.Argument(help="A LeRobot v3 dataset folder.")],
+    out: Annotated[Path, typer.Option(help="vistiff demo file (HDF5) to write.")],
+    format_: Annotated[str, typer.Option("--format", help="lerobot.")] = "lerobot",
+    stiffness: Annotated[str, typer.Option(help="dataset (its action.stiffness) or "
+                                                "variability (estimated across episodes).")]
+    = "dataset",
+    task: Annotated[str | None, typer.Option(help="Task name stored with each demo.")] = None,
+    force: Annotated[bool, typer.Option(help="Replace an existing OUT.")] = False,
+) -> None:
+    """Read a LeRobot dataset back into a vistiff demo file (for `fit` and the skills)."""
+    from vistiff.errors import VistiffError
+
+    if format_ != "lerobot":
+        console.print(f"[red]unknown format {format_!r}[/red]; import reads: lerobot")
+        raise typer.Exit(2)
+    from vistiff.data.lerobot import import_lerobot
+
+    try:
+        res = import_lerobot(root, out, stiffness=stiffness, task=task, force=force)
+    except (VistiffError, ValueError, ImportError) as exc:
+        console.print(f"[red]error:[/red] {escape(str(exc))}")
+        raise typer.Exit(2) from None
+    console.print(f"{res['episodes']} episodes, {res['frames']} frames → [bold]{out}[/bold]; "
+                  f"stiffness: {stiffness}; filled: {', '.join(res['filled']) or 'nothing'}")
+
+
+@data_app.command("info")
+def data_info(
+    path: Annotated[Path, typer.Argument(help="Demo file, robomimic file or LeRobot folder.")],
+    json_out: Annotated[bool, typer.Option("--json", help="Print JSON.")] = False,
+) -> None:
+    """Episodes, duration, rates, features with units, stiffness range, completeness."""
+    from vistiff.data.info import info
+    from vistiff.errors import VistiffError
+
+    try:
+        res = info(path)
+    except (VistiffError, ValueError, ImportError) as exc:
+        console.print(f"[red]error:[/red] {escape(str(exc))}")
+        raise typer.Exit(2) from None
+    if json_out:
+        typer.echo(json.dumps(res, indent=2))
+        return
+    console.print(f"[bold]{path}[/bold] ({res['kind']}): {res['episodes']} episodes, "
+                  f"{res['frames']} frames at {res['rate_hz']:g} Hz ({res['duration_s']:.1f} s); "
+                  f"all complete: {res['all_complete']}")
+    for key, units in res["features"].items():
+        console.print(f"  {key:<20} {units}")
+    r = res["stiffness_range"]
+    console.print(f"  stiffness: {r['translational_N_per_m'][0]:.0f}–"
+                  f"{r['translational_N_per_m'][1]:.0f} N/m, {r['rotational_Nm_per_rad'][0]:.0f}–"
+                  f"{r['rotational_Nm_per_rad'][1]:.0f} Nm/rad")
 
 
 if __name__ == "__main__":
