@@ -53,16 +53,17 @@ def main() -> None:
     (args.out / "metrics.json").write_text(json.dumps(rows, indent=2))
     lines = [f"# The primitive oracle ({args.method}) through the safety layer\n",
              f"{args.episodes} episodes from seed {SEED}, the same seeds both ways.\n",
-             "Peak object force: each episode's peak, averaged over the episodes.\n",
-             "| task | success direct | success through the layer | peak object force direct"
-             " (N) | through the layer (N) | limits that acted (ticks) |",
+             "Peak force: each episode's peak F/T force at the wrist, averaged over the "
+             "episodes.\n",
+             "| task | success direct | success through the layer | peak force direct (N) | "
+             "through the layer (N) | limits that acted (ticks) |",
              "|---|---|---|---|---|---|"]
     for task, r in rows.items():
         d, s = r["direct"], r["safety"]
         acted = ", ".join(f"{k} {v}" for k, v in s["limits"].items()) or "none"
         lines.append(f"| {task} | {100 * d['success_rate']:.0f} % | "
-                     f"{100 * s['success_rate']:.0f} % | {d['peak_object_force']:.1f} | "
-                     f"{s['peak_object_force']:.1f} | {acted} |")
+                     f"{100 * s['success_rate']:.0f} % | {d['peak_force']:.1f} | "
+                     f"{s['peak_force']:.1f} | {acted} |")
     report = "\n".join(lines) + "\n"
     (args.out / "report.md").write_text(report)
     print(report)

@@ -10,7 +10,7 @@ import pytest
 from typer.testing import CliRunner
 
 from vistiff.backends import SafetyLayer, SafetyLimits, SimBackend
-from vistiff.backends.policy import SafetyDrive, load_policy, play_run
+from vistiff.backends.policy import SafetyDrive, load_policy, play_run, through_backend
 from vistiff.cli import app
 from vistiff.errors import SkillFileError, UnsupportedCommandError
 from vistiff.rl.evaluate import evaluate
@@ -42,6 +42,18 @@ def test_the_oracle_opens_the_door_through_the_safety_layer_within_its_speed_lim
     assert len(sent) > 1000
     assert steps.max() <= limit + 1e-9
     assert layer.counts["speed"] > 0  # the primitives ask for jumps; the layer paced them
+
+
+def test_a_grasp_that_is_not_above_the_cube_yet_does_not_descend_onto_it() -> None:
+    """Through the layer the move above the cube is slower (0.5 m/s) than the grasp's
+    first-stage budget: the grasp gives up instead of descending diagonally, which drove
+    the fingers into the cube (peak wrist force 153 N against 29 N directly)."""
+    env = make_env("lift", method="impedance")
+    layer = through_backend(env)
+    result = evaluate(env, PrimitiveOracle(env), episodes=1, seed=20_000)
+    assert result["success_rate"] == 1.0
+    assert result["peak_force"] < 60.0
+    assert layer.counts["speed"] > 0
 
 
 @pytest.fixture(scope="module")

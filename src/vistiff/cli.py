@@ -98,7 +98,7 @@ EXPERIMENTS = ("groove", "screw", "force", "cut", "hrl")
 #: ``--video FILE.mp4`` of expert, play and eval.
 VideoOption = Annotated[Path | None, typer.Option(
     "--video", help="Also write an MP4 (25 fps, with time, commanded stiffness and contact "
-    "force drawn in) of the first episode to this file (needs vistiff[video]).")]
+    "force drawn in) of the first episode to this file (needs vistiff\\[video]).")]
 
 
 def _check_video_path(path: Path | None) -> None:
@@ -197,7 +197,7 @@ def experiment(
     video: Annotated[bool, typer.Option(
         "--video", help="Also write MP4s of the key rollouts (demonstration, reproduction, "
         "perturbation trials; hrl: an evaluation episode per task and method) next to the "
-        "figures, linked from report.md (needs vistiff[video]).")] = False,
+        "figures, linked from report.md (needs vistiff\\[video]).")] = False,
 ) -> None:
     """Run one of the papers' experiments end to end.
 
@@ -220,7 +220,7 @@ def experiment(
     hrl: HRL paper: hybrid SAC over impedance primitives (stiffness in the action,
     coupled affordance, adaptive stiffness) against MAPLE's static-stiffness
     primitives on lift, door, push and wipe: learning curves, success, contact
-    force, energy, primitive sequences (needs vistiff[rl]).
+    force, energy, primitive sequences (needs vistiff\\[rl]).
     """
     if name not in EXPERIMENTS:
         console.print(f"[red]unknown experiment {name!r}[/red]; choose one of: "

@@ -82,9 +82,11 @@ class LoadProbe:
     """Hold ``hold`` in free space, dithering, and measure the :class:`LoadOffset`.
 
     Dry joint friction holds a compliant arm anywhere within a dead band around its
-    equilibrium, so a pose error measured at rest mixes the load with friction
-    (measured: a 0.3 Nm joint friction read as 1.8 N along x at 2000 N/m, enough to
-    stop the groove skill 6 mm short at 300 N/m). The probe therefore moves the target
+    equilibrium, so a pose error measured at rest mixes the load with friction.
+    Measured on the groove's start pose under the default mismatch set, at 2000 N/m:
+    held still, the probe read −1.81 N along x; dithered, −0.84 N. Shifted by the
+    held-still reading, the groove skill stopped 6.4 mm short of the fixation point at
+    300 N/m; by the dithered one, it reached it. The probe therefore moves the target
     around ``hold`` on a small 3-D Lissajous circle (``dither`` m, ``frequency`` Hz,
     the axes 120° apart) and averages ``K e`` over whole periods: friction opposes the
     velocity and the lag follows the sinusoid, so both average out and the static

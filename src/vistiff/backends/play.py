@@ -2,7 +2,9 @@
 
 A skill file (``docs/skills.md``) becomes a :data:`~vistiff.backends.safety.Producer`:
 the robot is first brought to the skill's start pose (the safety layer's speed limit
-paces the move), then the skill runs at the backend's control period. A dry run
+paces the move), optionally measures the static load its model does not know
+(:mod:`vistiff.backends.calibration`), then the skill runs at the backend's control
+period. A dry run
 computes the first Commands and what the safety layer would make of them, and moves
 nothing.
 """

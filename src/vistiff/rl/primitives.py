@@ -67,6 +67,9 @@ MAX_YAW = np.pi / 2
 #: at the general tolerance (1.5 cm) a grasp closed on a cube's top edge and a push rode
 #: over a 4 cm block.
 CONTACT_TOLERANCE = 0.005
+#: Orientation error, rad, within which grasp starts its descent: the fingers must be
+#: turned to the commanded yaw before they reach the object.
+GRASP_TURN_TOLERANCE = 0.1
 #: Finger opening above which a closed gripper is taken to hold something, m.
 HOLD_WIDTH = 0.005
 
@@ -342,7 +345,14 @@ class ImpedancePrimitives:
         # Straight above first, then down to within a few mm: fingers that close 1 cm
         # high pinch the object's top edge instead of its sides.
         self._retract(call, goal[2] + APPROACH)
-        self._stage(call, goal + [0.0, 0.0, APPROACH], self.tolerance, b[0])
+        self._stage(call, goal + [0.0, 0.0, APPROACH], self.tolerance, b[0],
+                    turn_tol=GRASP_TURN_TOLERANCE)
+        lateral = np.linalg.norm((goal - self.task.robot.tcp_pose()[0])[:2])
+        if lateral > 2 * self.tolerance or self._turn_error() > GRASP_TURN_TOLERANCE:
+            # Not above the object, or not yet turned: descending from there drove the
+            # fingers into it (through the safety layer, whose speed limit slows the move
+            # above: peak object force 29 -> 153 N on lift).
+            return False
         arrived = self._stage(call, goal, CONTACT_TOLERANCE, b[1])
         self._gripper = "close"
         self._hold(call, b[2])
@@ -397,8 +407,10 @@ class ImpedancePrimitives:
         """Keep the present target while the gripper moves."""
         self._stage(call, self.drive.target, -1.0, budget)
 
-    def _stage(self, call: _Call, target: np.ndarray, tol: float, budget: int) -> bool:
-        """Atomic steps towards ``target`` until within ``tol`` m or ``budget`` steps."""
+    def _stage(self, call: _Call, target: np.ndarray, tol: float, budget: int,
+               turn_tol: float | None = None) -> bool:
+        """Atomic steps towards ``target`` until within ``tol`` m (and, with ``turn_tol``,
+        within that many rad of the commanded orientation) or ``budget`` steps."""
         robot = self.task.robot
         # Open and close keep the commanded stiffness; re-commanding the filtered one would
         # freeze the filter wherever it is.
@@ -419,9 +431,15 @@ class ImpedancePrimitives:
                 k = call.k = self._law.adapt(err, power)
             if call.on_step is not None and call.on_step():
                 call.stopped = True
-            if np.linalg.norm(err) <= tol:
+            if np.linalg.norm(err) <= tol and (turn_tol is None
+                                               or self._turn_error() <= turn_tol):
                 return True
         return False
+
+    def _turn_error(self) -> float:
+        """Angle between the TCP's orientation and the commanded one, rad."""
+        q = self.task.robot.tcp_pose()[1]
+        return float(2.0 * np.arccos(min(1.0, abs(float(q @ self._quat)))))
 
     def _atomic_step(self) -> float:
         """One atomic step; returns the mean joint power Σ|τᵢq̇ᵢ| over it, W."""
