@@ -317,3 +317,37 @@ def test_panda_py_through_franky_sim(server):
     error = float(np.linalg.norm(tail[-1] - target))
     print(f"\npanda-py on franky-sim: |TCP - target| = {1e3 * error:.2f} mm after 1.5 s")
     assert error < 2 * TRACK_TOL
+
+
+def test_losing_the_connection_during_play_stops_with_the_reason(tmp_path):
+    """The server dies mid-skill: the next control period raises a ``BackendError`` that
+    says why, within franky's own timeout, instead of the loop going on or hanging."""
+    import time
+
+    from vistiff.backends.play import producer
+    from vistiff.errors import BackendError
+
+    skill = tmp_path / "skill.npz"
+    _groove_like_skill(skill)
+    lost = SimServer()
+    ticks = {"n": 0, "killed_at": None}
+    try:
+        # As `vistiff play` does: the backend as a context manager, whose close after the
+        # error only logs (the link is gone, so stopping franky's tracker fails too).
+        with pytest.raises(BackendError) as info, \
+                FrankyBackend(lost.host, realtime=False) as robot:
+            make = producer(load_skill(skill), robot.control_period)
+
+            def dying(state):
+                ticks["n"] += 1
+                if ticks["n"] == 500:
+                    lost.proc.kill()
+                    ticks["killed_at"] = time.monotonic()
+                return make(state)
+
+            SafetyLayer(robot).run(dying, 20.0)
+        waited = time.monotonic() - ticks["killed_at"]
+        print(f"\nlost connection: {info.value} (raised {waited:.2f} s after the kill)")
+        assert "link to the robot is lost" in str(info.value) and waited < 10.0
+    finally:
+        lost.stop()

@@ -33,6 +33,8 @@ class LibfrankaBackend(Backend):
     host: str
     _timeout: float
     _due: float
+    #: franky and panda-py raise libfranka's network and control errors as RuntimeError.
+    _link_errors = (RuntimeError,)
 
     @property
     def control_period(self) -> float:

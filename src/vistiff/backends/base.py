@@ -23,9 +23,10 @@ from __future__ import annotations
 
 import logging
 from abc import ABC, abstractmethod
+from collections.abc import Callable
 from dataclasses import dataclass
 from types import TracebackType
-from typing import Literal
+from typing import Any, Literal, TypeVar
 
 import numpy as np
 
@@ -36,6 +37,7 @@ from vistiff.errors import BackendError, InvalidArgumentError, UnsupportedComman
 logger = logging.getLogger(__name__)
 
 _Phase = Literal["new", "connected", "closed"]
+_T = TypeVar("_T")
 
 
 @dataclass(frozen=True, eq=False)
@@ -133,6 +135,9 @@ class Backend(ABC):
 
     #: Name used in messages and on the command line (``--backend``).
     name = "backend"
+    #: Exceptions of the robot's library that mean the link to the robot broke; state(),
+    #: send() and advance() raise them as :class:`~vistiff.errors.BackendError`.
+    _link_errors: tuple[type[Exception], ...] = ()
 
     def __init__(self) -> None:
         self._phase: _Phase = "new"
@@ -193,7 +198,7 @@ class Backend(ABC):
     def state(self) -> RobotState:
         """The robot's state now (see :class:`RobotState`)."""
         self._require("state()")
-        return self._read_state()
+        return self._linked("state()", self._read_state)
 
     def send(self, cmd: Command) -> None:
         """Hand ``cmd`` to the robot; it acts from the next control tick on.
@@ -207,7 +212,7 @@ class Backend(ABC):
         """
         self._require("send()")
         check_realisable(cmd, self.capabilities, self.name)
-        self._apply(cmd)
+        self._linked("send()", self._apply, cmd)
 
     def advance(self, seconds: float | None = None) -> None:
         """Let ``seconds`` (default one :attr:`control_period`) pass.
@@ -223,7 +228,18 @@ class Backend(ABC):
             raise InvalidArgumentError(
                 f"seconds must be a positive multiple of the control period {period} s, "
                 f"got {seconds}")
-        self._wait(ticks)
+        self._linked("advance()", self._wait, ticks)
+
+    def _linked(self, action: str, fn: Callable[..., _T], *args: Any) -> _T:
+        """``fn(*args)``, with the library's link errors raised as BackendError."""
+        try:
+            return fn(*args)
+        except BackendError:
+            raise
+        except self._link_errors as exc:
+            raise BackendError(
+                f"{action} on the {self.name} backend failed, the link to the robot is lost "
+                f"({type(exc).__name__}: {exc}); the robot's own reflex stops it") from exc
 
     @property
     @abstractmethod
