@@ -26,6 +26,7 @@ from rich.progress import track
 from vistiff.backends import SimBackend
 from vistiff.backends.play import producer
 from vistiff.backends.safety import SafetyLayer
+from vistiff.errors import BackendError
 from vistiff.experiments import groove
 from vistiff.skills import load_skill
 from vistiff.tasks.groove import Groove
@@ -71,18 +72,24 @@ def replay(skill_path: Path, seed: int, plant: PlantMismatch | None, calibrate: 
             trace["closest"] = min(trace["closest"], task.task_metrics()["distance_to_fixation"])
         return make(state)
 
+    refused = None
     with backend:
-        SafetyLayer(backend).run(watch, DURATION_S)
+        try:
+            SafetyLayer(backend).run(watch, DURATION_S)
+        except BackendError as exc:  # the probe refuses an unsteady reading
+            refused = str(exc)
     return {"reached": trace["reached_at"] is not None, "reached_at_s": trace["reached_at"],
+            "calibration_refused": refused,
             "peak_force_n": trace["peak"], "peak_force_to_reach_n": trace["peak_to_reach"],
             "closest_to_fixation_mm": 1000 * trace["closest"] if task.entered else None,
             "load_n": None if make.offset is None else make.offset.force.tolist()}
 
 
 def _table(rows: list[dict]) -> str:
-    lines = ["| mismatch | reached, as learned | reached, calibrated | closest to the fixation "
-             "point, as learned / calibrated (mm, median) | peak force until reached or "
-             "end, as learned / calibrated (N, median) |", "|---|---|---|---|---|"]
+    lines = ["| mismatch | reached, as learned | reached, calibrated (calibration refused) | "
+             "closest to the fixation point, as learned / calibrated (mm, median) | peak force "
+             "until reached or end, as learned / calibrated (N, median) |",
+             "|---|---|---|---|---|"]
     for name in dict.fromkeys(r["mismatch"] for r in rows):
         cells = []
         for cal in (False, True):
@@ -93,7 +100,9 @@ def _table(rows: list[dict]) -> str:
                           float(np.median(close)) if close else float("nan"),
                           float(np.median([r["peak_force_to_reach_n"] for r in sel]))))
         (a, n, ca, fa), (b, _, cb, fb) = cells
-        lines.append(f"| {name} | {a}/{n} | {b}/{n} | {ca:.1f} / {cb:.1f} | "
+        refused = sum(r["calibration_refused"] is not None for r in rows
+                      if r["mismatch"] == name and r["calibrate"])
+        lines.append(f"| {name} | {a}/{n} | {b}/{n} ({refused}) | {ca:.1f} / {cb:.1f} | "
                      f"{fa:.1f} / {fb:.1f} |")
     return "\n".join(lines)
 

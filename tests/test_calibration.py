@@ -7,10 +7,10 @@ import numpy as np
 import pytest
 
 from vistiff import Command
-from vistiff.backends import SimBackend
+from vistiff.backends import RobotState, SimBackend
 from vistiff.backends.calibration import MAX_SHIFT, LoadOffset, LoadProbe, measure_load
 from vistiff.backends.safety import SafetyLayer
-from vistiff.errors import InvalidArgumentError
+from vistiff.errors import BackendError, InvalidArgumentError
 from vistiff.tasks.mismatch import PlantMismatch
 
 G = 9.81
@@ -78,3 +78,33 @@ def test_dithering_frees_the_estimate_of_joint_friction() -> None:
             found[dither] = np.linalg.norm(probe.offset.force)
     assert found[0.01] < 0.3
     assert found[0.01] < found[0.0] / 3
+
+
+def _state(t: float, position: np.ndarray, k: float) -> RobotState:
+    return RobotState(q=np.zeros(7), dq=np.zeros(7), position=position,
+                      orientation=[0, 1, 0, 0], twist=np.zeros(6), wrench=np.zeros(6),
+                      stiffness=np.diag([k] * 3 + [100.0] * 3), time=t)
+
+
+def _feed(probe: LoadProbe, offset_of_time, k: float = 2000.0) -> None:
+    """Run ``probe`` on states whose TCP sits ``offset_of_time(t)`` (3,) m off the target
+    it sent last."""
+    t, target = 0.0, probe.hold.position
+    while True:
+        sent = probe.step(_state(t, target - offset_of_time(t), k))
+        if sent is None:
+            return
+        t, target = t + 0.001, sent.position
+
+
+def test_a_steady_reading_is_k_times_the_sag_and_an_unsteady_one_is_refused() -> None:
+    hold = Command(position=[0.4, 0.0, 0.3], orientation=[0, 1, 0, 0])
+    steady = LoadProbe(hold)
+    _feed(steady, lambda t: np.array([0.0, 0.0, 0.003]))  # 3 mm low throughout
+    # The dither's own step per tick (≤ 63 µm) averages out over whole periods.
+    np.testing.assert_allclose(steady.offset.force, [0.0, 0.0, 6.0], atol=0.01)
+    assert steady.offset.spread < 0.01
+    # Sagging 3 mm in the first period and 1 mm in the second: 4 N apart at 2000 N/m.
+    drifting = LoadProbe(hold)
+    with pytest.raises(BackendError, match="unsteady"):
+        _feed(drifting, lambda t: np.array([0.0, 0.0, 0.003 if t < 2.0 else 0.001]))

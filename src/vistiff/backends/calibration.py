@@ -36,6 +36,10 @@ SETTLE_S = 1.0
 DITHER = 0.01
 DITHER_HZ = 1.0
 PERIODS = 2
+#: The per-period load readings may differ by this much, N: measured 0.04-0.11 N at
+#: rest (no mismatch, the default set, friction alone) and 8 N on an arm oscillating
+#: under 2 ms of latency at 2000 N/m.
+MAX_SPREAD = 1.0
 #: The largest target shift, m: a stiffness near zero cannot supply the load anyway.
 MAX_SHIFT = 0.05
 
@@ -50,15 +54,20 @@ class LoadOffset:
         ``K e`` at rest: positive along an axis where the arm sagged against it.
     max_shift : float
         Cap on the target shift's norm, m (default :data:`MAX_SHIFT`).
+    spread : float
+        How far apart the per-period readings were, N (the norm of their largest
+        difference); 0 when unknown.
     """
 
     force: np.ndarray
     max_shift: float = MAX_SHIFT
+    spread: float = 0.0
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "force", finite_array("force", self.force, ((3,),)))
         object.__setattr__(self, "max_shift",
                            finite_scalar("max_shift", self.max_shift, 0.0, 1.0))
+        object.__setattr__(self, "spread", finite_scalar("spread", self.spread, 0.0))
 
     def shift(self, stiffness: np.ndarray) -> np.ndarray:
         """Target shift (3,) m that makes ``stiffness`` (6, 6) supply :attr:`force`."""
@@ -95,7 +104,9 @@ class LoadProbe:
     Call :meth:`step` with each :class:`~vistiff.backends.RobotState` and send the
     Command it returns; it returns ``None`` once the offset is measured
     (:attr:`offset`), after ``settle_s`` + ``periods`` / ``frequency`` seconds. ``K`` is
-    the stiffness the backend reports it applies.
+    the stiffness the backend reports it applies. A reading whose per-period means
+    differ by more than ``max_spread`` N raises :class:`~vistiff.errors.BackendError`:
+    the arm was not at rest around the pose, and the reading would mislead.
     """
 
     hold: Command
@@ -103,6 +114,7 @@ class LoadProbe:
     frequency: float = DITHER_HZ
     settle_s: float = SETTLE_S
     periods: int = PERIODS
+    max_spread: float = MAX_SPREAD
     offset: LoadOffset | None = None
     _t0: float | None = None
     _forces: list[np.ndarray] = field(default_factory=list)
@@ -119,12 +131,25 @@ class LoadProbe:
             self._t0 = state.time
         t = state.time - self._t0
         if t >= self.settle_s + self.periods / self.frequency:
-            self.offset = LoadOffset(np.mean(self._forces, axis=0))
+            self.offset = self._result()
             return None
         target = self.hold.position + self._phase(t)
         if t >= self.settle_s:
             self._forces.append(state.stiffness[:3, :3] @ (target - state.position))
         return replace(self.hold, position=target)
+
+
+    def _result(self) -> LoadOffset:
+        """The mean over all periods, and how far the per-period means spread."""
+        per = np.array([f.mean(axis=0) for f in np.array_split(np.array(self._forces),
+                                                                 self.periods)])
+        spread = max(float(np.linalg.norm(a - b)) for a in per for b in per)
+        if spread > self.max_spread:
+            raise BackendError(
+                f"the load reading is unsteady: its per-period means differ by {spread:.2f} N "
+                f"(at most {self.max_spread:g} N allowed), so the arm is not at rest around "
+                "the start pose (oscillating, or touching something); not calibrating")
+        return LoadOffset(per.mean(axis=0), spread=spread)
 
 
 def measure_load(backend: Backend, hold: Command | None = None,
