@@ -21,6 +21,7 @@ from vistiff.data import DemoRecorder, load_demos
 from vistiff.experiments import _output
 from vistiff.experiments._films import Films
 from vistiff.skills import PeriodicDMP, save_skill
+from vistiff.tasks import Task
 from vistiff.tasks._util import down_yaw
 from vistiff.tasks.expert import move_to
 from vistiff.tasks.screw import SLOT_DEPTH, _nearest_arm
@@ -63,68 +64,77 @@ def _yaw(quat: np.ndarray) -> np.ndarray:
     return np.unwrap(np.arctan2(2 * (x * y + w * z), 1 - 2 * (y * y + z * z)))
 
 
+DEMO_CYCLES, MAX_CYCLES = 4, 16
+_LOG = ("time", "cmd_z", "z", "force_z", "cmd_yaw", "yaw", "k_rz", "depth")
+
+
+def _teach(out: Path, seed: int, films: Films) -> tuple[dict, float]:
+    """The virtual tutor's demonstration (recorded to ``out/demos.h5``) and its depth, m."""
+    task = vistiff.make("screw", seed=seed)
+    phases = _strategy(task)
+    _approach(task, phases[-1].pos, phases[0].yaw)
+    iface = _interface()
+    tutor = VirtualTutor(phases, iface, np.random.default_rng(seed), position_noise=0.0003,
+                         channel_noise=0.05, force_feedback=0.05, channel_axis=5)
+    path = out / "demos.h5"
+    if path.exists():
+        path.unlink()
+    with films.film(task, "demonstration", "demonstration by the virtual tutor"):
+        TeleopLoop(task, tutor, iface, recorder=DemoRecorder(path)).run(DEMO_CYCLES * PERIOD)
+    return load_demos(path)[0], task.depth
+
+
+def _learn(demo: dict) -> PeriodicDMP:
+    """A periodic DMP of position, yaw and rotational stiffness, from cycles 2..4."""
+    t = demo["time"]
+    sel = (t >= PERIOD) & (t < DEMO_CYCLES * PERIOD)
+    y = np.column_stack([demo["cmd_pos"], _yaw(demo["cmd_quat"]),
+                         demo["cmd_stiffness"][:, 5]])[sel]
+    return PeriodicDMP(5).fit(t[sel] - t[sel][0], y, omega=2 * np.pi / PERIOD)
+
+
+def _reproduce(dmp: PeriodicDMP, seed: int, films: Films) -> tuple[Task, dict]:
+    """The learned skill drives the screw alone; the task and its log (every 10 ms)."""
+    rep = vistiff.make("screw", seed=seed)
+    start = dmp.reset()
+    _approach(rep, start[:3], start[3])
+    dt, omega = rep.timestep, 2 * np.pi / PERIOD
+    k = np.concatenate((FIXED, [0.0]))
+    log: dict[str, list] = {n: [] for n in _LOG}
+    with films.film(rep, "reproduction", "the learned skill screws alone"):
+        for i in range(int(MAX_CYCLES * PERIOD / dt)):
+            v = dmp.step(dt, omega)
+            k[5] = np.clip(v[4], *K_ROT)
+            rep.controller.command(Command(position=v[:3], orientation=down_yaw(v[3]),
+                                           stiffness=k))
+            rep.step(1)
+            if i % 10 == 0:
+                pos, quat = rep.robot.tcp_pose()
+                for name, value in zip(_LOG, (rep.time, v[2], pos[2], rep.robot.wrench()[2],
+                                              v[3], float(_yaw(quat[None, :])[0]), k[5],
+                                              rep.depth), strict=True):
+                    log[name].append(value)
+            if rep.success():
+                break
+    return rep, {n: np.asarray(v) for n, v in log.items()}
+
+
 def run(out: Path | str, quick: bool = False, seed: int = 0, show_progress: bool = True,
         video: bool = False) -> dict:
     """Teach, learn and reproduce the screw; write figures, ``metrics.json``, ``report.md``
     (``video``: MP4s of the demonstration and the reproduction)."""
     out = _output.prepare(out)
     films = Films(out, video)
-    demo_cycles, max_cycles = 4, 16
     with Progress(disable=not show_progress, transient=True) as progress:
         bar = progress.add_task("screw: teaching", total=2)
-        task = vistiff.make("screw", seed=seed)
-        phases = _strategy(task)
-        _approach(task, phases[-1].pos, phases[0].yaw)
-        iface = _interface()
-        tutor = VirtualTutor(phases, iface, np.random.default_rng(seed), position_noise=0.0003,
-                             channel_noise=0.05, force_feedback=0.05, channel_axis=5)
-        path = out / "demos.h5"
-        if path.exists():
-            path.unlink()
-        with films.film(task, "demonstration", "demonstration by the virtual tutor"):
-            TeleopLoop(task, tutor, iface, recorder=DemoRecorder(path)).run(demo_cycles * PERIOD)
-        demo_depth = task.depth
-        demo = load_demos(path)[0]
+        demo, demo_depth = _teach(out, seed, films)
+        dmp = _learn(demo)
         progress.advance(bar)
-
-        t = demo["time"]
-        sel = (t >= PERIOD) & (t < demo_cycles * PERIOD)
-        y = np.column_stack([demo["cmd_pos"], _yaw(demo["cmd_quat"]),
-                             demo["cmd_stiffness"][:, 5]])[sel]
-        omega = 2 * np.pi / PERIOD
-        dmp = PeriodicDMP(5).fit(t[sel] - t[sel][0], y, omega=omega)
-
         progress.update(bar, description="screw: reproducing")
-        rep = vistiff.make("screw", seed=seed)
-        start = dmp.reset()
-        _approach(rep, start[:3], start[3])
-        dt = rep.timestep
-        k = np.concatenate((FIXED, [0.0]))
-        log = {n: [] for n in ("time", "cmd_z", "z", "force_z", "cmd_yaw", "yaw", "k_rz",
-                               "depth")}
-        with films.film(rep, "reproduction", "the learned skill screws alone"):
-            for i in range(int(max_cycles * PERIOD / dt)):
-                v = dmp.step(dt, omega)
-                k[5] = np.clip(v[4], *K_ROT)
-                rep.controller.command(Command(position=v[:3], orientation=down_yaw(v[3]),
-                                               stiffness=k))
-                rep.step(1)
-                if i % 10 == 0:
-                    pos, quat = rep.robot.tcp_pose()
-                    log["time"].append(rep.time)
-                    log["cmd_z"].append(v[2])
-                    log["z"].append(pos[2])
-                    log["force_z"].append(rep.robot.wrench()[2])
-                    log["cmd_yaw"].append(v[3])
-                    log["yaw"].append(float(_yaw(quat[None, :])[0]))
-                    log["k_rz"].append(k[5])
-                    log["depth"].append(rep.depth)
-                if rep.success():
-                    break
+        rep, log = _reproduce(dmp, seed, films)
         progress.advance(bar)
-    log = {n: np.asarray(v) for n, v in log.items()}
     metrics = {
-        "demonstration": {"depth_m": demo_depth, "cycles": demo_cycles, "period_s": PERIOD},
+        "demonstration": {"depth_m": demo_depth, "cycles": DEMO_CYCLES, "period_s": PERIOD},
         "reproduction": {"success": bool(rep.success()), "depth_m": rep.depth,
                          "target_depth_m": rep.target_depth,
                          "time_s": float(log["time"][-1] - log["time"][0]),
