@@ -201,10 +201,12 @@ def experiment(
 ) -> None:
     """Run one of the papers' experiments end to end.
 
-    groove: the virtual tutor teaches slide-in-the-groove by teleoperation with a
-    stiffness channel; periodic DMPs learn motion and stiffness; the robot
-    reproduces it at periods 6/10/18 s with a stop; the base part is displaced
-    to compare demonstrated, constant-high and variability-based stiffness.
+    groove: a reactive simulated teacher (co-contraction adapting to its tracking
+    error) teaches slide-in-the-groove by teleoperation with a stiffness channel;
+    periodic DMPs learn motion and stiffness online (RLS); the robot reproduces it
+    at periods 6/10/18 s with a stop; the base part is displaced at random while
+    the bolt slides, for the learned, the variability-based and a sweep of constant
+    stiffnesses.
 
     screw: the tutor drives a self-tapping screw, its stiffness channel setting
     the rotational stiffness (low to seat, high to turn); a periodic DMP learns
@@ -298,13 +300,16 @@ def _experiment_groove(out: Path, quick: bool, seed: int, video: bool) -> None:
     from vistiff.experiments import groove
 
     metrics = groove.run(out, quick=quick, seed=seed, video=video)
-    rep, pert = metrics["reproduction"], metrics["perturbation"]
+    rep = metrics["reproduction"]
     console.print(f"reproduction at T = 6/10/18 s with a stop: "
                   f"{'[green]success[/green]' if rep['success'] else '[red]failure[/red]'}, "
                   f"path RMSE {1000 * rep['position_rmse_m']:.1f} mm")
-    for key, value in pert.items():
-        console.print(f"  displaced base, {key.replace('_', ' '):>14}: peak force "
-                      f"{value['peak_force_N']:.1f} N")
+    rows = [("learned", metrics["learned"]), ("variability", metrics["variability"])]
+    rows += [(f"{e['stiffness']:.0f} N/m", e) for e in metrics["constant_sweep"]]
+    for name, e in rows:
+        console.print(f"  displaced base, {name:>11}: success {e['success']:.2f}, "
+                      f"peak force {e['peak_force']:.1f} ± {e['peak_force_std']:.1f} N")
+    console.print(groove.dominance_sentence(metrics))
     console.print(f"report: [bold]{out / 'report.md'}[/bold] (figures and metrics.json beside it)")
 
 

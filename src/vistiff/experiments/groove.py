@@ -14,45 +14,99 @@ from rich.progress import Progress
 
 import vistiff
 from vistiff.data import DemoRecorder, load_demos
+from vistiff.errors import InvalidArgumentError
+from vistiff.experiments import _groove_sweep as sweep
 from vistiff.experiments import _output
 from vistiff.experiments._films import Films
 from vistiff.frames import TOOL_DOWN
-from vistiff.skills import PeriodicDMP, PeriodicSkillPlayer, save_skill, variability_stiffness
+from vistiff.skills import (
+    OnlineCycleLearner,
+    PeriodicDMP,
+    PeriodicSkillPlayer,
+    save_skill,
+    variability_stiffness,
+)
 from vistiff.tasks.expert import move_to
 from vistiff.tasks.groove import ENTRY
-from vistiff.teach import StiffnessInterface, TeleopLoop, VirtualTutor, groove_strategy
+from vistiff.teach import (
+    HUMAN,
+    ReactiveTeacher,
+    StiffnessInterface,
+    TeleopLoop,
+    VirtualTutor,
+    groove_path,
+    groove_strategy,
+)
 
 DEMO_PERIOD = 10.0
 K_RANGE = (0.0, 2000.0)  # the paper's positional stiffness range
 STOP_PHASE = 6 * np.pi / 5
-IN_GROOVE_PHASE = 0.52 * 2 * np.pi  # at the fixation point, in the tutor's cycle
+SWEEP = tuple(float(k) for k in np.geomspace(50.0, 2000.0, 6))  # constant stiffnesses, N/m
 
 
-def _teach(out: Path, n_demos: int, cycles: int, seed: int, progress, bar,
-           films: Films) -> list:
+def _teacher(task, iface: StiffnessInterface, rng: np.random.Generator, teacher: str):
+    """The demonstrator: the reactive human model, or the scripted schedule (an option)."""
+    if teacher == "reactive":
+        return ReactiveTeacher(groove_path(task, DEMO_PERIOD), iface, rng)
+    if teacher == "scripted":
+        return VirtualTutor(groove_strategy(task, DEMO_PERIOD), iface, rng,
+                            tempo_noise=HUMAN.tempo_cv)
+    raise InvalidArgumentError(f"teacher must be 'reactive' or 'scripted', got {teacher!r}")
+
+
+def _teach(out: Path, n_demos: int, cycles: int, seed: int, progress, bar, films: Films,
+           teacher: str) -> tuple[list, PeriodicDMP]:
+    """Record ``n_demos`` demonstrations; the first one's cycles 2.. are learned online
+    (RLS, as each cycle ends). Returns the demos and that DMP."""
     path = out / "demos.h5"
     if path.exists():
         path.unlink()
     rec = DemoRecorder(path)
     iface = StiffnessInterface()
-    starts = []
+    starts, dmp = [], PeriodicDMP(6)
+    learner = OnlineCycleLearner(dmp, DEMO_PERIOD)
     for i in range(n_demos):
         task = vistiff.make("groove", seed=seed)
-        # The demonstration that is learned keeps the nominal tempo (its period is the
-        # DMP's); the others vary their timing as a human would.
-        tutor = VirtualTutor(groove_strategy(task, DEMO_PERIOD), iface,
-                             np.random.default_rng(seed * 1000 + i),
-                             tempo_noise=0.0 if i == 0 else 0.08)
-        duration = cycles * DEMO_PERIOD * (1.0 if i == 0 else 1.3)
-        with (films.film(task, "demonstration", "demonstration by the virtual tutor")
+        # Every demonstration has its own generator: independent noise, tremor and tempo.
+        tutor = _teacher(task, iface, np.random.default_rng([seed, i]), teacher)
+        # The longest the cycles can take (each segment at most 1.3 × nominal).
+        duration = (cycles if i == 0 else 2) * DEMO_PERIOD * 1.3
+        with (films.film(task, "demonstration", "demonstration by the simulated teacher")
               if i == 0 else nullcontext()):
-            TeleopLoop(task, tutor, iface, recorder=rec, record_every=10).run(duration)
+            TeleopLoop(task, tutor, iface, recorder=rec, record_every=10).run(
+                duration, on_tick=_online(learner, tutor, cycles) if i == 0 else None)
         starts.append(tutor.cycle_starts)
         progress.advance(bar)
     demos = load_demos(path)
     for demo, s in zip(demos, starts, strict=True):
         demo.attrs["cycle_starts"] = s
-    return demos
+    return demos, dmp
+
+
+def _online(learner: OnlineCycleLearner, tutor, cycles: int):
+    """The teleoperation tick that feeds ``learner`` during the demonstration.
+
+    The first cycle starts from the robot's home, not from the cycle's end: it is
+    left out. A cycle is learned when the teacher's next cycle begins.
+    """
+    state = {"n": 0, "t0": 0.0}
+
+    def on_tick(task) -> None:
+        if state["n"] == 0:
+            state["t0"] = task.time - task.timestep  # the loop's clock starts before the tick
+        state["n"] += 1
+        if state["n"] % 10:
+            return
+        t = task.time - state["t0"]
+        starts = tutor.cycle_starts
+        done = 1 + learner.cycles_learned  # the cycle being demonstrated, if learned next
+        if done < cycles and t >= starts[1]:
+            target, _ = task.controller.target
+            learner.add(t, np.concatenate((target, np.diag(task.controller.stiffness)[:3])))
+            if len(starts) > done + 1 and t >= starts[done + 1]:
+                learner.end_cycle(starts[done], starts[done + 1])
+
+    return on_tick
 
 
 def _cycle(demo, index: int) -> slice:
@@ -60,12 +114,18 @@ def _cycle(demo, index: int) -> slice:
     return slice(int(np.searchsorted(t, starts[index])), int(np.searchsorted(t, starts[index + 1])))
 
 
-def _learn(demo, cycles: int) -> PeriodicDMP:
-    # Skip the first cycle: it starts from the robot's home, not from the cycle's end.
-    sel = slice(_cycle(demo, 1).start, _cycle(demo, cycles - 1).stop)
-    t = demo["time"][sel] - demo["time"][sel][0]
-    y = np.column_stack([demo["cmd_pos"][sel], demo["cmd_stiffness"][sel][:, :3]])
-    return PeriodicDMP(6).fit(t, y, omega=2 * np.pi / DEMO_PERIOD)
+def _learn_batch(demo, cycles: int) -> PeriodicDMP:
+    """Batch LWR over cycles 2.. of ``demo``, each cycle stretched onto ``DEMO_PERIOD``
+    (the option the paper's online RLS replaces)."""
+    t, y = [], []
+    for c in range(1, cycles):
+        sel = _cycle(demo, c)
+        tc = demo["time"][sel]
+        span = demo.attrs["cycle_starts"][c + 1] - demo.attrs["cycle_starts"][c]
+        t.append((c - 1) * DEMO_PERIOD + (tc - tc[0]) * DEMO_PERIOD / span)
+        y.append(np.column_stack([demo["cmd_pos"][sel], demo["cmd_stiffness"][sel][:, :3]]))
+    return PeriodicDMP(6).fit(np.concatenate(t), np.concatenate(y),
+                              omega=2 * np.pi / DEMO_PERIOD)
 
 
 def _player(dmp: PeriodicDMP, stiffness=None) -> PeriodicSkillPlayer:
@@ -141,10 +201,16 @@ def _phase_rmse(log: dict, demo, cycle: int) -> float:
     rep = np.column_stack([np.interp(grid, log["phase"][mask] - 2 * np.pi * cycle,
                                      log["tcp"][mask][:, j]) for j in range(3)])
     sel = _cycle(demo, 1)
-    phase = 2 * np.pi * (demo["time"][sel] - demo["time"][sel][0]) / DEMO_PERIOD
+    phase = _demo_phase(demo, 1)
     dem = np.column_stack([np.interp(grid, phase, demo["tcp_pos"][sel][:, j])
                            for j in range(3)])
     return float(np.sqrt(((rep - dem) ** 2).sum(axis=1).mean()))
+
+
+def _demo_phase(demo, cycle: int) -> np.ndarray:
+    """The phase (rad, 0 to 2π) of the samples of ``demo``'s ``cycle``, from its own span."""
+    t, starts = demo["time"][_cycle(demo, cycle)], demo.attrs["cycle_starts"]
+    return 2 * np.pi * (t - starts[cycle]) / (starts[cycle + 1] - starts[cycle])
 
 
 def _reproduction(dmp: PeriodicDMP, demo, seed: int, films: Films) -> tuple[dict, dict]:
@@ -169,52 +235,62 @@ def _reproduction(dmp: PeriodicDMP, demo, seed: int, films: Films) -> tuple[dict
     }
 
 
-def _strategies(k_var: np.ndarray, grid: np.ndarray) -> dict:
-    """Stiffness laws ``phase -> (3,)`` N/m to compare; None plays the demonstrated one.
+def _variability_law(k_var: np.ndarray, grid: np.ndarray):
+    """``phase -> (3,)`` N/m from the variability-based stiffness ``k_var`` (len(grid), 3)
+    on the phase ``grid`` (rad)."""
 
-    ``k_var`` (len(grid), 3) is the variability-based stiffness on the phase ``grid`` (rad).
-    """
-
-    def variability(phase: float) -> np.ndarray:
+    def law(phase: float) -> np.ndarray:
         p = phase % (2 * np.pi)
-        return np.array([np.interp(p, grid, k_var[:, j]) for j in range(3)])
+        return np.array([np.interp(p, grid, k_var[:, j], period=2 * np.pi) for j in range(3)])
 
-    return {"demonstrated": None,
-            "constant_high": lambda phase: np.full(3, K_RANGE[1]),
-            "variability": variability}
+    return law
 
 
-def _displaced_run(dmp: PeriodicDMP, seed: int, name: str, stiffness,
-                   films: Films) -> tuple[dict, tuple]:
-    """Displace the base by 1 cm in y once the skill is in the groove; metrics and force trace.
+def _constant_law(k: float):
+    return lambda phase: np.full(3, k)
 
-    Returns the peak force (N) and the y stiffness (N/m) at the displacement, and the
-    force magnitude (N) against the time since the displacement (s).
-    """
-    state = {"done": False, "t0": None}
 
-    def on_tick(t, player):
-        if not state["done"] and player.phase >= IN_GROOVE_PHASE:
-            t.reset_metrics()
-            t.perturb("base", displacement=[0.0, 0.01, 0.0], duration=0.3)
-            state["done"], state["t0"] = True, t.time
+def _perturbation(dmp: PeriodicDMP, seed: int, n_trials: int, k_var, grid, films: Films,
+                  progress, bar) -> dict:
+    """The displaced-base trials for the learned profile, the constant sweep and the
+    variability-based profile, all on the same randomised displacements."""
+    trials = sweep.draw_trials(n_trials, np.random.default_rng([seed, 11]))
+    state = sweep.start_state(dmp)
+    laws = {"learned": None, "variability": _variability_law(k_var, grid)}
+    laws.update({f"constant_{k:.0f}": _constant_law(k) for k in SWEEP})
+    results = {}
+    for name, law in laws.items():
+        progress.update(bar, description=f"groove: displacing the base ({name})")
+        outcomes = []
+        for i, trial in enumerate(trials):
+            film = (None if i or name not in ("learned", f"constant_{SWEEP[-1]:.0f}") else
+                    lambda task, n=name: films.film(task, f"perturbation_{n}",
+                                                    f"base displaced, {n.replace('_', ' ')}"))
+            outcomes.append(sweep.run_trial(dmp, state, seed, trial, law, K_RANGE,
+                                            DEMO_PERIOD, film))
+        k = None if law is None or name == "variability" else float(law(0.0)[0])
+        results[name] = sweep.summarise(k, outcomes)
+        results[name]["outcomes"] = outcomes
+        progress.advance(bar)
+    learned = results.pop("learned")
+    learned["stiffness"] = _profile_summary(dmp)
+    return {"trials": [t.displacement.tolist() for t in trials],
+            "learned": learned, "variability": results.pop("variability"),
+            "constant_sweep": [results[f"constant_{k:.0f}"] for k in SWEEP]}
 
-    ptask, log = _reproduce(dmp, seed, [(DEMO_PERIOD, IN_GROOVE_PHASE / (2 * np.pi)
-                                         * DEMO_PERIOD + 1.0)],
-                            stiffness=stiffness, on_tick=on_tick,
-                            film=(films, f"perturbation_{name}",
-                                  f"base displaced by 1 cm, {name.replace('_', ' ')} stiffness"))
-    if state["t0"] is None:
-        raise RuntimeError(f"the {name} run never reached the groove phase "
-                           f"{IN_GROOVE_PHASE:.2f} rad: no displacement was applied")
-    window = log["time"] >= state["t0"]
-    result = {"peak_force_N": ptask.metrics()["peak_force"],
-              "stiffness_y_N_per_m": float(log["k"][window][0, 1])}
-    return result, (log["time"][window] - state["t0"], log["force"][window])
+
+def _profile_summary(dmp: PeriodicDMP) -> dict:
+    """The learned stiffness (y) played from the displacement to the trial's end: mean,
+    min and max, N/m."""
+    n = 1000
+    y = dmp.rollout(np.linspace(0, DEMO_PERIOD, n + 1))[:, 4]
+    on = slice(int(n * sweep.DISPLACE_PHASE / (2 * np.pi)), int(n * sweep.END_PHASE / (2 * np.pi)))
+    k = np.clip(y[on], *K_RANGE)
+    return {"mean": float(k.mean()), "min": float(k.min()), "max": float(k.max())}
 
 
 def run(out: Path | str, quick: bool = False, seed: int = 0, show_progress: bool = True,
-        video: bool = False) -> dict:
+        video: bool = False, teacher: str = "reactive", learning: str = "rls") -> dict:
     """Run the groove experiment; write figures, ``metrics.json`` and ``report.md`` to ``out``.
 
     Parameters
@@ -222,49 +298,39 @@ def run(out: Path | str, quick: bool = False, seed: int = 0, show_progress: bool
     out : path
         Output folder.
     quick : bool
-        4 demonstrations for the variability baseline instead of 15.
+        3 demonstrations (not 15) and 3 displaced-base trials per stiffness (not 12).
     seed : int
-        Seed of the scene and of the tutor's noise.
+        Seed of the scene, of the teacher's noise and of the displacements.
     video : bool
-        Also write MP4s of the first demonstration, the reproduction and each
-        displaced-base trial, linked from ``report.md``.
+        Also write MP4s of the first demonstration, the reproduction and the first
+        displaced-base trial (learned and stiffest constant), linked from ``report.md``.
+    teacher : {"reactive", "scripted"}
+        The simulated human (:class:`~vistiff.teach.ReactiveTeacher`) or the scripted
+        stiffness schedule of :func:`~vistiff.teach.groove_strategy` (not a finding).
+    learning : {"rls", "lwr"}
+        Online RLS during the demonstration (paper eqs. 6-8) or batch LWR after it.
     """
+    if learning not in ("rls", "lwr"):
+        raise InvalidArgumentError(f"learning must be 'rls' or 'lwr', got {learning!r}")
     out = _output.prepare(out)
     films = Films(out, video)
-    n_demos, cycles = (4, 3) if quick else (15, 3)
+    n_demos, cycles, n_trials = (3, 3, 3) if quick else (15, 3, 12)
     grid = np.linspace(0, 2 * np.pi, 400, endpoint=False)
     with Progress(disable=not show_progress, transient=True) as progress:
-        bar = progress.add_task("groove: teaching", total=n_demos + 5)
-        demos = _teach(out, n_demos, cycles, seed, progress, bar, films)
-        dmp = _learn(demos[0], cycles)
+        bar = progress.add_task("groove: teaching", total=n_demos + 3 + len(SWEEP))
+        demos, dmp = _teach(out, n_demos, cycles, seed, progress, bar, films, teacher)
+        if learning == "lwr":
+            dmp = _learn_batch(demos[0], cycles)
         progress.update(bar, description="groove: reproducing")
         rep, reproduction = _reproduction(dmp, demos[0], seed, films)
         progress.advance(bar)
         # Variability baseline: the measured TCP paths of every demo's second cycle.
         cyc = [np.asarray(d["tcp_pos"][_cycle(d, 1)]) for d in demos]
         k_var = variability_stiffness(cyc, *K_RANGE, n_samples=400)
-        perturbation, traces = {}, {}
-        for name, stiffness in _strategies(k_var, grid).items():
-            progress.update(bar, description=f"groove: displacing the base ({name})")
-            perturbation[name], traces[name] = _displaced_run(dmp, seed, name, stiffness, films)
-            progress.advance(bar)
-
-    in_groove = (grid > 0.35 * 2 * np.pi) & (grid < 0.55 * 2 * np.pi)
-    sel = _cycle(demos[0], 1)
-    demo_k = np.interp(grid, 2 * np.pi * (demos[0]["time"][sel] - demos[0]["time"][sel][0])
-                       / DEMO_PERIOD, demos[0]["cmd_stiffness"][sel][:, 1])
-    metrics = {
-        "reproduction": reproduction,
-        "perturbation": perturbation,
-        "stiffness_in_groove_N_per_m": {
-            "demonstrated": float(demo_k[in_groove].mean()),
-            "variability": float(k_var[in_groove, 1].mean()),
-        },
-        "demonstrations": n_demos,
-        "seed": seed,
-        "quick": quick,
-    }
-    _figures(out, demos[0], rep, traces, grid, demo_k, k_var)
+        perturbation = _perturbation(dmp, seed, n_trials, k_var, grid, films, progress, bar)
+    metrics = _metrics(reproduction, perturbation, demos, k_var, grid, n_demos, seed, quick,
+                       teacher, learning)
+    _figures(out, demos[0], rep, perturbation, grid, _demo_k(demos[0], grid), k_var)
     if films.write(show_progress):
         metrics["videos"] = films.metrics()
     _output.write_metrics(out, metrics)
@@ -273,7 +339,32 @@ def run(out: Path | str, quick: bool = False, seed: int = 0, show_progress: bool
     return metrics
 
 
-def _figures(out: Path, demo, rep: dict, traces: dict, grid, demo_k, k_var) -> None:
+def _demo_k(demo, grid: np.ndarray) -> np.ndarray:
+    """The demonstrated y stiffness of cycle 2 on the phase ``grid``, N/m."""
+    return np.interp(grid, _demo_phase(demo, 1), demo["cmd_stiffness"][_cycle(demo, 1)][:, 1])
+
+
+def _metrics(reproduction, perturbation, demos, k_var, grid, n_demos, seed, quick, teacher,
+             learning) -> dict:
+    in_groove = (grid >= sweep.START_PHASE) & (grid < sweep.END_PHASE)
+    for entry in [perturbation["learned"], perturbation["variability"],
+                  *perturbation["constant_sweep"]]:
+        entry.pop("outcomes")
+    dom = sweep.dominating(perturbation["constant_sweep"], perturbation["learned"])
+    return {
+        "reproduction": reproduction,
+        **perturbation,
+        "dominated_by": [e["stiffness"] for e in dom],
+        "stiffness_in_groove_N_per_m": {
+            "demonstrated": float(_demo_k(demos[0], grid)[in_groove].mean()),
+            "variability": float(k_var[in_groove, 1].mean()),
+        },
+        "demonstrations": n_demos, "teacher": teacher, "learning": learning,
+        "seed": seed, "quick": quick,
+    }
+
+
+def _figures(out: Path, demo, rep: dict, perturbation: dict, grid, demo_k, k_var) -> None:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -281,18 +372,18 @@ def _figures(out: Path, demo, rep: dict, traces: dict, grid, demo_k, k_var) -> N
 
     fig, ax = plt.subplots(3, 1, figsize=(9, 7), sharex=True)
     t = demo["time"]
-    ax[0].plot(t, demo["cmd_pos"][:, 1], label="commanded y")
-    ax[0].plot(t, demo["tcp_pos"][:, 1], label="actual y")
+    ax[0].plot(t, demo["cmd_pos"][:, 0], label="commanded x (along the groove)")
+    ax[0].plot(t, demo["tcp_pos"][:, 0], label="actual x")
     ax[1].plot(t, demo["cmd_pos"][:, 2], label="commanded z")
     ax[1].plot(t, demo["tcp_pos"][:, 2], label="actual z")
     ax[2].plot(t, demo["cmd_stiffness"][:, 0], color="tab:red")
-    ax[0].set_ylabel("y [m]")
+    ax[0].set_ylabel("x [m]")
     ax[1].set_ylabel("z [m]")
     ax[2].set_ylabel("stiffness [N/m]")
     ax[2].set_xlabel("time [s]")
     for a in ax[:2]:
         a.legend(fontsize=8)
-    fig.suptitle("Demonstration by the virtual tutor (cf. paper Fig. 5)")
+    fig.suptitle("Demonstration by the reactive simulated teacher (cf. paper Fig. 5)")
     fig.tight_layout()
     fig.savefig(out / "demonstration.png", dpi=110)
     plt.close(fig)
@@ -300,8 +391,8 @@ def _figures(out: Path, demo, rep: dict, traces: dict, grid, demo_k, k_var) -> N
     fig, ax = plt.subplots(4, 1, figsize=(9, 8), sharex=True)
     ax[0].plot(rep["time"], rep["omega"] / (2 * np.pi))
     ax[0].set_ylabel("frequency [Hz]")
-    ax[1].plot(rep["time"], rep["tcp"][:, 1])
-    ax[1].set_ylabel("y [m]")
+    ax[1].plot(rep["time"], rep["tcp"][:, 0])
+    ax[1].set_ylabel("x [m]")
     ax[2].plot(rep["time"], rep["tcp"][:, 2])
     ax[2].set_ylabel("z [m]")
     ax[3].plot(rep["time"], rep["k"][:, 0], color="tab:red")
@@ -311,55 +402,109 @@ def _figures(out: Path, demo, rep: dict, traces: dict, grid, demo_k, k_var) -> N
     fig.tight_layout()
     fig.savefig(out / "reproduction.png", dpi=110)
     plt.close(fig)
+    _tradeoff_figure(out, perturbation, grid, demo_k, k_var, plt)
 
-    fig, (a, b) = plt.subplots(1, 2, figsize=(11, 4))
-    for name, (tt, f) in traces.items():
-        a.plot(tt, f, label=name.replace("_", " "))
-    a.set_xlabel("time since the 1 cm displacement [s]")
-    a.set_ylabel("force at the F/T sensor [N]")
-    a.legend()
-    a.set_title("Base part displaced with the bolt in the groove (cf. Figs. 7-8)")
-    b.plot(grid / (2 * np.pi), demo_k, label="demonstrated")
-    b.plot(grid / (2 * np.pi), k_var[:, 1], label="from variability (y)")
-    b.axvspan(0.35, 0.55, color="0.9", label="in the groove")
-    b.set_xlabel("phase [cycles]")
-    b.set_ylabel("stiffness [N/m]")
-    b.legend(fontsize=8)
-    b.set_title("Stiffness along the cycle")
+
+def _tradeoff_figure(out: Path, p: dict, grid, demo_k, k_var, plt) -> None:
+    """Success and fixation error against peak force, constant sweep vs learned profile."""
+    fig, (a, b, c) = plt.subplots(1, 3, figsize=(15, 4.2))
+    sw = p["constant_sweep"]
+    f = [e["peak_force"] for e in sw]
+    fsd = [e["peak_force_std"] for e in sw]
+    for ax, key in ((a, "success"), (b, "fixation_error")):
+        y = np.array([e[key] for e in sw]) * (1000.0 if key == "fixation_error" else 1.0)
+        ysd = (None if key == "success" else 1000.0 * np.array([e["fixation_error_std"]
+                                                                for e in sw]))
+        ax.errorbar(f, y, xerr=fsd, yerr=ysd, fmt="o-", color="tab:blue",
+                    label="constant stiffness")
+        for e, x, yy in zip(sw, f, y, strict=True):
+            ax.annotate(f"{e['stiffness']:.0f}", (x, yy), textcoords="offset points",
+                        xytext=(4, 4), fontsize=8)
+        for name, mark, col in (("learned", "*", "tab:red"), ("variability", "s", "tab:green")):
+            e = p[name]
+            scale = 1000.0 if key == "fixation_error" else 1.0
+            ax.errorbar(e["peak_force"], scale * e[key], xerr=e["peak_force_std"],
+                        yerr=None if key == "success" else scale * e["fixation_error_std"],
+                        fmt=mark, ms=12, color=col, label=f"{name} profile")
+        ax.set_xlabel("peak force after the displacement [N] (mean ± sd over trials)")
+        ax.legend(fontsize=8)
+    a.set_ylabel("success rate (bolt reaches the fixation point)")
+    b.set_ylabel("closest approach to the fixation point [mm]")
+    a.set_title(f"{len(p['trials'])} displacements of 0.5-1.5 cm, random direction")
+    c.plot(grid / (2 * np.pi), demo_k, label="demonstrated (cycle 2)")
+    c.plot(grid / (2 * np.pi), k_var[:, 1], label="from variability (y)")
+    c.axvspan(sweep.START_PHASE / (2 * np.pi), sweep.END_PHASE / (2 * np.pi), color="0.9",
+              label="displaced-base trial")
+    c.axvline(sweep.DISPLACE_PHASE / (2 * np.pi), color="0.5", ls="--")
+    c.set_xlabel("phase [cycles]")
+    c.set_ylabel("stiffness [N/m]")
+    c.legend(fontsize=8)
+    c.set_title("Stiffness along the cycle")
     fig.tight_layout()
     fig.savefig(out / "perturbation.png", dpi=110)
     plt.close(fig)
 
 
+def _row(name: str, e: dict) -> str:
+    k = e["stiffness"]
+    k = (f"{k:.0f}" if isinstance(k, float) else
+         f"{k['mean']:.0f} (range {k['min']:.0f}-{k['max']:.0f})" if isinstance(k, dict)
+         else "variability profile")
+    return (f"| {name} | {k} | {e['success']:.2f} | {1000 * e['fixation_error']:.1f} ± "
+            f"{1000 * e['fixation_error_std']:.1f} | {e['peak_force']:.1f} ± "
+            f"{e['peak_force_std']:.1f} (max {e['peak_force_max']:.1f}) | {e['jammed']:.2f} |")
+
+
+def dominance_sentence(m: dict) -> str:
+    """The verdict, computed from ``m['constant_sweep']`` and ``m['learned']``."""
+    lr = m["learned"]
+    dom = sweep.dominating(m["constant_sweep"], lr)
+    head = (f"The learned profile succeeded in {lr['success']:.0%} of the trials with a "
+            f"mean peak force of {lr['peak_force']:.1f} N. ")
+    if not dom:
+        return head + ("No constant stiffness is at least as good on both axes (success rate "
+                       "≥ and mean peak force ≤): the learned profile is not dominated.")
+    names = ", ".join(f"{e['stiffness']:.0f} N/m (success {e['success']:.0%}, "
+                      f"{e['peak_force']:.1f} N)" for e in dom)
+    return head + (f"{len(dom)} constant stiffness(es) are at least as good on both axes "
+                   f"(success rate ≥ and mean peak force ≤), so the learned profile is "
+                   f"dominated: {names}.")
+
+
 def _report(m: dict, dmp: PeriodicDMP) -> str:
-    r, p = m["reproduction"], m["perturbation"]
+    r = m["reproduction"]
+    g = m["stiffness_in_groove_N_per_m"]
     lines = [
-        "# Groove: teaching, DMP learning, autonomous reproduction",
+        "# Groove: teaching, DMP learning, autonomous reproduction, displaced base",
+        "",
+        f"Teacher: {m['teacher']}; learning: {m['learning']}; {m['demonstrations']} "
+        "demonstrations.",
         "",
         f"- Reproduction at T = 6, 10 and 18 s with a 5 s stop at φ = 6π/5: "
         f"**{'success' if r['success'] else 'failure'}** (cycles reaching the fixation point: "
         f"{r['cycles_reaching_fixation']}); path RMSE vs demonstration at worst "
         f"{1000 * r['position_rmse_m']:.1f} mm (per period: "
         + ", ".join(f"{k} {1000 * v:.1f} mm" for k, v in r["position_rmse_by_period_m"].items())
-        + f"); TCP drift during the stop "
-        f"{1000 * r['stop_drift_m']:.2f} mm.",
-        "- Peak force after displacing the base part by 1 cm with the bolt in the groove:",
+        + f"); TCP drift during the stop {1000 * r['stop_drift_m']:.2f} mm.",
+        f"- Base part displaced by 0.5-1.5 cm in a random horizontal direction while the bolt "
+        f"slides, {len(m['trials'])} trials, the same for every row (mean ± sd over trials; "
+        "jammed: missed the fixation point with the bolt advancing less than half as far as "
+        "its target):",
         "",
-        "| stiffness strategy | stiffness across the groove (N/m) | peak force (N) |",
-        "|---|---|---|",
-    ]
-    for name, v in p.items():
-        lines.append(f"| {name.replace('_', ' ')} | {v['stiffness_y_N_per_m']:.0f} | "
-                     f"{v['peak_force_N']:.1f} |")
-    g = m["stiffness_in_groove_N_per_m"]
-    lines += ["", f"In the groove the demonstrated stiffness averages {g['demonstrated']:.0f} N/m; "
-              f"the variability-based one {g['variability']:.0f} N/m: the demonstrations agree "
-              "there because the walls constrain them, so that method makes the robot stiff "
-              "exactly where it should be compliant (the paper's finding).", "",
-              f"The learned skill is in `skill.npz` (a periodic DMP of {dmp.n_kernels} "
-              f"kernels over x, y, z and k_x, k_y, k_z; Ω = {dmp.omega:.3f} rad/s, a "
-              f"{2 * np.pi / dmp.omega:.0f} s cycle): `vistiff.skills.load_skill` rebuilds "
-              "its player, which emits the same Commands.", "",
-              "![demonstration](demonstration.png)", "", "![reproduction](reproduction.png)",
-              "", "![perturbation](perturbation.png)"]
+        "| profile | stiffness (N/m) | success rate | closest approach (mm) | peak force (N) "
+        "| jammed |",
+        "|---|---|---|---|---|---|",
+        _row("learned", m["learned"]), _row("variability", m["variability"]),
+        *[_row("constant", e) for e in m["constant_sweep"]],
+        "", dominance_sentence(m), "",
+        f"Over the trial's window the demonstrated stiffness averages {g['demonstrated']:.0f} "
+        f"N/m and the variability-based one {g['variability']:.0f} N/m: the variability "
+        f"method is {'stiffer' if g['variability'] > g['demonstrated'] else 'more compliant'} "
+        f"there, by a factor {max(g.values()) / max(min(g.values()), 1e-9):.2f}.", "",
+        f"The learned skill is in `skill.npz` (a periodic DMP of {dmp.n_kernels} "
+        f"kernels over x, y, z and k_x, k_y, k_z; Ω = {dmp.omega:.3f} rad/s, a "
+        f"{2 * np.pi / dmp.omega:.0f} s cycle): `vistiff.skills.load_skill` rebuilds "
+        "its player, which emits the same Commands.", "",
+        "![demonstration](demonstration.png)", "", "![reproduction](reproduction.png)",
+        "", "![perturbation](perturbation.png)"]
     return "\n".join(lines)

@@ -8,11 +8,13 @@ from vistiff.skills.dmp import DMP
 from vistiff.skills.dual_stage import DualStageSkill
 from vistiff.skills.files import load_skill, read_header, save_skill
 from vistiff.skills.gmr import GMR
+from vistiff.skills.online_learning import OnlineCycleLearner
 from vistiff.skills.periodic_dmp import PeriodicDMP
 from vistiff.skills.player import PeriodicSkillPlayer
 from vistiff.skills.variability import variability_stiffness
 
 __all__ = [
+    "OnlineCycleLearner",
     "DMP",
     "GMR",
     "DiscreteDMP",

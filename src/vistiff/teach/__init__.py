@@ -8,21 +8,26 @@ from vistiff.teach.devices import (
     KeyboardDevice,
     SpaceMouseDevice,
 )
+from vistiff.teach.human_model import HUMAN, HumanModelParams, ReactiveTeacher
 from vistiff.teach.stiffness_interface import StiffnessInterface, potentiometer_stiffness
 from vistiff.teach.teleop import TeleopLoop
-from vistiff.teach.virtual_tutor import TutorPhase, VirtualTutor, groove_strategy
+from vistiff.teach.virtual_tutor import TutorPhase, VirtualTutor, groove_path, groove_strategy
 
 __all__ = [
     "Device",
     "DeviceReading",
     "DeviceUnavailableError",
     "GamepadDevice",
+    "HUMAN",
+    "HumanModelParams",
     "KeyboardDevice",
+    "ReactiveTeacher",
     "SpaceMouseDevice",
     "StiffnessInterface",
     "TeleopLoop",
     "TutorPhase",
     "VirtualTutor",
+    "groove_path",
     "groove_strategy",
     "potentiometer_stiffness",
 ]

@@ -58,6 +58,7 @@ class TeleopLoop:
         target, orient = pos.copy(), quat.copy()
         gripper = None
         rec = self.recorder
+        observe = getattr(dev, "observe", None)  # a device that also watches the robot
         if rec is not None:
             rec.start(task.name, task.seed, dev.name, 1.0 / dt, 1.0 / (dt * self.record_every))
         t0 = task.time
@@ -78,6 +79,8 @@ class TeleopLoop:
                 task.step(1)
                 actual = task.data.site_xpos[task.robot.tcp_id]
                 dev.feedback(k[:3] * (target - actual))  # eq. 17 (K_FF folded into target)
+                if observe is not None:
+                    observe(actual, target)
                 if on_tick is not None:
                     on_tick(task)
                 if rec is not None and i % self.record_every == 0:

@@ -187,12 +187,15 @@ class VirtualTutor:
 def groove_strategy(task, period: float = 10.0, k_air: float = 2000.0,
                     k_insert: float = 800.0, k_groove: float = 300.0,
                     side: float = 0.06) -> list[TutorPhase]:
-    """The paper's groove strategy (§3.1) as one cycle of ``period`` s.
+    """The *scripted* groove schedule: the paper's strategy (§3.1) with its stiffness
+    keyed to the segment, as one cycle of ``period`` s.
 
     From a waiting point ``side`` m to the side, above the entrance stiff
     (``k_air``), down into the entrance less stiff (``k_insert``), along the
     groove to the fixation point and back compliant (``k_groove``), out again
-    at ``k_insert`` and back to the side.
+    at ``k_insert`` and back to the side. Its stiffness is set by the script, not
+    found by a teacher: :func:`groove_path` with a
+    :class:`~vistiff.teach.ReactiveTeacher` is what the experiment uses.
     """
     from vistiff.tasks.groove import FLOOR_TOP, WALL_TOP
 
@@ -212,3 +215,25 @@ def groove_strategy(task, period: float = 10.0, k_air: float = 2000.0,
         TutorPhase(above, 0.12 * T, k_insert),
         TutorPhase(waiting, 0.15 * T, k_air),
     ]
+
+
+def groove_path(task, period: float = 10.0) -> list[TutorPhase]:
+    """The groove cycle of the paper (§3.1, Fig. 4) as an intended path of ``period`` s.
+
+    Above the entrance, down into it, along the groove to the fixation point, a
+    short hold there, back to the entrance and up again: no other waypoint. The
+    phases' ``stiffness`` is 0: a :class:`~vistiff.teach.ReactiveTeacher` chooses
+    the stiffness itself. The waypoints come from where the part is at the start
+    (as the teacher sees it then), not from its state later.
+    """
+    from vistiff.tasks.groove import FLOOR_TOP, WALL_TOP
+
+    b = task.base_pos()
+    end = task.fixation_point()
+    above = np.array([b[0] + 0.015, b[1], WALL_TOP + 0.04])
+    entrance = np.array([b[0] + 0.015, b[1], FLOOR_TOP + 0.004])
+    fixation = np.array([end[0] + 0.003, b[1], FLOOR_TOP + 0.004])
+    T = finite_scalar("period", period, 0.0, np.inf, low_open=True)
+    return [TutorPhase(above, 0.15 * T, 0.0), TutorPhase(entrance, 0.2 * T, 0.0),
+            TutorPhase(fixation, 0.25 * T, 0.0), TutorPhase(fixation, 0.05 * T, 0.0),
+            TutorPhase(entrance, 0.2 * T, 0.0), TutorPhase(above, 0.15 * T, 0.0)]
