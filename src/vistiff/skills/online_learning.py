@@ -29,10 +29,17 @@ class OnlineCycleLearner:
         phase normalisation, so Ω of the DMP is this rate.
     smoothing : float
         Savitzky-Golay window, s (> 0): well above the tremor's period.
+    prior_variance : float
+        Initial RLS covariance P₀ per kernel and channel (> 0). Large means an
+        uninformative prior: the weights start at 0, and with P₀ = 1 the first
+        cycles stay shrunk towards 0 by about 1/(1 + Σψ), several mm for an
+        absolute position.
     """
 
-    def __init__(self, dmp: PeriodicDMP, period: float, smoothing: float = 0.3) -> None:
+    def __init__(self, dmp: PeriodicDMP, period: float, smoothing: float = 0.3,
+                 prior_variance: float = 1e6) -> None:
         self.dmp = dmp
+        dmp.P[:] = finite_scalar("prior_variance", prior_variance, 0.0, np.inf, low_open=True)
         self.period = finite_scalar("period", period, 0.0, np.inf, low_open=True)
         self.smoothing = finite_scalar("smoothing", smoothing, 0.0, np.inf, low_open=True)
         self._t: list[float] = []
