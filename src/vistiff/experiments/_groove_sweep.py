@@ -25,6 +25,7 @@ SLIDE_END_PHASE = 0.6 * 2 * np.pi  # the intended path reaches the fixation poin
 END_PHASE = 0.66 * 2 * np.pi  # after the hold there
 DISPLACEMENT_RANGE = (0.005, 0.015)  # m
 RAMP = 0.3  # s over which the base moves
+FORCE_WINDOW = 0.05  # s: the sustained force is the force averaged over this window
 
 
 @dataclass(frozen=True)
@@ -62,18 +63,22 @@ def run_trial(dmp: PeriodicDMP, state, seed: int, trial: Trial, stiffness, k_ran
     dict
         ``success`` (bolt in the groove and within the task's tolerance of the
         displaced fixation point after the displacement), ``fixation_error``
-        (closest horizontal approach to that point, m),
-        ``peak_force`` (N, at the F/T sensor from the displacement on), ``jammed``
+        (closest horizontal approach to that point, m), ``peak_force`` (N, the
+        largest force at the F/T sensor averaged over ``FORCE_WINDOW``, from the
+        displacement on: the sustained force, as in paper eq. 19),
+        ``peak_force_impact`` (N, the largest 1 kHz sample: it includes the impact
+        when the moving wall meets the bolt across the clearance), ``jammed``
         (missed, and the bolt advanced along the groove less than half as far as
         the target did), ``progress`` (bolt / target advance after the displacement).
     """
     task = vistiff.make("groove", seed=seed)
     player = PeriodicSkillPlayer(dmp, TOOL_DOWN, k_range, stiffness=stiffness)
     dmp.reset(state[0], state[1], START_PHASE)
-    k0 = np.clip(dmp.a[3:], *k_range) if stiffness is None else stiffness(START_PHASE)
-    move_to(task, state[0][:3], TOOL_DOWN, np.concatenate((k0, [200.0] * 3)), seconds=1.0)
+    # The approach from home is stiff for every profile: the comparison starts above
+    # the groove, at rest on the path.
+    move_to(task, state[0][:3], TOOL_DOWN, np.array([2000.0] * 3 + [200.0] * 3), seconds=1.5)
     dt, omega = task.timestep, 2 * np.pi / period
-    log = {"tip": [], "cmd": [], "dist": [], "ok": []}
+    log = {"tip": [], "cmd": [], "dist": [], "ok": [], "force": []}
     with nullcontext() if film is None else film(task):
         _play(task, player, trial, dt, omega, log)
     return _outcome(log, task, player.phase)
@@ -91,6 +96,8 @@ def _play(task, player: PeriodicSkillPlayer, trial: Trial, dt: float, omega: flo
             task.reset_metrics()
             task.perturb("base", displacement=trial.displacement, duration=RAMP)
             displaced = True
+        if displaced:
+            log["force"].append(np.linalg.norm(task.robot.wrench()[:3]))
         if displaced and int(round(task.time / dt)) % 10 == 0:
             tip = task.data.site_xpos[task.robot.tcp_id]
             log["tip"].append(tip[0])  # along the groove (world x), m
@@ -109,9 +116,12 @@ def _outcome(log: dict, task, phase_end: float) -> dict:
     cmd_adv = float(cmd[:n_slide].max() - cmd[0])
     tip_adv = float(tip[:n_slide].max() - tip[0])
     progress = tip_adv / cmd_adv if cmd_adv > 0 else float("nan")
+    n = max(1, int(round(FORCE_WINDOW / task.timestep)))
+    sustained = np.convolve(log["force"], np.full(n, 1.0 / n), mode="valid")
     return {"success": success,
             "fixation_error": float(np.min(log["dist"])),
-            "peak_force": float(task.metrics()["peak_force"]),
+            "peak_force": float(sustained.max()),
+            "peak_force_impact": float(task.metrics()["peak_force"]),
             "jammed": bool(not success and progress < 0.5),
             "progress": progress}
 
@@ -127,11 +137,13 @@ def summarise(stiffness, outcomes: list[dict]) -> dict:
 
     err, err_sd = stats("fixation_error")
     force, force_sd = stats("peak_force")
+    impact, impact_sd = stats("peak_force_impact")
     return {"stiffness": stiffness,
             "success": float(np.mean([o["success"] for o in outcomes])),
             "fixation_error": err, "fixation_error_std": err_sd,
             "peak_force": force, "peak_force_std": force_sd,
             "peak_force_max": float(max(o["peak_force"] for o in outcomes)),
+            "peak_force_impact": impact, "peak_force_impact_std": impact_sd,
             "jammed": float(np.mean([o["jammed"] for o in outcomes])),
             "trials": len(outcomes)}
 

@@ -452,7 +452,9 @@ def _row(name: str, e: dict) -> str:
          else "variability profile")
     return (f"| {name} | {k} | {e['success']:.2f} | {1000 * e['fixation_error']:.1f} ± "
             f"{1000 * e['fixation_error_std']:.1f} | {e['peak_force']:.1f} ± "
-            f"{e['peak_force_std']:.1f} (max {e['peak_force_max']:.1f}) | {e['jammed']:.2f} |")
+            f"{e['peak_force_std']:.1f} (max {e['peak_force_max']:.1f}) | "
+            f"{e['peak_force_impact']:.1f} ± {e['peak_force_impact_std']:.1f} | "
+            f"{e['jammed']:.2f} |")
 
 
 def dominance_sentence(m: dict) -> str:
@@ -489,11 +491,12 @@ def _report(m: dict, dmp: PeriodicDMP) -> str:
         f"- Base part displaced by 0.5-1.5 cm in a random horizontal direction while the bolt "
         f"slides, {len(m['trials'])} trials, the same for every row (mean ± sd over trials; "
         "jammed: missed the fixation point with the bolt advancing less than half as far as "
-        "its target):",
+        f"its target; sustained force: averaged over {1000 * sweep.FORCE_WINDOW:.0f} ms, "
+        "which leaves out the impact of the moving wall on the bolt across the clearance):",
         "",
-        "| profile | stiffness (N/m) | success rate | closest approach (mm) | peak force (N) "
-        "| jammed |",
-        "|---|---|---|---|---|---|",
+        "| profile | stiffness (N/m) | success rate | closest approach (mm) | peak sustained "
+        "force (N) | peak 1 kHz force (N) | jammed |",
+        "|---|---|---|---|---|---|---|",
         _row("learned", m["learned"]), _row("variability", m["variability"]),
         *[_row("constant", e) for e in m["constant_sweep"]],
         "", dominance_sentence(m), "",
