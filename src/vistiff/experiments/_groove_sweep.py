@@ -21,7 +21,6 @@ from vistiff.tasks.expert import move_to
 
 START_PHASE = 0.25 * 2 * np.pi  # descending towards the entrance, above the walls
 DISPLACE_PHASE = 0.45 * 2 * np.pi  # halfway along the groove
-SLIDE_END_PHASE = 0.6 * 2 * np.pi  # the intended path reaches the fixation point
 END_PHASE = 0.66 * 2 * np.pi  # after the hold there
 DISPLACEMENT_RANGE = (0.005, 0.015)  # m
 RAMP = 0.3  # s over which the base moves
@@ -67,9 +66,10 @@ def run_trial(dmp: PeriodicDMP, state, seed: int, trial: Trial, stiffness, k_ran
         largest force at the F/T sensor averaged over ``FORCE_WINDOW``, from the
         displacement on: the sustained force, as in paper eq. 19),
         ``peak_force_impact`` (N, the largest 1 kHz sample: it includes the impact
-        when the moving wall meets the bolt across the clearance), ``jammed``
-        (missed, and the bolt advanced along the groove less than half as far as
-        the target did), ``progress`` (bolt / target advance after the displacement).
+        when the moving wall meets the bolt across the clearance), ``lead`` (how
+        far the target went along the groove past where the bolt ended, m) and
+        ``jammed`` (missed the fixation point with a lead above the task's
+        tolerance: stuck, not merely short of a fixation point that moved away).
     """
     task = vistiff.make("groove", seed=seed)
     player = PeriodicSkillPlayer(dmp, TOOL_DOWN, k_range, stiffness=stiffness)
@@ -81,7 +81,7 @@ def run_trial(dmp: PeriodicDMP, state, seed: int, trial: Trial, stiffness, k_ran
     log = {"tip": [], "cmd": [], "dist": [], "ok": [], "force": []}
     with nullcontext() if film is None else film(task):
         _play(task, player, trial, dt, omega, log)
-    return _outcome(log, task, player.phase)
+    return _outcome(log, task)
 
 
 def _play(task, player: PeriodicSkillPlayer, trial: Trial, dt: float, omega: float,
@@ -106,24 +106,21 @@ def _play(task, player: PeriodicSkillPlayer, trial: Trial, dt: float, omega: flo
             log["ok"].append(task.success())
 
 
-def _outcome(log: dict, task, phase_end: float) -> dict:
+def _outcome(log: dict, task) -> dict:
     """Trial metrics from the post-displacement log (world x along the groove, m)."""
     tip, cmd = np.asarray(log["tip"]), np.asarray(log["cmd"])
     success = bool(np.any(log["ok"]))
-    # Target advance along the groove until the intended slide ends (the hold follows).
-    n_slide = max(2, int(len(cmd) * (SLIDE_END_PHASE - DISPLACE_PHASE)
-                         / (phase_end - DISPLACE_PHASE)))
-    cmd_adv = float(cmd[:n_slide].max() - cmd[0])
-    tip_adv = float(tip[:n_slide].max() - tip[0])
-    progress = tip_adv / cmd_adv if cmd_adv > 0 else float("nan")
+    # How far the target went on past where the bolt ended (eq. 19's failure: the
+    # robot's force no longer overcomes the friction and the bolt stays behind).
+    lead = float(cmd.max() - tip[-1])
     n = max(1, int(round(FORCE_WINDOW / task.timestep)))
     sustained = np.convolve(log["force"], np.full(n, 1.0 / n), mode="valid")
     return {"success": success,
             "fixation_error": float(np.min(log["dist"])),
             "peak_force": float(sustained.max()),
             "peak_force_impact": float(task.metrics()["peak_force"]),
-            "jammed": bool(not success and progress < 0.5),
-            "progress": progress}
+            "jammed": bool(not success and lead > task.tolerance),
+            "lead": lead}
 
 
 def summarise(stiffness, outcomes: list[dict]) -> dict:

@@ -11,6 +11,7 @@ from pathlib import Path
 
 import numpy as np
 from rich.progress import Progress
+from scipy.stats import spearmanr
 
 import vistiff
 from vistiff.data import DemoRecorder, load_demos
@@ -41,6 +42,7 @@ from vistiff.teach import (
 DEMO_PERIOD = 10.0
 K_RANGE = (0.0, 2000.0)  # the paper's positional stiffness range
 STOP_PHASE = 6 * np.pi / 5
+TRIALS = {"quick": 3, "full": 12}  # displaced-base trials per stiffness profile
 SWEEP = tuple(float(k) for k in np.geomspace(50.0, 2000.0, 6))  # constant stiffnesses, N/m
 
 
@@ -312,9 +314,11 @@ def run(out: Path | str, quick: bool = False, seed: int = 0, show_progress: bool
     """
     if learning not in ("rls", "lwr"):
         raise InvalidArgumentError(f"learning must be 'rls' or 'lwr', got {learning!r}")
+    if teacher not in ("reactive", "scripted"):
+        raise InvalidArgumentError(f"teacher must be 'reactive' or 'scripted', got {teacher!r}")
     out = _output.prepare(out)
     films = Films(out, video)
-    n_demos, cycles, n_trials = (3, 3, 3) if quick else (15, 3, 12)
+    n_demos, cycles, n_trials = (3, 3, TRIALS["quick"]) if quick else (15, 3, TRIALS["full"])
     grid = np.linspace(0, 2 * np.pi, 400, endpoint=False)
     with Progress(disable=not show_progress, transient=True) as progress:
         bar = progress.add_task("groove: teaching", total=n_demos + 3 + len(SWEEP))
@@ -347,9 +351,6 @@ def _demo_k(demo, grid: np.ndarray) -> np.ndarray:
 def _metrics(reproduction, perturbation, demos, k_var, grid, n_demos, seed, quick, teacher,
              learning) -> dict:
     in_groove = (grid >= sweep.START_PHASE) & (grid < sweep.END_PHASE)
-    for entry in [perturbation["learned"], perturbation["variability"],
-                  *perturbation["constant_sweep"]]:
-        entry.pop("outcomes")
     dom = sweep.dominating(perturbation["constant_sweep"], perturbation["learned"])
     return {
         "reproduction": reproduction,
@@ -457,6 +458,20 @@ def _row(name: str, e: dict) -> str:
             f"{e['jammed']:.2f} |")
 
 
+def sweep_sentence(m: dict) -> str:
+    """How success, jamming and force vary across the constant sweep, from the numbers."""
+    sw = m["constant_sweep"]
+    k = [e["stiffness"] for e in sw]
+    rho = spearmanr(k, [e["peak_force"] for e in sw]).statistic
+    succ = [e["success"] for e in sw]
+    jam = [e["jammed"] for e in sw]
+    return (f"Across the constant sweep ({k[0]:.0f}-{k[-1]:.0f} N/m) the success rate ranges "
+            f"from {min(succ):.2f} to {max(succ):.2f}, the jammed rate from {min(jam):.2f} to "
+            f"{max(jam):.2f}, and the mean sustained peak force from "
+            f"{min(e['peak_force'] for e in sw):.1f} to {max(e['peak_force'] for e in sw):.1f} N "
+            f"(Spearman ρ between stiffness and that force: {rho:.2f}).")
+
+
 def dominance_sentence(m: dict) -> str:
     """The verdict, computed from ``m['constant_sweep']`` and ``m['learned']``."""
     lr = m["learned"]
@@ -490,8 +505,8 @@ def _report(m: dict, dmp: PeriodicDMP) -> str:
         + f"); TCP drift during the stop {1000 * r['stop_drift_m']:.2f} mm.",
         f"- Base part displaced by 0.5-1.5 cm in a random horizontal direction while the bolt "
         f"slides, {len(m['trials'])} trials, the same for every row (mean ± sd over trials; "
-        "jammed: missed the fixation point with the bolt advancing less than half as far as "
-        f"its target; sustained force: averaged over {1000 * sweep.FORCE_WINDOW:.0f} ms, "
+        "jammed: missed the fixation point, the bolt stopped more than the tolerance behind "
+        "where its target went; sustained force: averaged over {1000 * sweep.FORCE_WINDOW:.0f} ms, "
         "which leaves out the impact of the moving wall on the bolt across the clearance):",
         "",
         "| profile | stiffness (N/m) | success rate | closest approach (mm) | peak sustained "
@@ -499,7 +514,7 @@ def _report(m: dict, dmp: PeriodicDMP) -> str:
         "|---|---|---|---|---|---|---|",
         _row("learned", m["learned"]), _row("variability", m["variability"]),
         *[_row("constant", e) for e in m["constant_sweep"]],
-        "", dominance_sentence(m), "",
+        "", sweep_sentence(m), "", dominance_sentence(m), "",
         f"Over the trial's window the demonstrated stiffness averages {g['demonstrated']:.0f} "
         f"N/m and the variability-based one {g['variability']:.0f} N/m: the variability "
         f"method is {'stiffer' if g['variability'] > g['demonstrated'] else 'more compliant'} "
