@@ -42,6 +42,7 @@ from vistiff.teach import (
 DEMO_PERIOD = 10.0
 K_RANGE = (0.0, 2000.0)  # the paper's positional stiffness range
 STOP_PHASE = 6 * np.pi / 5
+IN_GROOVE = (0.35, 0.65)  # cycles: the path from the entrance to the end of the hold
 TRIALS = {"quick": 3, "full": 12}  # displaced-base trials per stiffness profile
 SWEEP = tuple(float(k) for k in np.geomspace(50.0, 2000.0, 6))  # constant stiffnesses, N/m
 
@@ -138,8 +139,8 @@ def _player(dmp: PeriodicDMP, stiffness=None) -> PeriodicSkillPlayer:
 def _save_skill(out: Path, dmp: PeriodicDMP, seed: int) -> Path:
     """Write the learned skill (its player, demonstrated stiffness) to ``out/skill.npz``."""
     return save_skill(out / "skill.npz", _player(dmp), task="groove", seed=seed,
-                      source="groove experiment: the first demonstration, its first cycle "
-                             "(from the robot's home) left out")
+                      source="groove experiment: cycles 2 and 3 of the first demonstration "
+                             "(the first, from the robot's home, left out)")
 
 
 def _reproduce(dmp: PeriodicDMP, seed: int, schedule: list[tuple[float, float, float]],
@@ -350,7 +351,7 @@ def _demo_k(demo, grid: np.ndarray) -> np.ndarray:
 
 def _metrics(reproduction, perturbation, demos, k_var, grid, n_demos, seed, quick, teacher,
              learning) -> dict:
-    in_groove = (grid >= sweep.START_PHASE) & (grid < sweep.END_PHASE)
+    in_groove = (grid >= IN_GROOVE[0] * 2 * np.pi) & (grid < IN_GROOVE[1] * 2 * np.pi)
     dom = sweep.dominating(perturbation["constant_sweep"], perturbation["learned"])
     return {
         "reproduction": reproduction,
@@ -515,7 +516,8 @@ def _report(m: dict, dmp: PeriodicDMP) -> str:
         _row("learned", m["learned"]), _row("variability", m["variability"]),
         *[_row("constant", e) for e in m["constant_sweep"]],
         "", sweep_sentence(m), "", dominance_sentence(m), "",
-        f"Over the trial's window the demonstrated stiffness averages {g['demonstrated']:.0f} "
+        f"In the groove (phase {IN_GROOVE[0]}-{IN_GROOVE[1]} of the demonstrated cycle) the "
+        f"demonstrated stiffness averages {g['demonstrated']:.0f} "
         f"N/m and the variability-based one {g['variability']:.0f} N/m: the variability "
         f"method is {'stiffer' if g['variability'] > g['demonstrated'] else 'more compliant'} "
         f"there, by a factor {max(g.values()) / max(min(g.values()), 1e-9):.2f}.", "",
