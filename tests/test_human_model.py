@@ -116,3 +116,27 @@ def test_tempo_varies_between_cycles_by_tempo_cv() -> None:
 def test_bad_parameters_are_refused_by_name(field: str, value) -> None:
     with pytest.raises(ValueError, match=field):
         HumanModelParams(**{field: value})
+
+
+def test_the_teleoperation_loop_shows_the_teacher_its_tracking_error() -> None:
+    import vistiff
+    from vistiff.teach import TeleopLoop
+
+    task = vistiff.make("empty", seed=0)
+    start, _ = task.robot.tcp_pose()
+    path = [TutorPhase(start + [0.05, 0.0, 0.0], 0.5, 0.0)]
+    teacher = ReactiveTeacher(path, StiffnessInterface(), np.random.default_rng(0))
+    seen = []
+    observe = teacher.observe
+
+    def spy(tcp_pos, target):
+        seen.append((np.array(target) - tcp_pos, task.controller.target[0] - task.data.site_xpos[
+            task.robot.tcp_id]))
+        observe(tcp_pos, target)
+
+    teacher.observe = spy
+    TeleopLoop(task, teacher).run(0.5)
+    assert len(seen) == 500
+    np.testing.assert_allclose([a for a, _ in seen], [b for _, b in seen], atol=1e-12)
+    assert max(np.linalg.norm(a) for a, _ in seen) > 1e-4  # the robot lags the moving hand
+    assert teacher.k_axes[0] > HUMAN.k0  # and the teacher stiffened in response

@@ -43,7 +43,12 @@ class DeviceReading:
 
 
 class Device(Protocol):
-    """What the teleoperation loop needs from an input device."""
+    """What the teleoperation loop needs from an input device.
+
+    A device may also define ``observe(tcp_pos, target)``: the loop then calls it
+    after every tick with the measured TCP position and the commanded target
+    (3,) m, what a person at the device sees (:class:`~vistiff.teach.ReactiveTeacher`).
+    """
 
     name: str
 
