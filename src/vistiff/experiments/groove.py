@@ -428,7 +428,7 @@ def _tradeoff_figure(out: Path, p: dict, grid, demo_k, k_var, plt) -> None:
             ax.errorbar(e["peak_force"], scale * e[key], xerr=e["peak_force_std"],
                         yerr=None if key == "success" else scale * e["fixation_error_std"],
                         fmt=mark, ms=12, color=col, label=f"{name} profile")
-        ax.set_xlabel("peak force after the displacement [N] (mean ± sd over trials)")
+        ax.set_xlabel("sustained (50 ms) peak force after the displacement [N], mean ± sd")
         ax.legend(fontsize=8)
     a.set_ylabel("success rate (bolt reaches the fixation point)")
     b.set_ylabel("closest approach to the fixation point [mm]")
@@ -507,8 +507,9 @@ def _report(m: dict, dmp: PeriodicDMP) -> str:
         f"- Base part displaced by 0.5-1.5 cm in a random horizontal direction while the bolt "
         f"slides, {len(m['trials'])} trials, the same for every row (mean ± sd over trials; "
         "jammed: missed the fixation point, the bolt stopped more than the tolerance behind "
-        "where its target went; sustained force: averaged over {1000 * sweep.FORCE_WINDOW:.0f} ms, "
-        "which leaves out the impact of the moving wall on the bolt across the clearance):",
+        "where its target went; sustained force: averaged over "
+        f"{1000 * sweep.FORCE_WINDOW:.0f} ms, which leaves out the impact of the moving wall "
+        "on the bolt across the clearance):",
         "",
         "| profile | stiffness (N/m) | success rate | closest approach (mm) | peak sustained "
         "force (N) | peak 1 kHz force (N) | jammed |",
