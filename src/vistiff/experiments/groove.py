@@ -473,6 +473,19 @@ def sweep_sentence(m: dict) -> str:
             f"(Spearman ρ between stiffness and that force: {rho:.2f}).")
 
 
+def trials_sentence(m: dict) -> str:
+    """Which trials no profile passed, with their displacement along and across the groove."""
+    rows = [m["learned"], m["variability"], *m["constant_sweep"]]
+    failed = [i for i in range(len(m["trials"]))
+              if not any(e["outcomes"][i]["success"] for e in rows)]
+    if not failed:
+        return "Every trial succeeded under at least one profile."
+    shifts = ", ".join(f"{1000 * m['trials'][i][0]:+.1f}/{1000 * m['trials'][i][1]:+.1f}"
+                       for i in failed)
+    return (f"{len(failed)} of {len(m['trials'])} trials failed under every profile; their "
+            f"displacements along/across the groove (mm): {shifts}.")
+
+
 def dominance_sentence(m: dict) -> str:
     """The verdict, computed from ``m['constant_sweep']`` and ``m['learned']``."""
     lr = m["learned"]
@@ -516,7 +529,7 @@ def _report(m: dict, dmp: PeriodicDMP) -> str:
         "|---|---|---|---|---|---|---|",
         _row("learned", m["learned"]), _row("variability", m["variability"]),
         *[_row("constant", e) for e in m["constant_sweep"]],
-        "", sweep_sentence(m), "", dominance_sentence(m), "",
+        "", sweep_sentence(m), "", trials_sentence(m), "", dominance_sentence(m), "",
         f"In the groove (phase {IN_GROOVE[0]}-{IN_GROOVE[1]} of the demonstrated cycle) the "
         f"demonstrated stiffness averages {g['demonstrated']:.0f} "
         f"N/m and the variability-based one {g['variability']:.0f} N/m: the variability "
