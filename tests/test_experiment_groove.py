@@ -81,7 +81,7 @@ def test_the_report_verdict_agrees_with_the_numbers(result) -> None:
     if dominating:
         assert "the learned profile is dominated" in report
         for k in dominating:
-            assert f"{k:.0f} N/m (success" in report
+            assert f"{k:.3g} N/m (success rate" in report
     else:
         assert "the learned profile is not dominated" in report
     assert "paper's finding" not in report

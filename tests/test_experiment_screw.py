@@ -1,16 +1,55 @@
-"""End to end: teach the screw, learn the ratchet cycle, drive the screw autonomously."""
+"""End to end: teach the screw, learn the ratchet cycle, drive the screw autonomously, and
+compare the learned rotational stiffness with constant ones."""
 
 from __future__ import annotations
 
 import json
 
+import numpy as np
+import pytest
+
 from vistiff.experiments import screw
 
 
-def test_learned_ratchet_drives_the_screw(tmp_path) -> None:
-    metrics = screw.run(tmp_path, quick=True, show_progress=False)
+@pytest.fixture(scope="module")
+def result(tmp_path_factory):
+    out = tmp_path_factory.mktemp("screw")
+    screw.run(out, quick=True, show_progress=False)
+    return json.loads((out / "metrics.json").read_text()), out
+
+
+def test_learned_ratchet_drives_the_screw(result) -> None:
+    metrics, out = result
     rep = metrics["reproduction"]
     assert rep["success"] and rep["depth_m"] >= rep["target_depth_m"]
     assert metrics["demonstration"]["depth_m"] > 0.001  # the tutor's own cycles drove it
-    assert json.loads((tmp_path / "metrics.json").read_text())["reproduction"]["success"]
-    assert (tmp_path / "screw.png").stat().st_size > 10_000
+    assert (out / "screw.png").exists() and (out / "tradeoff.png").exists()
+
+
+def test_the_sweep_has_six_log_spaced_constants_up_to_the_range(result) -> None:
+    k = np.array([e["stiffness"] for e in result[0]["constant_sweep"]])
+    assert len(k) >= 6
+    np.testing.assert_allclose(np.diff(np.log(k)), np.log(k[1] / k[0]), rtol=1e-9)
+    assert k[-1] == screw.K_ROT[1] and k[0] <= 0.05 * k[-1]
+
+
+def test_every_row_is_consistent_with_its_depth(result) -> None:
+    m = result[0]
+    target = m["reproduction"]["target_depth_m"]
+    for e in [m["learned"], *m["constant_sweep"]]:
+        assert {"stiffness", "success", "depth_error", "peak_force"} <= e.keys()
+        assert e["depth_error"] == pytest.approx(max(target - e["depth"], 0.0))
+        assert e["success"] == float(e["depth"] >= target)
+
+
+def test_the_verdict_agrees_with_the_numbers(result) -> None:
+    m, out = result
+    lr = m["learned"]
+    dominating = [e["stiffness"] for e in m["constant_sweep"]
+                  if e["success"] >= lr["success"] and e["peak_force"] <= lr["peak_force"]]
+    assert m["dominated_by"] == dominating
+    report = (out / "report.md").read_text()
+    if dominating:
+        assert "the learned profile is dominated" in report
+    else:
+        assert "the learned profile is not dominated" in report

@@ -143,10 +143,3 @@ def summarise(stiffness, outcomes: list[dict]) -> dict:
             "peak_force_impact": impact, "peak_force_impact_std": impact_sd,
             "jammed": float(np.mean([o["jammed"] for o in outcomes])),
             "trials": len(outcomes)}
-
-
-def dominating(sweep: list[dict], learned: dict) -> list[dict]:
-    """The constant-stiffness entries at least as good as ``learned`` on both axes:
-    success rate (≥) and mean peak force (≤)."""
-    return [e for e in sweep
-            if e["success"] >= learned["success"] and e["peak_force"] <= learned["peak_force"]]

@@ -16,8 +16,8 @@ from scipy.stats import spearmanr
 import vistiff
 from vistiff.data import DemoRecorder, load_demos
 from vistiff.errors import InvalidArgumentError
+from vistiff.experiments import _dominance, _output
 from vistiff.experiments import _groove_sweep as sweep
-from vistiff.experiments import _output
 from vistiff.experiments._films import Films
 from vistiff.frames import TOOL_DOWN
 from vistiff.skills import (
@@ -352,7 +352,7 @@ def _demo_k(demo, grid: np.ndarray) -> np.ndarray:
 def _metrics(reproduction, perturbation, demos, k_var, grid, n_demos, seed, quick, teacher,
              learning) -> dict:
     in_groove = (grid >= IN_GROOVE[0] * 2 * np.pi) & (grid < IN_GROOVE[1] * 2 * np.pi)
-    dom = sweep.dominating(perturbation["constant_sweep"], perturbation["learned"])
+    dom = _dominance.dominating(perturbation["constant_sweep"], perturbation["learned"])
     return {
         "reproduction": reproduction,
         **perturbation,
@@ -488,18 +488,7 @@ def trials_sentence(m: dict) -> str:
 
 def dominance_sentence(m: dict) -> str:
     """The verdict, computed from ``m['constant_sweep']`` and ``m['learned']``."""
-    lr = m["learned"]
-    dom = sweep.dominating(m["constant_sweep"], lr)
-    head = (f"The learned profile succeeded in {lr['success']:.0%} of the trials with a "
-            f"mean peak force of {lr['peak_force']:.1f} N. ")
-    if not dom:
-        return head + ("No constant stiffness is at least as good on both axes (success rate "
-                       "≥ and mean peak force ≤): the learned profile is not dominated.")
-    names = ", ".join(f"{e['stiffness']:.0f} N/m (success {e['success']:.0%}, "
-                      f"{e['peak_force']:.1f} N)" for e in dom)
-    return head + (f"{len(dom)} constant stiffness(es) are at least as good on both axes "
-                   f"(success rate ≥ and mean peak force ≤), so the learned profile is "
-                   f"dominated: {names}.")
+    return _dominance.sentence(m["constant_sweep"], m["learned"], "N/m", "success rate")
 
 
 def _report(m: dict, dmp: PeriodicDMP) -> str:

@@ -10,6 +10,7 @@ together with the motion (x, y, z, rotation about z).
 
 from __future__ import annotations
 
+from contextlib import nullcontext
 from pathlib import Path
 
 import numpy as np
@@ -18,7 +19,7 @@ from rich.progress import Progress
 import vistiff
 from vistiff.command import Command
 from vistiff.data import DemoRecorder, load_demos
-from vistiff.experiments import _output
+from vistiff.experiments import _dominance, _output
 from vistiff.experiments._films import Films
 from vistiff.skills import PeriodicDMP, save_skill
 from vistiff.tasks._util import down_yaw
@@ -28,6 +29,7 @@ from vistiff.teach import StiffnessInterface, TeleopLoop, TutorPhase, VirtualTut
 
 PERIOD = 2.5
 K_ROT = (0.0, 50.0)  # the paper's rotational z range, Nm/rad
+SWEEP = tuple(float(k) for k in np.geomspace(0.5, K_ROT[1], 6))  # constant k_rz, Nm/rad
 FIXED = np.array([2000.0, 2000.0, 500.0, 200.0, 200.0])  # x, y, z (N/m), rot x, y (Nm/rad)
 
 
@@ -63,6 +65,28 @@ def _yaw(quat: np.ndarray) -> np.ndarray:
     return np.unwrap(np.arctan2(2 * (x * y + w * z), 1 - 2 * (y * y + z * z)))
 
 
+def _teach(out: Path, seed: int, demo_cycles: int, films: Films) -> tuple[float, PeriodicDMP]:
+    """The tutor's demonstration (``out/demos.h5``): the depth it reached (m) and the
+    periodic DMP fitted to its cycles 2.. ."""
+    task = vistiff.make("screw", seed=seed)
+    phases = _strategy(task)
+    _approach(task, phases[-1].pos, phases[0].yaw)
+    iface = _interface()
+    tutor = VirtualTutor(phases, iface, np.random.default_rng(seed), position_noise=0.0003,
+                         channel_noise=0.05, force_feedback=0.05, channel_axis=5)
+    path = out / "demos.h5"
+    if path.exists():
+        path.unlink()
+    with films.film(task, "demonstration", "demonstration by the virtual tutor"):
+        TeleopLoop(task, tutor, iface, recorder=DemoRecorder(path)).run(demo_cycles * PERIOD)
+    demo = load_demos(path)[0]
+    t = demo["time"]
+    sel = (t >= PERIOD) & (t < demo_cycles * PERIOD)
+    y = np.column_stack([demo["cmd_pos"], _yaw(demo["cmd_quat"]),
+                         demo["cmd_stiffness"][:, 5]])[sel]
+    return task.depth, PeriodicDMP(5).fit(t[sel] - t[sel][0], y, omega=2 * np.pi / PERIOD)
+
+
 def run(out: Path | str, quick: bool = False, seed: int = 0, show_progress: bool = True,
         video: bool = False) -> dict:
     """Teach, learn and reproduce the screw; write figures, ``metrics.json``, ``report.md``
@@ -71,58 +95,20 @@ def run(out: Path | str, quick: bool = False, seed: int = 0, show_progress: bool
     films = Films(out, video)
     demo_cycles, max_cycles = 4, 16
     with Progress(disable=not show_progress, transient=True) as progress:
-        bar = progress.add_task("screw: teaching", total=2)
-        task = vistiff.make("screw", seed=seed)
-        phases = _strategy(task)
-        _approach(task, phases[-1].pos, phases[0].yaw)
-        iface = _interface()
-        tutor = VirtualTutor(phases, iface, np.random.default_rng(seed), position_noise=0.0003,
-                             channel_noise=0.05, force_feedback=0.05, channel_axis=5)
-        path = out / "demos.h5"
-        if path.exists():
-            path.unlink()
-        with films.film(task, "demonstration", "demonstration by the virtual tutor"):
-            TeleopLoop(task, tutor, iface, recorder=DemoRecorder(path)).run(demo_cycles * PERIOD)
-        demo_depth = task.depth
-        demo = load_demos(path)[0]
+        bar = progress.add_task("screw: teaching", total=2 + len(SWEEP))
+        demo_depth, dmp = _teach(out, seed, demo_cycles, films)
         progress.advance(bar)
-
-        t = demo["time"]
-        sel = (t >= PERIOD) & (t < demo_cycles * PERIOD)
-        y = np.column_stack([demo["cmd_pos"], _yaw(demo["cmd_quat"]),
-                             demo["cmd_stiffness"][:, 5]])[sel]
-        omega = 2 * np.pi / PERIOD
-        dmp = PeriodicDMP(5).fit(t[sel] - t[sel][0], y, omega=omega)
-
         progress.update(bar, description="screw: reproducing")
-        rep = vistiff.make("screw", seed=seed)
-        start = dmp.reset()
-        _approach(rep, start[:3], start[3])
-        dt = rep.timestep
-        k = np.concatenate((FIXED, [0.0]))
-        log = {n: [] for n in ("time", "cmd_z", "z", "force_z", "cmd_yaw", "yaw", "k_rz",
-                               "depth")}
-        with films.film(rep, "reproduction", "the learned skill screws alone"):
-            for i in range(int(max_cycles * PERIOD / dt)):
-                v = dmp.step(dt, omega)
-                k[5] = np.clip(v[4], *K_ROT)
-                rep.controller.command(Command(position=v[:3], orientation=down_yaw(v[3]),
-                                               stiffness=k))
-                rep.step(1)
-                if i % 10 == 0:
-                    pos, quat = rep.robot.tcp_pose()
-                    log["time"].append(rep.time)
-                    log["cmd_z"].append(v[2])
-                    log["z"].append(pos[2])
-                    log["force_z"].append(rep.robot.wrench()[2])
-                    log["cmd_yaw"].append(v[3])
-                    log["yaw"].append(float(_yaw(quat[None, :])[0]))
-                    log["k_rz"].append(k[5])
-                    log["depth"].append(rep.depth)
-                if rep.success():
-                    break
+        rep, log = _drive(dmp, seed, max_cycles, film=lambda task: films.film(
+            task, "reproduction", "the learned skill screws alone"))
+        learned = _entry(_profile(log), rep, log)
         progress.advance(bar)
-    log = {n: np.asarray(v) for n, v in log.items()}
+        sweep = []
+        for k_rot in SWEEP:
+            progress.update(bar, description=f"screw: constant {k_rot:.3g} Nm/rad")
+            task, klog = _drive(dmp, seed, max_cycles, k_rot=k_rot)
+            sweep.append(_entry(k_rot, task, klog))
+            progress.advance(bar)
     metrics = {
         "demonstration": {"depth_m": demo_depth, "cycles": demo_cycles, "period_s": PERIOD},
         "reproduction": {"success": bool(rep.success()), "depth_m": rep.depth,
@@ -130,16 +116,73 @@ def run(out: Path | str, quick: bool = False, seed: int = 0, show_progress: bool
                          "time_s": float(log["time"][-1] - log["time"][0]),
                          "screw_turn_rad": rep.turned,
                          "peak_force_N": rep.metrics()["peak_force"]},
+        "learned": learned,
+        "constant_sweep": sweep,
+        "dominated_by": [e["stiffness"] for e in _dominance.dominating(sweep, learned)],
+        "max_cycles": max_cycles,
         "seed": seed,
         "quick": quick,
     }
     _figure(out / "screw.png", log)
+    _tradeoff_figure(out / "tradeoff.png", learned, sweep)
     if films.write(show_progress):
         metrics["videos"] = films.metrics()
     _output.write_metrics(out, metrics)
     _save_skill(out, dmp, seed)
     _output.write_report(out, _report(metrics, dmp) + films.report())
     return metrics
+
+
+def _drive(dmp: PeriodicDMP, seed: int, max_cycles: int, k_rot: float | None = None,
+           film=None) -> tuple:
+    """Drive the screw with the learned motion for at most ``max_cycles`` cycles.
+
+    ``k_rot`` None plays the learned rotational stiffness; a float (Nm/rad) holds it
+    constant. ``film`` is ``task -> context manager`` or None. Returns the task (its
+    metrics restart after the approach) and the log (10 ms samples).
+    """
+    rep = vistiff.make("screw", seed=seed)
+    start = dmp.reset()
+    _approach(rep, start[:3], start[3])
+    rep.reset_metrics()
+    dt, omega = rep.timestep, dmp.omega
+    k = np.concatenate((FIXED, [0.0]))
+    log = {n: [] for n in ("time", "cmd_z", "z", "force_z", "cmd_yaw", "yaw", "k_rz",
+                           "depth")}
+    with nullcontext() if film is None else film(rep):
+        for i in range(int(max_cycles * PERIOD / dt)):
+            v = dmp.step(dt, omega)
+            k[5] = np.clip(v[4], *K_ROT) if k_rot is None else k_rot
+            rep.controller.command(Command(position=v[:3], orientation=down_yaw(v[3]),
+                                           stiffness=k))
+            rep.step(1)
+            if i % 10 == 0:
+                pos, quat = rep.robot.tcp_pose()
+                log["time"].append(rep.time)
+                log["cmd_z"].append(v[2])
+                log["z"].append(pos[2])
+                log["force_z"].append(rep.robot.wrench()[2])
+                log["cmd_yaw"].append(v[3])
+                log["yaw"].append(float(_yaw(quat[None, :])[0]))
+                log["k_rz"].append(k[5])
+                log["depth"].append(rep.depth)
+            if rep.success():
+                break
+    return rep, {n: np.asarray(v) for n, v in log.items()}
+
+
+def _profile(log: dict) -> dict:
+    """The learned rotational stiffness as played: mean, min, max, Nm/rad."""
+    k = log["k_rz"]
+    return {"mean": float(k.mean()), "min": float(k.min()), "max": float(k.max())}
+
+
+def _entry(stiffness, task, log: dict) -> dict:
+    """One row of the comparison: success, depth short of the target (m), peak force (N)."""
+    return {"stiffness": stiffness, "success": float(task.success()),
+            "depth_error": float(max(task.target_depth - task.depth, 0.0)),
+            "depth": float(task.depth), "peak_force": float(task.metrics()["peak_force"]),
+            "time_s": float(log["time"][-1] - log["time"][0])}
 
 
 def _report(metrics: dict, dmp: PeriodicDMP) -> str:
@@ -153,9 +196,28 @@ def _report(metrics: dict, dmp: PeriodicDMP) -> str:
         f"- Reproduced by the periodic DMP: **{'success' if r['success'] else 'failure'}**, "
         f"depth {1000 * r['depth_m']:.2f} mm (target {1000 * r['target_depth_m']:.1f} mm) "
         f"in {r['time_s']:.1f} s.",
+        "- The learned motion with its learned rotational stiffness and with constant ones "
+        f"(at most {metrics['max_cycles']} cycles each; peak force at the F/T sensor after "
+        "the approach):", "",
+        "| profile | k_rz (Nm/rad) | success | depth (mm) | short of target (mm) "
+        "| peak force (N) | time (s) |",
+        "|---|---|---|---|---|---|---|",
+        *[_row(n, e) for n, e in [("learned", metrics["learned"])]
+          + [("constant", e) for e in metrics["constant_sweep"]]], "",
+        _dominance.sentence(metrics["constant_sweep"], metrics["learned"], "Nm/rad",
+                            "success"), "",
         f"- The learned skill is in `skill.npz`: a periodic DMP of {dmp.n_kernels} kernels over "
         f"x, y, z, the rotation about z and its stiffness, Ω = {dmp.omega:.3f} rad/s "
-        "(`vistiff.skills.load_skill` rebuilds it).", "", "![screw](screw.png)"])
+        "(`vistiff.skills.load_skill` rebuilds it).", "", "![screw](screw.png)", "",
+        "![trade-off](tradeoff.png)"])
+
+
+def _row(name: str, e: dict) -> str:
+    k = e["stiffness"]
+    k = (f"{k:.3g}" if isinstance(k, float)
+         else f"{k['mean']:.1f} (range {k['min']:.1f}-{k['max']:.1f})")
+    return (f"| {name} | {k} | {e['success']:.0f} | {1000 * e['depth']:.2f} | "
+            f"{1000 * e['depth_error']:.2f} | {e['peak_force']:.1f} | {e['time_s']:.1f} |")
 
 
 def _save_skill(out: Path, dmp: PeriodicDMP, seed: int) -> Path:
@@ -168,6 +230,33 @@ def _save_skill(out: Path, dmp: PeriodicDMP, seed: int) -> Path:
         fixed_stiffness=FIXED.tolist(),
         fixed_stiffness_axes=["x (N/m)", "y (N/m)", "z (N/m)", "rot x (Nm/rad)",
                               "rot y (Nm/rad)"])
+
+
+def _tradeoff_figure(path: Path, learned: dict, sweep: list[dict]) -> None:
+    """Depth reached against peak force: the constant sweep and the learned profile."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(6.5, 4.5))
+    f = [e["peak_force"] for e in sweep]
+    d = [1000 * e["depth"] for e in sweep]
+    ax.plot(f, d, "o-", color="tab:blue", label="constant k_rz")
+    for e, x, y in zip(sweep, f, d, strict=True):
+        ax.annotate(f"{e['stiffness']:.3g}{' ✓' if e['success'] else ''}", (x, y),
+                    textcoords="offset points", xytext=(4, 4), fontsize=8)
+    ax.plot(learned["peak_force"], 1000 * learned["depth"], "*", ms=14, color="tab:red",
+            label="learned profile" + (" ✓" if learned["success"] else ""))
+    ax.axhline(1000 * (learned["depth"] + learned["depth_error"]), color="0.6", ls="--",
+               label="target depth")
+    ax.set_xlabel("peak force after the approach [N]")
+    ax.set_ylabel("depth reached [mm]")
+    ax.legend(fontsize=8)
+    ax.set_title("Screw: rotational stiffness, learned vs constant (✓ = reached the target)")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
 
 
 def _figure(path: Path, log: dict) -> None:
