@@ -286,12 +286,18 @@ def _experiment_cut(out: Path, quick: bool, seed: int, video: bool) -> None:
 
 def _experiment_screw(out: Path, quick: bool, seed: int, video: bool) -> None:
     """Run ``vistiff experiment screw`` and print the autonomous screwing outcome."""
-    from vistiff.experiments import screw
+    from vistiff.experiments import _dominance, screw
 
-    rep = screw.run(out, quick=quick, seed=seed, video=video)["reproduction"]
+    metrics = screw.run(out, quick=quick, seed=seed, video=video)
+    rep = metrics["reproduction"]
     console.print(f"autonomous screwing: "
                   f"{'[green]success[/green]' if rep['success'] else '[red]failure[/red]'}, "
                   f"depth {1000 * rep['depth_m']:.2f} mm in {rep['time_s']:.1f} s")
+    for e in metrics["constant_sweep"]:
+        console.print(f"  constant k_rz {e['stiffness']:5.3g} Nm/rad: depth "
+                      f"{1000 * e['depth']:.2f} mm, peak force {e['peak_force']:.1f} N")
+    console.print(_dominance.sentence(metrics["constant_sweep"], metrics["learned"],
+                                      "Nm/rad", "success"))
     console.print(f"report: [bold]{out / 'report.md'}[/bold]")
 
 
