@@ -22,7 +22,7 @@ from rich.progress import Progress
 import vistiff
 from vistiff.command import Command
 from vistiff.data import DemoRecorder, load_demos
-from vistiff.experiments import _output
+from vistiff.experiments import _dominance, _output
 from vistiff.experiments._films import Films
 from vistiff.signals import antagonist_activation, emg_activation, synthetic_emg
 from vistiff.skills import DualStageSkill, save_skill
@@ -35,6 +35,7 @@ EMG_FS, WINDOW, SHIFT = 2000.0, 100, 20  # 50 ms RMS every 10 ms
 FORCE_CONTACT, DIST_CONTACT = 5.0, 0.05  # the paper's contact thresholds
 DURATION = 8.0
 OBJECT = {"thickness": 0.03, "threshold": 20.0}
+SWEEP = tuple(float(k) for k in np.geomspace(K_MIN, K_MAX, 6))  # constant stiffnesses, N/m
 
 
 def _interface() -> StiffnessInterface:
@@ -118,21 +119,25 @@ def _learn(demos, goal: np.ndarray) -> DualStageSkill:
     return DualStageSkill(goal, DURATION, K_MIN, K_MAX, k_constant=K_MIN, k_rot=K_ROT).fit(data)
 
 
-def _reproduce(skill: DualStageSkill, seed: int, variable: bool, films: Films) -> dict:
-    """Play the skill at 1 kHz; ``variable=False`` keeps 300 N/m throughout (α = 1)."""
+def _reproduce(skill: DualStageSkill, seed: int, k_const: float | None,
+               films: Films | None) -> dict:
+    """Play the skill at 1 kHz; ``k_const`` (N/m) replaces its stiffness throughout, None
+    plays the learned one. ``films`` None films nothing."""
     task = vistiff.make("cut", seed=seed, **OBJECT)
     dt = task.timestep
     skill.reset()
     log = {k: [] for k in ("time", "force", "error", "k")}
-    kind = "variable (sEMG-learned)" if variable else "constant 300 N/m"
-    with films.film(task, f"reproduction_{kind.split()[0]}", f"reproduction, {kind} stiffness"):
+    variable = k_const is None
+    kind = "variable (sEMG-learned)" if variable else f"constant {k_const:.0f} N/m"
+    with (nullcontext() if films is None else
+          films.film(task, f"reproduction_{kind.split()[0]}", f"reproduction, {kind} stiffness")):
         for i in range(int(DURATION / dt)):
             pos = task.data.site_xpos[task.robot.tcp_id].copy()
             force = task.robot.wrench()[:3]
             cmd = skill.command(i * dt, pos, force)
             if not variable:
                 cmd = Command(position=cmd.position, orientation=cmd.orientation,
-                              stiffness=[K_MIN] * 3 + [K_ROT] * 3)
+                              stiffness=[k_const] * 3 + [K_ROT] * 3)
             task.controller.command(cmd)
             task.step(1)
             if i % 10 == 0:
@@ -148,6 +153,32 @@ def _reproduce(skill: DualStageSkill, seed: int, variable: bool, films: Films) -
             "peak_force_N": task.metrics()["peak_force"], "log": log}
 
 
+def _entry(stiffness, r: dict) -> dict:
+    """One row of the comparison: cut through, final tracking error (m), peak force (N)."""
+    if "log" in r:
+        r.pop("log")
+    return {"stiffness": stiffness, "success": float(r["cut_through"]),
+            "final_error": r["final_error_m"], "depth": r["depth_m"],
+            "peak_force": r["peak_force_N"]}
+
+
+def _sweep_lines(m: dict) -> list[str]:
+    """The sweep table and the verdicts, computed from ``m``."""
+    rows = [("learned", m["learned"])] + [("constant", e) for e in m["constant_sweep"]]
+    smallest = m["smallest_cutting_constant"]
+    return [
+        "| profile | stiffness (N/m) | cut through | depth (mm) | final error (cm) "
+        "| peak force (N) |", "|---|---|---|---|---|---|",
+        *(f"| {name} | " + (f"{e['stiffness']:.0f}" if isinstance(e["stiffness"], float)
+                            else f"max {e['stiffness']['max']:.0f}, final "
+                                 f"{e['stiffness']['final']:.0f}")
+          + f" | {e['success']:.0f} | {1000 * e['depth']:.1f} | {100 * e['final_error']:.2f} "
+          f"| {e['peak_force']:.1f} |" for name, e in rows), "",
+        ("No constant stiffness of the sweep cut through." if smallest is None else
+         f"The smallest constant stiffness of the sweep that cut through: {smallest:.0f} N/m."),
+        "", _dominance.sentence(m["constant_sweep"], m["learned"], "N/m", "cut through"), ""]
+
+
 def run(out: Path | str, quick: bool = False, seed: int = 0, show_progress: bool = True,
         video: bool = False) -> dict:
     """Demonstrate, learn the dual-stage model, reproduce with variable and constant stiffness
@@ -156,20 +187,35 @@ def run(out: Path | str, quick: bool = False, seed: int = 0, show_progress: bool
     films = Films(out, video)
     n = 3 if quick else 6
     with Progress(disable=not show_progress, transient=True) as progress:
-        bar = progress.add_task("cut: demonstrations", total=n + 2)
+        bar = progress.add_task("cut: demonstrations", total=n + 2 + len(SWEEP))
         demos, _ = _demonstrate(out, n, seed, progress, bar, films)
         _, goal = _plan(vistiff.make("cut", seed=seed, **OBJECT))
         skill = _learn(demos, goal)
         progress.update(bar, description="cut: reproducing")
-        variable = _reproduce(skill, seed, variable=True, films=films)
+        variable = _reproduce(skill, seed, None, films)
         progress.advance(bar)
-        constant = _reproduce(skill, seed, variable=False, films=films)
+        constant = _reproduce(skill, seed, K_MIN, films)
         progress.advance(bar)
+        sweep = []
+        for k in SWEEP:
+            progress.update(bar, description=f"cut: constant {k:.0f} N/m")
+            sweep.append(_entry(k, _reproduce(skill, seed, k, None)))
+            progress.advance(bar)
     logs = {"variable": variable.pop("log"), "constant": constant.pop("log")}
-    metrics = {"variable": variable, "constant": constant, "demonstrations": n,
+    learned = _entry({"max": variable["max_stiffness_N_per_m"],
+                      "final": variable["final_stiffness_N_per_m"]}, variable)
+    cutting = [e["stiffness"] for e in sweep if e["success"]]
+    metrics = {"variable": variable, "constant": constant, "learned": learned,
+               "constant_sweep": sweep,
+               "dominated_by": [e["stiffness"] for e in _dominance.dominating(sweep, learned)],
+               "smallest_cutting_constant": min(cutting) if cutting else None,
+               "demonstrations": n,
                "demo_cut_through": [bool(d["cmd_stiffness"][:, 2].max() > 1500) for d in demos],
                "seed": seed, "quick": quick, "object": OBJECT}
     _figures(out, demos, skill, logs)
+    _dominance.tradeoff_figure(out / "cut_tradeoff.png", sweep, learned, "depth",
+                               "depth cut [mm]", 1000.0, "N/m",
+                               "Cut: learned vs constant stiffness")
     if films.write(show_progress):
         metrics["videos"] = films.metrics()
     _output.write_metrics(out, metrics)
@@ -182,11 +228,14 @@ def run(out: Path | str, quick: bool = False, seed: int = 0, show_progress: bool
         *(f"| {name} | {r['cut_through']} | {r['max_stiffness_N_per_m']:.0f} | "
           f"{r['final_stiffness_N_per_m']:.0f} | {100 * r['final_error_m']:.2f} | "
           f"{r['peak_force_N']:.1f} |" for name, r in (("variable", v), ("constant", c))),
-        "", f"The learned dual-stage skill ({skill.motion.priors_.size} Gaussians for time → "
+        "", "Constant-stiffness sweep (the same learned motion, 6 log-spaced stiffnesses over "
+        "the paper's range):", "", *_sweep_lines(metrics),
+        f"The learned dual-stage skill ({skill.motion.priors_.size} Gaussians for time → "
         f"motion, {skill.activation.priors_.size} for distance → activation) is in "
         "`skill.npz` (`vistiff.skills.load_skill` rebuilds it).",
         "", "![motion](cut_motion.png)", "", "![activation](cut_activation.png)", "",
-        "![reproduction](cut_reproduction.png)"]) + films.report())
+        "![reproduction](cut_reproduction.png)", "", "![trade-off](cut_tradeoff.png)"])
+        + films.report())
     return metrics
 
 

@@ -124,7 +124,9 @@ def run(out: Path | str, quick: bool = False, seed: int = 0, show_progress: bool
         "quick": quick,
     }
     _figure(out / "screw.png", log)
-    _tradeoff_figure(out / "tradeoff.png", learned, sweep)
+    _dominance.tradeoff_figure(out / "tradeoff.png", sweep, learned, "depth",
+                               "depth reached [mm]", 1000.0, "Nm/rad",
+                               "Screw: learned vs constant rotational stiffness")
     if films.write(show_progress):
         metrics["videos"] = films.metrics()
     _output.write_metrics(out, metrics)
@@ -230,33 +232,6 @@ def _save_skill(out: Path, dmp: PeriodicDMP, seed: int) -> Path:
         fixed_stiffness=FIXED.tolist(),
         fixed_stiffness_axes=["x (N/m)", "y (N/m)", "z (N/m)", "rot x (Nm/rad)",
                               "rot y (Nm/rad)"])
-
-
-def _tradeoff_figure(path: Path, learned: dict, sweep: list[dict]) -> None:
-    """Depth reached against peak force: the constant sweep and the learned profile."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, ax = plt.subplots(figsize=(6.5, 4.5))
-    f = [e["peak_force"] for e in sweep]
-    d = [1000 * e["depth"] for e in sweep]
-    ax.plot(f, d, "o-", color="tab:blue", label="constant k_rz")
-    for e, x, y in zip(sweep, f, d, strict=True):
-        ax.annotate(f"{e['stiffness']:.3g}{' ✓' if e['success'] else ''}", (x, y),
-                    textcoords="offset points", xytext=(4, 4), fontsize=8)
-    ax.plot(learned["peak_force"], 1000 * learned["depth"], "*", ms=14, color="tab:red",
-            label="learned profile" + (" ✓" if learned["success"] else ""))
-    ax.axhline(1000 * (learned["depth"] + learned["depth_error"]), color="0.6", ls="--",
-               label="target depth")
-    ax.set_xlabel("peak force after the approach [N]")
-    ax.set_ylabel("depth reached [mm]")
-    ax.legend(fontsize=8)
-    ax.set_title("Screw: rotational stiffness, learned vs constant (✓ = reached the target)")
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
 
 
 def _figure(path: Path, log: dict) -> None:
