@@ -103,6 +103,8 @@ def _recording_child(path: str) -> str:
             s["time"], s["cmd_quat"], s["tcp_quat"] = i * 0.001, q, q
             rec.append(**s)
             i += 1
+            if i == 1:
+                print("recording", flush=True)
             if i % 100 == 0:
                 time.sleep(0.005)
     """)
@@ -110,9 +112,12 @@ def _recording_child(path: str) -> str:
 
 def test_recording_killed_mid_demo_keeps_all_flushed_data(tmp_path) -> None:
     path = str(tmp_path / "killed.h5")
-    child = subprocess.Popen([sys.executable, "-c", _recording_child(path)])
+    child = subprocess.Popen([sys.executable, "-c", _recording_child(path)],
+                             stdout=subprocess.PIPE, text=True)
     try:
-        time.sleep(2.5)
+        # Wait for the first sample, not a fixed time: importing takes seconds under load.
+        assert child.stdout.readline().strip() == "recording"
+        time.sleep(1.5)
     finally:
         os.kill(child.pid, signal.SIGKILL)
         child.wait()

@@ -634,11 +634,22 @@ def eval_run(
     seed: Annotated[int, typer.Option(min=0, help="Seed of the first episode.")] = 10_000,
     json_out: Annotated[bool, typer.Option("--json", help="Print JSON.")] = False,
     video: VideoOption = None,
+    record: Annotated[Path | None, typer.Option(
+        "--record", help="Also save every evaluation episode (per atomic step: TCP state, "
+        "wrench, commanded pose, stiffness and gripper, primitive, call index, reward; per "
+        "call: primitive and parameters) as demos to DIR/episodes.h5, for `vistiff data "
+        "export|info`; the figures go to DIR/eval.json.")] = None,
+    force: Annotated[bool, typer.Option(help="Replace an existing DIR/episodes.h5.")] = False,
 ) -> None:
     """Evaluate a trained run's deterministic policy: success rate, return, primitive
     usage, mean stiffness, contact force and controller energy."""
     _rl_or_exit()
     _check_video_path(video)
+    episodes_file = None if record is None else record / "episodes.h5"
+    if episodes_file is not None and episodes_file.exists() and not force:
+        console.print(f"[red]error:[/red] {escape(str(episodes_file))} exists; pass --force "
+                      "to replace it")
+        raise typer.Exit(2)
     from vistiff.errors import VistiffError
     from vistiff.rl.evaluate import evaluate
     from vistiff.rl.pamdp import make_env
@@ -660,11 +671,22 @@ def eval_run(
         with recorder:
             run_episode(env, policy, seed)
         _write_video(recorder, video)
-    res = evaluate(env, policy, episodes, seed=seed)
+    if episodes_file is None:
+        res = evaluate(env, policy, episodes, seed=seed)
+    else:
+        from vistiff.rl.record import record_evaluation
+
+        res = record_evaluation(env, policy, episodes, seed, episodes_file, force=force,
+                                device=f"policy:{config.method}", attrs={"run": str(run)})
     res.pop("episodes")
+    if episodes_file is not None:
+        (record / "eval.json").write_text(json.dumps(_finite(res), indent=2))
     if json_out:
         typer.echo(json.dumps(_finite(res), indent=2))
         return
+    if episodes_file is not None:
+        console.print(f"episodes: [bold]{escape(str(episodes_file))}[/bold] ({episodes}; "
+                      f"`vistiff data export {escape(str(episodes_file))} --format lerobot`)")
     table = Table(title=f"{config.task} ({config.method}), {episodes} episodes from seed {seed}")
     table.add_column("metric")
     table.add_column("value", justify="right")
@@ -857,7 +879,11 @@ def data_info(
                   f"{res['frames']} frames at {res['rate_hz']:g} Hz ({res['duration_s']:.1f} s); "
                   f"all complete: {res['all_complete']}")
     for key, units in res["features"].items():
-        console.print(f"  {key:<20} {units}")
+        console.print(f"  {key:<23} {escape(units)}")
+    if "calls" in res:  # recorded policy episodes
+        usage = ", ".join(f"{n} {c}" for n, c in res["calls_per_primitive"].items() if c)
+        console.print(f"  primitive calls: {res['calls']} ({usage}); mean return "
+                      f"{res['mean_return']:.4g}")
     r = res["stiffness_range"]
     console.print(f"  stiffness: {r['translational_N_per_m'][0]:.0f}–"
                   f"{r['translational_N_per_m'][1]:.0f} N/m, {r['rotational_Nm_per_rad'][0]:.0f}–"

@@ -13,6 +13,16 @@ Layout (robomimic-like, plus stiffness)::
         tcp_twist      (T, 6)  measured twist, m/s and rad/s
         wrench         (T, 6)  external wrench at the F/T sensor, N and Nm
         gripper        (T,)    gripper opening, m
+      optional, where the recorder knows them (HRL evaluation episodes, vistiff eval --record):
+        cmd_gripper    (T,)    commanded gripper opening, m
+        primitive      (T,)    index of the primitive running, into attrs["primitive_names"]
+        primitive_call (T,)    index of the primitive call running (a row of calls/)
+        reward         (T,)    reward of the atomic step (the call's affordance penalty
+                               counted at its last step: the rewards sum to the return)
+        calls/         one row per primitive call: primitive, params (C, P) (as the action
+                       space holds them, in [-1, 1]; zero beyond the primitive's own
+                       attrs["param_dims"]), first_step, atomic_steps, affordance,
+                       primitive_success, reward
 
 Each demonstration is recorded with the file in SWMR mode and flushed at least
 every ``flush_every`` s: a process killed mid-demonstration leaves a readable
@@ -50,6 +60,16 @@ FIELDS: dict[str, tuple[int, ...]] = {
     "gripper": (),
 }
 REQUIRED_ATTRS = ("task", "seed", "device", "control_hz", "record_hz")
+#: Optional per-sample fields → (per-sample shape, dtype).
+OPTIONAL_FIELDS: dict[str, tuple[tuple[int, ...], str]] = {
+    "cmd_gripper": ((), "f8"), "primitive": ((), "i8"), "primitive_call": ((), "i8"),
+    "reward": ((), "f8"),
+}
+#: Columns of the optional per-call table ``calls/`` → dtype (``params`` is (C, P)).
+CALL_FIELDS: dict[str, str] = {
+    "primitive": "i8", "params": "f8", "first_step": "i8", "atomic_steps": "i8",
+    "affordance": "f8", "primitive_success": "i1", "reward": "f8",
+}
 
 
 @dataclass
@@ -59,6 +79,8 @@ class Demo:
     name: str
     fields: dict[str, np.ndarray]
     attrs: dict[str, Any]
+    #: The per-call table (:data:`CALL_FIELDS`), for demos that hold one.
+    calls: dict[str, np.ndarray] | None = None
 
     def __getitem__(self, key: str) -> np.ndarray:
         return self.fields[key]
@@ -94,12 +116,7 @@ class DemoRecorder:
         self._last_time = -np.inf
         self._group: str | None = None
         if not self.path.exists():
-            with h5py.File(self.path, "w", libver="latest") as f:
-                data = f.create_group("data")
-                from vistiff import __version__
-
-                data.attrs["vistiff_version"] = __version__
-                data.attrs["format"] = FORMAT
+            _create_file(self.path)
 
     def start(self, task: str, seed: int | None, device: str, control_hz: float,
               record_hz: float) -> str:
@@ -124,8 +141,7 @@ class DemoRecorder:
         try:
             if f.get("data") is None or f["data"].attrs.get("format") != FORMAT:
                 raise InvalidArgumentError(f"{self.path} is not a vistiff demonstration file")
-            used = [int(n.split("_")[1]) for n in f["data"] if _is_demo(n)]
-            name = f"demo_{max(used, default=-1) + 1}"
+            name = _next_name(f)
             g = f["data"].create_group(name)
             g.attrs.update({"task": task, "seed": -1 if seed is None else int(seed),
                             "device": device, "control_hz": float(control_hz),
@@ -224,13 +240,106 @@ def _is_demo(name: str) -> bool:
     return name.startswith("demo_") and name[5:].isdigit()
 
 
+def _create_file(path: Path) -> None:
+    with h5py.File(path, "w", libver="latest") as f:
+        data = f.create_group("data")
+        from vistiff import __version__
+
+        data.attrs["vistiff_version"] = __version__
+        data.attrs["format"] = FORMAT
+
+
+def _next_name(f: h5py.File) -> str:
+    used = [int(n.split("_")[1]) for n in f["data"] if _is_demo(n)]
+    return f"demo_{max(used, default=-1) + 1}"
+
+
+def write_demo(path: str | Path, attrs: dict[str, Any], fields: dict[str, np.ndarray],
+               calls: dict[str, np.ndarray] | None = None, complete: bool = True) -> str:
+    """Append one complete demonstration held in memory (e.g. an HRL evaluation episode).
+
+    Parameters
+    ----------
+    path : str or Path
+        Demo file to extend, created if missing.
+    attrs : dict
+        At least :data:`REQUIRED_ATTRS`; further attributes are stored as given.
+    fields : dict of ndarray
+        Every field of :data:`FIELDS`, (T, …), and any of :data:`OPTIONAL_FIELDS`.
+    calls : dict of ndarray, optional
+        The per-call table, every column of :data:`CALL_FIELDS`.
+    complete : bool
+        Whether the recording ran to its end (an episode cut short stores False).
+
+    Returns
+    -------
+    str
+        The new group's name (``demo_<i>``).
+
+    Raises
+    ------
+    InvalidArgumentError
+        On missing or unknown fields, attributes or columns, wrong shapes, non-finite
+        values, a time that does not increase, non-unit quaternions or negative stiffness.
+    """
+    path = Path(path)
+    missing = [a for a in REQUIRED_ATTRS if a not in attrs]
+    unknown = sorted(set(fields) - set(FIELDS) - set(OPTIONAL_FIELDS))
+    if missing or unknown or set(FIELDS) - set(fields):
+        raise InvalidArgumentError(
+            f"write_demo needs the attrs {list(REQUIRED_ATTRS)} and the fields "
+            f"{list(FIELDS)} (optional: {list(OPTIONAL_FIELDS)}); missing attrs {missing}, "
+            f"fields {sorted(set(FIELDS) - set(fields))}, unknown fields {unknown}")
+    dtypes = {**dict.fromkeys(FIELDS, "f8"), **{k: d for k, (_, d) in OPTIONAL_FIELDS.items()}}
+    arrays = {k: np.asarray(v, dtype=dtypes[k]) for k, v in fields.items()}
+    _check_block(str(path), arrays)
+    if calls is not None:
+        if set(calls) != set(CALL_FIELDS):
+            raise InvalidArgumentError(f"calls must have exactly the columns "
+                                       f"{list(CALL_FIELDS)}, got {sorted(calls)}")
+        calls = {k: np.asarray(v, dtype=CALL_FIELDS[k]) for k, v in calls.items()}
+        _check_calls(str(path), calls, arrays)
+    if not path.exists():
+        _create_file(path)
+    with h5py.File(path, "a", libver="latest") as f:
+        if f.get("data") is None or f["data"].attrs.get("format") != FORMAT:
+            raise InvalidArgumentError(f"{path} is not a vistiff demonstration file")
+        name = _next_name(f)
+        g = f["data"].create_group(name)
+        g.attrs.update(attrs)
+        for key, value in arrays.items():
+            g.create_dataset(key, data=value)
+        for key, value in (calls or {}).items():
+            g.create_dataset(f"calls/{key}", data=value)
+        # Last: a write cut short leaves a demo marked incomplete.
+        g.create_dataset("complete", data=np.full(1, int(complete), dtype="i1"))
+    return name
+
+
+def _check_block(where: str, arrays: dict[str, np.ndarray]) -> None:
+    """The checks of :meth:`DemoRecorder.append`, over whole (T, …) arrays."""
+    shapes = {**FIELDS, **{k: s for k, (s, _) in OPTIONAL_FIELDS.items()}}
+    n = arrays["time"].shape[0]
+    for key, value in arrays.items():
+        if value.shape != (n, *shapes[key]) or not np.all(np.isfinite(value)):
+            raise InvalidArgumentError(f"{where}: field {key!r} must be finite with shape "
+                                       f"{(n, *shapes[key])}, got shape {value.shape}")
+    if n == 0 or np.any(np.diff(arrays["time"]) <= 0):
+        raise InvalidArgumentError(f"{where}: time must be non-empty and strictly increasing")
+    for key in ("cmd_quat", "tcp_quat"):
+        if np.any(np.abs(np.linalg.norm(arrays[key], axis=1) - 1.0) > 1e-3):
+            raise InvalidArgumentError(f"{where}: {key!r} must hold unit quaternions")
+    if np.any(arrays["cmd_stiffness"] < 0):
+        raise InvalidArgumentError(f"{where}: 'cmd_stiffness' must be non-negative")
+
+
 def load_demos(path: str | Path, allow_incomplete: bool = True) -> list[Demo]:
     """Load and validate every demonstration in ``path``.
 
     Parameters
     ----------
     path : str or Path
-        A file written by :class:`DemoRecorder`.
+        A file written by :class:`DemoRecorder` or :func:`write_demo`.
     allow_incomplete : bool
         Accept demonstrations whose recording was interrupted (kept up to the
         last flush); otherwise they raise.
@@ -255,33 +364,69 @@ def load_demos(path: str | Path, allow_incomplete: bool = True) -> list[Demo]:
             raise InvalidArgumentError(f"{path} is not a vistiff demonstration file "
                                        f"(expected /data with format {FORMAT!r})")
         for name in sorted((n for n in data if _is_demo(n)), key=lambda n: int(n[5:])):
-            g = data[name]
+            g, where = data[name], f"{path}:{name}"
             missing = [a for a in REQUIRED_ATTRS if a not in g.attrs]
             if missing:
-                raise InvalidArgumentError(f"{path}:{name} lacks attributes {missing}")
+                raise InvalidArgumentError(f"{where} lacks attributes {missing}")
             complete = "complete" in g and bool(g["complete"][0])
             if not complete and not allow_incomplete:
-                raise InvalidArgumentError(f"{path}:{name} was not recorded to its end")
-            fields = {}
-            for key, shape in FIELDS.items():
-                if key not in g:
-                    raise InvalidArgumentError(f"{path}:{name} lacks the field {key!r}")
-                arr = g[key][()]
-                if arr.shape[1:] != shape:
-                    raise InvalidArgumentError(
-                        f"{path}:{name}/{key} has samples of shape {arr.shape[1:]}, "
-                        f"expected {shape}")
-                if not np.all(np.isfinite(arr)):
-                    raise InvalidArgumentError(f"{path}:{name}/{key} holds NaN or inf")
-                fields[key] = arr
-            lengths = {k: v.shape[0] for k, v in fields.items()}
-            if len(set(lengths.values())) != 1:
-                raise InvalidArgumentError(f"{path}:{name} fields differ in length: {lengths}")
-            if lengths["time"] and np.any(np.diff(fields["time"]) <= 0):
-                raise InvalidArgumentError(f"{path}:{name}/time is not strictly increasing")
-            if lengths["time"] == 0:
+                raise InvalidArgumentError(f"{where} was not recorded to its end")
+            fields = _read_fields(where, g)
+            if len(fields["time"]) == 0:
                 if complete:
-                    raise InvalidArgumentError(f"{path}:{name} holds no samples")
+                    raise InvalidArgumentError(f"{where} holds no samples")
                 continue  # interrupted before its first flush: nothing to keep
-            demos.append(Demo(name, fields, {**dict(g.attrs), "complete": complete}))
+            calls = _read_calls(where, g, fields)
+            demos.append(Demo(name, fields, {**dict(g.attrs), "complete": complete}, calls))
     return demos
+
+
+def _read_fields(where: str, g: h5py.Group) -> dict[str, np.ndarray]:
+    """The required and the optional per-sample fields of one demo group, validated."""
+    shapes = {**FIELDS, **{k: s for k, (s, _) in OPTIONAL_FIELDS.items() if k in g}}
+    fields = {}
+    for key, shape in shapes.items():
+        if key not in g:
+            raise InvalidArgumentError(f"{where} lacks the field {key!r}")
+        arr = g[key][()]
+        if arr.shape[1:] != shape:
+            raise InvalidArgumentError(
+                f"{where}/{key} has samples of shape {arr.shape[1:]}, expected {shape}")
+        if not np.all(np.isfinite(arr)):
+            raise InvalidArgumentError(f"{where}/{key} holds NaN or inf")
+        fields[key] = arr
+    lengths = {k: v.shape[0] for k, v in fields.items()}
+    if len(set(lengths.values())) != 1:
+        raise InvalidArgumentError(f"{where} fields differ in length: {lengths}")
+    if lengths["time"] and np.any(np.diff(fields["time"]) <= 0):
+        raise InvalidArgumentError(f"{where}/time is not strictly increasing")
+    return fields
+
+
+def _read_calls(where: str, g: h5py.Group,
+                fields: dict[str, np.ndarray]) -> dict[str, np.ndarray] | None:
+    """The per-call table ``calls/`` of one demo group, validated; None if it has none."""
+    if "calls" not in g:
+        return None
+    missing = [k for k in CALL_FIELDS if k not in g["calls"]]
+    if missing:
+        raise InvalidArgumentError(f"{where}/calls lacks the columns {missing}")
+    calls = {k: g["calls"][k][()] for k in CALL_FIELDS}
+    _check_calls(where, calls, fields)
+    return calls
+
+
+def _check_calls(where: str, calls: dict[str, np.ndarray],
+                 fields: dict[str, np.ndarray]) -> None:
+    lengths = {k: v.shape[0] for k, v in calls.items()}
+    if len(set(lengths.values())) != 1 or calls["params"].ndim != 2:
+        raise InvalidArgumentError(f"{where}/calls columns differ in length {lengths} or "
+                                   f"params is not (calls, P): {calls['params'].shape}")
+    for key, value in calls.items():
+        if not np.all(np.isfinite(value)):
+            raise InvalidArgumentError(f"{where}/calls/{key} holds NaN or inf")
+    index = fields.get("primitive_call")
+    if index is not None and index.size and (index.min() < 0
+                                             or index.max() >= lengths["primitive"]):
+        raise InvalidArgumentError(f"{where}/primitive_call points outside calls/ "
+                                   f"({lengths['primitive']} calls)")

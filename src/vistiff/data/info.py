@@ -9,20 +9,35 @@ import h5py
 import numpy as np
 
 from vistiff.data.demos import FORMAT, load_demos
-from vistiff.data.features import FEATURES
+from vistiff.data.features import EPISODE_FEATURES, FEATURES, primitive_names
 from vistiff.errors import InvalidArgumentError
 
 
+def _policy(names: list[str], calls: list[np.ndarray], rewards: list[np.ndarray]) -> dict:
+    """What recorded policy episodes add: primitives, calls per primitive, mean return.
+
+    ``calls`` holds per episode the primitive index of each call, ``rewards`` the
+    rewards of its frames.
+    """
+    every = np.concatenate(calls).astype(int)
+    return {"primitive_names": names, "calls": int(every.size),
+            "calls_per_primitive": {n: int(np.sum(every == i)) for i, n in enumerate(names)},
+            "mean_return": float(np.mean([r.sum() for r in rewards]))}
+
+
 def _summary(kind: str, lengths: list[int], rate: float, k: np.ndarray,
-             complete: list[bool]) -> dict:
+             complete: list[bool], policy: dict | None = None) -> dict:
+    features = {key: units for key, (_, units, _) in FEATURES.items()}
+    if policy is not None:
+        features.update({k: units for k, (units, _) in EPISODE_FEATURES.items()})
     return {"kind": kind, "episodes": len(lengths), "frames": int(sum(lengths)),
             "rate_hz": rate, "duration_s": float(sum(lengths) / rate),
-            "features": {key: units for key, (_, units, _) in FEATURES.items()},
+            "features": features,
             "stiffness_range": {"translational_N_per_m": [float(k[:, :3].min()),
                                                           float(k[:, :3].max())],
                                 "rotational_Nm_per_rad": [float(k[:, 3:].min()),
                                                           float(k[:, 3:].max())]},
-            "all_complete": bool(all(complete))}
+            "all_complete": bool(all(complete)), **(policy or {})}
 
 
 def info(path: str | Path) -> dict:
@@ -41,8 +56,15 @@ def info(path: str | Path) -> dict:
         if "action.stiffness" not in meta["features"]:
             raise InvalidArgumentError(f"{path} has no 'action.stiffness' feature")
         k = np.concatenate([e["action.stiffness"] for e in eps])
+        policy = None
+        if "action.primitive" in meta["features"]:
+            first = [np.flatnonzero(np.diff(e["action.primitive_call"], prepend=-1))
+                     for e in eps]
+            policy = _policy(meta["vistiff"]["primitive_names"],
+                             [e["action.primitive"][i] for e, i in zip(eps, first, strict=True)],
+                             [e["next.reward"] for e in eps])
         return _summary("lerobot v3", [len(e["timestamp"]) for e in eps], float(meta["fps"]),
-                        k, [True] * len(eps))
+                        k, [True] * len(eps), policy)
     try:
         with h5py.File(path, "r") as f:
             kind = f["data"].attrs.get("format") if "data" in f else None
@@ -53,16 +75,23 @@ def info(path: str | Path) -> dict:
     if kind == FORMAT:
         demos = load_demos(path)
         k = np.concatenate([d["cmd_stiffness"] for d in demos])
+        names = primitive_names(demos)
+        policy = None if names is None else _policy(
+            names, [d.calls["primitive"] for d in demos], [d["reward"] for d in demos])
         return _summary("vistiff demos", [len(d) for d in demos],
                         float(demos[0].attrs["record_hz"]), k,
-                        [bool(d.attrs["complete"]) for d in demos])
+                        [bool(d.attrs["complete"]) for d in demos], policy)
     if robomimic:
         with h5py.File(path, "r") as f:
             env = json.loads(f["data"].attrs["env_args"])
             groups = [f["data"][n] for n in f["data"]]
             k = np.concatenate([g["action_dict/stiffness"][()] for g in groups])
+            names = env["env_kwargs"].get("primitive_names")
+            policy = None if names is None else _policy(
+                names, [g["calls/primitive"][()] for g in groups],
+                [g["rewards"][()] for g in groups])
             return _summary("robomimic", [int(g.attrs["num_samples"]) for g in groups],
                             float(env["env_kwargs"]["record_hz"]), k,
-                            [bool(g.attrs.get("complete", True)) for g in groups])
+                            [bool(g.attrs.get("complete", True)) for g in groups], policy)
     raise InvalidArgumentError(f"{path} is neither a vistiff demo file, a robomimic file "
                                "nor a LeRobot dataset folder")

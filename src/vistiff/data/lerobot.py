@@ -22,24 +22,39 @@ import numpy as np
 
 from vistiff.data._staging import staged
 from vistiff.data.demos import Demo, load_demos
-from vistiff.data.features import FEATURES, action_names, feature_arrays
+from vistiff.data.features import (
+    EPISODE_FEATURES,
+    FEATURES,
+    action_names,
+    episode_arrays,
+    feature_arrays,
+    primitive_names,
+)
 from vistiff.errors import InvalidArgumentError
 
 CODEBASE_VERSION = "v3.0"
 DATA_PATH = "data/chunk-{chunk_index:03d}/file-{file_index:03d}.parquet"
 EPISODES_PATH = "meta/episodes/chunk-{chunk_index:03d}/file-{file_index:03d}.parquet"
+CALLS_PATH = "meta/vistiff_calls.parquet"
 VIDEO_PATH = "videos/{video_key}/chunk-{chunk_index:03d}/file-{file_index:03d}.mp4"
 QUANTILES = (0.01, 0.10, 0.50, 0.90, 0.99)
 _INDEX = {"timestamp": "float32", "frame_index": "int64", "episode_index": "int64",
           "index": "int64", "task_index": "int64"}
 
 
-def _features() -> dict:
-    """``info.json``'s ``features``: the vistiff features, ``action`` and LeRobot's indices."""
+def _features(demos: list[Demo]) -> dict:
+    """``info.json``'s ``features``: the vistiff features, ``action``, those of recorded
+    policy episodes where the demos are such, and LeRobot's indices."""
     feats = {key: {"dtype": "float32", "shape": [len(names)], "names": names}
              for key, (names, _, _) in FEATURES.items()}
     feats["action"] = {"dtype": "float32", "shape": [len(action_names())],
                        "names": action_names()}
+    if primitive_names(demos) is not None:
+        n_params = demos[0].calls["params"].shape[1]
+        for key, (_, dtype) in EPISODE_FEATURES.items():
+            feats[key] = {"dtype": dtype, "shape": [1], "names": None}
+        feats["action.primitive_params"].update(
+            shape=[n_params], names=[f"p{i}" for i in range(n_params)])
     feats.update({k: {"dtype": d, "shape": [1], "names": None} for k, d in _INDEX.items()})
     return feats
 
@@ -99,9 +114,11 @@ def _episode_columns(demo: Demo, episode: int, start: int, task_index: int,
                      fps: int) -> dict[str, np.ndarray]:
     """The frame rows of one episode: every feature plus LeRobot's index columns."""
     n = len(demo)
+    arrays = {k: v.astype(np.float32) for k, v in feature_arrays(demo).items()}
+    arrays.update({k: v.astype(EPISODE_FEATURES[k][1])
+                   for k, v in episode_arrays(demo).items()})
     # A one-value feature is a scalar column in LeRobot (shape [1] → Value, not Sequence).
-    cols = {k: (v[:, 0] if v.shape[1] == 1 else v).astype(np.float32)
-            for k, v in feature_arrays(demo).items()}
+    cols = {k: v[:, 0] if v.shape[1] == 1 else v for k, v in arrays.items()}
     cols["timestamp"] = (np.arange(n) / fps).astype(np.float32)
     cols["frame_index"] = np.arange(n, dtype=np.int64)
     cols["episode_index"] = np.full(n, episode, dtype=np.int64)
@@ -124,7 +141,28 @@ def _episode_row(demo: Demo, episode: int, start: int, task: str,
                 "vistiff/device": str(demo.attrs["device"]),
                 "vistiff/control_hz": float(demo.attrs["control_hz"]),
                 "vistiff/complete": bool(demo.attrs["complete"])})
+    if demo.calls is not None:
+        row.update({"vistiff/return": float(demo.attrs.get("return", np.nan)),
+                    "vistiff/success": bool(demo.attrs.get("success", False)),
+                    "vistiff/calls": len(demo.calls["primitive"])})
     return row
+
+
+def _write_calls(root: Path, demos: list[Demo], starts: list[int]) -> None:
+    """``meta/vistiff_calls.parquet``: one row per primitive call of every episode
+    (LeRobot itself reads no such file; the frames carry primitive and call index)."""
+    import pandas as pd
+
+    rows = [{"episode_index": e, "call_index": i, "primitive": int(c["primitive"][i]),
+             "params": c["params"][i].tolist(),
+             "dataset_from_index": start + int(c["first_step"][i]),
+             "atomic_steps": int(c["atomic_steps"][i]),
+             "affordance": float(c["affordance"][i]),
+             "primitive_success": bool(c["primitive_success"][i]),
+             "reward": float(c["reward"][i])}
+            for e, (d, start) in enumerate(zip(demos, starts, strict=True))
+            for c in [d.calls] for i in range(len(c["primitive"]))]
+    pd.DataFrame(rows).to_parquet(root / CALLS_PATH)
 
 
 def export_lerobot(source: str | Path, out: str | Path, force: bool = False,
@@ -152,7 +190,8 @@ def export_lerobot(source: str | Path, out: str | Path, force: bool = False,
         raise InvalidArgumentError(f"source={str(source)!r} holds no demonstration")
     fps = _fps(demos)
     tasks = sorted({_task_string(str(d.attrs["task"])) for d in demos})
-    features = _features()
+    features = _features(demos)
+    names = primitive_names(demos)
     frames, episodes, start = [], [], 0
     for i, d in enumerate(demos):
         task = _task_string(str(d.attrs["task"]))
@@ -167,7 +206,10 @@ def export_lerobot(source: str | Path, out: str | Path, force: bool = False,
             "fps": fps, "splits": {"train": f"0:{len(demos)}"}, "data_path": DATA_PATH,
             "video_path": None, "features": features,
             "vistiff": {"source_format": "vistiff-demos-1", "units": {
-                k: units for k, (_, units, _) in FEATURES.items()}}}
+                **{k: units for k, (_, units, _) in FEATURES.items()},
+                **{k: units for k, (units, _) in EPISODE_FEATURES.items() if k in features}}}}
+    if names is not None:
+        info["vistiff"]["primitive_names"] = names
     datasets.disable_progress_bars()  # the export shows its own progress
     with staged(Path(out), force) as root:
         (root / "meta" / "episodes" / "chunk-000").mkdir(parents=True)
@@ -178,6 +220,8 @@ def export_lerobot(source: str | Path, out: str | Path, force: bool = False,
         datasets.Dataset.from_list(episodes).to_parquet(
             str(root / EPISODES_PATH.format(chunk_index=0, file_index=0)))
         _write_tasks(root, tasks)
+        if names is not None:
+            _write_calls(root, demos, [e["dataset_from_index"] for e in episodes])
         (root / "meta" / "stats.json").write_text(json.dumps(
             _stats({k: table[k] for k in features}), indent=2))
         (root / "meta" / "info.json").write_text(json.dumps(info, indent=2))  # last: complete

@@ -11,6 +11,11 @@
         states         (T, 13) the measured TCP state (pos, quat w-x-y-z, twist): vistiff
                        demo files hold no MuJoCo state, so robomimic cannot reset a sim from it
         rewards (T,) 0, dones (T,) 1 at the last frame
+      recorded policy episodes (vistiff eval --record) add:
+        rewards        (T,) the atomic steps' rewards
+        obs/gripper_width (T, 1) m; action_dict/primitive, action_dict/primitive_call (T, 1),
+        action_dict/primitive_params (T, P); calls/… (the per-call table, as in the demo
+        file); env_args["env_kwargs"]["primitive_names"]
     /mask/train                every demo name
 """
 
@@ -24,7 +29,7 @@ import numpy as np
 
 from vistiff.data._staging import staged
 from vistiff.data.demos import Demo, load_demos
-from vistiff.data.features import feature_arrays
+from vistiff.data.features import episode_arrays, feature_arrays, primitive_names
 from vistiff.errors import InvalidArgumentError
 
 
@@ -50,10 +55,19 @@ def _write_demo(g: h5py.Group, demo: Demo) -> None:
     g.create_dataset("obs/robot0_eef_twist", data=demo["tcp_twist"])
     g.create_dataset("obs/ft_wrench", data=demo["wrench"])
     g.create_dataset("states", data=f["observation.state"])
-    g.create_dataset("rewards", data=np.zeros(n))
     dones = np.zeros(n)
     dones[-1] = 1.0
     g.create_dataset("dones", data=dones)
+    extra = episode_arrays(demo)
+    g.create_dataset("rewards", data=extra["next.reward"][:, 0] if extra else np.zeros(n))
+    if extra:  # a recorded policy episode: what ran when, and the call table
+        g.create_dataset("obs/gripper_width", data=extra["observation.gripper"])
+        for key in ("primitive", "primitive_call", "primitive_params"):
+            g.create_dataset(f"action_dict/{key}", data=extra[f"action.{key}"])
+        for key, value in demo.calls.items():
+            g.create_dataset(f"calls/{key}", data=value)
+        g.attrs.update({"vistiff_return": float(demo.attrs.get("return", np.nan)),
+                        "vistiff_success": bool(demo.attrs.get("success", False))})
 
 
 def export_robomimic(source: str | Path, out: str | Path, force: bool = False) -> dict:
@@ -68,6 +82,9 @@ def export_robomimic(source: str | Path, out: str | Path, force: bool = False) -
     if not demos:
         raise InvalidArgumentError(f"source={str(source)!r} holds no demonstration")
     env_args = _env_args(demos)
+    names = primitive_names(demos)
+    if names is not None:
+        env_args["env_kwargs"]["primitive_names"] = names
     with staged(Path(out), force) as path, h5py.File(path, "w") as h5:
         data = h5.create_group("data")
         for i, demo in enumerate(demos):

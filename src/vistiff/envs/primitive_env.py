@@ -13,6 +13,7 @@ primitive ids are registered without ``max_episode_steps``.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import Any, Protocol
 
 import gymnasium as gym
@@ -42,10 +43,44 @@ class PrimitiveLibrary(Protocol):
 
     names: tuple[str, ...]
     param_dims: dict[str, int]
+    physics_steps: int  # per atomic step
 
     def reset(self) -> None: ...
 
     def execute(self, name: str, params: np.ndarray, on_step: Any = None) -> Any: ...
+
+
+@dataclass(frozen=True)
+class AtomicStep:
+    """What an observer learns after each atomic step (the task's state is readable too).
+
+    Attributes
+    ----------
+    primitive : str
+        The primitive running.
+    call : int
+        Index of its call in the episode (0, 1, …; the row of ``episode_log`` it will get).
+    reward : float
+        The step's share of the call's reward: clipped progress plus 1 if successful
+        (the call's affordance penalty comes with ``on_call``).
+    success : bool
+        The task's success test after the step.
+    """
+
+    primitive: str
+    call: int
+    reward: float
+    success: bool
+
+
+class EpisodeObserver(Protocol):
+    """Watches a :class:`PrimitiveEnv`, e.g. to record its episodes (``vistiff eval --record``)."""
+
+    def on_reset(self, env: PrimitiveEnv) -> None: ...
+
+    def on_atomic_step(self, env: PrimitiveEnv, step: AtomicStep) -> None: ...
+
+    def on_call(self, env: PrimitiveEnv, info: dict[str, Any]) -> None: ...
 
 
 class PrimitiveEnv(gym.Env):
@@ -80,7 +115,8 @@ class PrimitiveEnv(gym.Env):
     the call's atomic steps), ``reward_success`` (its atomic steps in success) and
     ``reward_affordance_penalty`` (−aff_penalty · (1 − affordance)); the reward is
     ``reward_progress + reward_success + reward_affordance_penalty``. ``episode_log`` keeps
-    these dicts for the running episode.
+    these dicts for the running episode. ``observers`` (:class:`EpisodeObserver`) hear of
+    every reset, atomic step and call.
     """
 
     metadata = {"render_modes": []}
@@ -103,6 +139,7 @@ class PrimitiveEnv(gym.Env):
         self.steps = 0
         self.ever_success = False
         self.episode_log: list[dict[str, Any]] = []
+        self.observers: list[EpisodeObserver] = []
 
     def _observe(self) -> np.ndarray:
         t = self.task
@@ -124,6 +161,8 @@ class PrimitiveEnv(gym.Env):
         self.steps = 0
         self.ever_success = False
         self.episode_log = []
+        for o in self.observers:
+            o.on_reset(self)
         return self._observe(), {"success": False, "ever_success": False}
 
     def split_action(self, action: tuple[int, np.ndarray]) -> tuple[str, np.ndarray]:
@@ -155,9 +194,15 @@ class PrimitiveEnv(gym.Env):
             nonlocal progress, successes
             success = task.success()
             self.ever_success |= success
-            progress += float(np.clip(task.progress(), 0.0, 1.0))
+            gain = float(np.clip(task.progress(), 0.0, 1.0))
+            progress += gain
             successes += float(success)
             self.steps += 1
+            if self.observers:
+                step = AtomicStep(name, len(self.episode_log), gain + float(success),
+                                  bool(success))
+                for o in self.observers:
+                    o.on_atomic_step(self, step)
             return self.steps >= self.budget
 
         result = self.library.execute(name, params, on_step)
@@ -176,4 +221,6 @@ class PrimitiveEnv(gym.Env):
             "success": bool(task.success()), "ever_success": self.ever_success, **terms,
         }
         self.episode_log.append(info)
+        for o in self.observers:
+            o.on_call(self, info)
         return self._observe(), reward, False, truncated, info

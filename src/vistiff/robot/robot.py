@@ -193,6 +193,12 @@ class Robot:
             self.data.qpos[self._finger_qadr] = 0.5 * width
             self.data.ctrl[self._gripper_act] = 0.5 * width
 
+    def gripper_command(self) -> float:
+        """Commanded finger opening in m (0 without a gripper)."""
+        if self._gripper_act is None:
+            return 0.0
+        return 2.0 * float(self.data.ctrl[self._gripper_act])
+
     def gripper_width(self) -> float:
         """Current finger opening in m (0 without a gripper)."""
         return float(self.data.qpos[self._finger_qadr].sum())
