@@ -5,7 +5,8 @@ from __future__ import annotations
 import json
 import os
 import sys
-from contextlib import nullcontext
+from collections.abc import Iterator
+from contextlib import contextmanager, nullcontext
 from pathlib import Path
 from typing import Annotated
 
@@ -158,25 +159,34 @@ def teach(
         console.print(f"[red]{exc}[/red]")
         raise typer.Exit(1) from exc
     _require_display("teach")
-    import mujoco.viewer
-
     t = vistiff.make(task, seed=seed)
+    loop = TeleopLoop(t, dev, recorder=DemoRecorder(out), record_every=10)
     callback = dev.key_callback if isinstance(dev, KeyboardDevice) else None
-    with mujoco.viewer.launch_passive(t.model, t.data, key_callback=callback) as viewer:
-        loop = TeleopLoop(t, dev, recorder=DemoRecorder(out), record_every=10)
-        import time as _time
+    from vistiff.teach.overlay import LiveOverlay, teach_overlay
 
-        start = _time.perf_counter()
+    with _open_viewer(t, key_callback=callback) as viewer:
+        overlay = LiveOverlay(viewer)
 
-        def pace(task_) -> None:
-            if int(round(task_.time / task_.timestep)) % 16 == 0:
-                viewer.sync()
-                lag = task_.time - (_time.perf_counter() - start)
-                if lag > 0:
-                    _time.sleep(lag)
+        def started() -> None:
+            console.print(f"recording {seconds:g} s of {task} with the {device} (keys, "
+                          "stiffness and force on screen)")
 
-        loop.run(seconds, on_tick=pace)
+        def draw(task_) -> None:
+            if not viewer.is_running():
+                raise _ViewerClosed(task_.time)
+            overlay.show(teach_overlay(task_, dev, task_.time, seconds))
+
+        try:
+            loop.run(seconds, on_tick=_paced(viewer, draw, started))
+        except _ViewerClosed as closed:
+            console.print(f"viewer closed after {closed.args[0]:.1f} s: the demonstration is "
+                          f"kept in [bold]{out}[/bold], marked incomplete")
+            return
     console.print(f"demonstration appended to [bold]{out}[/bold]")
+
+
+class _ViewerClosed(Exception):
+    """The user closed the viewer while teaching; carries the simulated time, s."""
 
 
 @app.command()
@@ -524,28 +534,77 @@ def view(
     """Open TASK in MuJoCo's interactive viewer (the controller holds the pose, or --expert)."""
     _check_task(task)
     _require_display("view")
-    import time
-
-    import mujoco.viewer
+    from vistiff.teach.overlay import LiveOverlay, view_overlay
 
     t = vistiff.make(task, seed=seed)
     policy = t.expert() if with_expert else None
-    try:
-        handle = mujoco.viewer.launch_passive(t.model, t.data)
-    except Exception as exc:  # the GL context can fail even with DISPLAY set
-        console.print(f"[red]could not open the viewer:[/red] {exc}")
-        raise typer.Exit(1) from exc
-    with handle as viewer:
-        frame = max(1, round(1 / (60 * t.timestep)))
+    with _open_viewer(t) as viewer:
+        overlay = LiveOverlay(viewer)
+        pace = _paced(viewer, lambda task_: overlay.show(view_overlay(task_, with_expert)))
+        frame = max(1, round(1 / (FPS * t.timestep)))  # physics steps per drawn frame
         while viewer.is_running():
-            start = time.perf_counter()
             if policy is not None:
                 t.controller.command(policy(t))
                 if t.time > t.horizon:
                     t.reset()
             t.step(frame)
-            viewer.sync()
-            time.sleep(max(0.0, frame * t.timestep - (time.perf_counter() - start)))
+            pace(t)
+
+
+#: Frames per second the viewer is redrawn at.
+FPS = 60.0
+
+
+@contextmanager
+def _open_viewer(task, key_callback=None) -> Iterator:
+    """MuJoCo's passive viewer on ``task``, its panels hidden (Tab shows them); exit 1 with
+    the reason when no window opens. On leaving, close it and wait for its thread."""
+    import threading
+
+    import mujoco.viewer
+
+    before = set(threading.enumerate())
+    try:
+        handle = mujoco.viewer.launch_passive(task.model, task.data, key_callback=key_callback,
+                                              show_left_ui=False, show_right_ui=False)
+    except Exception as exc:  # the GL context can fail even with DISPLAY set
+        console.print(f"[red]could not open the viewer:[/red] {escape(str(exc))} (set "
+                      "MUJOCO_GL=glfw; on a virtual display start Xvfb with +extension GLX)")
+        raise typer.Exit(1) from exc
+    try:
+        yield handle
+    finally:
+        handle.close()
+        # The viewer's (daemon) thread still draws a frame after close(): a process that
+        # exits under it crashes in GLX (GLXBadDrawable, segfaults, hangs). Wait for it.
+        for thread in set(threading.enumerate()) - before:
+            thread.join(timeout=10.0)
+
+
+def _paced(viewer, draw, started=None):
+    """A per-physics-step callback: redraw and sync the viewer at :data:`FPS` and hold the
+    simulation to real time (it never runs ahead of the wall clock)."""
+    import time
+
+    start: float | None = None
+    last = 0.0
+
+    def tick(task) -> None:
+        nonlocal start, last
+        if start is None and started is not None:
+            started()
+        if start is None or task.time < last:  # the first step, or a reset
+            start = time.perf_counter() - task.time
+        last = task.time
+        if int(round(task.time / task.timestep)) % max(1, round(1 / (FPS * task.timestep))):
+            return
+        draw(task)
+        viewer.sync()
+        lag = task.time - (time.perf_counter() - start)
+        if lag > 0:
+            time.sleep(lag)
+
+    return tick
 
 
 PRESETS = ("maple", "cpu")

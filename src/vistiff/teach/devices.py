@@ -60,12 +60,22 @@ class Device(Protocol):
 class KeyboardDevice:
     """Arrow keys / PgUp-PgDn move the target, +/− set the stiffness channel.
 
-    Pass :meth:`key_callback` as ``key_callback`` to ``mujoco.viewer.launch_passive``.
+    Each press moves the target by :attr:`STEP` m (MuJoCo's viewer reports presses, not
+    releases, so a held key counts once); the robot follows at ``speed`` m/s. Pass
+    :meth:`key_callback` as ``key_callback`` to ``mujoco.viewer.launch_passive``.
     """
 
     name = "keyboard"
+    #: Target displacement per key press, m.
+    STEP = 0.005
+    #: Stiffness-channel change per key press, V.
+    CHANNEL_STEP = 0.25
     # GLFW key codes.
     _KEYS = {262: (0, -1), 263: (0, 1), 264: (1, 1), 265: (1, -1), 266: (2, 1), 267: (2, -1)}
+    _UP, _DOWN = (ord("+"), ord("="), 334), (ord("-"), 333)  # 334/333: keypad + and -
+    #: The keys and what they do, for on-screen help.
+    HELP = (("Left / Right", "target x + / x -"), ("Up / Down", "target y - / y +"),
+            ("PgUp / PgDn", "target z + / z -"), ("+ (=) / -", "stiffness up / down"))
 
     def __init__(self, speed: float = 0.05, v_max: float = 5.0) -> None:
         self.speed, self.v_max = speed, v_max
@@ -76,11 +86,16 @@ class KeyboardDevice:
         """Handle one key press from the viewer."""
         if keycode in self._KEYS:
             axis, sign = self._KEYS[keycode]
-            self._pending[axis] += sign * 0.005
-        elif keycode in (ord("+"), ord("=")):
-            self._channel = min(self.v_max, self._channel + 0.25)
-        elif keycode == ord("-"):
-            self._channel = max(0.0, self._channel - 0.25)
+            self._pending[axis] += sign * self.STEP
+        elif keycode in self._UP:
+            self._channel = min(self.v_max, self._channel + self.CHANNEL_STEP)
+        elif keycode in self._DOWN:
+            self._channel = max(0.0, self._channel - self.CHANNEL_STEP)
+
+    @property
+    def channel(self) -> float:
+        """The stiffness-channel value now, V."""
+        return self._channel
 
     def reset(self, start_pos: np.ndarray) -> None:
         self._pending[:] = 0.0
