@@ -135,7 +135,9 @@ def teach(
 ) -> None:
     """Teleoperate TASK in the viewer and record a demonstration (motion + stiffness).
 
-    keyboard: arrows and PgUp/PgDn move the target, +/- set the stiffness channel.
+    keyboard: arrows and PgUp/PgDn move the target (5 mm per press), +/- set the
+    stiffness channel (0.25 V per press); the keys and the stiffness are on screen; Ctrl+Q
+    closes the viewer and ends the demonstration early.
     spacemouse / gamepad need their optional packages (pip install 'vistiff\\[devices]').
     """
     _check_task(task)
