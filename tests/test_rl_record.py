@@ -66,7 +66,9 @@ def test_every_atomic_step_is_recorded_as_run_episode_saw_it(recorded) -> None:
 def test_an_episode_cut_short_is_kept_marked_incomplete(tmp_path) -> None:
     env = make_env("lift", method="impedance")
     oracle = PrimitiveOracle(env)
+    obs, _ = env.reset(seed=0)
     with EpisodeRecorder(env, tmp_path / "e.h5") as rec:
+        obs, *_ = env.step(oracle(obs))  # attached mid-episode: not recorded
         obs, _ = env.reset(seed=1)
         for _ in range(3):
             obs, *_ = env.step(oracle(obs))
@@ -74,6 +76,7 @@ def test_an_episode_cut_short_is_kept_marked_incomplete(tmp_path) -> None:
     assert rec.written == ["demo_0"]
     (demo,) = load_demos(tmp_path / "e.h5")
     assert not demo.attrs["complete"] and len(demo) == steps and len(demo.calls["params"]) == 3
+    assert demo.attrs["seed"] == 1
     with pytest.raises(InvalidArgumentError, match="not recorded to its end"):
         load_demos(tmp_path / "e.h5", allow_incomplete=False)
 

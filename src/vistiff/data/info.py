@@ -57,10 +57,11 @@ def info(path: str | Path) -> dict:
             raise InvalidArgumentError(f"{path} has no 'action.stiffness' feature")
         k = np.concatenate([e["action.stiffness"] for e in eps])
         policy = None
-        if "action.primitive" in meta["features"]:
+        names = meta.get("vistiff", {}).get("primitive_names")
+        if names is not None and "action.primitive" in meta["features"]:
             first = [np.flatnonzero(np.diff(e["action.primitive_call"], prepend=-1))
                      for e in eps]
-            policy = _policy(meta["vistiff"]["primitive_names"],
+            policy = _policy(names,
                              [e["action.primitive"][i] for e, i in zip(eps, first, strict=True)],
                              [e["next.reward"] for e in eps])
         return _summary("lerobot v3", [len(e["timestamp"]) for e in eps], float(meta["fps"]),

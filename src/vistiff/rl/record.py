@@ -32,6 +32,7 @@ class EpisodeRecorder:
 
     An episode is written when its budget of atomic steps is spent, complete; one cut
     short (the next reset or :meth:`close` came first) is written marked incomplete.
+    Recording starts at the first reset after the recorder is attached.
 
     Parameters
     ----------
@@ -64,8 +65,8 @@ class EpisodeRecorder:
                          "return": 0.0, "success": False, "ever_success": False}
 
     def on_atomic_step(self, env: PrimitiveEnv, step: AtomicStep) -> None:
-        if self._steps is None:
-            raise RuntimeError("EpisodeRecorder saw a step before any reset")
+        if self._steps is None:  # attached mid-episode: recording starts at the next reset
+            return
         task, robot = env.task, env.task.robot
         pos, quat = task.controller.target
         tcp_pos, tcp_quat = robot.tcp_pose()
@@ -81,6 +82,8 @@ class EpisodeRecorder:
 
     def on_call(self, env: PrimitiveEnv, info: dict[str, Any]) -> None:
         steps, calls = self._steps, self._calls
+        if steps is None:
+            return
         n = int(info["atomic_steps"])
         reward = (info["reward_progress"] + info["reward_success"]
                   + info["reward_affordance_penalty"])
