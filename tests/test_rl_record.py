@@ -14,6 +14,7 @@ import pytest
 
 from vistiff.data import load_demos
 from vistiff.errors import InvalidArgumentError
+from vistiff.rl.evaluate import random_policy
 from vistiff.rl.oracle import PrimitiveOracle
 from vistiff.rl.pamdp import make_env
 from vistiff.rl.primitives import ORIENTATION_STIFFNESS
@@ -61,6 +62,17 @@ def test_every_atomic_step_is_recorded_as_run_episode_saw_it(recorded) -> None:
     # the last sample is the scene as the evaluation left it
     np.testing.assert_array_equal(demos[-1]["tcp_pos"][-1], env.task.robot.tcp_pose()[0])
     assert env.observers == []  # the recorder let go of the environment
+
+
+def test_open_close_and_atomic_calls_hold_the_stiffness_run_episode_says(tmp_path) -> None:
+    """A random policy calls every primitive; open and close hold the commanded stiffness."""
+    env = make_env("lift", method="impedance")
+    res = record_evaluation(env, random_policy(env, seed=0), 1, 7, tmp_path / "r.h5")
+    (demo,), (ep,) = load_demos(tmp_path / "r.h5"), res["episodes"]
+    assert {"open", "close", "atomic", "reach"} <= set(ep["sequence"])
+    np.testing.assert_array_equal(demo["cmd_stiffness"][:, :3], ep["stiffness_steps"])
+    assert [env.names[i] for i in demo["primitive"]] == ep["primitive_steps"]
+    assert demo["reward"].sum() == pytest.approx(ep["return"], rel=1e-12)
 
 
 def test_an_episode_cut_short_is_kept_marked_incomplete(tmp_path) -> None:
