@@ -5,7 +5,8 @@ from __future__ import annotations
 import json
 import os
 import sys
-from contextlib import nullcontext
+from collections.abc import Iterator
+from contextlib import contextmanager, nullcontext
 from pathlib import Path
 from typing import Annotated
 
@@ -134,7 +135,9 @@ def teach(
 ) -> None:
     """Teleoperate TASK in the viewer and record a demonstration (motion + stiffness).
 
-    keyboard: arrows and PgUp/PgDn move the target, +/- set the stiffness channel.
+    keyboard: arrows and PgUp/PgDn move the target (5 mm per press), +/- set the
+    stiffness channel (0.25 V per press); the keys and the stiffness are on screen; Ctrl+Q
+    closes the viewer and ends the demonstration early.
     spacemouse / gamepad need their optional packages (pip install 'vistiff\\[devices]').
     """
     _check_task(task)
@@ -158,25 +161,34 @@ def teach(
         console.print(f"[red]{exc}[/red]")
         raise typer.Exit(1) from exc
     _require_display("teach")
-    import mujoco.viewer
-
     t = vistiff.make(task, seed=seed)
+    loop = TeleopLoop(t, dev, recorder=DemoRecorder(out), record_every=10)
     callback = dev.key_callback if isinstance(dev, KeyboardDevice) else None
-    with mujoco.viewer.launch_passive(t.model, t.data, key_callback=callback) as viewer:
-        loop = TeleopLoop(t, dev, recorder=DemoRecorder(out), record_every=10)
-        import time as _time
+    from vistiff.teach.overlay import LiveOverlay, teach_overlay
 
-        start = _time.perf_counter()
+    with _open_viewer(t, key_callback=callback) as viewer:
+        overlay = LiveOverlay(viewer)
 
-        def pace(task_) -> None:
-            if int(round(task_.time / task_.timestep)) % 16 == 0:
-                viewer.sync()
-                lag = task_.time - (_time.perf_counter() - start)
-                if lag > 0:
-                    _time.sleep(lag)
+        def started() -> None:
+            console.print(f"recording {seconds:g} s of {task} with the {device} (keys, "
+                          "stiffness and force on screen)")
 
-        loop.run(seconds, on_tick=pace)
+        def draw(task_) -> None:
+            if not viewer.is_running():
+                raise _ViewerClosed(task_.time)
+            overlay.show(teach_overlay(task_, dev, task_.time, seconds))
+
+        try:
+            loop.run(seconds, on_tick=_paced(viewer, draw, started))
+        except _ViewerClosed as closed:
+            console.print(f"viewer closed after {closed.args[0]:.1f} s: the demonstration is "
+                          f"kept in [bold]{out}[/bold], marked incomplete")
+            return
     console.print(f"demonstration appended to [bold]{out}[/bold]")
+
+
+class _ViewerClosed(Exception):
+    """The user closed the viewer while teaching; carries the simulated time, s."""
 
 
 @app.command()
@@ -608,28 +620,77 @@ def view(
     """Open TASK in MuJoCo's interactive viewer (the controller holds the pose, or --expert)."""
     _check_task(task)
     _require_display("view")
-    import time
-
-    import mujoco.viewer
+    from vistiff.teach.overlay import LiveOverlay, view_overlay
 
     t = vistiff.make(task, seed=seed)
     policy = t.expert() if with_expert else None
-    try:
-        handle = mujoco.viewer.launch_passive(t.model, t.data)
-    except Exception as exc:  # the GL context can fail even with DISPLAY set
-        console.print(f"[red]could not open the viewer:[/red] {exc}")
-        raise typer.Exit(1) from exc
-    with handle as viewer:
-        frame = max(1, round(1 / (60 * t.timestep)))
+    with _open_viewer(t) as viewer:
+        overlay = LiveOverlay(viewer)
+        pace = _paced(viewer, lambda task_: overlay.show(view_overlay(task_, with_expert)))
+        frame = max(1, round(1 / (FPS * t.timestep)))  # physics steps per drawn frame
         while viewer.is_running():
-            start = time.perf_counter()
             if policy is not None:
                 t.controller.command(policy(t))
                 if t.time > t.horizon:
                     t.reset()
             t.step(frame)
-            viewer.sync()
-            time.sleep(max(0.0, frame * t.timestep - (time.perf_counter() - start)))
+            pace(t)
+
+
+#: Frames per second the viewer is redrawn at.
+FPS = 60.0
+
+
+@contextmanager
+def _open_viewer(task, key_callback=None) -> Iterator:
+    """MuJoCo's passive viewer on ``task``, its panels hidden (Tab shows them); exit 1 with
+    the reason when no window opens. On leaving, close it and wait for its thread."""
+    import threading
+
+    import mujoco.viewer
+
+    before = set(threading.enumerate())
+    try:
+        handle = mujoco.viewer.launch_passive(task.model, task.data, key_callback=key_callback,
+                                              show_left_ui=False, show_right_ui=False)
+    except Exception as exc:  # the GL context can fail even with DISPLAY set
+        console.print(f"[red]could not open the viewer:[/red] {escape(str(exc))} (set "
+                      "MUJOCO_GL=glfw; on a virtual display start Xvfb with +extension GLX)")
+        raise typer.Exit(1) from exc
+    try:
+        yield handle
+    finally:
+        handle.close()
+        # The viewer's (daemon) thread still draws a frame after close(): a process that
+        # exits under it crashes in GLX (GLXBadDrawable, segfaults, hangs). Wait for it.
+        for thread in set(threading.enumerate()) - before:
+            thread.join(timeout=10.0)
+
+
+def _paced(viewer, draw, started=None):
+    """A per-physics-step callback: redraw and sync the viewer at :data:`FPS` and hold the
+    simulation to real time (it never runs ahead of the wall clock)."""
+    import time
+
+    start: float | None = None
+    last = 0.0
+
+    def tick(task) -> None:
+        nonlocal start, last
+        if start is None and started is not None:
+            started()
+        if start is None or task.time < last:  # the first step, or a reset
+            start = time.perf_counter() - task.time
+        last = task.time
+        if int(round(task.time / task.timestep)) % max(1, round(1 / (FPS * task.timestep))):
+            return
+        draw(task)
+        viewer.sync()
+        lag = task.time - (time.perf_counter() - start)
+        if lag > 0:
+            time.sleep(lag)
+
+    return tick
 
 
 PRESETS = ("maple", "cpu")
@@ -718,11 +779,22 @@ def eval_run(
     seed: Annotated[int, typer.Option(min=0, help="Seed of the first episode.")] = 10_000,
     json_out: Annotated[bool, typer.Option("--json", help="Print JSON.")] = False,
     video: VideoOption = None,
+    record: Annotated[Path | None, typer.Option(
+        "--record", help="Also save every evaluation episode (per atomic step: TCP state, "
+        "wrench, commanded pose, stiffness and gripper, primitive, call index, reward; per "
+        "call: primitive and parameters) as demos to DIR/episodes.h5, for `vistiff data "
+        "export|info`; the figures go to DIR/eval.json.")] = None,
+    force: Annotated[bool, typer.Option(help="Replace an existing DIR/episodes.h5.")] = False,
 ) -> None:
     """Evaluate a trained run's deterministic policy: success rate, return, primitive
     usage, mean stiffness, contact force and controller energy."""
     _rl_or_exit()
     _check_video_path(video)
+    episodes_file = None if record is None else record / "episodes.h5"
+    if episodes_file is not None and episodes_file.exists() and not force:
+        console.print(f"[red]error:[/red] {escape(str(episodes_file))} exists; pass --force "
+                      "to replace it")
+        raise typer.Exit(2)
     from vistiff.errors import VistiffError
     from vistiff.rl.evaluate import evaluate
     from vistiff.rl.pamdp import make_env
@@ -744,11 +816,22 @@ def eval_run(
         with recorder:
             run_episode(env, policy, seed)
         _write_video(recorder, video)
-    res = evaluate(env, policy, episodes, seed=seed)
+    if episodes_file is None:
+        res = evaluate(env, policy, episodes, seed=seed)
+    else:
+        from vistiff.rl.record import record_evaluation
+
+        res = record_evaluation(env, policy, episodes, seed, episodes_file, force=force,
+                                device=f"policy:{config.method}", attrs={"run": str(run)})
     res.pop("episodes")
+    if episodes_file is not None:
+        (record / "eval.json").write_text(json.dumps(_finite(res), indent=2))
     if json_out:
         typer.echo(json.dumps(_finite(res), indent=2))
         return
+    if episodes_file is not None:
+        console.print(f"episodes: [bold]{escape(str(episodes_file))}[/bold] ({episodes}; "
+                      f"`vistiff data export {escape(str(episodes_file))} --format lerobot`)")
     table = Table(title=f"{config.task} ({config.method}), {episodes} episodes from seed {seed}")
     table.add_column("metric")
     table.add_column("value", justify="right")
@@ -941,7 +1024,11 @@ def data_info(
                   f"{res['frames']} frames at {res['rate_hz']:g} Hz ({res['duration_s']:.1f} s); "
                   f"all complete: {res['all_complete']}")
     for key, units in res["features"].items():
-        console.print(f"  {key:<20} {units}")
+        console.print(f"  {key:<23} {escape(units)}")
+    if "calls" in res:  # recorded policy episodes
+        usage = ", ".join(f"{n} {c}" for n, c in res["calls_per_primitive"].items() if c)
+        console.print(f"  primitive calls: {res['calls']} ({usage}); mean return "
+                      f"{res['mean_return']:.4g}")
     r = res["stiffness_range"]
     console.print(f"  stiffness: {r['translational_N_per_m'][0]:.0f}–"
                   f"{r['translational_N_per_m'][1]:.0f} N/m, {r['rotational_Nm_per_rad'][0]:.0f}–"
