@@ -10,6 +10,7 @@ from vistiff.signals import (
     EMGStream,
     MotionCalibration,
     antagonist_activation,
+    bridge_dropouts,
     emg_activation,
     read_c3d,
     read_csv,
@@ -74,8 +75,8 @@ def test_streaming_equals_one_shot_causal() -> None:
 def test_bad_signals_are_rejected() -> None:
     _, raw = _recording(seconds=1.0)
     bad = raw.copy()
-    bad[10, 0] = np.nan
-    with pytest.raises(ValueError, match="NaN"):
+    bad[10, 0] = np.inf
+    with pytest.raises(ValueError, match="infinite"):
         emg_activation(bad, FS, 1.0, 100, 10)
     flat = raw.copy()
     flat[:, 1] = 0.3
@@ -213,3 +214,104 @@ def test_file_replay_streams_into_the_conditioner() -> None:
     start = time.perf_counter()
     list(FileReplaySource(raw[:400], FS, chunk=100, realtime=True))
     assert time.perf_counter() - start >= 0.14  # 0.2 s of data, paced
+
+
+def _with_gaps(raw: np.ndarray, gaps: list[tuple[int, int, int]]) -> np.ndarray:
+    """``raw`` with NaN over each (channel, start, length)."""
+    out = raw.copy()
+    for c, a, n in gaps:
+        out[a:a + n, c] = np.nan
+    return out
+
+
+GAPS = [(0, 0, 40), (0, 3001, 60), (1, 3030, 200), (1, 7000, 1), (0, 19_950, 50)]
+
+
+def test_short_dropouts_are_bridged_by_interpolation_with_a_mask() -> None:
+    from vistiff.errors import DropoutWarning
+
+    _, raw = _recording()
+    holed = _with_gaps(raw, GAPS)
+    with pytest.warns(DropoutWarning, match="5 dropout"):
+        a, mask = emg_activation(holed, FS, 1.0, 200, 50, return_mask=True)
+    np.testing.assert_array_equal(mask, np.isnan(holed))
+    with pytest.warns(DropoutWarning):
+        filled, _ = bridge_dropouts(holed, FS)
+    for c, s, n in GAPS:  # the straight line between the samples either side, written out
+        left = raw[s - 1, c] if s > 0 else raw[s + n, c]
+        right = raw[s + n, c] if s + n < raw.shape[0] else left
+        line = left + (right - left) * np.arange(1, n + 1) / (n + 1) if s > 0 else np.full(
+            n, right)
+        np.testing.assert_allclose(filled[s:s + n, c], line, rtol=0, atol=1e-12)
+    # Three notch time constants (0.6 s) away from the gaps the activation is the intact
+    # recording's: bridging disturbs the filters only for as long as they ring.
+    clean = emg_activation(raw, FS, 1.0, 200, 50)
+    centre = np.arange(a.shape[0]) * 50 + 100
+    far = np.all([np.abs(centre - (s + n / 2)) > 0.6 * FS + 100 for _, s, n in GAPS], axis=0)
+    assert far.sum() > 0.5 * far.size
+    assert np.abs(a[far] - clean[far]).max() < 1e-3 * clean.max()
+
+
+def test_a_long_dropout_is_refused_with_where_it_is() -> None:
+    from vistiff.errors import DropoutError, DropoutWarning
+
+    _, raw = _recording(seconds=3.0)
+    holed = _with_gaps(raw, [(0, 100, 20), (1, 3000, 201)])
+    where = r"channel 1 .*201 samples .*sample 3000 \(t = 1\.5000 s\)"
+    with pytest.raises(DropoutError, match=where) as info:
+        emg_activation(holed, FS, 1.0, 200, 50)
+    assert (info.value.channel, info.value.sample, info.value.length) == (1, 3000, 201)
+    assert info.value.time == pytest.approx(1.5)
+    assert isinstance(info.value, ValueError)
+    stream, fed = EMGStream(2, FS, 1.0, 200, 50), 0
+    holed[3000:5000, 1] = np.nan
+    with pytest.raises(DropoutError, match="sample 3000"), pytest.warns(DropoutWarning):
+        for fed in range(0, 5000, 100):
+            stream.process(holed[fed:fed + 100])
+    assert fed == 3200  # refused while the gap was still open, as soon as it passed 200
+
+
+
+def _edge_leak(a: np.ndarray, window: int, shift: int) -> float:
+    """Largest activation in the first and last 0.3 s relative to the largest overall."""
+    n = int(0.3 * FS - window) // shift + 1
+    return float(max(a[:n].max(), a[-n:].max()) / a.max())
+
+
+@pytest.mark.parametrize(("mains", "seed"), [(50.0, 0), (50.0, 1), (60.0, 2)])
+def test_strong_mains_hum_does_not_leak_into_the_edges(mains: float, seed: int) -> None:
+    """Hum at half the signal's peak; the envelope is quiet (2 %) for 1.5 s at both ends."""
+    t = np.arange(0.0, 6.0, 1 / FS)
+    env = 0.02 + np.where((t > 1.5) & (t < 4.5), 0.8 * np.sin(np.pi * (t - 1.5) / 3) ** 2, 0)
+    rng = np.random.default_rng(seed)
+    emg = synthetic_emg(env, rng, mains_amplitude=0.0, baseline_noise=0.005)
+    hum = 0.5 * np.abs(emg).max() * np.sin(2 * np.pi * mains * t + rng.uniform(0, 2 * np.pi))
+    without = _edge_leak(emg_activation(emg, FS, 1.0, 200, 50, mains=mains), 200, 50)
+    leak = _edge_leak(emg_activation(emg + hum, FS, 1.0, 200, 50, mains=mains), 200, 50)
+    assert without < 0.05  # the quiet edges' own level: 2 % tone plus noise
+    assert leak < without + 0.01
+    # The case is a hard one: scipy's default padding leaks the hum at these edges.
+    naive = signal.sosfiltfilt(design_filters(FS, mains), emg + hum)
+    assert _edge_leak(windowed_rms(np.abs(naive), 200, 50), 200, 50) > 0.2
+
+
+def test_streaming_bridges_dropouts_like_one_shot_causal() -> None:
+    from vistiff.errors import DropoutWarning
+
+    _, raw = _recording(seconds=10.0)
+    holed = _with_gaps(raw, GAPS)
+    with pytest.warns(DropoutWarning):
+        ref = emg_activation(holed, FS, [0.8, 1.2], 200, 50, causal=True)
+    rng = np.random.default_rng(3)
+    for _ in range(3):
+        stream = EMGStream(2, FS, [0.8, 1.2], 200, 50)
+        parts, i = [], 0
+        with pytest.warns(DropoutWarning):
+            while i < holed.shape[0]:
+                n = int(rng.integers(1, 300))
+                parts.append(stream.process(holed[i:i + n]))
+                i += n
+            parts.append(stream.flush())
+        out = np.vstack(parts)
+        assert out.shape == ref.shape
+        np.testing.assert_allclose(out, ref, rtol=0, atol=1e-12)

@@ -19,6 +19,31 @@ class NotSPDError(InvalidArgumentError):
     """A matrix that must be symmetric positive (semi-)definite is not."""
 
 
+class DropoutError(InvalidArgumentError):
+    """A recording holds a NaN gap longer than can be bridged.
+
+    Attributes
+    ----------
+    channel : int
+        Channel of the gap.
+    sample : int
+        Index of the gap's first NaN sample in the whole recording.
+    time : float
+        That sample's time from the recording's start, s.
+    length : int
+        Gap length, samples.
+    """
+
+    def __init__(self, message: str, channel: int, sample: int, time: float,
+                 length: int) -> None:
+        super().__init__(message)
+        self.channel, self.sample, self.time, self.length = channel, sample, time, length
+
+
+class DropoutWarning(UserWarning):
+    """Short NaN gaps (sensor dropouts) in a recording were bridged by interpolation."""
+
+
 class SkillFileError(VistiffError, ValueError):
     """A skill file is missing, corrupted, foreign, or of an unknown version or kind."""
 

@@ -6,6 +6,7 @@ from vistiff.signals.calibration import (
     stiffness_from_activation,
     stiffness_matrix,
 )
+from vistiff.signals.dropouts import bridge_dropouts
 from vistiff.signals.emg import EMGStream, emg_activation, rms_length, windowed_rms
 from vistiff.signals.readers import read_c3d, read_csv, read_edf
 from vistiff.signals.sources import FileReplaySource, LSLSource
@@ -17,6 +18,7 @@ __all__ = [
     "LSLSource",
     "MotionCalibration",
     "antagonist_activation",
+    "bridge_dropouts",
     "emg_activation",
     "read_c3d",
     "read_csv",
