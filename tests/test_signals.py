@@ -186,7 +186,26 @@ def test_gmr_recovers_a_known_function_within_its_noise() -> None:
     mean, cov = g.predict(q)
     assert np.abs(mean[:, 0] - np.sin(2 * np.pi * q)).max() < 0.05
     assert np.sqrt(cov[:, 0, 0]).mean() == pytest.approx(noise, rel=0.5)
-    assert 2 <= len(GMR("bic", candidates=range(2, 8)).fit(x, y).priors_) <= 7
+    chosen = GMR("bic", candidates=range(2, 8)).fit(x, y)
+    assert len(chosen.priors_) == _bic_choice(np.column_stack([x, y]), range(2, 8))
+
+
+def _bic_choice(data: np.ndarray, counts) -> int:
+    """The count minimising BIC = −2 ln L + p ln N, p = free parameters of a full-covariance
+    mixture, with the log-likelihood summed from the Gaussian densities written out."""
+    from scipy.stats import multivariate_normal
+    from sklearn.mixture import GaussianMixture
+
+    n, d = data.shape
+    bics = []
+    for k in counts:
+        gm = GaussianMixture(k, covariance_type="full", init_params="kmeans", random_state=0,
+                             reg_covar=1e-6, max_iter=500).fit(data)
+        dens = sum(w * multivariate_normal(mu, c).pdf(data)
+                   for w, mu, c in zip(gm.weights_, gm.means_, gm.covariances_, strict=True))
+        p = (k - 1) + k * d + k * d * (d + 1) // 2
+        bics.append(-2 * np.log(dens).sum() + p * np.log(n))
+    return list(counts)[int(np.argmin(bics))]
 
 
 def test_gmr_bad_input() -> None:

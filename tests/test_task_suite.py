@@ -270,18 +270,26 @@ def test_groove_must_be_entered_at_its_open_end() -> None:
     assert metrics["success"] == 0.0
 
 
-def test_push_needs_the_block_at_rest_in_the_target() -> None:
-    task = vistiff.make("push", seed=0)
-    adr = task.model.jnt_qposadr[task.model.joint("block").id]
-    dof = task.model.jnt_dofadr[task.model.joint("block").id]
-    task.data.qpos[adr:adr + 2] = task.goal_pos()[:2]
-    task.data.qvel[dof:dof + 3] = [0.3, 0.0, 0.0]  # sliding through
+@pytest.mark.parametrize("speed", [0.6, 1.2])
+def test_push_needs_the_block_at_rest_in_the_target(speed: float) -> None:
+    """Launched from the target's centre, the block slides v²/(2μg) (Coulomb friction with
+    MuJoCo's max-combined μ) and succeeds only if it comes to rest within the tolerance."""
     import mujoco
 
-    mujoco.mj_forward(task.model, task.data)
+    task = vistiff.make("push", seed=0)
+    m = task.model
+    adr, dof = (m.jnt_qposadr[m.joint("block").id], m.jnt_dofadr[m.joint("block").id])
+    task.data.qpos[adr:adr + 2] = task.goal_pos()[:2]
+    task.data.qvel[dof:dof + 3] = [speed, 0.0, 0.0]  # sliding through
+    mujoco.mj_forward(m, task.data)
     assert not task.success()
+    mu = max(m.geom("block").friction[0], m.geom("table").friction[0])
+    slide = speed ** 2 / (2 * mu * 9.81)
+    start = task.block_pos()
     task.step(1500)
-    assert task.distance() > task.tolerance or task.success()
+    assert np.linalg.norm(task.data.qvel[dof:dof + 3]) < 1e-3  # at rest
+    assert np.linalg.norm((task.block_pos() - start)[:2]) == pytest.approx(slide, rel=0.05)
+    assert task.success() == (slide < task.tolerance)
 
 
 def test_force_perturbation_needs_a_movable_body() -> None:

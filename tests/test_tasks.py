@@ -16,7 +16,12 @@ def test_registry_lists_and_builds_empty() -> None:
     task = vistiff.make("empty", seed=1)
     assert isinstance(task, Task)
     assert task.timestep == 0.001
-    assert task.model.site("tcp") is not None
+    tcp = task.model.site("tcp").id  # a KeyError if the site is missing
+    hand = task.data.body("hand")
+    # Franka Hand: the TCP lies 0.1034 m along the flange's z-axis (franka docs, "F_T_EE")
+    np.testing.assert_allclose(task.data.site_xpos[tcp], hand.xpos + 0.1034 * hand.xmat[2::3],
+                               atol=1e-12)
+    np.testing.assert_allclose(task.robot.tcp_pose()[0], task.data.site_xpos[tcp], atol=1e-12)
     assert task.controller.robot is task.robot
 
 
