@@ -224,8 +224,9 @@ def experiment(
     the rotational stiffness (low to seat, high to turn); a periodic DMP learns
     the ratchet cycle and drives the screw alone (paper Figs. 10-11).
 
-    force: the tutor holds 10/15/20 N on a rigid plate at 100/300/1000 N/m with
-    force feedback; the force error grows with the stiffness (paper Fig. 3).
+    force: the reactive teacher (tremor, signal-dependent noise) holds 10/15/20 N on a
+    rigid plate at 100/300/1000 N/m with force feedback, over independent trials; the
+    report gives the measured trend of the force error with stiffness (paper Fig. 3).
 
     cut: sEMG paper: a tutor wearing synthetic sEMG sensors teaches cutting, its
     co-contraction setting the stiffness; the dual-stage GMM/GMR model cuts alone
@@ -277,9 +278,10 @@ def _experiment_force(out: Path, quick: bool, seed: int, video: bool) -> None:
     from vistiff.experiments import force
 
     metrics = force.run(out, quick=quick, seed=seed, video=video)
-    for r in metrics["results"]:
-        console.print(f"  {r['stiffness']:6.0f} N/m, {r['force']:4.0f} N: error "
-                      f"{r['error_mean_N']:+.2f} ± {r['error_std_N']:.2f} N")
+    for c in metrics["cells"]:
+        e = c["error_std_N"]
+        console.print(f"  {c['stiffness']:6.0f} N/m, {c['force']:4.0f} N: error std "
+                      f"{e['mean']:.3f} ± {e['std']:.3f} N over {c['n_trials']} trials")
     console.print(f"report: [bold]{out / 'report.md'}[/bold]")
 
 

@@ -8,6 +8,7 @@ from vistiff.teach.devices import (
     KeyboardDevice,
     SpaceMouseDevice,
 )
+from vistiff.teach.force_seeking import ForceSeekingTeacher
 from vistiff.teach.human_model import HUMAN, HumanModelParams, ReactiveTeacher
 from vistiff.teach.stiffness_interface import StiffnessInterface, potentiometer_stiffness
 from vistiff.teach.teleop import TeleopLoop
@@ -17,6 +18,7 @@ __all__ = [
     "Device",
     "DeviceReading",
     "DeviceUnavailableError",
+    "ForceSeekingTeacher",
     "GamepadDevice",
     "HUMAN",
     "HumanModelParams",

@@ -179,6 +179,11 @@ class VirtualTutor:
         return DeviceReading(delta_pos=step, delta_rot=np.array([0.0, 0.0, d_yaw]),
                              channel=float(np.clip(channel, 0.0, self.interface.v_max)))
 
+    @property
+    def felt(self) -> np.ndarray:
+        """The robot force F_r (3,) N the arm feels now (delayed by :attr:`delay`)."""
+        return self._felt.copy()
+
     def feedback(self, force: np.ndarray) -> None:
         """Receive the robot force F_r (3,) N; the arm feels it after :attr:`delay`."""
         self._forces.append((self._now, np.asarray(force, dtype=np.float64).copy()))

@@ -1,0 +1,58 @@
+"""A reactive teacher that holds a force: it presses until the force it feels is the goal.
+
+The teacher is :class:`~vistiff.teach.ReactiveTeacher` (tremor, signal-dependent
+motor noise, reaction delay and tempo from :data:`~vistiff.teach.human_model.HUMAN`)
+with one more loop: once it feels contact (the rendered robot force F_r pushes
+its hand up by more than :data:`CONTACT`), it integrates the error between the
+pressing force it feels, −F_r,z, and its goal, moving its intended hand position
+along z. It reads neither the task phase nor the plate's position.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from vistiff._checks import finite_scalar
+from vistiff.teach.human_model import HUMAN, HumanModelParams, ReactiveTeacher
+from vistiff.teach.stiffness_interface import StiffnessInterface
+from vistiff.teach.virtual_tutor import TutorPhase
+
+CONTACT = 1.0  # N: felt pressing force from which the teacher seeks its goal
+
+
+class ForceSeekingTeacher(ReactiveTeacher):
+    """The reactive teacher, pressing to a goal force once it feels contact.
+
+    Parameters
+    ----------
+    path, interface, rng, params, force_feedback
+        As in :class:`~vistiff.teach.ReactiveTeacher`.
+    goal_force : float
+        Pressing force to hold, N (> 0).
+    correction : float
+        Integral gain from felt force error to hand position, m/(N s).
+    """
+
+    name = "force_seeking_teacher"
+
+    def __init__(self, path: list[TutorPhase], interface: StiffnessInterface,
+                 rng: np.random.Generator, goal_force: float, correction: float = 0.002,
+                 params: HumanModelParams = HUMAN, force_feedback: float = 0.1) -> None:
+        super().__init__(path, interface, rng, params=params, force_feedback=force_feedback)
+        self.goal_force = finite_scalar("goal_force", goal_force, 0.0, np.inf, low_open=True)
+        self.correction = finite_scalar("correction", correction, 0.0)
+
+    def reset(self, start_pos: np.ndarray) -> None:
+        super().reset(start_pos)
+        self.offset, self.in_contact = 0.0, False
+
+    def intended_state(self, t: float) -> tuple[np.ndarray, float, float]:
+        pos, k, yaw = super().intended_state(t)
+        return pos + [0.0, 0.0, self.offset], k, yaw
+
+    def read(self, t: float, dt: float):
+        pressing = -float(self.felt[2])  # F_r points down into the surface while pressing
+        self.in_contact = self.in_contact or pressing >= CONTACT
+        if self.in_contact:
+            self.offset += dt * self.correction * (pressing - self.goal_force)
+        return super().read(t, dt)
