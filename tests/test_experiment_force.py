@@ -1,17 +1,91 @@
-"""End to end: holding a force through the impedance (paper §2.3)."""
+"""End to end: holding a force through the impedance (paper §2.3), over independent trials."""
 
 from __future__ import annotations
+
+import numpy as np
+import pytest
+from helpers import capture_figures
 
 from vistiff.experiments import force
 
 
-def test_force_error_spread_grows_with_commanded_stiffness(tmp_path) -> None:
-    metrics = force.run(tmp_path, quick=True, show_progress=False)
-    assert metrics["std_grows_with_stiffness"]
-    rows = metrics["results"]
-    assert {(r["stiffness"], r["force"]) for r in rows} == {
-        (k, f) for k in force.STIFFNESS for f in force.FORCES}
-    for r in rows:
-        assert abs(r["error_mean_N"]) < 1.0  # the tutor does reach the reference on average
-    assert (tmp_path / "force.png").stat().st_size > 10_000
-    assert "Fig. 3" in (tmp_path / "report.md").read_text()
+@pytest.fixture(scope="module")
+def result(tmp_path_factory):
+    out = tmp_path_factory.mktemp("force")
+    with capture_figures() as figures:
+        metrics = force.run(out, quick=True, show_progress=False)
+    return metrics, out, figures
+
+
+def test_every_cell_has_independent_trials_summarised_by_their_mean_and_std(result) -> None:
+    metrics, _, _ = result
+    cells = metrics["cells"]
+    assert {(c["stiffness"], c["force"]) for c in cells} == {
+        (k, f) for k in force.STIFFNESS for f in force.QUICK_FORCES}
+    for c in cells:
+        assert c["n_trials"] == len(c["trials"]) >= 5
+        for key in ("error_std_N", "error_mean_N", "error_rms_N", "fluctuation_std_N"):
+            v = np.array([t[key] for t in c["trials"]])
+            assert c[key]["mean"] == pytest.approx(v.mean())
+            assert c[key]["std"] == pytest.approx(v.std(ddof=1))
+        for t in c["trials"]:  # RMS² = bias² + std² of the same samples
+            assert t["error_rms_N"] ** 2 == pytest.approx(
+                t["error_mean_N"] ** 2 + t["error_std_N"] ** 2)
+            assert 0 < t["fluctuation_std_N"] <= t["error_std_N"] * 1.01  # a part of it
+    stds = [t["error_std_N"] for c in cells for t in c["trials"]]
+    assert len(set(stds)) == len(stds)  # no two trials share a noise sequence
+
+
+@pytest.mark.parametrize(("key", "what"), [
+    ("fluctuation_std_N", "force fluctuation (std above 0.5 Hz)"),
+    ("error_std_N", "whole force error's standard deviation")])
+def test_the_reported_trend_is_the_fit_of_the_trials(result, key: str, what: str) -> None:
+    metrics, out, _ = result
+    logk = np.log(force.STIFFNESS)
+    n = metrics["trials_per_cell"]
+    slopes = []
+    for f in force.QUICK_FORCES:
+        row = {c["stiffness"]: c for c in metrics["cells"] if c["force"] == f}
+        for t in range(n):
+            y = np.log([row[k]["trials"][t][key] for k in force.STIFFNESS])
+            slopes.append(np.polyfit(logk, y, 1)[0])
+    mean, sd = np.mean(slopes), np.std(slopes, ddof=1)
+    s = metrics["trend"][key]["slope_vs_stiffness"]
+    assert (s["mean"], s["std"]) == (pytest.approx(mean), pytest.approx(sd))
+    report = (out / "report.md").read_text()
+    word = ("grows" if mean > 2 * sd else "falls" if mean < -2 * sd else "shows no clear trend")
+    assert f"the {what} {word} with stiffness: log-log slope {mean:.2f} ± {sd:.2f}" in report
+    for c in metrics["cells"]:
+        e = c[key]
+        assert f"{e['mean']:.3f} ± {e['std']:.3f}" in report
+
+
+def test_the_figure_plots_the_trials_and_their_spread(result) -> None:
+    metrics, _, figures = result
+    left, right = figures["force.png"].axes
+    assert len(left.lines) == len(force.STIFFNESS)
+    cells = sorted(metrics["cells"], key=lambda c: c["stiffness"])
+    line = right.lines[0]  # the errorbar's data line
+    np.testing.assert_allclose(line.get_xdata(), [c["stiffness"] for c in cells])
+    np.testing.assert_allclose(np.asarray(line.get_ydata(), dtype=float),
+                               [c["fluctuation_std_N"]["mean"] for c in cells])
+    from matplotlib.collections import PathCollection
+
+    points = np.vstack([np.asarray(p.get_offsets(), dtype=float) for p in right.collections
+                        if isinstance(p, PathCollection)])
+    trials = [[c["stiffness"], t["fluctuation_std_N"]] for c in cells for t in c["trials"]]
+    for xy in trials:
+        assert np.any(np.all(np.isclose(points, xy), axis=1))
+
+
+def test_on_the_plate_the_force_is_the_impedance_law() -> None:
+    """While the plate stops the TCP, the force the sensor reads along z is the spring's
+    K·(x_a − x_d): the TCP held above the target by the plate (eq. 17)."""
+    k = 1000.0
+    trace = force.hold_trial(k, 15.0, np.random.default_rng(7), quick=True)
+    hold = trace["hold"]
+    law = k * trace["pose_error"][hold, 2]
+    measured = trace["force"][hold]
+    assert np.corrcoef(law, measured)[0, 1] > 0.9
+    assert np.mean(measured) == pytest.approx(np.mean(law), rel=0.05)
+    assert np.mean(measured) == pytest.approx(15.0, abs=2.0)

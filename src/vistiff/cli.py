@@ -279,9 +279,10 @@ def _experiment_force(out: Path, quick: bool, seed: int, video: bool) -> None:
 
     metrics = force.run(out, quick=quick, seed=seed, video=video)
     for c in metrics["cells"]:
-        e = c["error_std_N"]
+        e, v = c["error_std_N"], c["fluctuation_std_N"]
         console.print(f"  {c['stiffness']:6.0f} N/m, {c['force']:4.0f} N: error std "
-                      f"{e['mean']:.3f} ± {e['std']:.3f} N over {c['n_trials']} trials")
+                      f"{e['mean']:.3f} ± {e['std']:.3f} N, fluctuation {v['mean']:.3f} ± "
+                      f"{v['std']:.3f} N over {c['n_trials']} trials")
     console.print(f"report: [bold]{out / 'report.md'}[/bold]")
 
 

@@ -10,7 +10,9 @@ A :class:`~vistiff.teach.ForceSeekingTeacher` presses the rigid plate of
 of every cell. With the TCP stopped by the plate the robot force is
 K·(x_d − x_a): if the hand's fluctuation were the same at every K, the force
 error would grow in proportion to K (a log-log slope of 1). The experiment
-measures the slope, with its spread over trials, rather than assuming it.
+measures the slope, with its spread over trials, rather than assuming it, both for
+the whole error and for its fluctuation above 0.5 Hz (the teacher's force-seeking
+correction is slow at low stiffness, so the whole error also holds its drift).
 """
 
 from __future__ import annotations
@@ -20,6 +22,7 @@ from pathlib import Path
 
 import numpy as np
 from rich.progress import Progress
+from scipy import signal
 
 import vistiff
 from vistiff.experiments import _output
@@ -33,6 +36,7 @@ QUICK_FORCES = (15.0,)
 TRIALS, QUICK_TRIALS = 6, 5
 #                  approach, press, settle, hold (s)
 TIMING = {False: (1.5, 2.0, 1.0, 6.0), True: (1.0, 1.0, 0.5, 1.5)}
+FLUCTUATION_HZ = 0.5  # high-pass corner separating fluctuation from drift, Hz
 
 
 def hold_trial(k: float, f: float, rng: np.random.Generator, quick: bool = False,
@@ -74,10 +78,15 @@ def hold_trial(k: float, f: float, rng: np.random.Generator, quick: bool = False
 
 
 def trial_errors(trace: dict[str, np.ndarray], f: float) -> dict[str, float]:
-    """Force error over the hold: mean (bias), standard deviation and RMS, N."""
+    """Force error over the hold, N: mean (bias), standard deviation, RMS, and the standard
+    deviation above :data:`FLUCTUATION_HZ` (tremor and motor noise without the slow
+    force-seeking drift, which at low stiffness has not settled within the hold)."""
     err = trace["force"][trace["hold"]] - f
+    fs = 1.0 / float(np.median(np.diff(trace["time"])))
+    sos = signal.butter(2, FLUCTUATION_HZ, "highpass", fs=fs, output="sos")
     return {"error_mean_N": float(err.mean()), "error_std_N": float(err.std()),
-            "error_rms_N": float(np.sqrt(np.mean(err ** 2)))}
+            "error_rms_N": float(np.sqrt(np.mean(err ** 2))),
+            "fluctuation_std_N": float(signal.sosfiltfilt(sos, err).std())}
 
 
 def cell_summary(k: float, f: float, trials: list[dict[str, float]]) -> dict:
