@@ -4,7 +4,9 @@ from __future__ import annotations
 
 import json
 
+import numpy as np
 import pytest
+from helpers import capture_figures
 from typer.testing import CliRunner
 
 import vistiff
@@ -28,7 +30,8 @@ def test_help_explains_the_commands() -> None:
 
 def test_demo_writes_figure_metrics_and_report(tmp_path) -> None:
     out = tmp_path / "demo"
-    result = runner.invoke(app, ["demo", "--out", str(out), "--quick"])
+    with capture_figures() as figures:
+        result = runner.invoke(app, ["demo", "--out", str(out), "--quick"])
     assert result.exit_code == 0, result.output
     metrics = json.loads((out / "metrics.json").read_text())
     ident = metrics["stiffness_identification"]
@@ -36,8 +39,19 @@ def test_demo_writes_figure_metrics_and_report(tmp_path) -> None:
     assert ident["rotational"]["max_relative_error"] < 0.05
     assert set(metrics["task_suite"]) == set(vistiff.tasks.names()) - {"empty"}
     assert all(r["success_rate"] == 1.0 for r in metrics["task_suite"].values())
-    for png in ("stiffness_id.png", "suite.png"):
-        assert (out / png).stat().st_size > 10_000
+    for ax in figures["stiffness_id.png"].axes:  # every measured point within 5 % of K
+        marks = [ln for ln in ax.lines if ln.get_marker() in ("o", "s", "^")]
+        assert len(marks) == 3
+        for ln in marks:
+            np.testing.assert_allclose(ln.get_ydata(), ln.get_xdata(), rtol=0.05)
+    success, force = figures["suite.png"].axes
+    names = [t.get_text() for t in success.get_xticklabels()]
+    suite = metrics["task_suite"]
+    assert sorted(names) == sorted(suite)
+    np.testing.assert_allclose([p.get_height() for p in success.patches],
+                               [100 * suite[n]["success_rate"] for n in names])
+    np.testing.assert_allclose([p.get_height() for p in force.patches[:len(names)]],
+                               [suite[n]["peak_force_N"] for n in names])
     report = (out / "report.md").read_text()
     assert "Stiffness identification" in report and "Task suite" in report
 
@@ -131,13 +145,21 @@ def test_train_eval_and_hrl_experiment(tmp_path) -> None:
         assert result.exit_code == 2 and word in result.output
 
     exp = tmp_path / "hrl"
-    result = runner.invoke(app, ["experiment", "hrl", "--quick", "--tasks", "lift",
-                                 "--seeds", "1", "--out", str(exp)])
+    with capture_figures() as figures:
+        result = runner.invoke(app, ["experiment", "hrl", "--quick", "--tasks", "lift",
+                                     "--seeds", "1", "--out", str(exp)])
     assert result.exit_code == 0, result.output
     metrics = json.loads((exp / "metrics.json").read_text())
     assert set(metrics["lift"]) == {"impedance", "maple"}
-    for name in ("hrl_learning_curves.png", "hrl_stiffness_episode.png", "report.md"):
-        assert (exp / name).stat().st_size > 0
+    curves = figures["hrl_learning_curves.png"].axes[0].lines
+    assert [ln.get_label() for ln in curves] == ["impedance", "maple"]
+    for ln in curves:  # success rates in %, over increasing training steps
+        assert np.all(np.diff(ln.get_xdata()) > 0) and len(ln.get_xdata()) >= 2
+        assert np.all((ln.get_ydata() >= 0) & (ln.get_ydata() <= 100))
+    stiff = figures["hrl_stiffness_episode.png"].axes[0].lines
+    k = np.concatenate([ln.get_ydata() for ln in stiff if ln.get_label().startswith("K")])
+    assert k.size and np.all((k >= 0) & (k <= 400))  # Lift's stiffness range (MAPLE)
+    assert "lift" in (exp / "report.md").read_text()
 
 
 def test_install_hints_keep_their_extras(monkeypatch) -> None:
