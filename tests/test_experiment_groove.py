@@ -7,6 +7,7 @@ import json
 
 import numpy as np
 import pytest
+from helpers import capture_figures
 
 from vistiff.errors import InvalidArgumentError
 from vistiff.experiments import _groove_sweep, groove
@@ -16,8 +17,9 @@ from vistiff.tasks.groove import Groove
 @pytest.fixture(scope="module")
 def result(tmp_path_factory) -> tuple[dict, object]:
     out = tmp_path_factory.mktemp("groove")
-    groove.run(out, quick=True, show_progress=False)
-    return json.loads((out / "metrics.json").read_text()), out
+    with capture_figures() as figures:
+        groove.run(out, quick=True, show_progress=False)
+    return json.loads((out / "metrics.json").read_text()), out, figures
 
 
 def test_reproduction_succeeds_at_three_speeds_and_after_the_stop(result) -> None:
@@ -72,7 +74,7 @@ def test_the_sustained_force_is_at_least_the_spring_force_of_the_lateral_offset(
 
 
 def test_the_report_verdict_agrees_with_the_numbers(result) -> None:
-    m, out = result
+    m, out, _ = result
     lr = m["learned"]
     dominating = [e["stiffness"] for e in m["constant_sweep"]
                   if e["success"] >= lr["success"] and e["peak_force"] <= lr["peak_force"]]
@@ -88,7 +90,7 @@ def test_the_report_verdict_agrees_with_the_numbers(result) -> None:
 
 
 def test_the_report_compares_the_variability_stiffness_as_measured(result) -> None:
-    m, out = result
+    m, out, _ = result
     g = m["stiffness_in_groove_N_per_m"]
     word = "stiffer" if g["variability"] > g["demonstrated"] else "more compliant"
     assert f"the variability method is {word} there" in (out / "report.md").read_text()
@@ -100,10 +102,23 @@ def test_a_jammed_trial_is_a_miss_with_the_bolt_left_behind_its_target(result) -
             assert o["jammed"] == (not o["success"] and o["lead"] > Groove.tolerance)
 
 
-def test_outputs_are_written(result) -> None:
-    _, out = result
-    for png in ("demonstration.png", "reproduction.png", "perturbation.png"):
-        assert (out / png).exists()
+def test_the_figures_plot_the_runs(result) -> None:
+    """Against the paper's setup (periods 6/10/18 s and a stop, stiffness 0-2000 N/m) and the
+    sweep in metrics.json."""
+    m, out, figures = result
+    freq, _, _, k_rep = figures["reproduction.png"].axes
+    hz = np.unique(np.round(freq.lines[0].get_ydata(), 9))
+    np.testing.assert_allclose(hz, [0.0, 1 / 18, 1 / 10, 1 / 6])
+    k_demo = figures["demonstration.png"].axes[2].lines[0].get_ydata()
+    for k in (k_demo, k_rep.lines[0].get_ydata()):
+        assert np.all((k >= 0) & (k <= 2000.0 + 1e-9)) and np.ptp(k) > 100.0
+    success = figures["perturbation.png"].axes[0]
+    sweep = m["constant_sweep"]
+    line = success.lines[0]  # the constant sweep's errorbar line
+    np.testing.assert_allclose(np.asarray(line.get_xdata(), float),
+                               [e["peak_force"] for e in sweep])
+    np.testing.assert_allclose(np.asarray(line.get_ydata(), float),
+                               [e["success"] for e in sweep])
     assert (out / "skill.npz").exists()
 
 
@@ -129,7 +144,7 @@ def test_the_calibrated_skill_survives_the_default_plant_mismatch(result) -> Non
     from vistiff.skills import load_skill
     from vistiff.tasks.mismatch import DEFAULT
 
-    _, out = result
+    _, out, _ = result
     backend = SimBackend("groove", seed=0, plant=DEFAULT)
     make = producer(load_skill(out / "skill.npz"), backend.control_period, calibrate=True)
     reached = []

@@ -7,6 +7,7 @@ import json
 
 import numpy as np
 import pytest
+from helpers import capture_figures
 
 from vistiff.experiments import screw
 
@@ -14,16 +15,22 @@ from vistiff.experiments import screw
 @pytest.fixture(scope="module")
 def result(tmp_path_factory):
     out = tmp_path_factory.mktemp("screw")
-    screw.run(out, quick=True, show_progress=False)
-    return json.loads((out / "metrics.json").read_text()), out
+    with capture_figures() as figures:
+        screw.run(out, quick=True, show_progress=False)
+    return json.loads((out / "metrics.json").read_text()), out, figures
 
 
 def test_learned_ratchet_drives_the_screw(result) -> None:
-    metrics, out = result
+    metrics, _, figures = result
     rep = metrics["reproduction"]
     assert rep["success"] and rep["depth_m"] >= rep["target_depth_m"]
     assert metrics["demonstration"]["depth_m"] > 0.001  # the tutor's own cycles drove it
-    assert (out / "screw.png").exists() and (out / "tradeoff.png").exists()
+    k = figures["screw.png"].axes[3].lines[0].get_ydata()  # rot. stiffness in the paper's range
+    assert np.all((k >= 0) & (k <= 50.0 + 1e-9)) and np.ptp(k) > 5.0
+    ax = figures["tradeoff.png"].axes[0]
+    sweep, learned = metrics["constant_sweep"], metrics["learned"]
+    np.testing.assert_allclose(ax.lines[0].get_xdata(), [e["peak_force"] for e in sweep])
+    np.testing.assert_allclose(ax.lines[1].get_xdata(), [learned["peak_force"]])
 
 
 def test_the_sweep_has_six_log_spaced_constants_up_to_the_range(result) -> None:
@@ -43,7 +50,7 @@ def test_every_row_is_consistent_with_its_depth(result) -> None:
 
 
 def test_the_verdict_agrees_with_the_numbers(result) -> None:
-    m, out = result
+    m, out, _ = result
     lr = m["learned"]
     dominating = [e["stiffness"] for e in m["constant_sweep"]
                   if e["success"] >= lr["success"] and e["peak_force"] <= lr["peak_force"]]
