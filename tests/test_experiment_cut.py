@@ -61,7 +61,7 @@ def test_stage_one_follows_the_demonstrations_near_the_material(result) -> None:
 
 
 def test_the_constant_sweep_and_its_verdicts_follow_from_the_numbers(result) -> None:
-    _, tmp_path, _ = result
+    _, tmp_path, figures = result
     m = json.loads((tmp_path / "metrics.json").read_text())
     k = np.array([e["stiffness"] for e in m["constant_sweep"]])
     assert len(k) >= 6
@@ -75,4 +75,7 @@ def test_the_constant_sweep_and_its_verdicts_follow_from_the_numbers(result) -> 
                                  and e["peak_force"] <= lr["peak_force"]]
     report = (tmp_path / "report.md").read_text()
     assert ("the learned profile is dominated" in report) == bool(m["dominated_by"])
-    assert (tmp_path / "cut_tradeoff.png").exists()
+    ax = figures["cut_tradeoff.png"].axes[0]
+    np.testing.assert_allclose(ax.lines[0].get_xdata(),
+                               [e["peak_force"] for e in m["constant_sweep"]])
+    np.testing.assert_allclose(ax.lines[1].get_xdata(), [lr["peak_force"]])
