@@ -229,7 +229,7 @@ class EMGStream:
                 f"chunk must have shape (n, {self.channels}), got {np.shape(chunk)}")
         if np.any(np.isinf(x)):
             raise InvalidArgumentError("chunk holds infinite samples")
-        buf = np.vstack((self._held, x))
+        buf = np.vstack((self._held, x)) if self._held.shape[0] else x
         cut = self._closed(buf)
         self._held = buf[cut:]
         return self._release(buf[:cut])
@@ -242,7 +242,10 @@ class EMGStream:
     def _closed(self, buf: np.ndarray) -> int:
         """Rows of ``buf`` that can be bridged now: up to the last row finite in every channel
         (an open gap longer than the limit is refused at once)."""
-        finite = np.flatnonzero(~np.isnan(buf).any(axis=1))
+        nan = np.isnan(buf).any(axis=1)
+        if not nan.any():  # the common case, kept cheap: nothing to hold
+            return buf.shape[0]
+        finite = np.flatnonzero(~nan)
         cut = int(finite[-1]) + 1 if finite.size else 0
         for c in range(self.channels):
             for a, b in nan_runs(buf[cut:, c]):
