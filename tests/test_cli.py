@@ -64,6 +64,15 @@ def test_view_unknown_task() -> None:
     assert "empty" in result.output
 
 
+def test_view_pretrained_says_none_ships_and_points_to_policy() -> None:
+    result = runner.invoke(app, ["view", "lift", "--pretrained"])
+    assert result.exit_code == 2
+    assert "no pretrained policy ships" in result.output
+    assert "vistiff view lift --policy RUN" in result.output
+    both = runner.invoke(app, ["view", "lift", "--expert", "--policy", "run"])
+    assert both.exit_code == 2 and "choose one of" in both.output
+
+
 def test_tasks_lists_every_task_with_its_description() -> None:
     result = runner.invoke(app, ["tasks"])
     for name in vistiff.tasks.names():

@@ -103,6 +103,16 @@ def test_cli_plays_a_policy_file_and_dry_runs_its_first_command(run) -> None:
     assert res.exit_code == 2 and "object's state" in res.output
 
 
+def test_view_refuses_a_policy_of_another_task_or_a_skill_file(run, tmp_path) -> None:
+    res = runner.invoke(app, ["view", "door", "--policy", str(run)])
+    assert res.exit_code == 2
+    assert "trained on 'lift', not 'door'" in res.output
+    assert "vistiff view lift --policy" in res.output
+    (tmp_path / "x.npz").write_bytes(b"not a skill")
+    res = runner.invoke(app, ["view", "lift", "--policy", str(tmp_path / "x.npz")])
+    assert res.exit_code == 2 and "error" in res.output
+
+
 def test_a_skill_file_is_not_a_policy(tmp_path) -> None:
     from vistiff.skills import PeriodicDMP, save_skill
 

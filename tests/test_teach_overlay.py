@@ -40,7 +40,7 @@ def test_teach_help_lists_the_keys_and_the_stiffness_in_force() -> None:
         assert keys in labels and action in values
     assert "720 720 720 N/m, 200 200 200 Nm/rad" in values
     assert "3.00 V" in values and "1.5 / 30 s" in values
-    labels, values = view_overlay(task, expert=True)
+    labels, values = view_overlay(task, "scripted expert acting")
     assert "expert" in values and "720 720 720 N/m" in values and "Ctrl+Q" in labels
 
 

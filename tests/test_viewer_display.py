@@ -125,15 +125,20 @@ def _robot_white(shot: np.ndarray) -> np.ndarray:
     return (shot.min(axis=2) > 150) & (np.ptp(shot, axis=2) < 30)
 
 
+def _robot_shown(env: dict[str, str], empty: np.ndarray) -> np.ndarray:
+    """A screenshot once MuJoCo has drawn the robot (it draws a moment after mapping)."""
+    end, shot = time.monotonic() + WAIT_S, empty
+    while time.monotonic() < end and _robot_white(shot).mean() < 0.005:
+        time.sleep(0.25)
+        shot = _grab(env)
+    return shot
+
+
 def test_view_shows_the_robot_and_the_expert_moves_it(display, tmp_path) -> None:
     empty = _grab(display)
     with _Vistiff(display, "view", "lift", "--expert") as vistiff:
         wid, (x, y, w, h) = _window(display)
-        # MuJoCo draws the first frames a moment after the window maps: wait for the robot.
-        end, shot = time.monotonic() + WAIT_S, empty
-        while time.monotonic() < end and _robot_white(shot).mean() < 0.005:
-            time.sleep(0.25)
-            shot = _grab(display)
+        shot = _robot_shown(display, empty)
         time.sleep(1.5)
         later = _grab(display)
         _xdotool(display, "windowfocus", "--sync", wid)
@@ -156,6 +161,51 @@ def test_view_shows_the_robot_and_the_expert_moves_it(display, tmp_path) -> None
     assert table.mean() > 0.1  # the brown table top
     moved = np.any(later[y:y + h, x:x + w] != window, axis=2) & ~overlay
     assert moved.mean() > 0.002, "the expert did not move the arm"
+
+
+def test_view_policy_shows_a_trained_run_moving_the_arm(display, tmp_path) -> None:
+    """A tiny ``vistiff train`` run (300 random atomic steps) acting in the viewer: its
+    deterministic primitives move the arm, and each finished episode is reported."""
+    torch = pytest.importorskip("torch")  # noqa: F841  (training and the policy need it)
+    from vistiff.rl.train import TrainConfig, train
+
+    run = tmp_path / "run"
+    train(run, TrainConfig(task="lift", steps=300, seed=3, random_steps=300,
+                           eval_every=10_000, eval_episodes=1, checkpoint_every=300,
+                           sac={"hidden": 32, "batch_size": 16, "lr": 1e-3}),
+          show_progress=False)
+    empty = _grab(display)
+    shots: dict[str, list[np.ndarray]] = {"hold": [], "policy": []}
+    for who in shots:  # the home pose held, then the policy from the same seed
+        args = ["--policy", str(run / "policy.npz")] if who == "policy" else []
+        with _Vistiff(display, "view", "lift", *args) as vistiff:
+            wid, (x, y, w, h) = _window(display)
+            shots[who].append(_robot_shown(display, empty)[y:y + h, x:x + w])
+            # Held: a second look a moment later. The policy: screenshots through a whole
+            # episode played in the viewer.
+            end = time.monotonic() + (1.0 if who == "hold" else WAIT_S)
+            while time.monotonic() < end and "episode seed 0:" not in "".join(vistiff.output):
+                time.sleep(0.5)
+                shots[who].append(_grab(display)[y:y + h, x:x + w])
+            _xdotool(display, "windowfocus", "--sync", wid)
+            _xdotool(display, "key", "ctrl+q")
+            assert vistiff.finish() == 0, "".join(vistiff.output)
+    output = "".join(vistiff.output)
+    assert "(lift, impedance) acting from seed 0" in output and "episode seed 0:" in output
+    overlay = np.zeros(shots["hold"][0].shape[:2], dtype=bool)  # the help text, top left
+    overlay[:h // 4, :w // 2] = True
+    # Where the arm was at home and where the policy took it, the pixels differ; held,
+    # they do not.
+    home = shots["hold"][0]
+    still = max((np.any(shot != home, axis=2) & ~overlay).mean() for shot in shots["hold"])
+    moved = [(np.any(shot != home, axis=2) & ~overlay).mean() for shot in shots["policy"]]
+    from PIL import Image
+
+    Image.fromarray(shots["policy"][int(np.argmax(moved))].astype(np.uint8)).save(
+        tmp_path / "view_policy.png")
+    assert all(_robot_white(shot)[~overlay].mean() > 0.015 for shot in shots["policy"])
+    assert still < 0.001, f"the held arm moved ({still:.4f})"
+    assert max(moved) > 0.005, f"the policy did not move the arm (at most {max(moved):.4f})"
 
 
 def test_teach_records_what_the_keyboard_typed(display, tmp_path) -> None:

@@ -32,10 +32,10 @@ def _columns(rows: list[tuple[str, str]]) -> tuple[str, str]:
     return "\n".join(r[0] for r in rows), "\n".join(r[1] for r in rows)
 
 
-def view_overlay(task: Task, expert: bool) -> tuple[str, str]:
-    """``vistiff view``: who acts, time, commanded stiffness, contact force, viewer keys."""
-    rows = [(f"vistiff view {task.name}",
-             "scripted expert acting" if expert else "controller holding the pose")]
+def view_overlay(task: Task, acting: str) -> tuple[str, str]:
+    """``vistiff view``: who acts (``acting``, e.g. "scripted expert acting"), time,
+    commanded stiffness, contact force, viewer keys."""
+    rows = [(f"vistiff view {task.name}", acting)]
     return _columns(rows + _state_rows(task) + list(VIEWER_KEYS))
 
 
