@@ -1,10 +1,9 @@
-"""LeRobot v3 export and import: the dataset read back as LeRobot reads it, frame for frame.
+"""LeRobot v3 export and import: the layout, the frames as LeRobot's parquet reading sees them.
 
-The real LeRobot reader (``lerobot`` / ``lerobot-dataset``) imports torchvision, which has no
-build for the CPU torch pinned here; so the dataset is read the way LeRobotDataset itself
-reads it — ``datasets.Dataset.from_parquet`` on ``data/*/*.parquet`` with the feature types
-LeRobot derives from ``meta/info.json`` — and its layout is checked against LeRobot v3.0's.
-"""
+This file needs only vistiff's own venv: it reads the dataset the way LeRobotDataset reads
+it (``datasets.Dataset.from_parquet`` on ``data/*/*.parquet`` with the feature types LeRobot
+derives from ``meta/info.json``). The real LeRobot reader, which needs torchvision and so a
+venv of its own, reads the same export in ``test_data_lerobot_reader.py``."""
 
 from __future__ import annotations
 
