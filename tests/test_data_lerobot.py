@@ -108,6 +108,14 @@ def test_frames_match_the_source_frame_for_frame(exported) -> None:
     stats = json.loads((root / "meta" / "stats.json").read_text())
     np.testing.assert_allclose(stats["action.stiffness"]["mean"],
                                source["action.stiffness"].astype(np.float32).mean(0), rtol=1e-6)
+    # Integer features keep integer min and max, in stats.json and per episode (LeRobot's
+    # writer does; a float64 column there would not concatenate with its episodes).
+    assert stats["index"]["min"] == [0] and stats["index"]["max"] == [119]
+    assert isinstance(stats["frame_index"]["max"][0], int)
+    eps = pq.read_table(root / "meta/episodes/chunk-000/file-000.parquet")
+    assert str(eps.schema.field("stats/index/max").type) == "list<element: int64>"
+    assert eps.column("stats/index/min").to_pylist() == [[0], [60]]
+    assert str(eps.schema.field("stats/timestamp/min").type) == "list<element: double>"
 
 
 def test_import_round_trips_and_never_overwrites(exported) -> None:

@@ -90,11 +90,14 @@ def _fps(demos: list[Demo]) -> int:
 
 
 def _stats(arrays: dict[str, np.ndarray]) -> dict:
-    """LeRobot's per-feature statistics over the frames in ``arrays``."""
+    """LeRobot's per-feature statistics over the frames in ``arrays``: min and max of an
+    integer feature stay integers (as LeRobot's own writer keeps them), the rest float64."""
     out = {}
     for key, a in arrays.items():
-        a = np.asarray(a, dtype=np.float64).reshape(len(a), -1)
-        s = {"min": a.min(0), "max": a.max(0), "mean": a.mean(0), "std": a.std(0),
+        a = np.asarray(a).reshape(len(a), -1)
+        ends = a if np.issubdtype(a.dtype, np.integer) else a.astype(np.float64)
+        a = a.astype(np.float64)
+        s = {"min": ends.min(0), "max": ends.max(0), "mean": a.mean(0), "std": a.std(0),
              "count": np.array([len(a)])}
         s.update({f"q{round(100 * q):02d}": np.quantile(a, q, axis=0) for q in QUANTILES})
         out[key] = {k: v.tolist() for k, v in s.items()}
