@@ -152,6 +152,24 @@ def test_a_dataset_without_stiffness_gets_one_from_variability(exported, tmp_pat
     assert k.min() >= 0.0 and k.max() == pytest.approx(2000.0) and k.std() > 0
 
 
+def test_a_dataset_without_a_tcp_pose_is_refused_by_name(exported, tmp_path) -> None:
+    """A joint-space dataset (SO-100 style ``action`` names): the error says what is
+    read and lists the features the dataset has."""
+    import shutil
+
+    root = tmp_path / "joints"
+    shutil.copytree(exported / "ds", root)
+    info = json.loads((root / "meta" / "info.json").read_text())
+    joints = ["shoulder_pan.pos", "shoulder_lift.pos", "elbow_flex.pos", "gripper.pos"]
+    info["features"] = {"action": {"dtype": "float32", "shape": [4], "names": joints},
+                        **{k: v for k, v in info["features"].items() if k in lerobot._INDEX}}
+    (root / "meta" / "info.json").write_text(json.dumps(info))
+    with pytest.raises(InvalidArgumentError, match=r"no commanded TCP pose: vistiff reads "
+                       r"'action.pose' or 'action' with values named x y z .*shoulder_pan"):
+        lerobot.import_lerobot(root, tmp_path / "a.h5", stiffness="variability")
+    assert not (tmp_path / "a.h5").exists()
+
+
 def test_foreign_and_truncated_inputs_are_named(tmp_path) -> None:
     with pytest.raises(InvalidArgumentError, match="info.json is missing"):
         lerobot.read_lerobot(tmp_path)

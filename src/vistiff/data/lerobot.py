@@ -25,6 +25,7 @@ from vistiff.data.demos import Demo, load_demos
 from vistiff.data.features import (
     EPISODE_FEATURES,
     FEATURES,
+    TWIST_NAMES,
     action_names,
     episode_arrays,
     feature_arrays,
@@ -241,6 +242,7 @@ def _write_tasks(root: Path, tasks: list[str]) -> None:
 #: Stiffness for an imported dataset without ``action.stiffness``.
 STIFFNESS_METHODS = ("dataset", "variability")
 _ROT_STIFFNESS = 200.0  # Nm/rad, the groove and screw tasks' rotational stiffness
+_POSITION, _QUAT = ("x", "y", "z"), ("qw", "qx", "qy", "qz")
 
 
 def read_lerobot(root: str | Path) -> tuple[dict, list[dict[str, np.ndarray]]]:
@@ -250,7 +252,7 @@ def read_lerobot(root: str | Path) -> tuple[dict, list[dict[str, np.ndarray]]]:
     ------
     InvalidArgumentError
         When ``root`` is no LeRobot v3 dataset (missing ``meta/info.json`` or data
-        files, another codebase version) or lacks ``action.pose``.
+        files, another codebase version).
     """
     import pyarrow.parquet as pq
 
@@ -263,9 +265,6 @@ def read_lerobot(root: str | Path) -> tuple[dict, list[dict[str, np.ndarray]]]:
     if not str(info.get("codebase_version", "")).startswith("v3"):
         raise InvalidArgumentError(f"{info_path} has codebase_version "
                                    f"{info.get('codebase_version')!r}; only v3.x is read")
-    if "action.pose" not in info.get("features", {}):
-        raise InvalidArgumentError(f"{root} lacks the feature 'action.pose' (7 values: x y z "
-                                   f"qw qx qy qz); it has {sorted(info.get('features', {}))}")
     paths = sorted((root / "data").glob("*/*.parquet"))
     if not paths:
         raise InvalidArgumentError(f"{root}/data holds no parquet file")
@@ -278,8 +277,50 @@ def read_lerobot(root: str | Path) -> tuple[dict, list[dict[str, np.ndarray]]]:
     return info, [{k: v[ep == e] for k, v in columns.items()} for e in np.unique(ep)]
 
 
-def _stiffness(episodes: list[dict], method: str) -> list[np.ndarray]:
-    """Per episode (T, 6) stiffness: the dataset's own, or from across-episode variability."""
+def _short_names(ft: dict) -> list[str] | None:
+    """A feature's value names, lower case, without a prefix up to the last ``.``
+    (``ee.x`` → ``x``); None where it names none."""
+    names = ft.get("names")
+    if isinstance(names, dict):  # older LeRobot datasets: {"motors": [...]}
+        names = next(iter(names.values()), None)
+    if not names or len(names) != ft["shape"][0]:
+        return None
+    return [str(n).rsplit(".", 1)[-1].lower() for n in names]
+
+
+def _columns(ft: dict | None, wanted: tuple[str, ...]) -> list[int] | None:
+    """Indices of the values named ``wanted`` in feature ``ft``; None unless all are."""
+    short = None if ft is None else _short_names(ft)
+    if short is None or not set(wanted) <= set(short):
+        return None
+    return [short.index(w) for w in wanted]
+
+
+def _pose_plan(root: Path, features: dict) -> tuple[str, list[int], list[int] | None]:
+    """Which feature holds the commanded TCP pose: its key, the x y z columns and the
+    qw qx qy qz columns (None: position only). ``action.pose`` first, then ``action``;
+    by value names, or for an unnamed feature of 3 or 7 values by position."""
+    for key in ("action.pose", "action"):
+        ft = features.get(key)
+        if ft is None or ft["dtype"] not in ("float32", "float64"):
+            continue
+        pos = _columns(ft, _POSITION)
+        if pos is not None:
+            return key, pos, _columns(ft, _QUAT)
+        if _short_names(ft) is None and ft["shape"][0] in (3, 7):
+            return key, [0, 1, 2], [3, 4, 5, 6] if ft["shape"][0] == 7 else None
+    have = ", ".join(f"{k} {v.get('names') or v['shape']}" for k, v in features.items()
+                     if k not in _INDEX)
+    raise InvalidArgumentError(
+        f"{root} has no commanded TCP pose: vistiff reads 'action.pose' or 'action' with "
+        "values named x y z [qw qx qy qz] (a prefix up to '.' is ignored, e.g. 'ee.x'; "
+        f"unnamed: 3 or 7 values in that order); it has {have}")
+
+
+def _stiffness(episodes: list[dict], cmd_pos: list[np.ndarray],
+               method: str) -> list[np.ndarray]:
+    """Per episode (T, 6) stiffness: the dataset's own, or from across-episode variability
+    of the commanded positions ``cmd_pos`` ((T, 3) each, m)."""
     if method not in STIFFNESS_METHODS:
         raise InvalidArgumentError(f"stiffness={method!r}; choose one of {STIFFNESS_METHODS}")
     if method == "dataset":
@@ -292,37 +333,73 @@ def _stiffness(episodes: list[dict], method: str) -> list[np.ndarray]:
 
     if len(episodes) < 2:
         raise InvalidArgumentError("stiffness='variability' needs at least 2 episodes")
-    k = variability_stiffness([e["action.pose"][:, :3] for e in episodes], 0.0, 2000.0,
-                              n_samples=400)
+    k = variability_stiffness(cmd_pos, 0.0, 2000.0, n_samples=400)
     grid = np.linspace(0.0, 1.0, len(k))
     out = []
-    for e in episodes:
-        s = np.linspace(0.0, 1.0, len(e["action.pose"]))
+    for p in cmd_pos:
+        s = np.linspace(0.0, 1.0, len(p))
         trans = np.column_stack([np.interp(s, grid, k[:, j]) for j in range(3)])
         out.append(np.column_stack([trans, np.full((len(s), 3), _ROT_STIFFNESS)]))
     return out
 
 
-def _fields(e: dict[str, np.ndarray], k: np.ndarray) -> tuple[dict[str, np.ndarray], list[str]]:
-    """Demo fields of one episode, and the names of those the dataset did not have."""
-    pose, n = e["action.pose"], len(e["action.pose"])
-    filled = []
-    state = e.get("observation.state")
-    if state is None or state.shape[1] < 13:
-        filled.append("tcp_pos, tcp_quat (= the commanded pose), tcp_twist (= 0)")
-        state = np.column_stack([pose, np.zeros((n, 6))])
+def _state(e: dict[str, np.ndarray], features: dict, pos: np.ndarray, quat: np.ndarray,
+           filled: list[str]) -> dict[str, np.ndarray]:
+    """``tcp_pos`` (T, 3), ``tcp_quat`` (T, 4), ``tcp_twist`` (T, 6) from the values of
+    ``observation.state`` named so (unnamed: vistiff's 13 in order); what is not there
+    is the commanded ``pos``/``quat`` or a zero twist, and named in ``filled``."""
+    ft, state = features.get("observation.state"), e.get("observation.state")
+    cols = {name: _columns(ft, wanted) for name, wanted in
+            (("tcp_pos", _POSITION), ("tcp_quat", _QUAT), ("tcp_twist", tuple(TWIST_NAMES)))}
+    if state is not None and _short_names(ft) is None and state.shape[1] >= 13:
+        cols = {"tcp_pos": [0, 1, 2], "tcp_quat": [3, 4, 5, 6], "tcp_twist": list(range(7, 13))}
+    out = {}
+    for name, default, why in (("tcp_pos", pos, "the commanded position"),
+                               ("tcp_quat", quat, "the commanded orientation"),
+                               ("tcp_twist", np.zeros((len(pos), 6)), "0")):
+        if state is None or cols[name] is None:
+            filled.append(f"{name} (= {why})")
+            out[name] = default
+        else:
+            out[name] = state[:, cols[name]]
+    return out
+
+
+def _gripper(e: dict[str, np.ndarray], features: dict, filled: list[str]) -> np.ndarray:
+    """(T,) gripper opening, m: ``action.gripper``, else an ``action`` value whose name
+    contains ``gripper``, else 0 (named in ``filled``)."""
+    n = len(e["timestamp"])
+    if "action.gripper" in e:
+        return e["action.gripper"].reshape(n)
+    names = [str(x).lower() for x in (features.get("action", {}).get("names") or [])]
+    hits = [i for i, x in enumerate(names) if "gripper" in x]
+    if "action" in e and hits and len(names) == e["action"].shape[1]:
+        return e["action"][:, hits[0]]
+    filled.append("gripper (= 0)")
+    return np.zeros(n)
+
+
+def _fields(e: dict[str, np.ndarray], features: dict, plan: tuple, k: np.ndarray,
+            filled: list[str]) -> dict[str, np.ndarray]:
+    """Demo fields of one episode, mapped by ``plan`` (:func:`_pose_plan`); fields the
+    dataset does not have are appended to ``filled``."""
+    key, pos_cols, quat_cols = plan
+    n = len(e["timestamp"])
+    pos = e[key][:, pos_cols]
+    if quat_cols is None:
+        filled.append("cmd_quat (= identity)")
+        quat = np.tile([1.0, 0.0, 0.0, 0.0], (n, 1))
+    else:
+        quat = e[key][:, quat_cols]
     if "observation.wrench" not in e:
         filled.append("wrench (= 0)")
-    if "action.gripper" not in e:
-        filled.append("gripper (= 0)")
-    fields = {"time": e["timestamp"], "cmd_pos": pose[:, :3], "cmd_quat": pose[:, 3:7],
-              "cmd_stiffness": k, "tcp_pos": state[:, :3], "tcp_quat": state[:, 3:7],
-              "tcp_twist": state[:, 7:13],
+    fields = {"time": e["timestamp"], "cmd_pos": pos, "cmd_quat": quat, "cmd_stiffness": k,
+              **_state(e, features, pos, quat, filled),
               "wrench": e.get("observation.wrench", np.zeros((n, 6))),
-              "gripper": e.get("action.gripper", np.zeros(n)).reshape(n)}
-    for key in ("cmd_quat", "tcp_quat"):  # float32 storage: renormalise
-        fields[key] = fields[key] / np.linalg.norm(fields[key], axis=1, keepdims=True)
-    return fields, filled
+              "gripper": _gripper(e, features, filled)}
+    for name in ("cmd_quat", "tcp_quat"):  # float32 storage: renormalise
+        fields[name] = fields[name] / np.linalg.norm(fields[name], axis=1, keepdims=True)
+    return fields
 
 
 def import_lerobot(root: str | Path, out: str | Path, stiffness: str = "dataset",
@@ -332,7 +409,8 @@ def import_lerobot(root: str | Path, out: str | Path, stiffness: str = "dataset"
     Parameters
     ----------
     root : path
-        A LeRobot v3 dataset folder with at least ``action.pose``.
+        A LeRobot v3 dataset folder with a commanded TCP pose: ``action.pose``, or
+        ``action`` with values named x y z [qw qx qy qz] (see ``docs/data.md``).
     out : path
         HDF5 file to create (see :mod:`vistiff.data.demos`).
     stiffness : {"dataset", "variability"}
@@ -341,7 +419,7 @@ def import_lerobot(root: str | Path, out: str | Path, stiffness: str = "dataset"
         (0–2000 N/m; rotational 200 Nm/rad), for datasets recorded without one.
     task : str, optional
         Task name stored with each demo (default: the dataset's ``vistiff/task``, else
-        ``"imported"``).
+        the episode's first LeRobot task string, else ``"imported"``).
 
     Returns
     -------
@@ -352,23 +430,25 @@ def import_lerobot(root: str | Path, out: str | Path, stiffness: str = "dataset"
     from vistiff.data.demos import DemoRecorder
 
     info, episodes = read_lerobot(root)
-    ks = _stiffness(episodes, stiffness)
+    plan = _pose_plan(Path(root), info["features"])
+    ks = _stiffness(episodes, [e[plan[0]][:, plan[1]] for e in episodes], stiffness)
     names = _episode_tasks(Path(root), len(episodes), task)
-    filled: set[str] = set()
+    filled: list[str] = []
     with staged(Path(out), force) as path:
         rec = DemoRecorder(path)
         for e, k, name in zip(episodes, ks, names, strict=True):
-            fields, missing = _fields(e, k)
-            filled.update(missing)
+            fields = _fields(e, info["features"], plan, k, filled)
             rec.start(name, None, "lerobot", float(info["fps"]), float(info["fps"]))
             for i in range(len(k)):
                 rec.append(**{f: v[i] for f, v in fields.items()})
             rec.stop()
     return {"episodes": len(episodes), "frames": int(sum(len(k) for k in ks)),
-            "filled": sorted(filled), "stiffness": stiffness}
+            "filled": sorted(set(filled)), "stiffness": stiffness}
 
 
 def _episode_tasks(root: Path, n: int, task: str | None) -> list[str]:
+    """Each episode's task name: ``task``, vistiff's ``vistiff/task``, LeRobot's first
+    task string of the episode, or ``"imported"``."""
     if task is not None:
         return [task] * n
     import pyarrow.parquet as pq
@@ -376,7 +456,10 @@ def _episode_tasks(root: Path, n: int, task: str | None) -> list[str]:
     paths = sorted((root / "meta" / "episodes").glob("*/*.parquet"))
     if paths:
         table = pq.ParquetDataset(paths).read()
+        order = np.argsort(table.column("episode_index").to_numpy())
         if "vistiff/task" in table.column_names and table.num_rows == n:
-            order = np.argsort(table.column("episode_index").to_numpy())
             return [table.column("vistiff/task").to_pylist()[i] for i in order]
+        if "tasks" in table.column_names and table.num_rows == n:
+            tasks = table.column("tasks").to_pylist()
+            return [tasks[i][0] if tasks[i] else "imported" for i in order]
     return ["imported"] * n
