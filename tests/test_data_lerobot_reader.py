@@ -135,3 +135,71 @@ def test_recorded_policy_episodes_keep_primitive_calls_rewards_and_done(tmp_path
     np.testing.assert_array_equal(np.flatnonzero(frames["next.done"]),
                                   np.cumsum([len(d) for d in demos]) - 1)
     assert meta["features"]["action.primitive"]["dtype"] == "int64"
+
+
+def _variability_k(paths: list[np.ndarray], k_max: float = 2000.0) -> list[np.ndarray]:
+    """Calinon's inverse-variance stiffness, written out here from its definition (not
+    through vistiff.skills): each path resampled to 400 phase samples, per axis
+    k = k_max·σ²_ref/max(σ², σ²_ref) with σ²_ref the 10th percentile (+1e-8), then
+    resampled back to each path's length; (T_i, 3) N/m per path."""
+    grid = np.linspace(0.0, 1.0, 400)
+    on_grid = np.stack([[np.interp(grid, np.linspace(0, 1, len(p)), p[:, j]) for j in range(3)]
+                        for p in paths])  # (episodes, 3, 400)
+    var = on_grid.var(axis=0)
+    ref = np.percentile(var, 10, axis=1, keepdims=True) + 1e-8
+    k = k_max * ref / np.maximum(var, ref)
+    return [np.stack([np.interp(np.linspace(0, 1, len(p)), grid, kj) for kj in k], axis=1)
+            for p in paths]
+
+
+def test_a_dataset_written_by_lerobot_without_stiffness_imports_and_fits(tmp_path) -> None:
+    """LeRobot's own writer (``LeRobotDataset.create``/``add_frame``/``save_episode``) makes
+    three circles with ``observation.state`` (ee.x ee.y ee.z) and a flat ``action`` (pose
+    and gripper), no stiffness; ``vistiff data import --stiffness variability`` reads them
+    back frame for frame, with the variability stiffness, and a periodic DMP fits one."""
+    from typer.testing import CliRunner
+
+    from vistiff.cli import app
+    from vistiff.skills import PeriodicDMP
+
+    env = {**os.environ, "HF_HUB_OFFLINE": "1", "HF_HOME": str(tmp_path / "hf")}
+    env.pop("PYTHONPATH", None)  # the reader venv sees nothing of vistiff's
+    proc = subprocess.run([str(READER), str(ROOT / "tests" / "lerobot_writer.py"),
+                           str(tmp_path / "ds"), str(tmp_path / "written.json")], env=env,
+                          capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    written = json.loads((tmp_path / "written.json").read_text())
+    print(f"written with {written['package']} {written['version']}")
+    assert "stiffness" not in json.dumps(written["features"])
+    res = CliRunner().invoke(app, ["data", "import", str(tmp_path / "ds"), "--format",
+                                   "lerobot", "--out", str(tmp_path / "x.h5"),
+                                   "--stiffness", "variability"])
+    assert res.exit_code == 0, res.output
+    assert "tcp_twist (= 0)" in res.output and "wrench (= 0)" in res.output
+    demos = load_demos(tmp_path / "x.h5")
+    eps = written["episodes"]
+    assert [len(d) for d in demos] == [e["length"] for e in eps] == [300, 320, 340]
+    actions = [np.asarray(e["action"]) for e in eps]
+    for d, e, a in zip(demos, eps, actions, strict=True):
+        assert d.attrs["task"] == e["task"] and d.attrs["record_hz"] == written["fps"]
+        np.testing.assert_allclose(d["time"], np.arange(len(d)) / written["fps"], atol=1e-6)
+        np.testing.assert_array_equal(d["tcp_pos"], np.asarray(e["observation.state"]))
+        np.testing.assert_array_equal(d["cmd_pos"], a[:, :3])
+        np.testing.assert_allclose(d["cmd_quat"], a[:, 3:7], atol=1e-6)  # renormalised
+        np.testing.assert_allclose(d["tcp_quat"], d["cmd_quat"])  # the state has none
+        np.testing.assert_array_equal(d["gripper"], a[:, 7])
+        np.testing.assert_array_equal(d["wrench"], 0.0)
+    for d, k in zip(demos, _variability_k([a[:, :3] for a in actions]), strict=True):
+        np.testing.assert_allclose(d["cmd_stiffness"][:, :3], k, rtol=1e-9, atol=1e-6)
+        np.testing.assert_array_equal(d["cmd_stiffness"][:, 3:], 200.0)
+    # The radii differ, so x and y spread (stiffness dips), z never does (stays at the top).
+    k = np.concatenate([d["cmd_stiffness"] for d in demos])
+    assert k[:, :2].min() < 200.0 and np.all(k[:, 2] == pytest.approx(2000.0))
+    # One circle of episode 1 (a period of (T−1)/fps) through the groove's fit: a periodic
+    # DMP over position and stiffness, rolled out over the same times.
+    d = demos[1]
+    y = np.column_stack([d["cmd_pos"], d["cmd_stiffness"][:, :3]])
+    period = (len(d) - 1) / written["fps"]
+    dmp = PeriodicDMP(6).fit(d["time"], y, omega=2 * np.pi / period)
+    out = dmp.rollout(d["time"])
+    assert np.abs(out[:, :3] - y[:, :3]).max() < 1e-3  # m, on a 5 cm circle (0.4 mm here)
