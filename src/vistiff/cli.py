@@ -668,9 +668,8 @@ def _view_policy(task: str, source: Path, seed: int) -> None:
     _rl_or_exit()
     from collections import Counter
 
-    from vistiff.backends.policy import load_policy
+    from vistiff.backends.policy import load_policy, policy_env
     from vistiff.errors import VistiffError
-    from vistiff.rl.pamdp import make_env
     from vistiff.rl.watch import Watch
     from vistiff.teach.overlay import LiveOverlay, view_overlay
 
@@ -685,8 +684,7 @@ def _view_policy(task: str, source: Path, seed: int) -> None:
                       f"{settings['task']} --policy {escape(str(source))}")
         raise typer.Exit(2)
     _require_display("view")
-    env = make_env(task, method=settings["method"], adaptive=settings["adaptive"],
-                   **settings["task_options"])
+    env = policy_env(settings)
     act = lambda o: agent.act(o, deterministic=True)  # noqa: E731
     with _open_viewer(env.task) as viewer:
         overlay = LiveOverlay(viewer)

@@ -133,6 +133,15 @@ def load_policy(source: Path | str) -> tuple[dict, Any]:
         load_skill(source)
 
 
+def policy_env(settings: dict) -> Any:
+    """The :class:`~vistiff.envs.PrimitiveEnv` a policy acts in, from :func:`load_policy`'s
+    ``settings``."""
+    from vistiff.rl.pamdp import make_env
+
+    return make_env(settings["task"], method=settings["method"],
+                    adaptive=settings["adaptive"], **settings["task_options"])
+
+
 def play_run(source: Path | str, backend: str = "sim", episodes: int = 1, seed: int = 10_000,
              limits: SafetyLimits | None = None) -> dict:
     """Play a trained policy's deterministic actions for ``episodes`` episodes, every
@@ -160,11 +169,8 @@ def play_run(source: Path | str, backend: str = "sim", episodes: int = 1, seed: 
     refuse_on_hardware(backend, "an HRL policy")
     episodes = positive_int("episodes", episodes)
     from vistiff.rl.evaluate import evaluate
-    from vistiff.rl.pamdp import make_env
-
     settings, agent = load_policy(source)
-    env = make_env(settings["task"], method=settings["method"], adaptive=settings["adaptive"],
-                   **settings["task_options"])
+    env = policy_env(settings)
     layer = through_backend(env, limits)
     result = evaluate(env, lambda o: agent.act(o, deterministic=True), episodes, seed=seed)
     result.pop("episodes")
@@ -199,11 +205,8 @@ def dry_run_policy(source: Path | str, backend: str = "sim", seed: int = 10_000,
         ``sent`` (:class:`~vistiff.Command`).
     """
     refuse_on_hardware(backend, "an HRL policy")
-    from vistiff.rl.pamdp import make_env
-
     settings, agent = load_policy(source)
-    env = make_env(settings["task"], method=settings["method"], adaptive=settings["adaptive"],
-                   **settings["task_options"])
+    env = policy_env(settings)
     obs, _ = env.reset(seed=seed)
     backend_ = SimBackend(env.task).connect()
     layer = SafetyLayer(backend_, limits)

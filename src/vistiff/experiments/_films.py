@@ -7,6 +7,7 @@ from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
 
+from vistiff.experiments import _output
 from vistiff.video.recorder import VideoInfo, VideoRecorder
 
 
@@ -64,3 +65,18 @@ class Films:
             lines.append(f"- [{self._captions[name]}]({info.path.name}) ({info.seconds:.1f} s, "
                          f"{info.frames} frames at {info.fps:.0f} fps)")
         return "\n".join(lines)
+
+    def publish(self, metrics: dict, report: str, show_progress: bool = True) -> dict:
+        """Encode the filmed rollouts, then write ``metrics.json`` (with ``videos`` when
+        any was filmed) and ``report.md`` (``report``, then the video links).
+
+        Returns
+        -------
+        dict
+            ``metrics``, as written.
+        """
+        if self.write(show_progress):
+            metrics["videos"] = self.metrics()
+        _output.write_metrics(self.out, metrics)
+        _output.write_report(self.out, report + self.report())
+        return metrics

@@ -216,12 +216,9 @@ def run(out: Path | str, quick: bool = False, seed: int = 0, show_progress: bool
     _dominance.tradeoff_figure(out / "cut_tradeoff.png", sweep, learned, "depth",
                                "depth cut [mm]", 1000.0, "N/m",
                                "Cut: learned vs constant stiffness")
-    if films.write(show_progress):
-        metrics["videos"] = films.metrics()
-    _output.write_metrics(out, metrics)
     save_skill(out / "skill.npz", skill, task="cut", seed=seed, task_options=OBJECT)
     v, c = variable, constant
-    _output.write_report(out, "\n".join([
+    return films.publish(metrics, "\n".join([
         "# Cutting with sEMG-guided stiffness (dual-stage GMM/GMR)", "",
         "| | cut through | max stiffness (N/m) | final stiffness (N/m) | final error (cm) "
         "| peak force (N) |", "|---|---|---|---|---|---|",
@@ -234,9 +231,8 @@ def run(out: Path | str, quick: bool = False, seed: int = 0, show_progress: bool
         f"motion, {skill.activation.priors_.size} for distance → activation) is in "
         "`skill.npz` (`vistiff.skills.load_skill` rebuilds it).",
         "", "![motion](cut_motion.png)", "", "![activation](cut_activation.png)", "",
-        "![reproduction](cut_reproduction.png)", "", "![trade-off](cut_tradeoff.png)"])
-        + films.report())
-    return metrics
+        "![reproduction](cut_reproduction.png)", "", "![trade-off](cut_tradeoff.png)"]),
+        show_progress)
 
 
 def _figures(out: Path, demos, skill: DualStageSkill, logs: dict) -> None:

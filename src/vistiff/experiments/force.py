@@ -127,8 +127,4 @@ def run(out: Path | str, quick: bool = False, seed: int = 0, show_progress: bool
     metrics = {"cells": cells, "trend": trend(cells), "trials_per_cell": n,
                "hold_s": TIMING[quick][3], "seed": seed, "quick": quick}
     figure(out / "force.png", cells, traces)
-    if films.write(show_progress):
-        metrics["videos"] = films.metrics()
-    _output.write_metrics(out, metrics)
-    _output.write_report(out, report(metrics) + films.report())
-    return metrics
+    return films.publish(metrics, report(metrics), show_progress)

@@ -336,12 +336,8 @@ def run(out: Path | str, quick: bool = False, seed: int = 0, show_progress: bool
     metrics = _metrics(reproduction, perturbation, demos, k_var, grid, n_demos, seed, quick,
                        teacher, learning)
     _figures(out, demos[0], rep, perturbation, grid, _demo_k(demos[0], grid), k_var)
-    if films.write(show_progress):
-        metrics["videos"] = films.metrics()
-    _output.write_metrics(out, metrics)
     _save_skill(out, dmp, seed)
-    _output.write_report(out, _report(metrics, dmp) + films.report())
-    return metrics
+    return films.publish(metrics, _report(metrics, dmp), show_progress)
 
 
 def _demo_k(demo, grid: np.ndarray) -> np.ndarray:

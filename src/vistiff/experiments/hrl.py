@@ -214,11 +214,7 @@ def run(out: Path | str, tasks: tuple[str, ...] = TASKS, seeds: int = 3,
     for task in tasks if video else ():
         for method in METHODS:
             _film_episode(films, task, method, out / "runs" / run_name(task, method, seed))
-    if films.write(show_progress):
-        metrics["videos"] = films.metrics()
-    _output.write_metrics(out, metrics)
-    _output.write_report(out, _report(metrics, tasks) + films.report())
-    return metrics
+    return films.publish(metrics, _report(metrics, tasks), show_progress)
 
 
 def _figures(out: Path, tasks, seeds: int, seed: int, curves: dict, traces: dict) -> None:

@@ -127,12 +127,8 @@ def run(out: Path | str, quick: bool = False, seed: int = 0, show_progress: bool
     _dominance.tradeoff_figure(out / "tradeoff.png", sweep, learned, "depth",
                                "depth reached [mm]", 1000.0, "Nm/rad",
                                "Screw: learned vs constant rotational stiffness")
-    if films.write(show_progress):
-        metrics["videos"] = films.metrics()
-    _output.write_metrics(out, metrics)
     _save_skill(out, dmp, seed)
-    _output.write_report(out, _report(metrics, dmp) + films.report())
-    return metrics
+    return films.publish(metrics, _report(metrics, dmp), show_progress)
 
 
 def _drive(dmp: PeriodicDMP, seed: int, max_cycles: int, k_rot: float | None = None,

@@ -15,6 +15,7 @@ import numpy as np
 
 from vistiff._checks import positive_int
 from vistiff.envs.primitive_env import PrimitiveEnv
+from vistiff.rl.evaluate import run_episode
 from vistiff.rl.primitives import TaskDrive
 
 
@@ -71,6 +72,7 @@ class Watch:
                                  on_frame, running)
         #: The primitive running now, with its episode seed and call number.
         self.acting = "policy starting"
+        self._seed = 0
 
     def episodes(self, seed: int) -> Iterator[dict]:
         """Episodes from ``seed``, ``seed + 1``, … until ``running()`` is False.
@@ -92,16 +94,16 @@ class Watch:
         finally:
             env.library.drive = own
 
+    def _act(self, obs: np.ndarray) -> Any:
+        """The policy's action, noting which primitive it starts (:attr:`acting`)."""
+        action = self.act(obs)
+        name, _ = self.env.split_action(action)
+        self.acting = (f"{name} (episode seed {self._seed}, call "
+                       f"{len(self.env.episode_log) + 1})")
+        return action
+
     def _episode(self, seed: int) -> dict:
-        env = self.env
-        obs, _ = env.reset(seed=seed)
-        ret, done = 0.0, False
-        while not done:
-            action = self.act(obs)
-            name, _ = env.split_action(action)
-            self.acting = f"{name} (episode seed {seed}, call {len(env.episode_log) + 1})"
-            obs, reward, term, trunc, _ = env.step(action)
-            ret += reward
-            done = term or trunc
-        return {"seed": seed, "success": bool(env.task.success()), "return": ret,
-                "calls": [e["primitive"] for e in env.episode_log]}
+        self._seed = seed
+        e = run_episode(self.env, self._act, seed)
+        return {"seed": seed, "success": e["success"], "return": e["return"],
+                "calls": e["sequence"]}
