@@ -198,3 +198,22 @@ def test_data_cli_exports_summarises_and_imports(exported, tmp_path) -> None:
         [k[:, :3].min(), k[:, :3].max()])
     back = run(app, ["data", "import", str(tmp_path / "ds"), "--out", str(tmp_path / "b.h5")])
     assert back.exit_code == 0 and len(load_demos(tmp_path / "b.h5")) == 2
+
+
+def test_an_interrupted_export_leaves_no_dataset_and_keeps_the_old_one(exported, tmp_path,
+                                                                       monkeypatch) -> None:
+    """Ctrl-C after the frames are written, before the tasks: no folder under the final
+    name, no staging folder left, and a --force over an existing dataset keeps it whole."""
+    def interrupted(*args, **kwargs):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(lerobot, "_write_tasks", interrupted)
+    with pytest.raises(KeyboardInterrupt):
+        lerobot.export_lerobot(exported / "demos.h5", tmp_path / "new")
+    assert list(tmp_path.iterdir()) == []
+    before = sorted(p.relative_to(exported / "ds") for p in (exported / "ds").rglob("*"))
+    with pytest.raises(KeyboardInterrupt):
+        lerobot.export_lerobot(exported / "demos.h5", exported / "ds", force=True)
+    after = sorted(p.relative_to(exported / "ds") for p in (exported / "ds").rglob("*"))
+    assert after == before and lerobot.read_lerobot(exported / "ds") is not None
+    assert not [p for p in exported.iterdir() if p.name.endswith(".part")]

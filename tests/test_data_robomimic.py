@@ -44,3 +44,22 @@ def test_robomimic_reads_the_export_frame_for_frame(tmp_path) -> None:
         env = json.loads(f["data"].attrs["env_args"])
         assert env["env_name"] == "vistiff/Lift-v0" and env["type"] == 2
         assert f["data/demo_1"].attrs["num_samples"] == 30
+
+
+def test_an_interrupted_export_leaves_no_file(tmp_path, monkeypatch) -> None:
+    from test_data_lerobot import _record
+
+    _record(tmp_path / "demos.h5", episodes=2, seconds=0.1)
+    write = rm._write_demo
+    calls = []
+
+    def second_fails(group, demo):
+        calls.append(1)
+        if len(calls) == 2:
+            raise KeyboardInterrupt
+        write(group, demo)
+
+    monkeypatch.setattr(rm, "_write_demo", second_fails)
+    with pytest.raises(KeyboardInterrupt):
+        rm.export_robomimic(tmp_path / "demos.h5", tmp_path / "rm.hdf5")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["demos.h5"]
