@@ -158,7 +158,7 @@ def teach(
         dev = {"keyboard": KeyboardDevice, "spacemouse": SpaceMouseDevice,
                "gamepad": GamepadDevice}[device]()
     except DeviceUnavailableError as exc:
-        console.print(f"[red]{exc}[/red]")
+        console.print(f"[red]{escape(str(exc))}[/red]")
         raise typer.Exit(1) from exc
     _require_display("teach")
     t = vistiff.make(task, seed=seed)
@@ -263,7 +263,7 @@ def _experiment_hrl(out: Path, quick: bool, seed: int, tasks: str, seeds: int,
                     seeds=seeds, steps=steps, quick=quick, seed=seed, minutes=minutes,
                     video=video)
     except ValueError as exc:
-        console.print(f"[red]error:[/red] {exc}")
+        console.print(f"[red]error:[/red] {escape(str(exc))}")
         raise typer.Exit(2) from None
     for task in m["config"]["tasks"]:
         row = ", ".join(f"{meth} {100 * m[task][meth]['success_rate']:.0f} % "
@@ -758,6 +758,23 @@ def _paced(viewer, draw, started=None):
 
 
 PRESETS = ("maple", "cpu")
+WorkersOption = Annotated[int | None, typer.Option(
+    help="Collect experience in N worker processes beside the learner (default: in the "
+         "learner's own process). One per free core; the learner needs one too.")]
+
+
+def _check_workers(workers: int | None) -> None:
+    if workers is None:
+        return
+    if workers < 1:
+        console.print(f"[red]error:[/red] --workers must be at least 1, got {workers} (leave "
+                      "it out to collect in the learner's own process)")
+        raise typer.Exit(2)
+    from vistiff.rl.workers import usable_cores
+
+    if workers > usable_cores():
+        console.print(f"[yellow]warning:[/yellow] --workers {workers} exceeds the "
+                      f"{usable_cores()} usable CPU cores; workers and learner will share them")
 
 
 def _rl_or_exit() -> None:
@@ -796,6 +813,7 @@ def train(
     = 10_000,
     minutes: Annotated[float | None, typer.Option(help="Also stop after this much "
                                                        "wall-clock time.")] = None,
+    workers: WorkersOption = None,
     resume: Annotated[bool, typer.Option(help="Continue the run in OUT from its checkpoint "
                                               "(--steps sets the new total).")] = False,
     force: Annotated[bool, typer.Option(help="Overwrite an existing run folder.")] = False,
@@ -804,9 +822,11 @@ def train(
 
     Steps count atomic steps (50 ms of the 1 kHz controller each), as in MAPLE.
     Evaluation uses the deterministic policy on seeds 10000, 10001, ...; the
-    checkpoint is written at episode ends, so --resume continues exactly.
+    checkpoint is written at episode ends, so --resume continues exactly (without
+    --workers; with them, a resumed run continues the same logs but not bit for bit).
     """
     _rl_or_exit()
+    _check_workers(workers)
     from vistiff.errors import VistiffError
     from vistiff.rl.sac import SAC_PRESETS
     from vistiff.rl.train import TrainConfig
@@ -822,11 +842,11 @@ def train(
             steps=100_000 if steps is None else steps, seed=seed,
             eval_every=eval_every, eval_episodes=eval_episodes,
             checkpoint_every=checkpoint_every, sac=dict(SAC_PRESETS[preset]),
-            max_wall_s=None if minutes is None else 60.0 * minutes)
+            workers=workers or 0, max_wall_s=None if minutes is None else 60.0 * minutes)
         res = run_training(out, config, resume=resume, force=force,
                            steps=steps if resume else None)  # None keeps the run's total
     except (ValueError, VistiffError) as exc:
-        console.print(f"[red]error:[/red] {exc}")
+        console.print(f"[red]error:[/red] {escape(str(exc))}")
         raise typer.Exit(2) from None
     except KeyboardInterrupt:
         console.print(f"interrupted; continue with: vistiff train {task} --out {out} --resume")
@@ -867,7 +887,7 @@ def eval_run(
     try:
         config, agent = load_agent(run)
     except (ValueError, VistiffError) as exc:
-        console.print(f"[red]error:[/red] {exc}")
+        console.print(f"[red]error:[/red] {escape(str(exc))}")
         raise typer.Exit(2) from None
     env = make_env(config.task, method=config.method, adaptive=config.adaptive,
                    **config.task_options)

@@ -110,6 +110,23 @@ class HybridPolicy(nn.Module):
         mean, log_std = out[..., :self.p], out[..., self.p:]
         return self.task(obs), mean, log_std.clamp(LOG_STD_MIN, LOG_STD_MAX)
 
+    @torch.no_grad()
+    def act(self, obs: np.ndarray, deterministic: bool = False) -> tuple[int, np.ndarray]:
+        """A primitive index and its params (P,) in [−1, 1] for one observation: the argmax
+        primitive and its mean params, or a sample (from torch's global random stream)."""
+        o = torch.as_tensor(np.asarray(obs, dtype=np.float32)).reshape(1, -1)
+        n_in = self.task[0].in_features
+        if o.shape[1] != n_in or not torch.isfinite(o).all():
+            raise InvalidArgumentError(
+                f"obs must be finite with {n_in} entries, got shape {tuple(o.shape)}")
+        logits, mean, log_std = self(o)
+        if deterministic:
+            k = int(logits.argmax(-1))
+            return k, torch.tanh(mean[0, k]).numpy().astype(np.float64)
+        k = int(torch.distributions.Categorical(logits=logits).sample())
+        u = mean[0, k] + log_std[0, k].exp() * torch.randn(self.p)
+        return k, torch.tanh(u).numpy().astype(np.float64)
+
     def sample_all(self, obs: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
         """For every primitive: reparameterised params (B, K, P), their log-probs (B, K),
         and log π(k|s) (B, K)."""
@@ -164,20 +181,9 @@ class HybridSAC:
         self._eye = torch.eye(self.n)
 
     # ------------------------------------------------------------ acting
-    @torch.no_grad()
     def act(self, obs: np.ndarray, deterministic: bool = False) -> tuple[int, np.ndarray]:
         """A primitive index and its params (P,) in [−1, 1] for one observation (obs_dim,)."""
-        o = torch.as_tensor(np.asarray(obs, dtype=np.float32)).reshape(1, -1)
-        if o.shape[1] != self.obs_dim or not torch.isfinite(o).all():
-            raise InvalidArgumentError(
-                f"obs must be finite with {self.obs_dim} entries, got shape {tuple(o.shape)}")
-        logits, mean, log_std = self.policy(o)
-        if deterministic:
-            k = int(logits.argmax(-1))
-            return k, torch.tanh(mean[0, k]).numpy().astype(np.float64)
-        k = int(torch.distributions.Categorical(logits=logits).sample())
-        u = mean[0, k] + log_std[0, k].exp() * torch.randn(self.p)
-        return k, torch.tanh(u).numpy().astype(np.float64)
+        return self.policy.act(obs, deterministic)
 
     # ------------------------------------------------------------ learning
     def _q_all(self, q: nn.Module, obs: torch.Tensor, a: torch.Tensor) -> torch.Tensor:

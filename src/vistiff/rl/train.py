@@ -17,6 +17,8 @@ import math
 import os
 import shutil
 import time
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
 
@@ -32,6 +34,7 @@ from vistiff.rl.pamdp import make_env, resolve_adaptive
 from vistiff.rl.replay import ReplayBuffer
 from vistiff.rl.sac import HybridSAC, SACConfig
 from vistiff.rl.spec import TASKS
+from vistiff.rl.workers import RolloutWorkers, random_action, run_training_episode
 from vistiff.skills import save_skill
 
 CHECKPOINT_FORMAT = "vistiff-hrl-checkpoint"
@@ -75,6 +78,10 @@ class TrainConfig:
     buffer_size : int
     threads : int
         torch CPU threads (results are bit-identical only for the same count).
+    workers : int
+        Worker processes collecting experience (:mod:`vistiff.rl.workers`); 0 collects
+        in the learner's own process, the only mode in which a resumed run ends
+        bit-identical to an uninterrupted one.
     max_wall_s : float, optional
         Also stop at the first episode end past this much wall-clock time (s), counted
         over resumes; the stopping point then depends on the machine.
@@ -96,6 +103,7 @@ class TrainConfig:
     checkpoint_every: int = 10_000
     buffer_size: int = 1_000_000
     threads: int = 1
+    workers: int = 0
     max_wall_s: float | None = None
     sac: dict = field(default_factory=dict)
     task_options: dict = field(default_factory=dict)
@@ -114,6 +122,7 @@ class TrainConfig:
         self.checkpoint_every = positive_int("checkpoint_every", self.checkpoint_every)
         self.buffer_size = positive_int("buffer_size", self.buffer_size)
         self.threads = positive_int("threads", self.threads)
+        self.workers = positive_int("workers", self.workers, zero=True)
         if self.max_wall_s is not None:
             self.max_wall_s = finite_scalar("max_wall_s", self.max_wall_s, 0.0, low_open=True)
         SACConfig.from_dict(self.sac)
@@ -348,30 +357,56 @@ def _evaluate(env: PrimitiveEnv, agent: HybridSAC, episodes: int, counters: Coun
     return res
 
 
+def _learn_from_call(agent: HybridSAC, buffer: ReplayBuffer, rng: np.random.Generator,
+                     config: TrainConfig, counters: Counters, transition: tuple, atomic: int,
+                     stats: dict[str, float]) -> dict[str, float]:
+    """Store one call's transition, count it, and update ``updates_per_call`` times once
+    the buffer holds a batch; returns the last update's stats."""
+    counters.atomic += atomic
+    counters.calls += 1
+    buffer.add(*transition)
+    batch = agent.config.batch_size
+    if len(buffer) >= batch:
+        for _ in range(config.updates_per_call):
+            stats = agent.update(buffer.sample(batch, rng))
+    return stats
+
+
 def _train_episode(env: PrimitiveEnv, agent: HybridSAC, buffer: ReplayBuffer,
                    rng: np.random.Generator, config: TrainConfig, counters: Counters,
-                   stats: dict[str, float]) -> tuple[float, dict[str, float]]:
-    """One training episode: act (uniformly at random for the first ``random_steps``),
-    store, update after every call; returns the return and the last update's stats."""
-    n, p, batch = len(env.names), env.max_params, agent.config.batch_size
-    obs, _ = env.reset(seed=int(rng.integers(2**31)))
-    ret, done = 0.0, False
-    while not done:
-        if counters.atomic < config.random_steps:
-            k, params = int(rng.integers(n)), rng.uniform(-1.0, 1.0, p)
-        else:
-            k, params = agent.act(obs)
-        before = env.steps
-        obs2, r, term, trunc, _ = env.step((k, params))
-        counters.atomic += env.steps - before
-        counters.calls += 1
-        buffer.add(obs, k, params, r, obs2, term)
-        obs, ret, done = obs2, ret + r, term or trunc
-        if len(buffer) >= batch:
-            for _ in range(config.updates_per_call):
-                stats = agent.update(buffer.sample(batch, rng))
+                   stats: dict[str, float]) -> tuple[float, bool, dict[str, float]]:
+    """One training episode in this process: act (uniformly at random for the first
+    ``random_steps``), store, update after every call; returns the return, whether it
+    succeeded at any step and the last update's stats."""
+    n, p = len(env.names), env.max_params
+
+    def choose(obs: np.ndarray) -> tuple[int, np.ndarray]:
+        return random_action(rng, n, p) if counters.atomic < config.random_steps \
+            else agent.act(obs)
+
+    def on_call(transition: tuple, atomic: int) -> None:
+        nonlocal stats
+        stats = _learn_from_call(agent, buffer, rng, config, counters, transition, atomic,
+                                 stats)
+
+    ret, success = run_training_episode(env, choose, int(rng.integers(2**31)), on_call)
     counters.episodes += 1
-    return ret, stats
+    return ret, success, stats
+
+
+def _ingest_episode(workers: RolloutWorkers, agent: HybridSAC, buffer: ReplayBuffer,
+                    rng: np.random.Generator, config: TrainConfig, counters: Counters,
+                    stats: dict[str, float]) -> tuple[float, bool, dict[str, float]]:
+    """Take the next episode a worker finished, learn from its calls in order, and send
+    the workers the new weights once random acting is over."""
+    ep = workers.next_episode()
+    for transition, atomic in zip(ep.transitions, ep.atomic, strict=True):
+        stats = _learn_from_call(agent, buffer, rng, config, counters, transition, atomic,
+                                 stats)
+    counters.episodes += 1
+    if counters.atomic >= config.random_steps:
+        workers.publish(agent.policy)
+    return ep.ret, ep.success, stats
 
 
 def _out_of_time(config: TrainConfig, t_start: float) -> bool:
@@ -383,6 +418,39 @@ def _progress_bar(show: bool) -> Progress:
                     TextColumn("{task.completed}/{task.total} atomic steps"),
                     TextColumn("{task.fields[info]}"), TimeElapsedColumn(),
                     disable=not show, transient=True)
+
+
+@contextmanager
+def _episode_source(config: TrainConfig, env: PrimitiveEnv, agent: HybridSAC,
+                    buffer: ReplayBuffer, rng: np.random.Generator, counters: Counters
+                    ) -> Iterator[Callable[[], tuple[float, bool, dict[str, float]]]]:
+    """A function that runs (in this process) or takes in (from the workers) one training
+    episode and learns from it; returns its return, success and the last update's stats."""
+    stats: dict[str, float] = {}
+    if config.workers == 0:
+        def local() -> tuple[float, bool, dict[str, float]]:
+            nonlocal stats
+            ret, success, stats = _train_episode(env, agent, buffer, rng, config, counters,
+                                                 stats)
+            return ret, success, stats
+
+        yield local
+        return
+    env_kwargs = {"task": config.task, "method": config.method, "adaptive": config.adaptive,
+                  **config.task_options}
+    dims = (agent.obs_dim, agent.n, agent.p, agent.config.hidden)
+    with RolloutWorkers(config.workers, env_kwargs, dims, config.seed,
+                        counters.episodes) as workers:
+        if counters.atomic >= config.random_steps:
+            workers.publish(agent.policy)
+
+        def remote() -> tuple[float, bool, dict[str, float]]:
+            nonlocal stats
+            ret, success, stats = _ingest_episode(workers, agent, buffer, rng, config,
+                                                  counters, stats)
+            return ret, success, stats
+
+        yield remote
 
 
 def train(out: Path | str, config: TrainConfig | None = None, resume: bool = False,
@@ -421,19 +489,19 @@ def train(out: Path | str, config: TrainConfig | None = None, resume: bool = Fal
         counters, rows = _restore(state, agent, buffer, rng)
     logs = _Logs(out, rows, counters.atomic)
     t_start = time.perf_counter() - counters.wall
-    stats: dict[str, float] = {}
     try:
-        with _progress_bar(show_progress) as bar:
+        with _progress_bar(show_progress) as bar, _episode_source(
+                config, env, agent, buffer, rng, counters) as next_episode:
             job = bar.add_task(f"{config.task} {config.method}", total=config.steps,
                                completed=counters.atomic, info="")
             while counters.atomic < config.steps and not _out_of_time(config, t_start):
                 if counters.atomic >= counters.next_eval:
                     _evaluate(eval_env, agent, config.eval_episodes, counters, logs, t_start)
                     counters.next_eval += config.eval_every
-                ret, stats = _train_episode(env, agent, buffer, rng, config, counters, stats)
+                ret, success, stats = next_episode()
                 logs.add("train", {"episode": counters.episodes, "atomic_steps": counters.atomic,
                                    "calls": counters.calls, "updates": agent.updates,
-                                   "return": ret, "success": float(env.ever_success),
+                                   "return": ret, "success": float(success),
                                    "wall_s": time.perf_counter() - t_start, **stats})
                 bar.update(job, completed=min(counters.atomic, config.steps),
                            info=f"return {ret:7.1f}")
