@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import csv
 import json
 
 import numpy as np
@@ -91,6 +92,22 @@ def test_resumed_run_ends_with_the_same_parameters(tmp_path) -> None:
     assert len(rows) == 1 + 4  # header + four 150-step episodes, none repeated
     metrics = json.loads((tmp_path / "whole" / "metrics.json").read_text())
     assert metrics["atomic_steps"] == 600 and 0.0 <= metrics["success_rate"] <= 1.0
+
+
+def test_a_version_1_checkpoint_resumes_with_the_new_columns_empty(tmp_path) -> None:
+    run = tmp_path / "run"
+    train(run, _config(steps=300), show_progress=False)
+    state = torch.load(run / "checkpoint.pt", weights_only=True)
+    state["version"] = 1
+    state["rows"]["train"] = state["rows"]["train"][:, :10]  # version 1's ten columns
+    torch.save(state, run / "checkpoint.pt")
+    train(run, resume=True, steps=600, show_progress=False)
+    with open(run / "train.csv") as f:
+        rows = list(csv.DictReader(f))
+    assert len(rows) == 4
+    assert rows[0]["entropy_p"] == "nan" and rows[0]["n_grasp"] == "nan"
+    last_calls = float(rows[-1]["calls"]) - float(rows[-2]["calls"])
+    assert sum(float(v) for k, v in rows[-1].items() if k.startswith("n_")) == last_calls
 
 
 def test_short_lift_run_beats_the_random_policy(tmp_path) -> None:

@@ -46,6 +46,10 @@ def test_a_worker_run_stores_every_call_and_updates_once_per_call(tmp_path) -> N
     assert [r["atomic_steps"] for r in rows] == [150.0 * (i + 1) for i in range(len(rows))]
     # One update per call from the call that filled the first batch on.
     assert int(rows[-1]["updates"]) == calls - TINY["batch_size"] + 1
+    # The per-primitive counts of each episode add up to its calls.
+    per_episode = np.diff([0.0] + [r["calls"] for r in rows])
+    used = [sum(v for k, v in r.items() if k.startswith("n_")) for r in rows]
+    np.testing.assert_array_equal(used, per_episode)
 
 
 def test_a_resumed_worker_run_neither_repeats_nor_loses_rows(tmp_path) -> None:

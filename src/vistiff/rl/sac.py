@@ -195,7 +195,10 @@ class HybridSAC:
 
     def update(self, batch: dict[str, torch.Tensor]) -> dict[str, float]:
         """One gradient step on a batch: obs (B, d), k (B,) int64, params (B, P),
-        reward (B,), next_obs (B, d), done (B,) float; returns the losses and temperatures."""
+        reward (B,), next_obs (B, d), done (B,) float; returns the losses, temperatures,
+        the entropies of the task policy and (expected over primitives) of the parameter
+        heads (nats; the latter differential, so it may be negative), and the mean critic
+        target (in reward units × ``reward_scale``)."""
         c = self.config
         obs, k, params = batch["obs"], batch["k"], batch["params"]
         alpha_s, alpha_p = self.log_alpha_s.exp().detach(), self.log_alpha_p.exp().detach()
@@ -235,7 +238,9 @@ class HybridSAC:
         self.updates += 1
         return {"q_loss": q_loss.item(), "policy_loss": pi_loss.item(),
                 "alpha_s": float(alpha_s), "alpha_p": float(alpha_p),
-                "entropy_s": float(-(pi * logpi).detach().sum(-1).mean())}
+                "entropy_s": float(-(w * logpi.detach()).sum(-1).mean()),
+                "entropy_p": float(-(w * logp.detach()).sum(-1).mean()),
+                "q_mean": float(y.mean())}
 
     # ------------------------------------------------------------ state
     def state_dict(self) -> dict:

@@ -17,6 +17,7 @@ import math
 import os
 import shutil
 import time
+from collections import Counter
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from dataclasses import asdict, dataclass, field, fields
@@ -31,6 +32,7 @@ from vistiff.envs.primitive_env import PrimitiveEnv
 from vistiff.errors import InvalidArgumentError, VistiffError
 from vistiff.rl.evaluate import EVAL_SEED, evaluate
 from vistiff.rl.pamdp import make_env, resolve_adaptive
+from vistiff.rl.primitives import NAMES
 from vistiff.rl.replay import ReplayBuffer
 from vistiff.rl.sac import HybridSAC, SACConfig
 from vistiff.rl.spec import TASKS
@@ -38,9 +40,12 @@ from vistiff.rl.workers import RolloutWorkers, random_action, run_training_episo
 from vistiff.skills import save_skill
 
 CHECKPOINT_FORMAT = "vistiff-hrl-checkpoint"
-CHECKPOINT_VERSION = 1
+CHECKPOINT_VERSION = 2
+#: Version 1 logged fewer train columns; its rows are read with the new ones as NaN.
+READABLE_VERSIONS = (1, 2)
 TRAIN_COLUMNS = ("episode", "atomic_steps", "calls", "updates", "return", "success",
-                 "wall_s", "q_loss", "alpha_s", "alpha_p")
+                 "wall_s", "q_loss", "alpha_s", "alpha_p", "entropy_s", "entropy_p",
+                 "q_mean", *(f"n_{name}" for name in NAMES))
 EVAL_COLUMNS = ("atomic_steps", "wall_s", "updates", "success_rate", "mean_return",
                 "mean_stiffness", "peak_force", "mean_force", "controller_energy")
 
@@ -146,9 +151,9 @@ def load_checkpoint(path: Path | str) -> dict:
     if not isinstance(state, dict) or state.get("format") != CHECKPOINT_FORMAT:
         raise CheckpointError(f"{path} is not a vistiff HRL checkpoint (format "
                               f"{state.get('format') if isinstance(state, dict) else None!r})")
-    if state.get("version") != CHECKPOINT_VERSION:
+    if state.get("version") not in READABLE_VERSIONS:
         raise CheckpointError(f"{path} has checkpoint version {state.get('version')!r}; this "
-                              f"vistiff reads version {CHECKPOINT_VERSION}")
+                              f"vistiff reads versions {list(READABLE_VERSIONS)}")
     return state
 
 
@@ -290,7 +295,9 @@ def _restore(state: dict, agent: HybridSAC, buffer: ReplayBuffer,
     buffer.load_state_dict(state["buffer"])
     rng.bit_generator.state = state["numpy_rng"]
     torch.set_rng_state(state["torch_rng"])
-    rows = {k: [list(r) for r in v.tolist()] for k, v in state["rows"].items()}
+    width = {"train": len(TRAIN_COLUMNS), "eval": len(EVAL_COLUMNS)}
+    rows = {k: [list(r) + [math.nan] * (width[k] - len(r)) for r in v.tolist()]
+            for k, v in state["rows"].items()}
     return Counters.from_dict(state["counters"]), rows
 
 
@@ -357,56 +364,66 @@ def _evaluate(env: PrimitiveEnv, agent: HybridSAC, episodes: int, counters: Coun
     return res
 
 
-def _learn_from_call(agent: HybridSAC, buffer: ReplayBuffer, rng: np.random.Generator,
-                     config: TrainConfig, counters: Counters, transition: tuple, atomic: int,
-                     stats: dict[str, float]) -> dict[str, float]:
-    """Store one call's transition, count it, and update ``updates_per_call`` times once
-    the buffer holds a batch; returns the last update's stats."""
-    counters.atomic += atomic
-    counters.calls += 1
-    buffer.add(*transition)
-    batch = agent.config.batch_size
-    if len(buffer) >= batch:
-        for _ in range(config.updates_per_call):
-            stats = agent.update(buffer.sample(batch, rng))
-    return stats
+@dataclass
+class _Learning:
+    """The learner's side of a run: what each call of experience goes through."""
+
+    agent: HybridSAC
+    buffer: ReplayBuffer
+    rng: np.random.Generator
+    config: TrainConfig
+    counters: Counters
+    stats: dict[str, float] = field(default_factory=dict)
+
+    def learn(self, transition: tuple, atomic: int) -> None:
+        """Store one call's transition, count it, and update ``updates_per_call`` times
+        once the buffer holds a batch (keeping the last update's stats)."""
+        self.counters.atomic += atomic
+        self.counters.calls += 1
+        self.buffer.add(*transition)
+        batch = self.agent.config.batch_size
+        if len(self.buffer) >= batch:
+            for _ in range(self.config.updates_per_call):
+                self.stats = self.agent.update(self.buffer.sample(batch, self.rng))
+
+    def episode_row(self, ret: float, success: bool, primitives: list[int],
+                    names: tuple[str, ...]) -> dict[str, float]:
+        """Count the finished episode; its ``train.csv`` row (primitive counts by name)."""
+        self.counters.episodes += 1
+        used = Counter(names[k] for k in primitives)
+        return {"return": ret, "success": float(success), **self.stats,
+                **{f"n_{name}": used.get(name, 0) for name in NAMES}}
 
 
-def _train_episode(env: PrimitiveEnv, agent: HybridSAC, buffer: ReplayBuffer,
-                   rng: np.random.Generator, config: TrainConfig, counters: Counters,
-                   stats: dict[str, float]) -> tuple[float, bool, dict[str, float]]:
+def _train_episode(env: PrimitiveEnv, learning: _Learning) -> dict[str, float]:
     """One training episode in this process: act (uniformly at random for the first
-    ``random_steps``), store, update after every call; returns the return, whether it
-    succeeded at any step and the last update's stats."""
-    n, p = len(env.names), env.max_params
+    ``random_steps``), store, update after every call; returns its log row."""
+    n, p, counters, primitives = len(env.names), env.max_params, learning.counters, []
 
     def choose(obs: np.ndarray) -> tuple[int, np.ndarray]:
-        return random_action(rng, n, p) if counters.atomic < config.random_steps \
-            else agent.act(obs)
+        if counters.atomic < learning.config.random_steps:
+            return random_action(learning.rng, n, p)
+        return learning.agent.act(obs)
 
     def on_call(transition: tuple, atomic: int) -> None:
-        nonlocal stats
-        stats = _learn_from_call(agent, buffer, rng, config, counters, transition, atomic,
-                                 stats)
+        primitives.append(transition[1])
+        learning.learn(transition, atomic)
 
-    ret, success = run_training_episode(env, choose, int(rng.integers(2**31)), on_call)
-    counters.episodes += 1
-    return ret, success, stats
+    ret, success = run_training_episode(env, choose, int(learning.rng.integers(2**31)),
+                                        on_call)
+    return learning.episode_row(ret, success, primitives, env.names)
 
 
-def _ingest_episode(workers: RolloutWorkers, agent: HybridSAC, buffer: ReplayBuffer,
-                    rng: np.random.Generator, config: TrainConfig, counters: Counters,
-                    stats: dict[str, float]) -> tuple[float, bool, dict[str, float]]:
-    """Take the next episode a worker finished, learn from its calls in order, and send
-    the workers the new weights once random acting is over."""
+def _ingest_episode(workers: RolloutWorkers, learning: _Learning,
+                    names: tuple[str, ...]) -> dict[str, float]:
+    """Take the next episode a worker finished, learn from its calls in order, send the
+    workers the new weights once random acting is over; returns its log row."""
     ep = workers.next_episode()
     for transition, atomic in zip(ep.transitions, ep.atomic, strict=True):
-        stats = _learn_from_call(agent, buffer, rng, config, counters, transition, atomic,
-                                 stats)
-    counters.episodes += 1
-    if counters.atomic >= config.random_steps:
-        workers.publish(agent.policy)
-    return ep.ret, ep.success, stats
+        learning.learn(transition, atomic)
+    if learning.counters.atomic >= learning.config.random_steps:
+        workers.publish(learning.agent.policy)
+    return learning.episode_row(ep.ret, ep.success, [t[1] for t in ep.transitions], names)
 
 
 def _out_of_time(config: TrainConfig, t_start: float) -> bool:
@@ -421,36 +438,22 @@ def _progress_bar(show: bool) -> Progress:
 
 
 @contextmanager
-def _episode_source(config: TrainConfig, env: PrimitiveEnv, agent: HybridSAC,
-                    buffer: ReplayBuffer, rng: np.random.Generator, counters: Counters
-                    ) -> Iterator[Callable[[], tuple[float, bool, dict[str, float]]]]:
+def _episode_source(env: PrimitiveEnv, learning: _Learning
+                    ) -> Iterator[Callable[[], dict[str, float]]]:
     """A function that runs (in this process) or takes in (from the workers) one training
-    episode and learns from it; returns its return, success and the last update's stats."""
-    stats: dict[str, float] = {}
+    episode, learns from it and returns its log row."""
+    config, agent = learning.config, learning.agent
     if config.workers == 0:
-        def local() -> tuple[float, bool, dict[str, float]]:
-            nonlocal stats
-            ret, success, stats = _train_episode(env, agent, buffer, rng, config, counters,
-                                                 stats)
-            return ret, success, stats
-
-        yield local
+        yield lambda: _train_episode(env, learning)
         return
     env_kwargs = {"task": config.task, "method": config.method, "adaptive": config.adaptive,
                   **config.task_options}
     dims = (agent.obs_dim, agent.n, agent.p, agent.config.hidden)
     with RolloutWorkers(config.workers, env_kwargs, dims, config.seed,
-                        counters.episodes) as workers:
-        if counters.atomic >= config.random_steps:
+                        learning.counters.episodes) as workers:
+        if learning.counters.atomic >= config.random_steps:
             workers.publish(agent.policy)
-
-        def remote() -> tuple[float, bool, dict[str, float]]:
-            nonlocal stats
-            ret, success, stats = _ingest_episode(workers, agent, buffer, rng, config,
-                                                  counters, stats)
-            return ret, success, stats
-
-        yield remote
+        yield lambda: _ingest_episode(workers, learning, env.names)
 
 
 def train(out: Path | str, config: TrainConfig | None = None, resume: bool = False,
@@ -491,20 +494,20 @@ def train(out: Path | str, config: TrainConfig | None = None, resume: bool = Fal
     t_start = time.perf_counter() - counters.wall
     try:
         with _progress_bar(show_progress) as bar, _episode_source(
-                config, env, agent, buffer, rng, counters) as next_episode:
+                env, _Learning(agent, buffer, rng, config, counters)) as next_episode:
             job = bar.add_task(f"{config.task} {config.method}", total=config.steps,
                                completed=counters.atomic, info="")
             while counters.atomic < config.steps and not _out_of_time(config, t_start):
                 if counters.atomic >= counters.next_eval:
                     _evaluate(eval_env, agent, config.eval_episodes, counters, logs, t_start)
                     counters.next_eval += config.eval_every
-                ret, success, stats = next_episode()
-                logs.add("train", {"episode": counters.episodes, "atomic_steps": counters.atomic,
-                                   "calls": counters.calls, "updates": agent.updates,
-                                   "return": ret, "success": float(success),
-                                   "wall_s": time.perf_counter() - t_start, **stats})
+                row = next_episode()
+                logs.add("train", {**row, "episode": counters.episodes,
+                                   "atomic_steps": counters.atomic, "calls": counters.calls,
+                                   "updates": agent.updates,
+                                   "wall_s": time.perf_counter() - t_start})
                 bar.update(job, completed=min(counters.atomic, config.steps),
-                           info=f"return {ret:7.1f}")
+                           info=f"return {row['return']:7.1f}")
                 if counters.atomic >= counters.next_ckpt:
                     _checkpoint(out, agent, buffer, rng, counters, rows, t_start)
                     counters.next_ckpt += config.checkpoint_every
