@@ -100,6 +100,9 @@ EXPERIMENTS = ("groove", "screw", "force", "cut", "hrl")
 VideoOption = Annotated[Path | None, typer.Option(
     "--video", help="Also write an MP4 (25 fps, with time, commanded stiffness and contact "
     "force drawn in) of the first episode to this file (needs vistiff\\[video]).")]
+WorkersOption = Annotated[int | None, typer.Option(
+    help="Collect experience in N worker processes beside the learner (default: in the "
+         "learner's own process). One per free core; the learner needs one too.")]
 
 
 def _check_video_path(path: Path | None) -> None:
@@ -206,6 +209,12 @@ def experiment(
     = None,
     minutes: Annotated[float | None, typer.Option(help="hrl: wall-clock limit per run.")]
     = None,
+    workers: WorkersOption = None,
+    ray: Annotated[str | None, typer.Option(
+        help="hrl: train the task x method x seed grid as Ray Tune trials: 'local' (Ray on "
+             "this machine), 'auto' (the cluster this machine is in) or the head's "
+             "HOST:PORT; results and checkpoints under OUT/ray (needs "
+             "vistiff\\[distributed]).")] = None,
     video: Annotated[bool, typer.Option(
         "--video", help="Also write MP4s of the key rollouts (demonstration, reproduction, "
         "perturbation trials; hrl: an evaluation episode per task and method) next to the "
@@ -242,7 +251,7 @@ def experiment(
                       + ", ".join(EXPERIMENTS))
         raise typer.Exit(2)
     if name == "hrl":
-        _experiment_hrl(out, quick, seed, tasks, seeds, steps, minutes, video)
+        _experiment_hrl(out, quick, seed, tasks, seeds, steps, minutes, video, workers, ray)
     else:
         _EXPERIMENT_SUMMARIES[name](out, quick, seed, video)
     if video:
@@ -253,16 +262,21 @@ def experiment(
 
 
 def _experiment_hrl(out: Path, quick: bool, seed: int, tasks: str, seeds: int,
-                    steps: int | None, minutes: float | None, video: bool) -> None:
+                    steps: int | None, minutes: float | None, video: bool,
+                    workers: int | None, ray: str | None) -> None:
     """Run ``vistiff experiment hrl`` and print success and contact force per task and method."""
     _rl_or_exit()
+    _check_workers(workers)
+    if ray is not None:
+        _ray_or_exit()
+    from vistiff.errors import VistiffError
     from vistiff.experiments import hrl
 
     try:
         m = hrl.run(out, tasks=tuple(t.strip() for t in tasks.split(",") if t.strip()),
                     seeds=seeds, steps=steps, quick=quick, seed=seed, minutes=minutes,
-                    video=video)
-    except ValueError as exc:
+                    video=video, workers=workers or 0, ray=ray)
+    except (ValueError, VistiffError) as exc:
         console.print(f"[red]error:[/red] {escape(str(exc))}")
         raise typer.Exit(2) from None
     for task in m["config"]["tasks"]:
@@ -758,9 +772,16 @@ def _paced(viewer, draw, started=None):
 
 
 PRESETS = ("maple", "cpu")
-WorkersOption = Annotated[int | None, typer.Option(
-    help="Collect experience in N worker processes beside the learner (default: in the "
-         "learner's own process). One per free core; the learner needs one too.")]
+
+
+def _ray_or_exit() -> None:
+    try:
+        import ray.tune  # noqa: F401
+    except ImportError:
+        from vistiff.rl.ray_grid import INSTALL
+
+        console.print("[red]--ray needs Ray Tune[/red]: " + escape(INSTALL))
+        raise typer.Exit(1) from None
 
 
 def _check_workers(workers: int | None) -> None:

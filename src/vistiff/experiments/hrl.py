@@ -41,8 +41,8 @@ def run_name(task: str, method: str, seed: int) -> str:
 
 
 def _config(task: str, method: str, seed: int, steps: int, quick: bool,
-            minutes: float | None = None) -> TrainConfig:
-    return TrainConfig(task=task, method=method, steps=steps, seed=seed,
+            minutes: float | None = None, workers: int = 0) -> TrainConfig:
+    return TrainConfig(task=task, method=method, steps=steps, seed=seed, workers=workers,
                        max_wall_s=None if minutes is None else 60.0 * minutes,
                        random_steps=300 if quick else 5_000,
                        eval_every=450 if quick else 10_000,
@@ -52,16 +52,32 @@ def _config(task: str, method: str, seed: int, steps: int, quick: bool,
 
 
 def _train_or_reuse(path: Path, config: TrainConfig, show_progress: bool) -> None:
-    if (path / "metrics.json").is_file():
-        done = json.loads((path / "metrics.json").read_text())
-        if done.get("atomic_steps", 0) >= config.steps or (
-                config.max_wall_s is not None and done.get("wall_s", 0) >= config.max_wall_s):
-            return
-        train(path, resume=True, steps=config.steps, show_progress=show_progress)
-    elif (path / "checkpoint.pt").is_file():
+    if _finished(path, config):
+        return
+    if (path / "checkpoint.pt").is_file():
         train(path, resume=True, steps=config.steps, show_progress=show_progress)
     else:
         train(path, config, force=True, show_progress=show_progress)
+
+
+def _train_on_ray(out: Path, grid: dict[str, TrainConfig], address: str,
+                  workers: int) -> None:
+    """Train the runs of ``grid`` not yet finished in ``OUT/runs`` as Ray Tune trials."""
+    from vistiff.rl import ray_grid
+
+    todo = {n: c for n, c in grid.items() if not _finished(out / "runs" / n, c)}
+    if todo:
+        ray_grid.connect(address)
+        ray_grid.run_grid(todo, out / "runs", out / "ray", workers=workers)
+
+
+def _finished(path: Path, config: TrainConfig) -> bool:
+    """Whether the run in ``path`` has trained as far as ``config`` asks."""
+    if not (path / "metrics.json").is_file():
+        return False
+    done = json.loads((path / "metrics.json").read_text())
+    return done.get("atomic_steps", 0) >= config.steps or (
+        config.max_wall_s is not None and done.get("wall_s", 0) >= config.max_wall_s)
 
 
 def _curve(path: Path) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -156,7 +172,8 @@ def _method_metrics(per_seed: list[dict]) -> dict:
 def run(out: Path | str, tasks: tuple[str, ...] = TASKS, seeds: int = 3,
         steps: int | None = None, quick: bool = False, seed: int = 0,
         eval_episodes: int | None = None, minutes: float | None = None,
-        show_progress: bool = True, video: bool = False) -> dict:
+        show_progress: bool = True, video: bool = False, workers: int = 0,
+        ray: str | None = None) -> dict:
     """Train both methods on ``tasks`` × ``seeds`` and write the comparison.
 
     Parameters
@@ -178,6 +195,12 @@ def run(out: Path | str, tasks: tuple[str, ...] = TASKS, seeds: int = 3,
     video : bool
         Also write an MP4 of one evaluation episode per task and method (the first
         seed's run), linked from ``report.md``.
+    workers : int
+        Env worker processes per run (0: collect in the learner's process).
+    ray : str, optional
+        Train the grid as Ray Tune trials (:mod:`vistiff.rl.ray_grid`): "local", "auto"
+        or a cluster's HOST:PORT; results and checkpoints under ``OUT/ray``. Without
+        it, the runs train one after another in this process.
 
     Returns
     -------
@@ -194,17 +217,22 @@ def run(out: Path | str, tasks: tuple[str, ...] = TASKS, seeds: int = 3,
     steps = steps or (QUICK_STEPS if quick else STEPS)
     n_eval = eval_episodes or (2 if quick else 20)
     metrics: dict = {"config": {"tasks": list(tasks), "seeds": seeds, "steps": steps,
-                                "minutes": minutes, "quick": quick,
+                                "minutes": minutes, "quick": quick, "workers": workers,
+                                "ray": ray,
                                 "sac": SAC_PRESETS["quick" if quick else "cpu"]}}
     curves: dict = {}
+    grid = {run_name(t, m, s): _config(t, m, s, steps, quick, minutes, workers)
+            for t in tasks for m in METHODS for s in range(seed, seed + seeds)}
+    if ray is not None:
+        _train_on_ray(out, grid, ray, workers)
     for task in tasks:
         metrics[task] = {}
         for method in METHODS:
             per_seed = []
             for s in range(seed, seed + seeds):
-                path = out / "runs" / run_name(task, method, s)
-                config = _config(task, method, s, steps, quick, minutes)
-                per_seed.append(_evaluate_run(path, config, n_eval, show_progress))
+                name = run_name(task, method, s)
+                path = out / "runs" / name
+                per_seed.append(_evaluate_run(path, grid[name], n_eval, show_progress))
                 curves[(task, method, s)] = _curve(path)
             metrics[task][method] = _method_metrics(per_seed)
     traces = {t: _stiffness_episode(t, out / "runs" / run_name(t, "impedance", seed),

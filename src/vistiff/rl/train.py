@@ -456,8 +456,13 @@ def _episode_source(env: PrimitiveEnv, learning: _Learning
         yield lambda: _ingest_episode(workers, learning, env.names)
 
 
+#: Called with the run folder and a progress dict after every checkpoint.
+OnCheckpoint = Callable[[Path, dict], None]
+
+
 def train(out: Path | str, config: TrainConfig | None = None, resume: bool = False,
-          force: bool = False, steps: int | None = None, show_progress: bool = True) -> dict:
+          force: bool = False, steps: int | None = None, show_progress: bool = True,
+          on_checkpoint: OnCheckpoint | None = None) -> dict:
     """Train (or resume) a run in folder ``out``.
 
     Parameters
@@ -474,6 +479,11 @@ def train(out: Path | str, config: TrainConfig | None = None, resume: bool = Fal
         On resume: a new total of atomic steps (to extend a finished run).
     show_progress : bool
         Show a rich progress bar.
+    on_checkpoint : callable, optional
+        ``f(out, progress)`` after every checkpoint, ``progress`` holding
+        ``atomic_steps``, ``episodes``, ``wall_s``, ``success_rate`` (of the last
+        evaluation, NaN before one) and ``done`` (True once, after ``metrics.json`` and
+        ``policy.npz`` are written). Ray Tune's trials report through it.
 
     Returns
     -------
@@ -511,9 +521,21 @@ def train(out: Path | str, config: TrainConfig | None = None, resume: bool = Fal
                 if counters.atomic >= counters.next_ckpt:
                     _checkpoint(out, agent, buffer, rng, counters, rows, t_start)
                     counters.next_ckpt += config.checkpoint_every
+                    _announce(on_checkpoint, out, counters, rows, False)
         final = _evaluate(eval_env, agent, config.eval_episodes, counters, logs, t_start)
         _checkpoint(out, agent, buffer, rng, counters, rows, t_start)
         save_policy(out / "policy.npz", agent, config)
     finally:
         logs.close()
-    return _write_summary(out, final, counters, agent.updates)
+    summary = _write_summary(out, final, counters, agent.updates)
+    _announce(on_checkpoint, out, counters, rows, True)
+    return summary
+
+
+def _announce(on_checkpoint: OnCheckpoint | None, out: Path, counters: Counters,
+              rows: dict[str, list[list[float]]], done: bool) -> None:
+    if on_checkpoint is None:
+        return
+    last = rows["eval"][-1][EVAL_COLUMNS.index("success_rate")] if rows["eval"] else math.nan
+    on_checkpoint(out, {"atomic_steps": counters.atomic, "episodes": counters.episodes,
+                        "wall_s": counters.wall, "success_rate": last, "done": done})
