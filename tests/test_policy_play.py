@@ -68,7 +68,7 @@ def run(tmp_path_factory):
 def test_training_writes_a_policy_file_that_acts_like_the_run(run) -> None:
     settings, from_file = load_policy(run / "policy.npz")
     assert settings == {"task": "lift", "method": "impedance", "adaptive": True,
-                        "task_options": {}}
+                        "task_options": {}, "env_options": {}}
     _, from_run = load_agent(run)
     obs = make_env("lift").reset(seed=5)[0]
     a_file, a_run = from_file.act(obs, deterministic=True), from_run.act(obs, deterministic=True)

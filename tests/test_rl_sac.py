@@ -33,11 +33,13 @@ def _toy_reward(c: float, k: int, a: np.ndarray) -> float:
     return float(k == good) * (1.0 - (a[0] - c / 2.0) ** 2)
 
 
-def test_hybrid_sac_finds_the_right_primitive_and_parameter() -> None:
+@pytest.mark.parametrize("independent_heads", [False, True])
+def test_hybrid_sac_finds_the_right_primitive_and_parameter(independent_heads) -> None:
     torch.set_num_threads(1)
     rng = np.random.default_rng(0)
     agent = HybridSAC(1, 3, 2, SACConfig(hidden=64, batch_size=64, lr=3e-3, tau=0.01,
-                                         reward_scale=1.0), seed=0)
+                                         reward_scale=1.0,
+                                         independent_heads=independent_heads), seed=0)
     buf = ReplayBuffer(2000, 1, 2)
     for i in range(900):
         c = rng.uniform(-1.0, 1.0, 1)
@@ -108,6 +110,16 @@ def test_a_version_1_checkpoint_resumes_with_the_new_columns_empty(tmp_path) -> 
     assert rows[0]["entropy_p"] == "nan" and rows[0]["n_grasp"] == "nan"
     last_calls = float(rows[-1]["calls"]) - float(rows[-2]["calls"])
     assert sum(float(v) for k, v in rows[-1].items() if k.startswith("n_")) == last_calls
+
+
+def test_env_options_shape_the_training_environment(tmp_path) -> None:
+    train(tmp_path / "run", _config(steps=400, env_options={"budget": 200}),
+          show_progress=False)
+    with open(tmp_path / "run" / "train.csv") as f:
+        steps = [float(r["atomic_steps"]) for r in csv.DictReader(f)]
+    assert steps == [200.0, 400.0]  # episodes of the 200-step budget, not lift's 150
+    with pytest.raises(ValueError, match="aff_penalti"):
+        _config(env_options={"aff_penalti": 1.0})
 
 
 def test_short_lift_run_beats_the_random_policy(tmp_path) -> None:

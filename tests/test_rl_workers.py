@@ -4,6 +4,10 @@ without repeated or lost rows, and failures that surface instead of hanging."""
 from __future__ import annotations
 
 import csv
+import signal
+import subprocess
+import sys
+import time
 
 import numpy as np
 import pytest
@@ -101,3 +105,30 @@ def test_worker_counts_are_checked() -> None:
     with pytest.raises(ValueError, match="workers"):
         TrainConfig(task="lift", workers=-1)
     assert np.isscalar(worker_seed(3, 10, 1))
+
+
+def test_workers_exit_when_their_learner_is_killed(tmp_path) -> None:
+    script = ("import time\n"
+              "from vistiff.rl.workers import RolloutWorkers\n"
+              "if __name__ == '__main__':\n"
+              "    w = RolloutWorkers(1, {'task': 'lift'}, (15, 6, 9, 8), seed=0)\n"
+              "    print(w.procs[0].pid, flush=True)\n"
+              "    time.sleep(120)\n")
+    (tmp_path / "learner.py").write_text(script)
+    learner = subprocess.Popen([sys.executable, str(tmp_path / "learner.py")],
+                               stdout=subprocess.PIPE, text=True)
+    worker = int(learner.stdout.readline())
+    learner.send_signal(signal.SIGKILL)  # no clean-up runs in the learner
+    learner.wait()
+    deadline = time.monotonic() + 60.0
+    while time.monotonic() < deadline and _alive(worker):
+        time.sleep(0.5)
+    assert not _alive(worker)
+
+
+def _alive(pid: int) -> bool:
+    try:
+        with open(f"/proc/{pid}/stat") as f:
+            return f.read().split()[2] != "Z"
+    except FileNotFoundError:
+        return False

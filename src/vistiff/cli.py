@@ -910,8 +910,7 @@ def eval_run(
     except (ValueError, VistiffError) as exc:
         console.print(f"[red]error:[/red] {escape(str(exc))}")
         raise typer.Exit(2) from None
-    env = make_env(config.task, method=config.method, adaptive=config.adaptive,
-                   **config.task_options)
+    env = make_env(**config.env_kwargs())
     policy = lambda o: agent.act(o, deterministic=True)  # noqa: E731
     if video is not None:
         from vistiff.rl.evaluate import run_episode

@@ -101,7 +101,7 @@ def load_policy(source: Path | str) -> tuple[dict, Any]:
     Returns
     -------
     settings : dict
-        ``task``, ``method``, ``adaptive`` and ``task_options`` for
+        ``task``, ``method``, ``adaptive``, ``task_options`` and ``env_options`` for
         :func:`vistiff.rl.pamdp.make_env`.
     agent : HybridSAC
         Acts with ``agent.act(obs, deterministic=True)``.
@@ -120,7 +120,7 @@ def load_policy(source: Path | str) -> tuple[dict, Any]:
 
         config, agent = load_agent(source)
         return {"task": config.task, "method": config.method, "adaptive": config.adaptive,
-                "task_options": config.task_options}, agent
+                "task_options": config.task_options, "env_options": config.env_options}, agent
     header = read_header(source)
     if header["kind"] != "hrl-policy":
         raise SkillFileError(f"{source} holds a {header['kind']!r} skill, not an hrl-policy")
@@ -129,8 +129,10 @@ def load_policy(source: Path | str) -> tuple[dict, Any]:
     if missing:
         raise SkillFileError(f"{source} lacks the metadata {missing} that rebuild the policy's "
                              "environment (files written by `vistiff train` have them)")
-    return {k: meta[k] for k in ("task", "method", "adaptive", "task_options")}, \
-        load_skill(source)
+    settings = {k: meta[k] for k in ("task", "method", "adaptive", "task_options")}
+    # Files from before env_options ran their environment with make_env's defaults.
+    settings["env_options"] = meta.get("env_options", {})
+    return settings, load_skill(source)
 
 
 def policy_env(settings: dict) -> Any:
@@ -139,7 +141,8 @@ def policy_env(settings: dict) -> Any:
     from vistiff.rl.pamdp import make_env
 
     return make_env(settings["task"], method=settings["method"],
-                    adaptive=settings["adaptive"], **settings["task_options"])
+                    adaptive=settings["adaptive"], **settings.get("env_options", {}),
+                    **settings["task_options"])
 
 
 def play_run(source: Path | str, backend: str = "sim", episodes: int = 1, seed: int = 10_000,

@@ -117,14 +117,14 @@ def _sequence_stats(episodes: list[dict]) -> dict:
 def _stiffness_episode(task: str, run: Path, seed: int) -> dict:
     """One deterministic episode (see :func:`vistiff.rl.evaluate.run_episode`)."""
     config, agent = load_agent(run)
-    env = make_env(task, method=config.method, adaptive=config.adaptive)
+    env = make_env(**config.env_kwargs())
     return run_episode(env, lambda o: agent.act(o, deterministic=True), seed)
 
 
 def _film_episode(films: Films, task: str, method: str, run: Path) -> None:
     """Film the deterministic policy of ``run`` on the first evaluation episode."""
     config, agent = load_agent(run)
-    env = make_env(task, method=config.method, adaptive=config.adaptive)
+    env = make_env(**config.env_kwargs())
     with films.film(env.task, f"{task}_{method}",
                     f"{task}, {method}: evaluation episode (seed {EVAL_SEED})"):
         run_episode(env, lambda o: agent.act(o, deterministic=True), EVAL_SEED)
@@ -136,7 +136,7 @@ def _evaluate_run(path: Path, config: TrainConfig, episodes: int,
     episodes; the evaluation plus the run's own ``wall_s`` and ``atomic_steps``."""
     _train_or_reuse(path, config, show_progress)
     trained, agent = load_agent(path)
-    env = make_env(config.task, method=config.method, adaptive=trained.adaptive)
+    env = make_env(**trained.env_kwargs())
     res = evaluate(env, lambda o: agent.act(o, deterministic=True), episodes)
     done = json.loads((path / "metrics.json").read_text())
     res["wall_s"], res["atomic_steps"] = done["wall_s"], done["atomic_steps"]

@@ -51,6 +51,11 @@ class SACConfig:
         Discrete target entropy = factor · log K.
     entropy_warmup : int
         Updates during which the parameter target entropy is 0 instead of −P.
+    independent_heads : bool
+        Train each parameter head on its own critic with equal weight (and its
+        temperature on the heads' mean entropy), instead of weighting head k by
+        π(k|s) as MAPLE does. With MAPLE's weighting, the head of a primitive the task
+        policy avoids gets gradients scaled down by its small π(k|s).
     """
 
     hidden: int = 256
@@ -61,11 +66,15 @@ class SACConfig:
     reward_scale: float = 5.0
     discrete_entropy_factor: float = 0.5
     entropy_warmup: int = 0
+    independent_heads: bool = False
 
     def __post_init__(self) -> None:
         self.hidden = positive_int("hidden", self.hidden)
         self.batch_size = positive_int("batch_size", self.batch_size)
         self.entropy_warmup = positive_int("entropy_warmup", self.entropy_warmup, zero=True)
+        if not isinstance(self.independent_heads, bool):
+            raise InvalidArgumentError(f"independent_heads must be a bool, got "
+                                       f"{self.independent_heads!r}")
         for name in ("lr", "gamma", "tau"):
             setattr(self, name, finite_scalar(name, getattr(self, name), 0.0, 1.0, True))
         self.reward_scale = finite_scalar("reward_scale", self.reward_scale, 0.0, low_open=True)
@@ -217,7 +226,15 @@ class HybridSAC:
         a, logp, logpi = self.policy.sample_all(obs)
         q_new = torch.min(self._q_all(self.q1, obs, a), self._q_all(self.q2, obs, a))
         pi = logpi.exp()
-        pi_loss = (pi * (alpha_s * logpi + alpha_p * logp - q_new)).sum(-1).mean()
+        head_cost = alpha_p * logp - q_new
+        if c.independent_heads:
+            # Every head improves on its own critic, however rarely its primitive is chosen.
+            w_heads = torch.full_like(pi, 1.0 / self.n)
+            pi_loss = ((pi * (alpha_s * logpi + head_cost.detach())).sum(-1).mean()
+                       + head_cost.mean())
+        else:
+            w_heads = pi.detach()
+            pi_loss = (pi * (alpha_s * logpi + head_cost)).sum(-1).mean()
         self.opt_policy.zero_grad()
         pi_loss.backward()
         self.opt_policy.step()
@@ -226,7 +243,8 @@ class HybridSAC:
         w = pi.detach()
         alpha_loss = (-self.log_alpha_s * (w * (logpi.detach() + self.target_entropy_s))
                       .sum(-1).mean()
-                      - self.log_alpha_p * (w * (logp.detach() + target_p)).sum(-1).mean())
+                      - self.log_alpha_p * (w_heads * (logp.detach() + target_p))
+                      .sum(-1).mean())
         self.opt_alpha.zero_grad()
         alpha_loss.backward()
         self.opt_alpha.step()

@@ -50,6 +50,10 @@ EVAL_COLUMNS = ("atomic_steps", "wall_s", "updates", "success_rate", "mean_retur
                 "mean_stiffness", "peak_force", "mean_force", "controller_energy")
 
 
+#: :func:`vistiff.rl.pamdp.make_env` options a run may set (``env_options``).
+ENV_OPTIONS = ("budget", "aff_penalty", "static_stiffness")
+
+
 class CheckpointError(VistiffError, ValueError):
     """A checkpoint is missing, corrupted, or not a vistiff HRL checkpoint."""
 
@@ -94,6 +98,9 @@ class TrainConfig:
         :class:`SACConfig` fields overriding MAPLE's defaults.
     task_options : dict
         Passed to :func:`vistiff.make`.
+    env_options : dict
+        Passed to :func:`vistiff.rl.pamdp.make_env`: any of ``budget`` (atomic steps per
+        episode), ``aff_penalty`` and ``static_stiffness`` (N/m, MAPLE's fixed one).
     """
 
     task: str
@@ -112,6 +119,7 @@ class TrainConfig:
     max_wall_s: float | None = None
     sac: dict = field(default_factory=dict)
     task_options: dict = field(default_factory=dict)
+    env_options: dict = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         if self.task not in TASKS:
@@ -131,6 +139,12 @@ class TrainConfig:
         if self.max_wall_s is not None:
             self.max_wall_s = finite_scalar("max_wall_s", self.max_wall_s, 0.0, low_open=True)
         SACConfig.from_dict(self.sac)
+        known_keys("environment", self.env_options, set(ENV_OPTIONS))
+
+    def env_kwargs(self) -> dict:
+        """Arguments of :func:`vistiff.rl.pamdp.make_env` for this run's environment."""
+        return {"task": self.task, "method": self.method, "adaptive": self.adaptive,
+                **self.env_options, **self.task_options}
 
     @classmethod
     def from_dict(cls, d: dict) -> TrainConfig:
@@ -342,7 +356,7 @@ def save_policy(path: Path, agent: HybridSAC, config: TrainConfig) -> Path:
     :func:`vistiff.backends.policy.play_run` needs to rebuild its environment."""
     return save_skill(path, agent, task=config.task, method=config.method,
                       adaptive=resolve_adaptive(config.method, config.adaptive),
-                      task_options=config.task_options)
+                      task_options=config.task_options, env_options=config.env_options)
 
 
 def _write_summary(out: Path, final: dict, counters: Counters, updates: int) -> dict:
@@ -446,8 +460,7 @@ def _episode_source(env: PrimitiveEnv, learning: _Learning
     if config.workers == 0:
         yield lambda: _train_episode(env, learning)
         return
-    env_kwargs = {"task": config.task, "method": config.method, "adaptive": config.adaptive,
-                  **config.task_options}
+    env_kwargs = config.env_kwargs()
     dims = (agent.obs_dim, agent.n, agent.p, agent.config.hidden)
     with RolloutWorkers(config.workers, env_kwargs, dims, config.seed,
                         learning.counters.episodes) as workers:
@@ -494,8 +507,7 @@ def train(out: Path | str, config: TrainConfig | None = None, resume: bool = Fal
     out = Path(out)
     config, state = _open_run(out, config, resume, force, steps)
     torch.set_num_threads(config.threads)
-    env, eval_env = (make_env(config.task, method=config.method, adaptive=config.adaptive,
-                              **config.task_options) for _ in range(2))
+    env, eval_env = (make_env(**config.env_kwargs()) for _ in range(2))
     agent, buffer, rng = _learner(env, config, state)
     counters, rows = Counters(next_ckpt=config.checkpoint_every), {"train": [], "eval": []}
     if state is not None:

@@ -134,6 +134,19 @@ def _play(env: PrimitiveEnv, policy: HybridPolicy | None,
     return WorkerEpisode(steps, atomic, ret, success)
 
 
+def _send(outbox: Any, message: tuple) -> bool:
+    """Put ``message`` once there is room; False when the learner has gone (a learner
+    killed without closing its workers must not leave them running)."""
+    parent = mp.parent_process()
+    while True:
+        try:
+            outbox.put(message, timeout=_POLL_S)
+            return True
+        except queue.Full:
+            if parent is not None and not parent.is_alive():
+                return False
+
+
 def _worker_main(index: int, env_kwargs: dict, dims: tuple[int, int, int, int], seed: int,
                  inbox: Any, outbox: Any) -> None:
     torch.set_num_threads(1)
@@ -147,9 +160,11 @@ def _worker_main(index: int, env_kwargs: dict, dims: tuple[int, int, int, int], 
             if weights is not None:
                 policy.load_state_dict({k: torch.from_numpy(v) for k, v in weights.items()})
                 acting = True
-            outbox.put(("episode", index, _play(env, policy if acting else None, rng)))
+            if not _send(outbox, ("episode", index, _play(env, policy if acting else None,
+                                                          rng))):
+                return
     except Exception:  # report any failure to the learner instead of dying silently
-        outbox.put(("error", index, traceback.format_exc()))
+        _send(outbox, ("error", index, traceback.format_exc()))
 
 
 def worker_seed(seed: int, episodes: int, index: int) -> int:
