@@ -2,11 +2,15 @@
 
 from __future__ import annotations
 
+import mujoco
 import numpy as np
 import pytest
 
 import vistiff
-from vistiff.tasks.expert import run_policy
+from vistiff._quat import about, mul
+from vistiff.frames import TOOL_DOWN
+from vistiff.tasks.cut import BOARD_TOP
+from vistiff.tasks.expert import move_to, run_policy
 
 SUITE = ["press", "lift", "push", "wipe", "cut", "groove", "door", "screw"]
 CI_SEEDS = [0, 1, 2]
@@ -175,17 +179,18 @@ def test_screw_thread_couples_turn_and_depth() -> None:
 
 
 def test_cut_needs_stiffness_above_the_material_threshold() -> None:
-    """300 N/m stalls on the default object (30 mm, 20 N); 2000 N/m cuts through it."""
+    """300 N/m stalls on a 30 mm bar of threshold G_c·w = 20 N; 2000 N/m cuts through it."""
     result = {}
     for k in (300.0, 2000.0):
-        task = vistiff.make("cut", seed=0, thickness=0.03, threshold=20.0)
+        task = vistiff.make("cut", seed=0, thickness=0.03, toughness=20.0 / 0.03)
+        assert task.threshold == pytest.approx(20.0)
         result[k] = run_policy(task, task.expert(k_press=k))
     assert result[300.0]["success"] == 0.0 and result[300.0]["cut_fraction"] < 0.05
     assert result[2000.0]["success"] == 1.0
 
 
 def test_cut_material_holds_below_threshold_and_yields_viscously_above() -> None:
-    task = vistiff.make("cut", seed=0, thickness=0.03, threshold=20.0, viscosity=300.0)
+    task = vistiff.make("cut", seed=0, thickness=0.03, toughness=20.0 / 0.03, viscosity=300.0)
     body = task.model.body("material").id
     for force, expected in ((19.0, 0.0), (21.0, 1.0 / 300.0 * 3.0)):
         task.reset()
@@ -194,10 +199,62 @@ def test_cut_material_holds_below_threshold_and_yields_viscously_above() -> None
         assert task.depth == pytest.approx(expected, abs=2e-4)
 
 
+_PRESS_K = np.array([2500.0] * 3 + [200.0] * 3)
+
+
+def _press_on_the_bar(tool: str, quat: np.ndarray, lowest_offset: np.ndarray) -> tuple:
+    """Press ``tool`` (orientation ``quat``) 3 cm into a 60 mm bar over the cut at 2500 N/m;
+    ``lowest_offset`` (3,) is the TCP's offset from the tool's lowest point. Returns the task
+    and the lowest point's height above the bar's top (m) after 1 s of pressing."""
+    task = vistiff.make("cut", seed=0, thickness=0.06, toughness=200.0, tool=tool)
+    top = BOARD_TOP + task.thickness
+    lowest = np.array([*task.cut_xy, top])
+    for dz in (0.06, -0.03):
+        move_to(task, lowest + lowest_offset + [0.0, 0.0, dz], quat, _PRESS_K, seconds=2.0)
+    task.step(1000)
+    return task, float(task.data.site_xpos[task.robot.tcp_id][2] - lowest_offset[2] - top)
+
+
+def test_the_knife_edge_cuts_the_bar_pressed_to_its_threshold() -> None:
+    """The edge pressed 3 cm deep at K = 2500 N/m cuts until K·(remaining) = G_c·w: the
+    depth reached is 3 cm − threshold/K (quasi-static), independent of the code's depth."""
+    task, height = _press_on_the_bar("knife", TOOL_DOWN, np.zeros(3))
+    expected = 0.03 - task.threshold / 2500.0
+    assert task.depth == pytest.approx(expected, abs=1.5e-3)
+    assert height == pytest.approx(-task.depth, abs=1e-3)  # the edge is where the cut is
+
+
+def _flat_blade() -> tuple[np.ndarray, np.ndarray]:
+    """The knife turned flat (blade plane horizontal, long axis across the kerf) and the
+    TCP's offset from the middle of the flat's underside."""
+    quat = mul(about("z", np.pi / 2), mul(about("x", np.pi / 2), TOOL_DOWN))
+    rot = np.zeros(9)
+    mujoco.mju_quat2Mat(rot, quat)
+    # The edge is 3.05 cm from the blade's middle along the tool axis; the flat's underside
+    # is 1 mm below the blade's mid-plane.
+    return quat, -rot.reshape(3, 3) @ [0.0, 0.0, -0.0305] + [0.0, 0.0, 0.001]
+
+
+@pytest.mark.parametrize("tool", ["flat of the blade", "pad", "gripper"])
+def test_only_the_edge_cuts_blunt_contacts_are_held_by_the_stock(tool: str) -> None:
+    """The flat of the blade, the wiping pad and the gripper pressed 3 cm into the
+    bar at 2500 N/m (≈ 75 N, six times the 12 N the edge needs) leave the cut depth at zero
+    and stay on the bar's top (within MuJoCo's soft-contact penetration)."""
+    if tool == "flat of the blade":
+        quat, offset = _flat_blade()
+        task, height = _press_on_the_bar("knife", quat, offset)
+    else:
+        task, height = _press_on_the_bar(tool, TOOL_DOWN, np.zeros(3))
+    assert task.threshold == pytest.approx(12.0)
+    assert task.depth < 1e-5
+    assert height > -0.006, height
+
+
 @pytest.mark.parametrize(
     ("name", "option", "value"),
     [("press", "force", -1.0), ("press", "force", 100.0), ("press", "plate_height", np.nan),
-     ("cut", "thickness", -0.01), ("cut", "threshold", 0.0), ("cut", "viscosity", np.inf),
+     ("cut", "thickness", -0.01), ("cut", "toughness", 0.0), ("cut", "viscosity", np.inf),
+     ("cut", "toughness", np.nan),
      ("groove", "clearance", 0.05), ("door", "friction", -0.5), ("screw", "pitch", 0.1),
      ("screw", "target_depth", 0.0), ("screw", "head_yaw", 2.0)],
 )

@@ -15,7 +15,7 @@ import numpy as np
 
 from vistiff._quat import about
 from vistiff.robot import panda_params
-from vistiff.robot.tools import TOOLS, add_tool
+from vistiff.robot.tools import EDGE_CONTYPE, TOOLS, add_tool
 
 #: Names shared with :class:`vistiff.robot.Robot` and the tasks.
 JOINTS = tuple(f"joint{i}" for i in range(1, 8))
@@ -27,10 +27,13 @@ FT_TORQUE_SENSOR = "ft_torque"
 
 #: Collision bits of the robot's own geoms: contype 1|2, conaffinity 0. The arm never
 #: collides with itself, does with anything of conaffinity 1 (tables, objects), and also
-#: with geoms of conaffinity 2, the tool-only proxies (e.g. the cutting front in ``cut``)
+#: with geoms of conaffinity 2, the tool-only proxies (e.g. the uncut stock in ``cut``)
 #: that ignore the rest of the scene.
 ROBOT_CONTYPE, ROBOT_CONAFFINITY = 3, 0
 TOOL_ONLY_CONAFFINITY = 2
+#: A geom of this conaffinity (the cutting front in ``cut``) is touched by the knife's
+#: edge (contype ``EDGE_CONTYPE``) and by nothing else.
+EDGE_CONAFFINITY = EDGE_CONTYPE
 
 _WHITE = [0.95, 0.95, 0.95, 1.0]
 _DARK = [0.25, 0.25, 0.27, 1.0]

@@ -13,6 +13,9 @@ import numpy as np
 from vistiff._quat import about
 from vistiff.robot import panda_params
 
+#: The knife edge's own collision bit: no other robot geom carries it.
+EDGE_CONTYPE = 4
+
 TOOLS = frozenset({"gripper", "bolt", "screwdriver", "knife", "pad", "none"})
 
 #: Names of the gripper's joints, tendon and actuator.
@@ -58,8 +61,13 @@ def add_tool(spec: mujoco.MjSpec, flange: mujoco.MjsBody, tool: str, tcp: str,
     elif tool == "knife":
         body.add_geom(name="handle", type=box, size=[0.012, 0.012, 0.04], pos=[0, 0, 0.04],
                       mass=0.08, rgba=_BLACK, **col)
-        body.add_geom(name="blade", type=box, size=[0.07, 0.001, 0.03], pos=[0, 0, 0.11],
+        # The flat of the blade ends 1 mm above the edge; the edge is a strip of its own
+        # with a collision bit of its own (EDGE_CONTYPE), so a task can let the edge cut
+        # and nothing else.
+        body.add_geom(name="blade", type=box, size=[0.07, 0.001, 0.0295], pos=[0, 0, 0.1095],
                       mass=0.07, rgba=_STEEL, **col)
+        body.add_geom(name="edge", type=box, size=[0.07, 0.0005, 0.0005], pos=[0, 0, 0.1395],
+                      mass=0.001, rgba=_STEEL, contype=EDGE_CONTYPE, conaffinity=0)
         tip = 0.14
     else:  # pad
         body.add_geom(name="stem", type=cyl, size=[0.015, 0.02, 0], pos=[0, 0, 0.02],

@@ -1,4 +1,24 @@
-"""``cut``: cut through a soft cylinder with a knife (sEMG paper's cutting task)."""
+"""``cut``: cut through a soft object with a knife (sEMG paper's cutting task).
+
+Material model. Only the knife's edge cuts: a blade advances through a soft
+solid when the force on its edge exceeds the fracture toughness G_c times the
+length of edge in the material (Atkins 2009, *The Science and Engineering of
+Cutting*, ch. 1: F = G_c·w for a sharp blade, plus friction and plastic work,
+here a viscous term). Under a blunt indenter (a pad, the flat of the blade, a
+finger) the same solid must be crushed over the whole contact area, which
+needs far more force than the arm applies here, so it is treated as rigid.
+
+The proxy: a square-section bar of side ``thickness`` lying across a slot in
+the board (a cutting guide, so the blade can travel on after it breaks
+through). The uncut bar is rigid stock with a kerf as wide as
+:data:`KERF` along the cut plane; in the kerf sits the cutting front, on a
+vertical slide joint whose friction loss is the threshold G_c·thickness (the
+edge advances only when it presses harder) and whose damping is the viscous
+resistance. The front collides with the edge's collision bit only
+(:data:`vistiff.robot.panda.EDGE_CONAFFINITY`); the stock with every other
+robot geom. When the front reaches the bottom the bar is severed: the front
+stops colliding and the blade drops into the slot.
+"""
 
 from __future__ import annotations
 
@@ -7,63 +27,79 @@ import numpy as np
 
 from vistiff._checks import finite_scalar
 from vistiff.frames import TOOL_DOWN
-from vistiff.robot.panda import TOOL_ONLY_CONAFFINITY
+from vistiff.robot.panda import EDGE_CONAFFINITY, TOOL_ONLY_CONAFFINITY
 from vistiff.tasks._util import option, stiffness
 from vistiff.tasks.base import Task
 from vistiff.tasks.expert import ScriptedExpert, Segment
 from vistiff.tasks.registry import register
 from vistiff.tasks.scene import ENV_CONAFFINITY, ENV_CONTYPE
 
-BOARD_TOP = 0.02
+BOARD_TOP = 0.02  # board surface, m (the table top is at 0: the slot is 2 cm deep)
+KERF = 0.01  # width of the kerf in the stock and of the slot in the board, m
+STOCK_LENGTH = 0.05  # length of the bar on each side of the cut, m
+MAX_THICKNESS = 0.06  # m
+_BOX = mujoco.mjtGeom.mjGEOM_BOX
+
+
+def _resize_box(m: mujoco.MjModel, gid: int, half: np.ndarray) -> None:
+    """Set a box geom's half-sizes (3,), m, with the bounds the collision broadphase reads."""
+    m.geom_size[gid] = half
+    m.geom_aabb[gid] = [0.0, 0.0, 0.0, *half]
+    m.geom_rbound[gid] = float(np.linalg.norm(half))
 
 
 @register("cut")
 class Cut(Task):
-    """A cucumber-like cylinder on a board; the blade must pass through its thickness.
-
-    The material is a joint-based proxy: a cutting front under the blade on a
-    vertical slide joint whose friction loss is the material's threshold force
-    (the blade advances only when it presses harder) and whose damping is its
-    viscous resistance. The front collides with the tool only.
+    """A bar of soft material across a slot in a board; the knife's edge must cut through it.
 
     Options
     -------
     thickness : float, optional
-        Object thickness in m, in [0.005, 0.08]; default uniform in [0.025, 0.035].
-    threshold : float, optional
-        Force the blade needs to advance, N, in [1, 100]; default uniform in [15, 25].
+        Side of the bar's square section, m, in [0.005, 0.06]; default uniform in
+        [0.02, 0.04].
+    toughness : float, optional
+        Fracture toughness G_c, J/m² (N/m of edge), in [50, 5000]; default uniform in
+        [400, 700]. The edge advances above the threshold force G_c·thickness.
     viscosity : float, optional
-        Viscous resistance of the material, N s/m, in [0, 5000]; default uniform in [200, 400].
+        Viscous resistance of the material, N s/m, in [0, 5000]; default uniform in
+        [200, 400].
     """
 
-    description = "cut through a cucumber-like object with a knife (sEMG paper)"
+    description = "cut through a bar of soft material with a knife's edge (sEMG paper)"
     tool = "knife"
     horizon = 10.0
     object_bodies = ("material",)
     stiffness_range = (300.0, 2500.0)  # the sEMG paper's kmin/kmax
 
-    def __init__(self, thickness: float | None = None, threshold: float | None = None,
+    def __init__(self, thickness: float | None = None, toughness: float | None = None,
                  viscosity: float | None = None, **kwargs) -> None:
         self._opts = {
             "thickness": None if thickness is None
-            else finite_scalar("thickness", thickness, 0.005, 0.08),
-            "threshold": None if threshold is None
-            else finite_scalar("threshold", threshold, 1.0, 100.0),
+            else finite_scalar("thickness", thickness, 0.005, MAX_THICKNESS),
+            "toughness": None if toughness is None
+            else finite_scalar("toughness", toughness, 50.0, 5000.0),
             "viscosity": None if viscosity is None
             else finite_scalar("viscosity", viscosity, 0.0, 5000.0),
         }
         super().__init__(**kwargs)
 
     def build_scene(self, spec: mujoco.MjSpec) -> None:
+        env = {"contype": ENV_CONTYPE, "conaffinity": ENV_CONAFFINITY}
+        # The board and the bar follow the cut point (set per episode in randomize()).
         board = spec.worldbody.add_body(name="board", pos=[0.5, 0.0, 0.0])
-        board.add_geom(name="board", type=mujoco.mjtGeom.mjGEOM_BOX, size=[0.15, 0.12, 0.01],
-                       pos=[0, 0, BOARD_TOP - 0.01], rgba=[0.75, 0.6, 0.4, 1],
-                       contype=ENV_CONTYPE, conaffinity=ENV_CONAFFINITY)
-        # Sizes are set per episode in randomize(); the cucumber is for the eye only.
-        veg = spec.worldbody.add_body(name="cucumber", mocap=True, pos=[0.5, 0.0, 0.05])
-        veg.add_geom(name="cucumber", type=mujoco.mjtGeom.mjGEOM_CYLINDER,
-                     size=[0.015, 0.08, 0], quat=[np.cos(np.pi / 4), np.sin(np.pi / 4), 0, 0],
-                     rgba=[0.25, 0.55, 0.2, 0.6], contype=0, conaffinity=0)
+        half_y = 0.06
+        for side in (-1, 1):
+            board.add_geom(name=f"board_{side:+d}", type=_BOX, size=[0.15, half_y, 0.01],
+                           pos=[0, side * (KERF / 2 + half_y), BOARD_TOP - 0.01],
+                           rgba=[0.75, 0.6, 0.4, 1], **env)
+            # The stock is rigid for everything but the edge. Resized per episode, it and
+            # the front are compiled at their largest: MuJoCo's collision tests keep the
+            # compiled bounding volumes, which must contain the geom.
+            stock = spec.worldbody.add_body(name=f"stock_{side:+d}")
+            stock.add_geom(name=f"stock_{side:+d}", type=_BOX,
+                           size=[MAX_THICKNESS / 2, STOCK_LENGTH / 2, MAX_THICKNESS / 2],
+                           rgba=[0.25, 0.55, 0.2, 0.7], contype=0,
+                           conaffinity=TOOL_ONLY_CONAFFINITY)
         front = spec.worldbody.add_body(name="material", pos=[0.5, 0.0, 0.05], gravcomp=1.0)
         front.add_joint(name="cut_depth", type=mujoco.mjtJoint.mjJNT_SLIDE, axis=[0, 0, 1],
                         range=[-0.03, 0.0], limited=mujoco.mjtLimited.mjLIMITED_TRUE,
@@ -72,33 +108,51 @@ class Cut(Task):
                         # firm (no creep under the threshold, tested).
                         armature=2.0, solref_friction=[0.002, 1.0],
                         solimp_friction=[0.9999, 0.9999, 0.001, 0.5, 2])
-        front.add_geom(name="cut_front", type=mujoco.mjtGeom.mjGEOM_BOX,
-                       size=[0.04, 0.015, 0.002], pos=[0, 0, -0.002], mass=0.01,
-                       rgba=[0.9, 0.95, 0.7, 0.8], contype=0, conaffinity=TOOL_ONLY_CONAFFINITY)
+        front.add_geom(name="cut_front", type=_BOX,
+                       size=[MAX_THICKNESS / 2, KERF / 2 - 0.0005, 0.002],
+                       pos=[0, 0, -0.002], mass=0.01, rgba=[0.9, 0.95, 0.7, 0.9],
+                       contype=0, conaffinity=EDGE_CONAFFINITY)
+
+    def on_compiled(self) -> None:
+        m = self.model
+        self._stock = [m.geom(f"stock_{s:+d}").id for s in (-1, 1)]
+        self._front = m.geom("cut_front").id
+        self._jnt = m.joint("cut_depth").id
 
     def randomize(self, rng: np.random.Generator) -> None:
         o = self._opts
-        self.thickness = option("thickness", o["thickness"], 0.005, 0.08, rng, (0.025, 0.035))
-        self.threshold = option("threshold", o["threshold"], 1.0, 100.0, rng, (15.0, 25.0))
+        self.thickness = option("thickness", o["thickness"], 0.005, MAX_THICKNESS, rng,
+                                (0.02, 0.04))
+        self.toughness = option("toughness", o["toughness"], 50.0, 5000.0, rng, (400.0, 700.0))
         self.viscosity = option("viscosity", o["viscosity"], 0.0, 5000.0, rng, (200.0, 400.0))
+        self.threshold = self.toughness * self.thickness  # F = G_c·w (Atkins)
         x, y = rng.uniform([0.45, -0.05], [0.55, 0.05])
-        m = self.model
-        body, jnt = m.body("material").id, m.joint("cut_depth").id
-        top = BOARD_TOP + self.thickness
-        m.body_pos[body] = [x, y, top]
-        m.jnt_range[jnt] = [-self.thickness, 0.0]
-        dof = m.jnt_dofadr[jnt]
+        m, h = self.model, self.thickness
+        m.body_pos[m.body("board").id] = [x, y, 0.0]
+        for gid, side in zip(self._stock, (-1, 1), strict=True):
+            _resize_box(m, gid, np.array([h / 2, STOCK_LENGTH / 2, h / 2]))
+            m.body_pos[m.geom_bodyid[gid]] = [x, y + side * (KERF / 2 + STOCK_LENGTH / 2),
+                                              BOARD_TOP + h / 2]
+        _resize_box(m, self._front, np.array([h / 2, KERF / 2 - 0.0005, 0.002]))
+        m.geom_conaffinity[self._front] = EDGE_CONAFFINITY
+        m.body_pos[m.body("material").id] = [x, y, BOARD_TOP + h]
+        m.jnt_range[self._jnt] = [-h, 0.0]
+        dof = m.jnt_dofadr[self._jnt]
         m.dof_frictionloss[dof] = self.threshold
         m.dof_damping[dof] = self.viscosity
-        self.data.qpos[m.jnt_qposadr[jnt]] = 0.0
-        veg = m.body("cucumber").mocapid[0]
-        self.data.mocap_pos[veg] = [x, y, BOARD_TOP + self.thickness / 2]
-        m.geom_size[m.geom("cucumber").id, 0] = self.thickness / 2
+        self.data.qpos[m.jnt_qposadr[self._jnt]] = 0.0
         self.cut_xy = np.array([x, y])
+        self.severed_at = float("nan")
+
+    def on_logic_tick(self) -> None:
+        # Through the bottom the bar is in two pieces: nothing is left under the edge.
+        if np.isnan(self.severed_at) and self.success():
+            self.severed_at = self.time
+            self.model.geom_conaffinity[self._front] = 0
 
     @property
     def depth(self) -> float:
-        """How far the blade has cut, m (0 … thickness)."""
+        """How far the edge has cut, m (0 … thickness)."""
         return float(-self.data.joint("cut_depth").qpos[0])
 
     def success(self) -> bool:
@@ -106,7 +160,8 @@ class Cut(Task):
 
     def task_metrics(self) -> dict[str, float]:
         return {"cut_depth": self.depth, "thickness": self.thickness,
-                "threshold": self.threshold, "cut_fraction": self.depth / self.thickness}
+                "toughness": self.toughness, "threshold": self.threshold,
+                "cut_fraction": self.depth / self.thickness}
 
     def object_state(self) -> np.ndarray:
         """Cut position (2), object top height (1), cut depth (1)."""
@@ -116,9 +171,9 @@ class Cut(Task):
         return float(np.clip(self.depth / self.thickness, 0.0, 1.0))
 
     def expert(self, k_press: float = 2000.0) -> ScriptedExpert:
-        """Approach stiff, then press the blade towards a point 1.5 cm under the board with K_z.
+        """Approach stiff, then press the edge towards a point 1.5 cm under the board with K_z.
 
-        The force K_z·Δz must exceed the material's threshold for the blade to
+        The force K_z·Δz must exceed the material's threshold for the edge to
         advance: high stiffness cuts, low stiffness stalls on the surface.
         """
 
