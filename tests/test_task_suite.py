@@ -202,52 +202,60 @@ def test_cut_material_holds_below_threshold_and_yields_viscously_above() -> None
 _PRESS_K = np.array([2500.0] * 3 + [200.0] * 3)
 
 
-def _press_on_the_bar(tool: str, quat: np.ndarray, lowest_offset: np.ndarray) -> tuple:
-    """Press ``tool`` (orientation ``quat``) 3 cm into a 60 mm bar over the cut at 2500 N/m;
-    ``lowest_offset`` (3,) is the TCP's offset from the tool's lowest point. Returns the task
-    and the lowest point's height above the bar's top (m) after 1 s of pressing."""
+def _press_on_the_bar(tool: str, quat: np.ndarray, offset: np.ndarray) -> tuple:
+    """Press ``tool`` (orientation ``quat``) towards 3 cm under the top of a 60 mm bar at
+    2500 N/m, the TCP ``offset`` (3,) m from the cut's middle. Returns the task and how far
+    the TCP stopped short of its target after 1 s of pressing (m)."""
     task = vistiff.make("cut", seed=0, thickness=0.06, toughness=200.0, tool=tool)
-    top = BOARD_TOP + task.thickness
-    lowest = np.array([*task.cut_xy, top])
+    above = np.array([*task.cut_xy, BOARD_TOP + task.thickness]) + offset
     for dz in (0.06, -0.03):
-        move_to(task, lowest + lowest_offset + [0.0, 0.0, dz], quat, _PRESS_K, seconds=2.0)
+        move_to(task, above + [0.0, 0.0, dz], quat, _PRESS_K, seconds=2.0)
     task.step(1000)
-    return task, float(task.data.site_xpos[task.robot.tcp_id][2] - lowest_offset[2] - top)
+    short = task.data.site_xpos[task.robot.tcp_id][2] - (above[2] - 0.03)
+    return task, float(short)
+
+
+def _touching(task, prefix: str) -> set[str]:
+    """Names of the geoms starting with ``prefix`` in contact, and what they touch."""
+    m, d = task.model, task.data
+    mujoco.mj_forward(m, d)
+    pairs = [(m.geom(c.geom1).name, m.geom(c.geom2).name) for c in d.contact[:d.ncon]]
+    return {b for a, b in pairs if a.startswith(prefix)} | {
+        a for a, b in pairs if b.startswith(prefix)}
 
 
 def test_the_knife_edge_cuts_the_bar_pressed_to_its_threshold() -> None:
     """The edge pressed 3 cm deep at K = 2500 N/m cuts until K·(remaining) = G_c·w: the
-    depth reached is 3 cm − threshold/K (quasi-static), independent of the code's depth."""
-    task, height = _press_on_the_bar("knife", TOOL_DOWN, np.zeros(3))
+    depth reached is 3 cm − threshold/K (quasi-static), and the edge is at that depth."""
+    task, short = _press_on_the_bar("knife", TOOL_DOWN, np.zeros(3))
     expected = 0.03 - task.threshold / 2500.0
     assert task.depth == pytest.approx(expected, abs=1.5e-3)
-    assert height == pytest.approx(-task.depth, abs=1e-3)  # the edge is where the cut is
+    assert short == pytest.approx(0.03 - task.depth, abs=1e-3)
+    assert _touching(task, "edge") == {"cut_front"}
 
 
 def _flat_blade() -> tuple[np.ndarray, np.ndarray]:
-    """The knife turned flat (blade plane horizontal, long axis across the kerf) and the
-    TCP's offset from the middle of the flat's underside."""
-    quat = mul(about("z", np.pi / 2), mul(about("x", np.pi / 2), TOOL_DOWN))
-    rot = np.zeros(9)
-    mujoco.mju_quat2Mat(rot, quat)
-    # The edge is 3.05 cm from the blade's middle along the tool axis; the flat's underside
-    # is 1 mm below the blade's mid-plane.
-    return quat, -rot.reshape(3, 3) @ [0.0, 0.0, -0.0305] + [0.0, 0.0, 0.001]
+    """The knife turned flat (blade plane horizontal, long axis across the kerf), tipped
+    0.2 rad so that the handle rises clear of the bar, and the TCP (the edge's middle) 4 cm
+    off the cut's middle, beside the bar: the flat's underside lies across the bar."""
+    flat = mul(about("z", np.pi / 2), mul(about("x", np.pi / 2), TOOL_DOWN))
+    return mul(about("y", -0.2), flat), np.array([-0.04, 0.0, 0.0])
 
 
-@pytest.mark.parametrize("tool", ["flat of the blade", "pad", "gripper"])
-def test_only_the_edge_cuts_blunt_contacts_are_held_by_the_stock(tool: str) -> None:
-    """The flat of the blade, the wiping pad and the gripper pressed 3 cm into the
-    bar at 2500 N/m (≈ 75 N, six times the 12 N the edge needs) leave the cut depth at zero
-    and stay on the bar's top (within MuJoCo's soft-contact penetration)."""
+@pytest.mark.parametrize(("tool", "geoms"), [("flat of the blade", "blade"), ("pad", "pad_"),
+                                             ("gripper", "finger_")])
+def test_only_the_edge_cuts_blunt_contacts_are_held_by_the_stock(tool: str, geoms: str) -> None:
+    """The flat of the blade, the wiping pad and the gripper pressed towards 3 cm into the
+    bar at 2500 N/m (≈ 75 N, six times the 12 N the edge needs) rest on the stock, stop
+    more than 2 cm short, and leave the cut depth at zero."""
     if tool == "flat of the blade":
-        quat, offset = _flat_blade()
-        task, height = _press_on_the_bar("knife", quat, offset)
+        task, short = _press_on_the_bar("knife", *_flat_blade())
     else:
-        task, height = _press_on_the_bar(tool, TOOL_DOWN, np.zeros(3))
+        task, short = _press_on_the_bar(tool, TOOL_DOWN, np.zeros(3))
     assert task.threshold == pytest.approx(12.0)
     assert task.depth < 1e-5
-    assert height > -0.006, height
+    assert short > 0.02, short
+    assert _touching(task, geoms) & {"stock_-1", "stock_+1"}
 
 
 @pytest.mark.parametrize(
