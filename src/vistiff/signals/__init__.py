@@ -10,13 +10,14 @@ from vistiff.signals.dropouts import bridge_dropouts
 from vistiff.signals.emg import EMGStream, emg_activation, rms_length, windowed_rms
 from vistiff.signals.readers import read_c3d, read_csv, read_edf
 from vistiff.signals.sources import FileReplaySource, LSLSource
-from vistiff.signals.synthetic import synthetic_emg
+from vistiff.signals.synthetic import SyntheticEMGStream, synthetic_emg
 
 __all__ = [
     "EMGStream",
     "FileReplaySource",
     "LSLSource",
     "MotionCalibration",
+    "SyntheticEMGStream",
     "antagonist_activation",
     "bridge_dropouts",
     "emg_activation",

@@ -8,6 +8,7 @@ from vistiff.teach.devices import (
     KeyboardDevice,
     SpaceMouseDevice,
 )
+from vistiff.teach.emg_teacher import MUSCLES, EMGTeacher, MuscleParams
 from vistiff.teach.force_seeking import ForceSeekingTeacher
 from vistiff.teach.human_model import HUMAN, HumanModelParams, ReactiveTeacher
 from vistiff.teach.stiffness_interface import StiffnessInterface, potentiometer_stiffness
@@ -18,11 +19,14 @@ __all__ = [
     "Device",
     "DeviceReading",
     "DeviceUnavailableError",
+    "EMGTeacher",
     "ForceSeekingTeacher",
     "GamepadDevice",
     "HUMAN",
     "HumanModelParams",
     "KeyboardDevice",
+    "MUSCLES",
+    "MuscleParams",
     "ReactiveTeacher",
     "SpaceMouseDevice",
     "StiffnessInterface",

@@ -185,6 +185,10 @@ class ReactiveTeacher(VirtualTutor):
     sensed_log : list of (float, (3,) array, (3,) array)
         Time, delayed error and adapted stiffness per axis at every read (only
         with ``log=True``).
+    effort : (3,) array
+        The arm's net force command at the last read, N (what its muscles produce).
+    stiffness_command : float
+        The stiffness it meant to command at the last read, N/m (before the interface).
     """
 
     name = "reactive_teacher"
@@ -208,6 +212,7 @@ class ReactiveTeacher(VirtualTutor):
         self._noise_u, self._noise_k = np.zeros(3), 0.0
         self.tremor = Tremor(self.tremor_freq, p.tremor_q, p.tremor_rms, self.rng)
         self.sensed_log: list[tuple[float, np.ndarray, np.ndarray]] = []
+        self.effort, self.stiffness_command = np.zeros(3), p.k0
 
     def observe(self, tcp_pos: np.ndarray, target: np.ndarray) -> None:
         """See the robot's TCP ``tcp_pos`` (3,) and the target ``target`` (3,) its hand
@@ -233,6 +238,7 @@ class ReactiveTeacher(VirtualTutor):
         u = self.k * (x_ff - self.x) - self.d * self.v
         self._noise_u = self._ou(self._noise_u, 1.0, dt)
         u = u * (1.0 + p.command_noise_cv * self._noise_u)  # std ∝ |command|
+        self.effort = u
         self.v += dt * (u - self.k_fb * self._felt) / self.m
         step = dt * self.v
         self.x += step
@@ -241,9 +247,10 @@ class ReactiveTeacher(VirtualTutor):
         # One finger sets all positional axes: it guards the axis with the most error.
         self._noise_k = float(self._ou(self._noise_k, 1.0, dt))
         k_cmd = float(self.k_axes.max()) * (1.0 + p.command_noise_cv * self._noise_k)
+        self.stiffness_command = max(k_cmd, 0.0)
         if self._log:
             self.sensed_log.append((t, error.copy(), self.k_axes.copy()))
         d_yaw, self._yaw = yaw - self._yaw, yaw
-        channel = self.interface.voltage_for(max(k_cmd, 0.0), self.channel_axis)
+        channel = self.interface.voltage_for(self.stiffness_command, self.channel_axis)
         return DeviceReading(delta_pos=step, delta_rot=np.array([0.0, 0.0, d_yaw]),
                              channel=channel)
