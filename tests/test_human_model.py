@@ -7,6 +7,7 @@ import pytest
 from scipy.signal import welch
 
 from vistiff.teach import HUMAN, HumanModelParams, ReactiveTeacher, StiffnessInterface, TutorPhase
+from vistiff.teach.emg_teacher import EMGTeacher, activation_step, excitation
 from vistiff.teach.human_model import Tremor, adapt_stiffness
 
 DT = 1e-3
@@ -140,3 +141,69 @@ def test_the_teleoperation_loop_shows_the_teacher_its_tracking_error() -> None:
     np.testing.assert_allclose([a for a, _ in seen], [b for _, b in seen], atol=1e-12)
     assert max(np.linalg.norm(a) for a, _ in seen) > 1e-4  # the robot lags the moving hand
     assert teacher.k_axes[0] > HUMAN.k0  # and the teacher stiffened in response
+
+
+def _emg_teacher(seed: int = 0) -> EMGTeacher:
+    iface = StiffnessInterface(v_max=1.0, k_min=(300.0,) * 3 + (0.0,) * 3,
+                               k_max=(2500.0,) * 3 + (0.0,) * 3, offset=(0,) * 3 + (30,) * 3,
+                               mapping="linear")
+    teacher = EMGTeacher([TutorPhase(np.zeros(3), 10.0, 0.0)], iface, np.random.default_rng(seed))
+    teacher.reset(np.zeros(3))
+    return teacher
+
+
+def _resisted(resistance: float, seconds: float = 7.0, hold: tuple = (1.0, 4.5)):
+    """Drive an sEMG teacher whose robot lags ``resistance`` m behind its target (the
+    material holding the blade back) during ``hold`` s, then catches up (breakthrough).
+    Returns the teacher, and the co-contraction the adaptation law predicts at the times
+    of the teacher's log (integrated here, without the motor noise)."""
+    teacher = _emg_teacher()
+    target = np.zeros(3)
+    for i in range(int(round(seconds / DT))):
+        t = i * DT
+        target = target + teacher.read(t, DT).delta_pos
+        lag = resistance if hold[0] <= t < hold[1] else 0.0
+        teacher.observe(target - [0.0, 0.0, lag], target)
+    # k̇ = α|e(t − τ)| − γ(k − k₀), c = (k − 300)/2200 clipped.
+    t = np.arange(0.0, seconds, DT)
+    e = np.where((t - HUMAN.reaction_delay >= hold[0]) & (t - HUMAN.reaction_delay < hold[1]),
+                 resistance, 0.0)
+    k = np.empty_like(t)
+    k[0] = HUMAN.k0
+    for i in range(1, t.size):
+        k[i] = k[i - 1] + DT * (HUMAN.alpha * e[i] - HUMAN.gamma * (k[i - 1] - HUMAN.k0))
+    c = np.clip((k - 300.0) / 2200.0, 0.0, 1.0)
+    return teacher, np.interp(teacher.log["time"], t, c)
+
+
+def test_semg_activation_rises_with_the_sensed_resistance_and_falls_after_breakthrough() -> None:
+    """Through muscles, raw sEMG (hum, noise) and the live chain, the calibrated activation
+    follows the co-contraction that Franklin's law predicts for the sensed lag: higher for
+    a larger resistance, decaying at γ once the robot catches up."""
+    means = {}
+    for lag in (0.002, 0.004):
+        teacher, predicted = _resisted(lag)
+        t, a = np.asarray(teacher.log["time"]), np.asarray(teacher.log["activation"])
+        late = (t > 3.5) & (t < 4.5)  # near the steady state under resistance
+        after = (t > 6.0) & (t < 7.0)  # 1.5-2.5 s after breakthrough
+        assert a[late].mean() == pytest.approx(predicted[late].mean(), abs=0.08)
+        assert a[after].mean() == pytest.approx(predicted[after].mean(), abs=0.08)
+        assert a[after].mean() < 0.6 * a[late].mean()
+        assert a[t < 1.0].mean() < 0.03  # relaxed before the resistance
+        means[lag] = a[late].mean()
+    assert means[0.004] > means[0.002] + 0.2
+
+
+def test_muscle_model_pieces() -> None:
+    """Excitation: tone + co-contraction, pressing adds |F|/F_MVC to the flexor only;
+    activation reaches 1 − e⁻¹ of a step in τ_act rising and in τ_deact falling."""
+    np.testing.assert_allclose(excitation(0.3, -20.0), [0.08 + 0.3 + 0.2, 0.06 + 0.3])
+    np.testing.assert_allclose(excitation(0.3, 10.0), [0.08 + 0.3, 0.06 + 0.3 + 0.1])
+    a = np.zeros(2)
+    for _ in range(15):
+        a = activation_step(a, np.ones(2), 1e-3)
+    np.testing.assert_allclose(a, 1 - np.exp(-1), rtol=1e-9)
+    a = np.ones(2)
+    for _ in range(50):
+        a = activation_step(a, np.zeros(2), 1e-3)
+    np.testing.assert_allclose(a, np.exp(-1), rtol=1e-9)

@@ -9,6 +9,7 @@ from scipy import signal
 from vistiff.signals import (
     EMGStream,
     MotionCalibration,
+    SyntheticEMGStream,
     antagonist_activation,
     bridge_dropouts,
     emg_activation,
@@ -334,3 +335,34 @@ def test_streaming_bridges_dropouts_like_one_shot_causal() -> None:
         out = np.vstack(parts)
         assert out.shape == ref.shape
         np.testing.assert_allclose(out, ref, rtol=0, atol=1e-12)
+
+
+def test_synthetic_stream_is_the_same_signal_however_it_is_chunked() -> None:
+    env = np.column_stack([np.linspace(0.0, 1.0, 4000), np.full(4000, 0.2)])
+    whole = SyntheticEMGStream(2, np.random.default_rng(3)).generate(env)
+    stream = SyntheticEMGStream(2, np.random.default_rng(3))
+    edges = [0, 1, 20, 21, 500, 1999, 4000]
+    parts = [stream.generate(env[a:b]) for a, b in zip(edges[:-1], edges[1:], strict=True)]
+    np.testing.assert_allclose(np.vstack(parts), whole, atol=1e-12)
+
+
+def test_synthetic_stream_carries_the_envelope_and_the_hum() -> None:
+    """Conditioned by the paper's chain, a step of the envelope 0.2 → 0.6 comes back in the
+    ratio 3 (the chain scales both alike); the raw signal holds the 50 Hz hum."""
+    stream = SyntheticEMGStream(1, np.random.default_rng(5), mains_amplitude=0.5)
+    env = np.where(np.arange(20000) < 10000, 0.2, 0.6)[:, None]
+    raw = stream.generate(env)
+    a = emg_activation(raw, FS, 1.0, window=200, shift=50)[:, 0]
+    low, high = a[40:180].mean(), a[240:380].mean()
+    assert high / low == pytest.approx(3.0, rel=0.1)
+    f, p = signal.welch(raw[:, 0], FS, nperseg=4000)
+    assert p[np.argmin(np.abs(f - 50.0))] > 100 * np.median(p)
+
+
+def test_synthetic_stream_refuses_bad_envelopes() -> None:
+    stream = SyntheticEMGStream(2, np.random.default_rng(0))
+    for bad in (np.full((10, 3), 0.1), np.full((10, 2), -0.1), np.full((10, 2), np.nan)):
+        with pytest.raises(ValueError, match="envelope"):
+            stream.generate(bad)
+    with pytest.raises(ValueError, match="channels"):
+        SyntheticEMGStream(0, np.random.default_rng(0))
