@@ -1,4 +1,5 @@
-"""End to end: sEMG-guided stiffness learned with the dual-stage GMR cuts where 300 N/m fails."""
+"""End to end: the sEMG teacher's demonstrations, the dual-stage GMR, and the learned profile
+against a constant-stiffness sweep on randomised bars (quick mode)."""
 
 from __future__ import annotations
 
@@ -8,46 +9,67 @@ import numpy as np
 import pytest
 from helpers import capture_figures
 
+from vistiff.data import load_demos
 from vistiff.experiments import cut
+from vistiff.tasks.cut import BOARD_TOP
 
 
 @pytest.fixture(scope="module")
 def result(tmp_path_factory):
     out = tmp_path_factory.mktemp("cut")
     with capture_figures() as figures:
-        metrics = cut.run(out, quick=True, show_progress=False)
+        cut.run(out, quick=True, show_progress=False)
+    metrics = json.loads((out / "metrics.json").read_text())
     return metrics, out, figures
 
 
-def test_learned_variable_stiffness_cuts_where_constant_fails(result) -> None:
+def test_every_row_runs_on_the_same_randomised_bars(result) -> None:
     m, _, _ = result
-    v, c = m["variable"], m["constant"]
-    assert v["cut_through"] and not c["cut_through"]
-    assert 1500.0 <= v["max_stiffness_N_per_m"] <= 2500.0  # rises during penetration
-    assert v["final_stiffness_N_per_m"] < 0.6 * v["max_stiffness_N_per_m"]  # and falls back
-    assert v["final_error_m"] < 0.005 < c["final_error_m"]
+    rows = [m["learned"], *m["constant_sweep"]]
+    bars = [[(o["seed"], o["thickness"], o["toughness"]) for o in r["outcomes"]] for r in rows]
+    assert all(b == bars[0] for b in bars)
+    assert len(bars[0]) == len(m["trial_seeds"]) >= 3
+    assert len({b[1] for b in bars[0]}) == len(bars[0])  # thickness differs per bar
+    assert len({b[2] for b in bars[0]}) == len(bars[0])  # and toughness
+    demo_bars = {o["seed"] for o in m["demo_outcomes"]}
+    assert demo_bars.isdisjoint(m["trial_seeds"])  # the trials are bars it never saw
+    for o in rows[0]["outcomes"]:
+        assert o["threshold"] == pytest.approx(o["toughness"] * o["thickness"])
+    assert cut.COUNTS["full"][1] >= 20
 
 
-def test_the_metrics_are_those_of_the_plotted_reproductions(result) -> None:
-    """The summary numbers against the time series the figure plots (an independent log of
-    the same runs): the stiffness's maximum and final value, the final tracking error, and
-    the sensor's peak force against the sampled force."""
+def test_demo_cut_through_is_read_from_the_material(result) -> None:
+    """The edge can only go below the board's surface (into the slot) once the bar is
+    severed: a demonstration cut through iff its recorded TCP went below the surface."""
+    m, out, _ = result
+    demos = load_demos(out / "demos.h5")
+    below = [bool(d["tcp_pos"][:, 2].min() < BOARD_TOP - 0.002) for d in demos]
+    assert m["demo_cut_through"] == below
+    assert any(below)
+
+
+def test_plunge_and_force_recomputed_from_the_plotted_trajectory(result) -> None:
+    """The first bar's plunge (depth of the edge under the bar's bottom after it was
+    severed) and peak force, from the time series the reproduction figure plots."""
     m, _, figures = result
-    force, error, stiffness = figures["cut_reproduction.png"].axes
-    for i, name in enumerate(("variable", "constant")):
-        r = m[name]
-        k = stiffness.lines[i].get_ydata()
-        assert k.max() == pytest.approx(r["max_stiffness_N_per_m"])
-        assert k[-1] == pytest.approx(r["final_stiffness_N_per_m"])
-        assert error.lines[i].get_ydata()[-1] == pytest.approx(100 * r["final_error_m"])
-        sampled = np.abs(force.lines[i].get_ydata()).max()
-        assert 0.8 * r["peak_force_N"] <= sampled <= r["peak_force_N"] + 1e-9
+    force, _, stiffness, height = figures["cut_reproduction.png"].axes
+    o = m["learned"]["outcomes"][0]
+    t, z = height.lines[0].get_xdata(), height.lines[0].get_ydata() / 100.0
+    if o["success"]:
+        assert o["plunge_after_breakthrough"] == pytest.approx(-z[t >= o["severed_at"]].min())
+        assert z[t < o["severed_at"]].min() > -0.002  # held above the slot until severed
+    else:
+        assert np.isnan(o["plunge_after_breakthrough"])
+    sampled = force.lines[0].get_ydata().max()  # 100 Hz samples of the 1 kHz force
+    assert 0.7 * o["peak_force"] <= sampled <= o["peak_force"] + 1e-9
+    k = stiffness.lines[0].get_ydata()
+    assert k.max() == pytest.approx(o["max_stiffness"])
+    assert k.max() > cut.K_MIN + 500  # the sEMG-learned profile stiffens in the material
 
 
 def test_stage_one_follows_the_demonstrations_near_the_material(result) -> None:
     """Within 5 cm of the lowest point (where contact and the stiffness stage act), the GMR
-    mean of the motion lies within 1 cm of the demonstrations' spread. (In free motion five
-    Gaussians do not: at the start the mean is ~6 cm above every demonstration.)"""
+    mean of the motion lies within 1 cm of the demonstrations' spread."""
     _, _, figures = result
     ax = figures["cut_motion.png"].axes[0]
     demos = [ln for ln in ax.lines if ln.get_label() != "GMR mean"]
@@ -60,22 +82,49 @@ def test_stage_one_follows_the_demonstrations_near_the_material(result) -> None:
     assert np.all((mean.get_ydata()[near] >= lo) & (mean.get_ydata()[near] <= hi))
 
 
-def test_the_constant_sweep_and_its_verdicts_follow_from_the_numbers(result) -> None:
-    _, tmp_path, figures = result
-    m = json.loads((tmp_path / "metrics.json").read_text())
-    k = np.array([e["stiffness"] for e in m["constant_sweep"]])
+def test_the_sweep_and_its_verdicts_follow_from_the_numbers(result) -> None:
+    m, out, figures = result
+    sweep, lr = m["constant_sweep"], m["learned"]
+    k = np.array([e["stiffness"] for e in sweep])
     assert len(k) >= 6
     np.testing.assert_allclose(np.diff(np.log(k)), np.log(k[1] / k[0]), rtol=1e-9)
     assert (k[0], k[-1]) == (cut.K_MIN, cut.K_MAX)
-    cutting = [e["stiffness"] for e in m["constant_sweep"] if e["success"]]
-    assert m["smallest_cutting_constant"] == (min(cutting) if cutting else None)
-    lr = m["learned"]
-    assert m["dominated_by"] == [e["stiffness"] for e in m["constant_sweep"]
-                                 if e["success"] >= lr["success"]
+    for e in [lr, *sweep]:
+        peaks = [o["peak_force"] for o in e["outcomes"]]
+        assert e["peak_force"] == pytest.approx(np.mean(peaks))
+        assert e["peak_force_std"] == pytest.approx(np.std(peaks))
+        assert e["success"] == pytest.approx(np.mean([o["success"] for o in e["outcomes"]]))
+        for o in e["outcomes"]:
+            assert o["success"] == (o["remaining_depth"] < 5e-4)
+    full = [e["stiffness"] for e in sweep if all(o["success"] for o in e["outcomes"])]
+    assert m["smallest_cutting_constant"] == (min(full) if full else None)
+    assert m["dominated_by"] == [e["stiffness"] for e in sweep if e["success"] >= lr["success"]
                                  and e["peak_force"] <= lr["peak_force"]]
-    report = (tmp_path / "report.md").read_text()
+    report = (out / "report.md").read_text()
     assert ("the learned profile is dominated" in report) == bool(m["dominated_by"])
     ax = figures["cut_tradeoff.png"].axes[0]
-    np.testing.assert_allclose(ax.lines[0].get_xdata(),
-                               [e["peak_force"] for e in m["constant_sweep"]])
+    np.testing.assert_allclose(ax.lines[0].get_xdata(), [e["peak_force"] for e in sweep])
     np.testing.assert_allclose(ax.lines[1].get_xdata(), [lr["peak_force"]])
+
+
+def test_the_claim_is_recomputed_from_the_bars(result) -> None:
+    """Learned vs the smallest constant that cut every bar: same bars, plunge, peak force."""
+    m, out, _ = result
+    c, report = m["claim"], (out / "report.md").read_text()
+    if m["smallest_cutting_constant"] is None:
+        assert not c["testable"] and "cannot be tested" in report
+        return
+    ref = next(e for e in m["constant_sweep"] if e["stiffness"] == m["smallest_cutting_constant"])
+    learned = m["learned"]["outcomes"]
+    assert c["learned_cuts_same_seeds"] == all(o["success"] for o in learned)
+    held = c["learned_cuts_same_seeds"]
+    for key in ("plunge_after_breakthrough", "peak_force"):
+        a = np.mean([o[key] for o in learned])
+        b = np.mean([o[key] for o in ref["outcomes"]])
+        if held:
+            assert c[key]["learned"][0] == pytest.approx(a)
+        assert c[key]["constant"][0] == pytest.approx(b)
+        held = held and a < b
+    assert c["holds"] == held
+    assert ("The claim holds" in report) == held
+    assert ("The claim does not hold" in report) == (not held)
