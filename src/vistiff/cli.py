@@ -287,15 +287,19 @@ def _experiment_force(out: Path, quick: bool, seed: int, video: bool) -> None:
 
 
 def _experiment_cut(out: Path, quick: bool, seed: int, video: bool) -> None:
-    """Run ``vistiff experiment cut`` and print the variable- and constant-stiffness outcomes."""
+    """Run ``vistiff experiment cut`` and print the learned row, the sweep and the claim."""
     from vistiff.experiments import cut
 
     m = cut.run(out, quick=quick, seed=seed, video=video)
-    for key in ("variable", "constant"):
-        r = m[key]
-        console.print(f"  {key:>8}: cut through {r['cut_through']}, max stiffness "
-                      f"{r['max_stiffness_N_per_m']:.0f} N/m, final error "
-                      f"{100 * r['final_error_m']:.2f} cm")
+    for e in (m["learned"], *m["constant_sweep"]):
+        k = e["stiffness"]
+        name = f"{k:6.0f} N/m" if isinstance(k, float) else "   learned"
+        console.print(f"  {name}: success {e['success']:.2f}, peak force {e['peak_force']:.1f} "
+                      f"± {e['peak_force_std']:.1f} N, plunge "
+                      f"{1000 * e['plunge_after_breakthrough']:.1f} mm")
+    c = m["claim"]
+    console.print("  claim: " + ("not testable" if not c["testable"] else
+                                 "holds" if c["holds"] else "does not hold"))
     console.print(f"report: [bold]{out / 'report.md'}[/bold]")
 
 
