@@ -207,3 +207,6 @@ def test_muscle_model_pieces() -> None:
     for _ in range(50):
         a = activation_step(a, np.zeros(2), 1e-3)
     np.testing.assert_allclose(a, np.exp(-1), rtol=1e-9)
+    for co, effort, name in ((np.nan, 0.0, "co"), (1.5, 0.0, "co"), (0.5, np.inf, "effort_z")):
+        with pytest.raises(ValueError, match=name):
+            excitation(co, effort)

@@ -15,6 +15,7 @@ from contextlib import nullcontext
 import numpy as np
 
 import vistiff
+from vistiff._checks import finite_scalar
 from vistiff.command import Command
 from vistiff.skills import DualStageSkill
 from vistiff.tasks.cut import BOARD_TOP
@@ -44,6 +45,8 @@ def run_trial(skill: DualStageSkill, seed: int, k_const: float | None, film=None
         ``max_stiffness``/``final_stiffness`` (N/m), ``final_error`` (m), and ``log``
         (100 Hz ``time``, ``z`` of the edge, ``force``, ``error``, ``k``).
     """
+    if k_const is not None:
+        k_const = finite_scalar("k_const", k_const, 0.0, np.inf, low_open=True)
     task = vistiff.make("cut", seed=seed)
     o = origin(task)
     skill.reset()

@@ -102,6 +102,8 @@ def excitation(co: float, effort_z: float, p: MuscleParams = MUSCLES) -> np.ndar
     effort_z : float
         Net vertical hand force, N (negative = pressing down, the flexor's job).
     """
+    co = finite_scalar("co", co, 0.0, 1.0)
+    effort_z = finite_scalar("effort_z", effort_z)
     press = max(-effort_z, 0.0) / p.force_mvc
     pull = max(effort_z, 0.0) / p.force_mvc
     return np.clip(np.asarray(p.tone) + co + np.array([press, pull]), 0.0, 1.0)
@@ -110,6 +112,7 @@ def excitation(co: float, effort_z: float, p: MuscleParams = MUSCLES) -> np.ndar
 def activation_step(a: np.ndarray, u: np.ndarray, dt: float,
                     p: MuscleParams = MUSCLES) -> np.ndarray:
     """One step of ȧ = (u − a)/τ, τ = τ_act while rising, τ_deact while falling (2,)."""
+    dt = finite_scalar("dt", dt, 0.0, np.inf, low_open=True)
     tau = np.where(u > a, p.tau_act, p.tau_deact)
     return a + (u - a) * (1.0 - np.exp(-dt / tau))
 
@@ -201,5 +204,5 @@ class EMGTeacher(ReactiveTeacher):
         for key, value in (("time", t), ("co_contraction", co),
                            ("activation_true", self.a.copy()), ("rms", rms[-1].copy()),
                            ("activation", self.channel),
-                           ("sensed_error", float(np.linalg.norm(self._error)))):
+                           ("sensed_error", float(np.linalg.norm(self.sensed_error(t))))):
             self.log[key].append(value)
