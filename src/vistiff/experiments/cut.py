@@ -118,15 +118,14 @@ def _evaluate(skill: DualStageSkill, seeds: list[int], films: Films, progress,
     of the first bar per profile."""
     rows, logs = {}, {}
     for k in (None, *SWEEP):
-        name = "learned" if k is None else k
-        progress.update(bar, description=f"cut: {'learned' if k is None else f'{k:.0f} N/m'}")
+        name, label = ("learned", "learned") if k is None else (k, f"constant {k:.0f} N/m")
+        progress.update(bar, description=f"cut: {label}")
+        filmed = (k in (None, SWEEP[0]) and
+                  (lambda task, n=label: films.film(task, "reproduction_" + n.split()[0],
+                                                    f"reproduction, {n}")))
         outcomes = []
         for j, s in enumerate(seeds):
-            label = "learned" if k is None else f"constant_{k:.0f}"
-            film = (None if j or k not in (None, SWEEP[0]) else
-                    lambda task, n=label: films.film(task, f"reproduction_{n}",
-                                                     f"reproduction, {n.replace('_', ' ')}"))
-            outcomes.append(trials.run_trial(skill, s, k, film))
+            outcomes.append(trials.run_trial(skill, s, k, filmed if j == 0 and filmed else None))
             progress.advance(bar)
         logs[name] = outcomes[0]["log"]
         rows[name] = trials.summarise(k, outcomes)
