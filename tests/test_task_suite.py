@@ -2,11 +2,15 @@
 
 from __future__ import annotations
 
+import mujoco
 import numpy as np
 import pytest
 
 import vistiff
-from vistiff.tasks.expert import run_policy
+from vistiff._quat import about, mul
+from vistiff.frames import TOOL_DOWN
+from vistiff.tasks.cut import BOARD_TOP
+from vistiff.tasks.expert import move_to, run_policy
 
 SUITE = ["press", "lift", "push", "wipe", "cut", "groove", "door", "screw"]
 CI_SEEDS = [0, 1, 2]
@@ -175,17 +179,18 @@ def test_screw_thread_couples_turn_and_depth() -> None:
 
 
 def test_cut_needs_stiffness_above_the_material_threshold() -> None:
-    """300 N/m stalls on the default object (30 mm, 20 N); 2000 N/m cuts through it."""
+    """300 N/m stalls on a 30 mm bar of threshold G_c·w = 20 N; 2000 N/m cuts through it."""
     result = {}
     for k in (300.0, 2000.0):
-        task = vistiff.make("cut", seed=0, thickness=0.03, threshold=20.0)
+        task = vistiff.make("cut", seed=0, thickness=0.03, toughness=20.0 / 0.03)
+        assert task.threshold == pytest.approx(20.0)
         result[k] = run_policy(task, task.expert(k_press=k))
     assert result[300.0]["success"] == 0.0 and result[300.0]["cut_fraction"] < 0.05
     assert result[2000.0]["success"] == 1.0
 
 
 def test_cut_material_holds_below_threshold_and_yields_viscously_above() -> None:
-    task = vistiff.make("cut", seed=0, thickness=0.03, threshold=20.0, viscosity=300.0)
+    task = vistiff.make("cut", seed=0, thickness=0.03, toughness=20.0 / 0.03, viscosity=300.0)
     body = task.model.body("material").id
     for force, expected in ((19.0, 0.0), (21.0, 1.0 / 300.0 * 3.0)):
         task.reset()
@@ -194,10 +199,70 @@ def test_cut_material_holds_below_threshold_and_yields_viscously_above() -> None
         assert task.depth == pytest.approx(expected, abs=2e-4)
 
 
+_PRESS_K = np.array([2500.0] * 3 + [200.0] * 3)
+
+
+def _press_on_the_bar(tool: str, quat: np.ndarray, offset: np.ndarray) -> tuple:
+    """Press ``tool`` (orientation ``quat``) towards 3 cm under the top of a 60 mm bar at
+    2500 N/m, the TCP ``offset`` (3,) m from the cut's middle. Returns the task and how far
+    the TCP stopped short of its target after 1 s of pressing (m)."""
+    task = vistiff.make("cut", seed=0, thickness=0.06, toughness=200.0, tool=tool)
+    above = np.array([*task.cut_xy, BOARD_TOP + task.thickness]) + offset
+    for dz in (0.06, -0.03):
+        move_to(task, above + [0.0, 0.0, dz], quat, _PRESS_K, seconds=2.0)
+    task.step(1000)
+    short = task.data.site_xpos[task.robot.tcp_id][2] - (above[2] - 0.03)
+    return task, float(short)
+
+
+def _touching(task, prefix: str) -> set[str]:
+    """Names of the geoms starting with ``prefix`` in contact, and what they touch."""
+    m, d = task.model, task.data
+    mujoco.mj_forward(m, d)
+    pairs = [(m.geom(c.geom1).name, m.geom(c.geom2).name) for c in d.contact[:d.ncon]]
+    return {b for a, b in pairs if a.startswith(prefix)} | {
+        a for a, b in pairs if b.startswith(prefix)}
+
+
+def test_the_knife_edge_cuts_the_bar_pressed_to_its_threshold() -> None:
+    """The edge pressed 3 cm deep at K = 2500 N/m cuts until K·(remaining) = G_c·w: the
+    depth reached is 3 cm − threshold/K (quasi-static), and the edge is at that depth."""
+    task, short = _press_on_the_bar("knife", TOOL_DOWN, np.zeros(3))
+    expected = 0.03 - task.threshold / 2500.0
+    assert task.depth == pytest.approx(expected, abs=1.5e-3)
+    assert short == pytest.approx(0.03 - task.depth, abs=1e-3)
+    assert _touching(task, "edge") == {"cut_front"}
+
+
+def _flat_blade() -> tuple[np.ndarray, np.ndarray]:
+    """The knife turned flat (blade plane horizontal, long axis across the kerf), tipped
+    0.2 rad so that the handle rises clear of the bar, and the TCP (the edge's middle) 4 cm
+    off the cut's middle, beside the bar: the flat's underside lies across the bar."""
+    flat = mul(about("z", np.pi / 2), mul(about("x", np.pi / 2), TOOL_DOWN))
+    return mul(about("y", -0.2), flat), np.array([-0.04, 0.0, 0.0])
+
+
+@pytest.mark.parametrize(("tool", "geoms"), [("flat of the blade", "blade"), ("pad", "pad_"),
+                                             ("gripper", "finger_")])
+def test_only_the_edge_cuts_blunt_contacts_are_held_by_the_stock(tool: str, geoms: str) -> None:
+    """The flat of the blade, the wiping pad and the gripper pressed towards 3 cm into the
+    bar at 2500 N/m (≈ 75 N, six times the 12 N the edge needs) rest on the stock, stop
+    more than 2 cm short, and leave the cut depth at zero."""
+    if tool == "flat of the blade":
+        task, short = _press_on_the_bar("knife", *_flat_blade())
+    else:
+        task, short = _press_on_the_bar(tool, TOOL_DOWN, np.zeros(3))
+    assert task.threshold == pytest.approx(12.0)
+    assert task.depth < 1e-5
+    assert short > 0.02, short
+    assert _touching(task, geoms) & {"stock_-1", "stock_+1"}
+
+
 @pytest.mark.parametrize(
     ("name", "option", "value"),
     [("press", "force", -1.0), ("press", "force", 100.0), ("press", "plate_height", np.nan),
-     ("cut", "thickness", -0.01), ("cut", "threshold", 0.0), ("cut", "viscosity", np.inf),
+     ("cut", "thickness", -0.01), ("cut", "toughness", 0.0), ("cut", "viscosity", np.inf),
+     ("cut", "toughness", np.nan),
      ("groove", "clearance", 0.05), ("door", "friction", -0.5), ("screw", "pitch", 0.1),
      ("screw", "target_depth", 0.0), ("screw", "head_yaw", 2.0)],
 )
