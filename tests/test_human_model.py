@@ -129,10 +129,10 @@ def test_the_teleoperation_loop_shows_the_teacher_its_tracking_error() -> None:
     seen = []
     observe = teacher.observe
 
-    def spy(tcp_pos, target):
+    def spy(tcp_pos, target, *quats):
         seen.append((np.array(target) - tcp_pos, task.controller.target[0] - task.data.site_xpos[
             task.robot.tcp_id]))
-        observe(tcp_pos, target)
+        observe(tcp_pos, target, *quats)
 
     teacher.observe = spy
     TeleopLoop(task, teacher).run(0.5)

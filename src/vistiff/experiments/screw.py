@@ -10,27 +10,36 @@ together with the motion (x, y, z, rotation about z).
 
 from __future__ import annotations
 
-from contextlib import nullcontext
 from pathlib import Path
 
 import numpy as np
 from rich.progress import Progress
 
 import vistiff
-from vistiff.command import Command
 from vistiff.data import DemoRecorder, load_demos
+from vistiff.errors import InvalidArgumentError
 from vistiff.experiments import _dominance, _output
+from vistiff.experiments import _screw_trials as trials
 from vistiff.experiments._films import Films
+from vistiff.experiments._screw_trials import FIXED, K_ROT, PERIOD, PRESS, STROKE, TURN_TIME
 from vistiff.skills import PeriodicDMP, save_skill
 from vistiff.tasks._util import down_yaw
 from vistiff.tasks.expert import move_to
-from vistiff.tasks.screw import SLOT_DEPTH, _nearest_arm
-from vistiff.teach import StiffnessInterface, TeleopLoop, TutorPhase, VirtualTutor
+from vistiff.tasks.screw import nearest_arm
+from vistiff.teach import (
+    HUMAN,
+    ReactiveTeacher,
+    StiffnessInterface,
+    TeleopLoop,
+    TutorPhase,
+    VirtualTutor,
+)
 
-PERIOD = 2.5
-K_ROT = (0.0, 50.0)  # the paper's rotational z range, Nm/rad
 SWEEP = tuple(float(k) for k in np.geomspace(0.5, K_ROT[1], 6))  # constant k_rz, Nm/rad
-FIXED = np.array([2000.0, 2000.0, 500.0, 200.0, 200.0])  # x, y, z (N/m), rot x, y (Nm/rad)
+SEATING = (0.0, 0.3, 1.0, 3.0, 10.0, 50.0)  # seating-stage k_rz of the ablation, Nm/rad
+MODES = {"quick": {"trials": 2, "trial_cycles": 8, "seeds": 3},
+         "full": {"trials": 10, "trial_cycles": 10, "seeds": 20}}
+REPRODUCTION_CYCLES = 16
 
 
 def _interface() -> StiffnessInterface:
@@ -38,22 +47,37 @@ def _interface() -> StiffnessInterface:
                               offset=(*FIXED, 0.0))
 
 
-def _strategy(task) -> list[TutorPhase]:
+def _cycle(task, k_seat: float = 0.0, k_turn: float = 0.0) -> list[TutorPhase]:
+    """One ratchet cycle of :data:`PERIOD` s: near the head, press (seat), turn, withdraw,
+    turn back in the air; ``k_seat``/``k_turn`` are the scripted stiffnesses (Nm/rad).
+
+    The yaws are relative to the start, which :func:`_approach` lines up with the slot
+    as the teacher sees it then (:func:`_slot_arm`).
+    """
     top = task.head_top()
-    clear, near = top + [0, 0, 0.004], top + [0, 0, 0.002]
-    press = top - [0, 0, SLOT_DEPTH + 0.024]  # 12 N at 500 N/m
-    y0 = _nearest_arm(task.slot_yaw(), 0.0)
-    # 90° plus the blade's play in the slot (≈ 5°): the head turns a quarter exactly, so
-    # after turning back the next seat finds the slot where the last one did.
-    stroke = np.pi / 2 + np.deg2rad(5.0)
-    lo, hi = K_ROT
+    clear, near, press = top + [0, 0, 0.004], top + [0, 0, 0.002], top - [0, 0, PRESS]
     return [
-        TutorPhase(near, 0.12 * PERIOD, lo, yaw=y0),
-        TutorPhase(press, 0.16 * PERIOD, lo, yaw=y0),           # seat: compliant about z
-        TutorPhase(press, 0.34 * PERIOD, hi, yaw=y0 - stroke),  # turn: stiff
-        TutorPhase(clear, 0.12 * PERIOD, hi, yaw=y0 - stroke),  # withdraw (see docs)
-        TutorPhase(clear, 0.26 * PERIOD, hi, yaw=y0),           # turn back in the air
+        TutorPhase(near, 0.12 * PERIOD, k_seat, yaw=0.0),
+        TutorPhase(press, 0.16 * PERIOD, k_seat, yaw=0.0),        # seat
+        TutorPhase(press, TURN_TIME, k_turn, yaw=-STROKE),        # turn
+        TutorPhase(clear, 0.12 * PERIOD, k_turn, yaw=-STROKE),    # withdraw (see docs)
+        TutorPhase(clear, 0.26 * PERIOD, k_turn, yaw=0.0),        # turn back in the air
     ]
+
+
+def _slot_arm(task) -> float:
+    """The slot arm nearest to the tool's home yaw (0), rad."""
+    return nearest_arm(task.slot_yaw(), 0.0)
+
+
+def _teacher(task, iface: StiffnessInterface, rng: np.random.Generator, teacher: str):
+    """The demonstrator: the reactive human model on the rotation channel, or the scripted
+    schedule (0 Nm/rad to seat, 50 to turn; an option, not a finding)."""
+    if teacher == "reactive":
+        return ReactiveTeacher(_cycle(task), iface, rng, force_feedback=0.05, channel_axis=5)
+    return VirtualTutor(_cycle(task, *K_ROT), iface, rng, position_noise=0.0003,
+                        channel_noise=0.05, force_feedback=0.05, channel_axis=5,
+                        tempo_noise=HUMAN.tempo_cv)
 
 
 def _approach(task, pos: np.ndarray, yaw: float) -> None:
@@ -65,108 +89,137 @@ def _yaw(quat: np.ndarray) -> np.ndarray:
     return np.unwrap(np.arctan2(2 * (x * y + w * z), 1 - 2 * (y * y + z * z)))
 
 
-def _teach(out: Path, seed: int, demo_cycles: int, films: Films) -> tuple[float, PeriodicDMP]:
-    """The tutor's demonstration (``out/demos.h5``): the depth it reached (m) and the
-    periodic DMP fitted to its cycles 2.. ."""
+def _teach(out: Path, seed: int, demo_cycles: int, films: Films,
+           teacher: str) -> tuple[float, PeriodicDMP]:
+    """The demonstration (``out/demos.h5``): the depth it reached (m) and the periodic DMP
+    fitted to its cycles 2.. (each cycle stretched onto :data:`PERIOD`)."""
     task = vistiff.make("screw", seed=seed)
-    phases = _strategy(task)
-    _approach(task, phases[-1].pos, phases[0].yaw)
+    phases = _cycle(task)
+    _approach(task, phases[-1].pos, _slot_arm(task))
     iface = _interface()
-    tutor = VirtualTutor(phases, iface, np.random.default_rng(seed), position_noise=0.0003,
-                         channel_noise=0.05, force_feedback=0.05, channel_axis=5)
+    tutor = _teacher(task, iface, np.random.default_rng([seed, 7]), teacher)
     path = out / "demos.h5"
     if path.exists():
         path.unlink()
-    with films.film(task, "demonstration", "demonstration by the virtual tutor"):
-        TeleopLoop(task, tutor, iface, recorder=DemoRecorder(path)).run(demo_cycles * PERIOD)
+    with films.film(task, "demonstration", f"demonstration by the {teacher} teacher"):
+        # The longest the cycles can take (each segment at most 1.3 × nominal).
+        TeleopLoop(task, tutor, iface, recorder=DemoRecorder(path)).run(
+            demo_cycles * PERIOD * 1.3)
     demo = load_demos(path)[0]
-    t = demo["time"]
-    sel = (t >= PERIOD) & (t < demo_cycles * PERIOD)
-    y = np.column_stack([demo["cmd_pos"], _yaw(demo["cmd_quat"]),
-                         demo["cmd_stiffness"][:, 5]])[sel]
-    return task.depth, PeriodicDMP(5).fit(t[sel] - t[sel][0], y, omega=2 * np.pi / PERIOD)
+    t, starts = demo["time"], tutor.cycle_starts
+    ts, ys = [], []
+    for c in range(1, demo_cycles):
+        sel = (t >= starts[c]) & (t < starts[c + 1])
+        ts.append((c - 1) * PERIOD + (t[sel] - starts[c]) * PERIOD / (starts[c + 1] - starts[c]))
+        ys.append(np.column_stack([demo["cmd_pos"], _yaw(demo["cmd_quat"]),
+                                   demo["cmd_stiffness"][:, 5]])[sel])
+    dmp = PeriodicDMP(5).fit(np.concatenate(ts), np.concatenate(ys), omega=2 * np.pi / PERIOD)
+    return task.depth, dmp
 
 
 def run(out: Path | str, quick: bool = False, seed: int = 0, show_progress: bool = True,
-        video: bool = False) -> dict:
-    """Teach, learn and reproduce the screw; write figures, ``metrics.json``, ``report.md``
-    (``video``: MP4s of the demonstration and the reproduction)."""
+        video: bool = False, teacher: str = "reactive") -> dict:
+    """Teach, learn and reproduce the screw, compare stiffness profiles under a misaligned
+    slot and ablate the seating stiffness; write figures, ``metrics.json``, ``report.md``.
+
+    Parameters
+    ----------
+    out : path
+        Output folder.
+    quick : bool
+        Fewer misaligned trials, shorter ones and fewer ablation seeds (:data:`MODES`).
+    seed : int
+        Seed of the scene, of the teacher's noise and of the misalignments.
+    video : bool
+        Also write MP4s of the demonstration and the reproduction.
+    teacher : {"reactive", "scripted"}
+        The simulated human (:class:`~vistiff.teach.ReactiveTeacher` on the rotation
+        channel) or the scripted 0/50 Nm/rad schedule (not a finding).
+    """
+    if teacher not in ("reactive", "scripted"):
+        raise InvalidArgumentError(f"teacher must be 'reactive' or 'scripted', got {teacher!r}")
     out = _output.prepare(out)
     films = Films(out, video)
-    demo_cycles, max_cycles = 4, 16
+    mode = MODES["quick" if quick else "full"]
+    demo_cycles = 4
     with Progress(disable=not show_progress, transient=True) as progress:
-        bar = progress.add_task("screw: teaching", total=2 + len(SWEEP))
-        demo_depth, dmp = _teach(out, seed, demo_cycles, films)
+        bar = progress.add_task("screw: teaching",
+                                total=2 + (1 + len(SWEEP)) * mode["trials"]
+                                + len(SEATING) * mode["seeds"])
+        demo_depth, dmp = _teach(out, seed, demo_cycles, films, teacher)
         progress.advance(bar)
         progress.update(bar, description="screw: reproducing")
-        rep, log = _drive(dmp, seed, max_cycles, film=lambda task: films.film(
+        rep, log = vistiff.make("screw", seed=seed), {}
+        trials.drive(rep, dmp, PERIOD, REPRODUCTION_CYCLES, log=log, film=lambda task: films.film(
             task, "reproduction", "the learned skill screws alone"))
-        learned = _entry(_profile(log), rep, log)
+        log = {n: np.asarray(v) for n, v in log.items()}
         progress.advance(bar)
-        sweep = []
-        for k_rot in SWEEP:
-            progress.update(bar, description=f"screw: constant {k_rot:.3g} Nm/rad")
-            task, klog = _drive(dmp, seed, max_cycles, k_rot=k_rot)
-            sweep.append(_entry(k_rot, task, klog))
+        comparison = _comparison(dmp, log, seed, mode, progress, bar)
+        ablation = _ablation(seed, mode["seeds"], progress, bar)
+    metrics = _metrics(demo_depth, demo_cycles, rep, log, comparison, ablation, seed, quick,
+                       teacher, mode)
+    _figure(out / "screw.png", log)
+    _dominance.tradeoff_figure(out / "tradeoff.png", comparison["constant_sweep"],
+                               comparison["learned"], "depth", "depth reached [mm], mean",
+                               1000.0, "Nm/rad", "Screw: learned vs constant rotational "
+                               "stiffness, misaligned slot")
+    _save_skill(out, dmp, seed)
+    return films.publish(metrics, _report(metrics, dmp), show_progress)
+
+
+def _comparison(dmp: PeriodicDMP, log: dict, seed: int, mode: dict, progress, bar) -> dict:
+    """The learned profile and the constant sweep on the same misaligned slots."""
+    deltas = trials.misalignments(mode["trials"], np.random.default_rng([seed, 11]))
+    rows = {}
+    for name, k_rot in [("learned", None), *[(f"{k:.3g}", k) for k in SWEEP]]:
+        progress.update(bar, description=f"screw: misaligned slot, k_rz {name}")
+        records = []
+        for delta in deltas:
+            task = trials.misaligned_scene(seed, float(delta))
+            trials.drive(task, dmp, PERIOD, mode["trial_cycles"], k_rot=k_rot)
+            records.append(trials.outcome(task, float(delta)))
             progress.advance(bar)
-    metrics = {
+        rows[name] = trials.summarise(k_rot if k_rot is None else float(k_rot), records)
+    learned = rows.pop("learned")
+    learned["stiffness"] = _profile(log)
+    return {"misalignments": deltas.tolist(), "learned": learned,
+            "constant_sweep": list(rows.values())}
+
+
+def _ablation(seed: int, n_seeds: int, progress, bar) -> list[dict]:
+    """The seating ablation: every stiffness of :data:`SEATING` on the same ``n_seeds``
+    scenes and misalignments."""
+    deltas = trials.misalignments(n_seeds, np.random.default_rng([seed, 13]))
+    rows = []
+    for k in SEATING:
+        progress.update(bar, description=f"screw: seating at {k:.3g} Nm/rad")
+        records = []
+        for i, delta in enumerate(deltas):
+            records.append(trials.seating_trial(seed + i, k, float(delta)))
+            progress.advance(bar)
+        rows.append(trials.seating_entry(k, records))
+    return rows
+
+
+def _metrics(demo_depth, demo_cycles, rep, log, comparison, ablation, seed, quick, teacher,
+             mode) -> dict:
+    dom = _dominance.dominating(comparison["constant_sweep"], comparison["learned"])
+    return {
         "demonstration": {"depth_m": demo_depth, "cycles": demo_cycles, "period_s": PERIOD},
         "reproduction": {"success": bool(rep.success()), "depth_m": rep.depth,
                          "target_depth_m": rep.target_depth,
                          "time_s": float(log["time"][-1] - log["time"][0]),
                          "screw_turn_rad": rep.turned,
                          "peak_force_N": rep.metrics()["peak_force"]},
-        "learned": learned,
-        "constant_sweep": sweep,
-        "dominated_by": [e["stiffness"] for e in _dominance.dominating(sweep, learned)],
-        "max_cycles": max_cycles,
-        "seed": seed,
-        "quick": quick,
+        **comparison,
+        "dominated_by": [e["stiffness"] for e in dom],
+        "seating_ablation": ablation,
+        "thread": {"start_force_N": rep.start_force, "full_force_N": rep.full_force,
+                   "jam_angle_rad": rep.jam_angle,
+                   "drive_torque_Nm": [rep.torque_start, rep.torque_engaged]},
+        "reproduction_cycles": REPRODUCTION_CYCLES, "trial_cycles": mode["trial_cycles"],
+        "teacher": teacher, "seed": seed, "quick": quick,
     }
-    _figure(out / "screw.png", log)
-    _dominance.tradeoff_figure(out / "tradeoff.png", sweep, learned, "depth",
-                               "depth reached [mm]", 1000.0, "Nm/rad",
-                               "Screw: learned vs constant rotational stiffness")
-    _save_skill(out, dmp, seed)
-    return films.publish(metrics, _report(metrics, dmp), show_progress)
-
-
-def _drive(dmp: PeriodicDMP, seed: int, max_cycles: int, k_rot: float | None = None,
-           film=None) -> tuple:
-    """Drive the screw with the learned motion for at most ``max_cycles`` cycles.
-
-    ``k_rot`` None plays the learned rotational stiffness; a float (Nm/rad) holds it
-    constant. ``film`` is ``task -> context manager`` or None. Returns the task (its
-    metrics restart after the approach) and the log (10 ms samples).
-    """
-    rep = vistiff.make("screw", seed=seed)
-    start = dmp.reset()
-    _approach(rep, start[:3], start[3])
-    rep.reset_metrics()
-    dt, omega = rep.timestep, dmp.omega
-    k = np.concatenate((FIXED, [0.0]))
-    log = {n: [] for n in ("time", "cmd_z", "z", "force_z", "cmd_yaw", "yaw", "k_rz",
-                           "depth")}
-    with nullcontext() if film is None else film(rep):
-        for i in range(int(max_cycles * PERIOD / dt)):
-            v = dmp.step(dt, omega)
-            k[5] = np.clip(v[4], *K_ROT) if k_rot is None else k_rot
-            rep.controller.command(Command(position=v[:3], orientation=down_yaw(v[3]),
-                                           stiffness=k))
-            rep.step(1)
-            if i % 10 == 0:
-                pos, quat = rep.robot.tcp_pose()
-                log["time"].append(rep.time)
-                log["cmd_z"].append(v[2])
-                log["z"].append(pos[2])
-                log["force_z"].append(rep.robot.wrench()[2])
-                log["cmd_yaw"].append(v[3])
-                log["yaw"].append(float(_yaw(quat[None, :])[0]))
-                log["k_rz"].append(k[5])
-                log["depth"].append(rep.depth)
-            if rep.success():
-                break
-    return rep, {n: np.asarray(v) for n, v in log.items()}
 
 
 def _profile(log: dict) -> dict:
@@ -175,47 +228,74 @@ def _profile(log: dict) -> dict:
     return {"mean": float(k.mean()), "min": float(k.min()), "max": float(k.max())}
 
 
-def _entry(stiffness, task, log: dict) -> dict:
-    """One row of the comparison: success, depth short of the target (m), peak force (N)."""
-    return {"stiffness": stiffness, "success": float(task.success()),
-            "depth_error": float(max(task.target_depth - task.depth, 0.0)),
-            "depth": float(task.depth), "peak_force": float(task.metrics()["peak_force"]),
-            "time_s": float(log["time"][-1] - log["time"][0])}
-
-
-def _report(metrics: dict, dmp: PeriodicDMP) -> str:
+def _report(m: dict, dmp: PeriodicDMP) -> str:
     """The report (Markdown) from the metrics and the learned DMP."""
-    d, r = metrics["demonstration"], metrics["reproduction"]
+    d, r = m["demonstration"], m["reproduction"]
+    n, cycles = len(m["misalignments"]), m["trial_cycles"]
     return "\n".join([
         "# Screw: teaching with modulated rotational stiffness, autonomous driving", "",
-        f"- The tutor drove the screw {1000 * d['depth_m']:.2f} mm in {d['cycles']} ratchet "
-        f"cycles of {d['period_s']} s, the rotational stiffness at 0 Nm/rad to seat and 50 to "
-        "turn.",
+        f"- Teacher: {m['teacher']}. It drove the screw {1000 * d['depth_m']:.2f} mm in "
+        f"{d['cycles']} ratchet cycles of {d['period_s']} s; its rotational stiffness about "
+        f"the tool axis was {_range(m['learned']['stiffness'])} Nm/rad as learned.",
         f"- Reproduced by the periodic DMP: **{'success' if r['success'] else 'failure'}**, "
         f"depth {1000 * r['depth_m']:.2f} mm (target {1000 * r['target_depth_m']:.1f} mm) "
         f"in {r['time_s']:.1f} s.",
-        "- The learned motion with its learned rotational stiffness and with constant ones "
-        f"(at most {metrics['max_cycles']} cycles each; peak force at the F/T sensor after "
-        "the approach):", "",
-        "| profile | k_rz (Nm/rad) | success | depth (mm) | short of target (mm) "
-        "| peak force (N) | time (s) |",
-        "|---|---|---|---|---|---|---|",
-        *[_row(n, e) for n, e in [("learned", metrics["learned"])]
-          + [("constant", e) for e in metrics["constant_sweep"]]], "",
-        _dominance.sentence(metrics["constant_sweep"], metrics["learned"], "Nm/rad",
-                            "success"), "",
+        f"- The slot turned by a random misalignment (uniform in ±{trials.MISALIGN} rad), {n} "
+        f"trials, the same for every row, at most {cycles} cycles each (mean ± sd over "
+        "trials; peak force at the F/T sensor after the approach):", "",
+        "| profile | k_rz (Nm/rad) | success rate | depth (mm) | short of target (mm) "
+        "| peak force (N) |",
+        "|---|---|---|---|---|---|",
+        *[_row(name, e) for name, e in [("learned", m["learned"])]
+          + [("constant", e) for e in m["constant_sweep"]]], "",
+        _dominance.sentence(m["constant_sweep"], m["learned"], "Nm/rad", "success rate"), "",
+        f"- Seating ablation: the blade lands off the slot by a random misalignment (±"
+        f"{trials.MISALIGN} rad) on {m['seating_ablation'][0]['seeds']} scenes, presses "
+        f"{trials.SEAT_TIME} s at the seating stiffness, then turns "
+        f"{np.rad2deg(trials.STROKE):.0f}° at 50 Nm/rad; success: the screw turned at least "
+        f"{np.rad2deg(trials.DROVE):.0f}°.", "",
+        "| seating k_rz (Nm/rad) | success rate | seated before the turn | depth (mm) |",
+        "|---|---|---|---|",
+        *[f"| {e['stiffness']:.3g} | {e['success_rate']:.2f} | {e['seated_rate']:.2f} | "
+          f"{1000 * e['depth']:.3f} ± {1000 * e['depth_std']:.3f} |"
+          for e in m["seating_ablation"]], "",
+        seating_sentence(m["seating_ablation"]), "",
         f"- The learned skill is in `skill.npz`: a periodic DMP of {dmp.n_kernels} kernels over "
         f"x, y, z, the rotation about z and its stiffness, Ω = {dmp.omega:.3f} rad/s "
         "(`vistiff.skills.load_skill` rebuilds it).", "", "![screw](screw.png)", "",
         "![trade-off](tradeoff.png)"])
 
 
+def seating_sentence(ablation: list[dict]) -> str:
+    """Whether compliance helped seating, from the ablation's success rates: the most
+    compliant against the stiffest setting, with the binomial standard error."""
+    lo, hi = ablation[0], ablation[-1]
+    n = lo["seeds"]
+    se = np.sqrt((lo["success_rate"] * (1 - lo["success_rate"])
+                  + hi["success_rate"] * (1 - hi["success_rate"])) / n)
+    diff = lo["success_rate"] - hi["success_rate"]
+    best = max(ablation, key=lambda e: (e["success_rate"], e["depth"]))
+    verdict = ("compliant seating succeeded more often" if diff > 2 * se else
+               "stiff seating succeeded more often" if diff < -2 * se else
+               "the difference is within two standard errors: no effect shown")
+    return (f"Seating at {lo['stiffness']:.3g} Nm/rad: success rate {lo['success_rate']:.2f}; "
+            f"at {hi['stiffness']:.3g} Nm/rad: {hi['success_rate']:.2f} (difference "
+            f"{diff:+.2f} ± {se:.2f} standard error over {n} seeds): {verdict}. The best "
+            f"setting was {best['stiffness']:.3g} Nm/rad ({best['success_rate']:.2f}, depth "
+            f"{1000 * best['depth']:.3f} mm).")
+
+
+def _range(k: dict) -> str:
+    return f"{k['mean']:.1f} on average (range {k['min']:.1f}-{k['max']:.1f})"
+
+
 def _row(name: str, e: dict) -> str:
     k = e["stiffness"]
-    k = (f"{k:.3g}" if isinstance(k, float)
-         else f"{k['mean']:.1f} (range {k['min']:.1f}-{k['max']:.1f})")
-    return (f"| {name} | {k} | {e['success']:.0f} | {1000 * e['depth']:.2f} | "
-            f"{1000 * e['depth_error']:.2f} | {e['peak_force']:.1f} | {e['time_s']:.1f} |")
+    k = f"{k:.3g}" if isinstance(k, float) else _range(k)
+    return (f"| {name} | {k} | {e['success']:.2f} | {1000 * e['depth']:.2f} ± "
+            f"{1000 * e['depth_std']:.2f} | {1000 * e['depth_error']:.2f} ± "
+            f"{1000 * e['depth_error_std']:.2f} | {e['peak_force']:.1f} ± "
+            f"{e['peak_force_std']:.1f} |")
 
 
 def _save_skill(out: Path, dmp: PeriodicDMP, seed: int) -> Path:

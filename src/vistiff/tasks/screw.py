@@ -8,7 +8,8 @@ import numpy as np
 from vistiff._checks import finite_scalar
 from vistiff._quat import about, mul
 from vistiff.command import Command
-from vistiff.tasks._util import down_yaw, option
+from vistiff.errors import InvalidArgumentError
+from vistiff.tasks._util import down_yaw
 from vistiff.tasks.base import Task
 from vistiff.tasks.registry import register
 from vistiff.tasks.scene import ENV_CONAFFINITY, ENV_CONTYPE
@@ -21,16 +22,101 @@ CHAMFER_ANGLE = np.deg2rad(45.0)
 MATERIAL_TOP = 0.05
 
 
+def thread_lead(force: float, tilt: float, pitch: float, start_force: float = 2.0,
+                full_force: float = 10.0, jam_angle: float = np.deg2rad(6.0)) -> float:
+    """Axial advance of the screw per radian of turn, dz/dθ = (pitch/2π)·η, m/rad.
+
+    Parameters
+    ----------
+    force : float
+        Axial force of the tool on the head, N (negative: pulling, no advance).
+    tilt : float
+        Angle between the tool axis and the screw axis, rad (≥ 0).
+    pitch : float
+        Thread pitch, m (> 0).
+    start_force, full_force : float
+        Axial force from which the thread cuts and at which it is fully formed, N.
+    jam_angle : float
+        Tilt from which the thread jams and makes no progress, rad (> 0).
+
+    Returns
+    -------
+    float
+        (pitch/2π)·clip((F − F_start)/(F_full − F_start), 0, 1)·max(1 − φ/φ_jam, 0).
+    """
+    finite_scalar("force", force)
+    finite_scalar("tilt", tilt, 0.0)
+    finite_scalar("pitch", pitch, 0.0, np.inf, low_open=True)
+    if not 0.0 <= start_force < full_force or not np.isfinite(full_force):
+        raise InvalidArgumentError(f"start_force and full_force must be finite with 0 ≤ "
+                                   f"start_force < full_force, got {start_force}, {full_force}")
+    finite_scalar("jam_angle", jam_angle, 0.0, np.pi / 2, low_open=True)
+    by_force = np.clip((force - start_force) / (full_force - start_force), 0.0, 1.0)
+    return float(pitch / (2 * np.pi) * by_force * max(1.0 - tilt / jam_angle, 0.0))
+
+
+def drive_torque(depth: float, tilt: float, torque_start: float = 0.3,
+                 torque_engaged: float = 1.5, engaged_length: float = 0.01,
+                 jam_angle: float = np.deg2rad(6.0), binding: float = 2.0) -> float:
+    """The material's friction torque against turning the screw, Nm.
+
+    τ = (τ_start + (τ_engaged − τ_start)·min(depth/L, 1))·(1 + binding·min(φ/φ_jam, 1)):
+    more engaged thread cuts more material; a tilted thread binds.
+
+    Parameters
+    ----------
+    depth : float
+        How far the screw is in, m (≥ 0).
+    tilt : float
+        Angle between the tool axis and the screw axis, rad (≥ 0).
+    torque_start, torque_engaged : float
+        Driving torque at depth 0 and once ``engaged_length`` of thread is in, Nm.
+    engaged_length : float
+        L, m (> 0).
+    jam_angle, binding : float
+        φ_jam (rad) and the extra torque at and beyond it (× the driving torque).
+    """
+    depth = finite_scalar("depth", depth, 0.0)
+    tilt = finite_scalar("tilt", tilt, 0.0)
+    t0 = finite_scalar("torque_start", torque_start, 0.0)
+    t1 = finite_scalar("torque_engaged", torque_engaged, 0.0)
+    length = finite_scalar("engaged_length", engaged_length, 0.0, np.inf, low_open=True)
+    jam = finite_scalar("jam_angle", jam_angle, 0.0, np.pi / 2, low_open=True)
+    bind = finite_scalar("binding", binding, 0.0)
+    return (t0 + (t1 - t0) * min(depth / length, 1.0)) * (1.0 + bind * min(tilt / jam, 1.0))
+
+
 @register("screw")
 class Screw(Task):
     """A self-tapping screw with a cross head; the screwdriver must seat in it and drive it.
 
     The head is four blocks around a cross slot with 45° chamfers along its
-    edges; turning transmits torque through the slot walls. The thread is an equality coupling
-    depth = pitch/(2π)·turn that bites only while the tool presses the head
-    with at least :attr:`bite_force` (5 N); without it the screw spins in
-    place. The material resists with a friction torque growing with depth
-    (τ = τ₀ + c·depth).
+    edges; turning transmits torque through the slot walls, and torque
+    transmitted through the chamfers pushes the tool up out of the slot
+    (cam-out), as the ramps of a real cross recess do.
+
+    The thread (:func:`thread_lead`, :func:`drive_torque`) is a joint equality
+    between the screw's turn θ and its depth z that is re-linearised at every
+    logic tick (100 Hz), so that dz/dθ = (pitch/2π)·η(F, φ):
+
+    * η rises linearly with the axial force F of the tool on the head from 0 at
+      :attr:`start_force` (below it the tip does not cut: the screw spins in its
+      hole) to 1 at :attr:`full_force` (a fully formed thread advances one pitch
+      per turn); a self-tapping screw needs an end load to form its thread;
+    * η falls linearly with the angle φ between the tool axis and the screw axis
+      and is 0 from :attr:`jam_angle` on: a tilted thread binds on its flank and
+      forms no new thread (jamming);
+    * the material resists turning with a friction torque (the driving torque)
+      growing from :attr:`torque_start` at depth 0 to :attr:`torque_engaged` at
+      :attr:`engaged_length`, multiplied by 1 + :attr:`binding`·min(φ/φ_jam, 1).
+
+    Driving torques of small self-tapping screws (≈ 3 mm, into wood, plastics
+    or thin sheet) are of order 0.3-1.5 Nm; ISO 2702 requires a minimum
+    torsional (breaking) strength of a few Nm for tapping screws of these sizes,
+    which the driving torque must stay well below. These are order-of-magnitude
+    figures, not a datasheet value for one screw; the force and angle constants
+    are chosen here (a hand presses a small screwdriver with about 10 N; a cross
+    recess tolerates a few degrees of wobble) and are not measured.
 
     Options
     -------
@@ -48,8 +134,11 @@ class Screw(Task):
     horizon = 30.0
     object_bodies = ("screw",)
     stiffness_range = (0.0, 2000.0)
-    torque0, torque_per_m = 0.03, 20.0  # material friction torque τ₀ (Nm) and its growth (Nm/m)
-    bite_force = 5.0  # axial force the thread needs to bite, N
+    torque_start, torque_engaged = 0.3, 1.5  # driving torque at depth 0 and when engaged, Nm
+    engaged_length = 0.01  # depth at which the whole thread is engaged, m
+    start_force, full_force = 2.0, 10.0  # axial force from which the thread cuts / fully, N
+    jam_angle = np.deg2rad(6.0)  # tool-to-screw-axis angle at which the thread jams, rad
+    binding = 2.0  # extra driving torque at the jam angle, × the driving torque
 
     def __init__(self, pitch: float | None = None, target_depth: float | None = None,
                  head_yaw: float | None = None, **kwargs) -> None:
@@ -134,21 +223,24 @@ class Screw(Task):
         self._turn_dof = int(m.jnt_dofadr[m.joint("screw_turn").id])
         self._slide_dof = int(m.jnt_dofadr[m.joint("screw_depth").id])
         self._depth_q = self.data.qpos[m.jnt_qposadr[m.joint("screw_depth").id]:][:1]
+        m.dof_frictionloss[self._slide_dof] = 0.0  # the thread alone holds the depth
         self._turn_q = self.data.qpos[m.jnt_qposadr[m.joint("screw_turn").id]:][:1]
 
     def randomize(self, rng: np.random.Generator) -> None:
         m = self.model
-        self.pitch = option("pitch", self._pitch, 0.0005, 0.005, rng, (0.0015, 0.0025))
-        self.head_yaw = option("head_yaw", self._yaw, -np.pi / 4, np.pi / 4, rng,
-                               (-np.pi / 4, np.pi / 4))
-        x, y = rng.uniform([0.46, -0.05], [0.54, 0.05])
+        # Every draw is taken whether or not its option is given: an option changes only
+        # its own quantity, the rest of the seed's scene stays as it is.
+        pitch, yaw, x, y = rng.uniform([0.0015, -np.pi / 4, 0.46, -0.05],
+                                       [0.0025, np.pi / 4, 0.54, 0.05])
+        self.pitch = pitch if self._pitch is None else self._pitch
+        self.head_yaw = yaw if self._yaw is None else self._yaw
         body = m.body("screw").id
         m.body_pos[body] = [x, y, self._head_top0]
         m.body_quat[body] = about("z", self.head_yaw)
-        eq = m.equality("thread").id
-        m.eq_data[eq, :5] = [0.0, self.pitch / (2 * np.pi), 0.0, 0.0, 0.0]
-        self.data.eq_active[eq] = False
-        self.on_logic_tick()
+        m.eq_data[self._eq, :5] = 0.0  # the thread holds the screw where it is
+        self.data.eq_active[self._eq] = True
+        self.lead = 0.0
+        m.dof_frictionloss[self._turn_dof] = drive_torque(0.0, 0.0, **self._torque_law())
 
     @property
     def depth(self) -> float:
@@ -172,18 +264,30 @@ class Screw(Task):
         """Downward force of the tool on the screw head, N (the head pushes the tool up)."""
         return float(self.robot.wrench()[2])
 
+    def tilt(self) -> float:
+        """Angle between the tool axis and the screw axis, rad (0 when coaxial)."""
+        tool = self.data.site_xmat[self.robot.tcp_id].reshape(3, 3)[:, 2]
+        axis = self.data.xmat[self.model.body("screw").id].reshape(3, 3)[:, 2]
+        return float(np.arccos(np.clip(abs(tool @ axis), 0.0, 1.0)))
+
+    def _torque_law(self) -> dict:
+        return {"torque_start": self.torque_start, "torque_engaged": self.torque_engaged,
+                "engaged_length": self.engaged_length, "jam_angle": self.jam_angle,
+                "binding": self.binding}
+
     def on_logic_tick(self) -> None:
         m, eq = self.model, self._eq
-        m.dof_frictionloss[self._turn_dof] = self.torque0 + self.torque_per_m * self.depth
-        # A self-tapping thread bites only while pressed: below the bite force the screw
-        # spins in place, above it turning drives it in (depth = pitch/2π · turn).
-        biting = self.axial_force() >= self.bite_force
-        if biting and not self.data.eq_active[eq]:
-            # Re-anchor the thread at the current depth and angle.
-            m.eq_data[eq, 0] = self.depth - self.pitch / (2 * np.pi) * self.turned
-        self.data.eq_active[eq] = biting
-        # Not biting, the screw sits fast in its hole: it neither sinks nor is pushed in.
-        m.dof_frictionloss[self._slide_dof] = 0.0 if biting else 1000.0
+        tilt = self.tilt()
+        # (The joint limit at depth 0 is soft: the depth may read a few µm below it.)
+        m.dof_frictionloss[self._turn_dof] = drive_torque(max(self.depth, 0.0), tilt,
+                                                          **self._torque_law())
+        lead = thread_lead(self.axial_force(), tilt, self.pitch, self.start_force,
+                           self.full_force, self.jam_angle)
+        # depth = c0 + lead·turn, re-linearised about the current turn so that the
+        # thread's target depth stays continuous (no creep from re-anchoring at the
+        # measured depth, which the soft constraint lets sag).
+        m.eq_data[eq, 0] += (self.lead - lead) * self.turned
+        m.eq_data[eq, 1] = self.lead = lead
 
     def seated(self) -> bool:
         """Tool tip down in the slot (below the chamfers), near the head's centre."""
@@ -218,8 +322,8 @@ class Screw(Task):
                            misalign=misalign)
 
 
-def _nearest_arm(slot_yaw: float, near: float) -> float:
-    """The slot arm direction (slot_yaw + k·π/2) closest to ``near``, rad."""
+def nearest_arm(slot_yaw: float, near: float) -> float:
+    """The slot arm direction (slot_yaw + k·π/2, rad) closest to ``near`` (rad)."""
     k = np.round((near - slot_yaw) / (np.pi / 2))
     return float(slot_yaw + k * np.pi / 2)
 
@@ -266,7 +370,7 @@ class ScrewExpert:
         self._episode = (id(task), task.episode)
         self.phase, self._t0 = "approach", now
         self._start = task.controller.target[0]
-        self._yaw = _nearest_arm(task.slot_yaw(), 0.0) + self.misalign
+        self._yaw = nearest_arm(task.slot_yaw(), 0.0) + self.misalign
         self._from = self._yaw
 
     def _go(self, phase: str, now: float) -> None:
@@ -321,7 +425,7 @@ class ScrewExpert:
                 self._go("done" if task.success() else "return", now)
         elif self.phase == "return":
             s = min(elapsed / 0.4, 1.0)
-            goal = _nearest_arm(task.slot_yaw(), 0.0)
+            goal = nearest_arm(task.slot_yaw(), 0.0)
             pos, yaw = clear, self._from + s * (goal - self._from)
             if s >= 1.0:
                 self._yaw, self._start = goal, clear

@@ -20,6 +20,13 @@ only). Its stiffness command comes from a model of human co-contraction:
   robot shows up as error. Every sensed sample reaches the adaptation after the
   reaction delay τ (a delay line). It never reads the task phase or the true
   object state.
+* **Rotation** (a stiffness channel on a rotational axis, e.g. the screw's
+  rotation about the tool axis): the same law with the same numbers, on the
+  rotation error θ (rad) the teacher sees between where its hand turns the
+  target and the tool, felt at the handle as the displacement r·θ, where r is
+  :attr:`HumanModelParams.lever`. The adapted k (N/m) is then commanded about
+  that axis as the rotational stiffness r²·k (Nm/rad) a translational
+  stiffness k gives at radius r.
 * **Signal-dependent noise** (Harris & Wolpert 1998, Nature 394:780-784): the
   noise on a motor command has a standard deviation proportional to the command,
   on the stiffness command and on the arm's force command alike.
@@ -36,6 +43,7 @@ from __future__ import annotations
 from collections import deque
 from dataclasses import dataclass
 
+import mujoco
 import numpy as np
 
 from vistiff._checks import finite_array, finite_scalar
@@ -77,6 +85,11 @@ class HumanModelParams:
         Quality factor of the tremor resonator (sharpness of its spectral peak).
     tempo_cv : float
         Relative standard deviation of each segment's duration, per cycle.
+    lever : float
+        Radius at which rotation of the handle is felt and stiffened, m: a
+        rotation error θ is felt as the displacement lever·θ, and a stiffness k
+        (N/m) acts about the axis as lever²·k (Nm/rad). 0.1 m is the order of the
+        hand's grip about a gimbal handle; chosen once, not fitted to a task.
     """
 
     k0: float = 100.0
@@ -89,6 +102,7 @@ class HumanModelParams:
     tremor_rms: float = 1.0e-4
     tremor_q: float = 5.0
     tempo_cv: float = 0.08
+    lever: float = 0.1
 
     def __post_init__(self) -> None:
         finite_scalar("k0", self.k0, 0.0)
@@ -104,6 +118,7 @@ class HumanModelParams:
         finite_scalar("tremor_rms", self.tremor_rms, 0.0)
         finite_scalar("tremor_q", self.tremor_q, 0.5, np.inf)
         finite_scalar("tempo_cv", self.tempo_cv, 0.0, 0.3)
+        finite_scalar("lever", self.lever, 0.0, np.inf, low_open=True)
 
 
 HUMAN = HumanModelParams()
@@ -130,6 +145,18 @@ def adapt_stiffness(k: np.ndarray, error: np.ndarray, dt: float,
     """
     k = k + dt * (p.alpha * np.abs(error) - p.gamma * (k - p.k0))
     return np.maximum(k, 0.0)
+
+
+def rotation_error(target_quat: np.ndarray, quat: np.ndarray) -> np.ndarray:
+    """The rotation vector (3,) rad, world frame, that turns ``quat`` onto ``target_quat``
+    (both (4,) w-x-y-z)."""
+    q_inv, q_err, vel = np.empty(4), np.empty(4), np.empty(3)
+    mujoco.mju_negQuat(q_inv, np.asarray(quat, dtype=np.float64))
+    mujoco.mju_mulQuat(q_err, np.asarray(target_quat, dtype=np.float64), q_inv)
+    if q_err[0] < 0.0:  # the shorter way round
+        q_err *= -1.0
+    mujoco.mju_quat2Vel(vel, q_err, 1.0)
+    return vel
 
 
 class Tremor:
@@ -179,22 +206,31 @@ class ReactiveTeacher(VirtualTutor):
         The model; default :data:`HUMAN`.
     force_feedback : float
         K_FB, scale of the robot force rendered on the device.
+    channel_axis : int
+        The stiffness axis (0-5) the teacher's finger sets; on 3-5 it commands the
+        rotational stiffness from the rotation error.
 
     Attributes
     ----------
-    sensed_log : list of (float, (3,) array, (3,) array)
-        Time, delayed error and adapted stiffness per axis at every read (only
-        with ``log=True``).
+    k_axes : (3,) array
+        Adapted stiffness per translational axis, N/m.
+    k_rot_axes : (3,) array
+        Adapted stiffness per rotational axis, as felt at :attr:`HumanModelParams.lever`,
+        N/m (commanded as lever²·k Nm/rad).
+    sensed_log : list of (float, (6,) array, (6,) array)
+        Time, delayed error (m, rad) and adapted stiffness per axis (N/m) at every
+        read (only with ``log=True``).
     """
 
     name = "reactive_teacher"
 
     def __init__(self, path: list[TutorPhase], interface: StiffnessInterface,
                  rng: np.random.Generator, params: HumanModelParams = HUMAN,
-                 force_feedback: float = 0.1, log: bool = False) -> None:
+                 force_feedback: float = 0.1, log: bool = False, channel_axis: int = 0) -> None:
         super().__init__(path, interface, rng, force_feedback=force_feedback,
                          position_noise=0.0, channel_noise=0.0,
-                         noise_time=params.noise_time, tempo_noise=params.tempo_cv)
+                         noise_time=params.noise_time, tempo_noise=params.tempo_cv,
+                         channel_axis=channel_axis)
         self.params = params
         self.tremor_freq = float(rng.uniform(*params.tremor_band))
         self._log = log
@@ -202,25 +238,42 @@ class ReactiveTeacher(VirtualTutor):
     def reset(self, start_pos: np.ndarray) -> None:
         super().reset(start_pos)
         p = self.params
-        self.k_axes = np.full(3, p.k0)
+        self.k_axes, self.k_rot_axes = np.full(3, p.k0), np.full(3, p.k0)
         self._seen: deque[tuple[float, np.ndarray]] = deque()
-        self._error = np.zeros(3)
+        self._error = np.zeros(6)
         self._noise_u, self._noise_k = np.zeros(3), 0.0
         self.tremor = Tremor(self.tremor_freq, p.tremor_q, p.tremor_rms, self.rng)
         self.sensed_log: list[tuple[float, np.ndarray, np.ndarray]] = []
 
-    def observe(self, tcp_pos: np.ndarray, target: np.ndarray) -> None:
+    def observe(self, tcp_pos: np.ndarray, target: np.ndarray,
+                tcp_quat: np.ndarray | None = None, target_quat: np.ndarray | None = None) -> None:
         """See the robot's TCP ``tcp_pos`` (3,) and the target ``target`` (3,) its hand
-        commands, m, after a tick; the error reaches the adaptation after the reaction
-        delay."""
-        self._seen.append((self._now, np.asarray(target, dtype=np.float64)
-                           - np.asarray(tcp_pos, dtype=np.float64)))
+        commands, m, after a tick, and their orientations (4,) w-x-y-z if given; the
+        error reaches the adaptation after the reaction delay."""
+        error = np.zeros(6)
+        error[:3] = np.asarray(target, dtype=np.float64) - np.asarray(tcp_pos, dtype=np.float64)
+        if tcp_quat is not None and target_quat is not None:
+            error[3:] = rotation_error(target_quat, tcp_quat)
+        self._seen.append((self._now, error))
 
     def sensed_error(self, t: float) -> np.ndarray:
-        """The latest error that is at least :attr:`params.reaction_delay` s old, m."""
+        """The latest error (6,) (m, rad: translation, rotation vector in the world frame)
+        that is at least :attr:`params.reaction_delay` s old."""
         while self._seen and self._seen[0][0] <= t - self.params.reaction_delay:
             self._error = self._seen.popleft()[1]
         return self._error
+
+    def _adapted_command(self, error: np.ndarray, dt: float) -> float:
+        """Adapt both sets of axes on ``error`` (6,); the stiffness for the channel's axis
+        (N/m, or Nm/rad on a rotational axis) before motor noise."""
+        p = self.params
+        self.k_axes = adapt_stiffness(self.k_axes, error[:3], dt, p)
+        self.k_rot_axes = adapt_stiffness(self.k_rot_axes, p.lever * error[3:], dt, p)
+        # One finger sets the channel: it guards the axis with the most error among
+        # those the channel sets (translational, or rotational).
+        if self.channel_axis < 3:
+            return float(self.k_axes.max())
+        return p.lever ** 2 * float(self.k_rot_axes.max())
 
     def read(self, t: float, dt: float) -> DeviceReading:
         """Integrate arm and co-contraction by ``dt``; the position step and the channel."""
@@ -237,12 +290,12 @@ class ReactiveTeacher(VirtualTutor):
         step = dt * self.v
         self.x += step
         error = self.sensed_error(t)
-        self.k_axes = adapt_stiffness(self.k_axes, error, dt, p)
-        # One finger sets all positional axes: it guards the axis with the most error.
+        k_cmd = self._adapted_command(error, dt)
         self._noise_k = float(self._ou(self._noise_k, 1.0, dt))
-        k_cmd = float(self.k_axes.max()) * (1.0 + p.command_noise_cv * self._noise_k)
+        k_cmd *= 1.0 + p.command_noise_cv * self._noise_k
         if self._log:
-            self.sensed_log.append((t, error.copy(), self.k_axes.copy()))
+            self.sensed_log.append((t, error.copy(),
+                                    np.concatenate((self.k_axes, self.k_rot_axes))))
         d_yaw, self._yaw = yaw - self._yaw, yaw
         channel = self.interface.voltage_for(max(k_cmd, 0.0), self.channel_axis)
         return DeviceReading(delta_pos=step, delta_rot=np.array([0.0, 0.0, d_yaw]),

@@ -80,7 +80,7 @@ class TeleopLoop:
                 actual = task.data.site_xpos[task.robot.tcp_id]
                 dev.feedback(k[:3] * (target - actual))  # eq. 17 (K_FF folded into target)
                 if observe is not None:
-                    observe(actual, target)
+                    observe(actual, target, task.robot.tcp_pose()[1], orient)
                 if on_tick is not None:
                     on_tick(task)
                 if rec is not None and i % self.record_every == 0:
