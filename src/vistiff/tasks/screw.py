@@ -329,7 +329,7 @@ def nearest_arm(slot_yaw: float, near: float) -> float:
 
 
 class ScrewExpert:
-    """Ratcheting screwdriver: seat (compliant about z), turn 85° (stiff), lift, return, repeat.
+    """Ratcheting screwdriver: seat (compliant about z), turn 115° (stiff), lift, return, repeat.
 
     Phases: approach → descend → seat → turn → lift → return → descend → …
 
@@ -347,7 +347,7 @@ class ScrewExpert:
     """
 
     offset = 0.024  # target below the slot floor, m: 12 N at the paper's 500 N/m
-    stroke = np.deg2rad(85.0)
+    stroke = np.deg2rad(115.0)  # a quarter plus the blade's play and the wrist's lag
 
     def __init__(self, k_engage: float = 0.0, k_turn: float = 50.0, k_axial: float = 500.0,
                  misalign: float = 0.0) -> None:
