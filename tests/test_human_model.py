@@ -140,3 +140,24 @@ def test_the_teleoperation_loop_shows_the_teacher_its_tracking_error() -> None:
     np.testing.assert_allclose([a for a, _ in seen], [b for _, b in seen], atol=1e-12)
     assert max(np.linalg.norm(a) for a, _ in seen) > 1e-4  # the robot lags the moving hand
     assert teacher.k_axes[0] > HUMAN.k0  # and the teacher stiffened in response
+
+
+def test_on_a_rotational_channel_the_same_law_runs_on_the_rotation_error() -> None:
+    """A held rotation error θ about z: k_rot → k₀ + α·r·θ/γ (felt at the lever r), and the
+    channel commands r²·k_rot Nm/rad about z."""
+    params = HumanModelParams(command_noise_cv=0.0, tremor_rms=0.0)
+    iface = StiffnessInterface(k_min=(0,) * 6, k_max=(0, 0, 0, 0, 0, 50.0), offset=(0,) * 6)
+    teacher = ReactiveTeacher([TutorPhase(np.zeros(3), 5.0, 0.0)], iface,
+                              np.random.default_rng(0), params, channel_axis=5)
+    teacher.reset(np.zeros(3))
+    theta = 0.02
+    target = np.array([np.cos(theta / 2), 0.0, 0.0, np.sin(theta / 2)])  # θ about world z
+    for i in range(int(round(8.0 / DT))):
+        reading = teacher.read(i * DT, DT)
+        teacher.observe(np.zeros(3), np.zeros(3), np.array([1.0, 0.0, 0.0, 0.0]), target)
+    r = params.lever
+    k_rot = params.k0 + params.alpha * r * theta / params.gamma
+    assert teacher.k_rot_axes[2] == pytest.approx(k_rot, rel=1e-3)
+    assert teacher.k_rot_axes[0] == pytest.approx(params.k0, rel=1e-6)  # no error about x
+    assert iface(reading.channel)[5] == pytest.approx(r**2 * k_rot, rel=1e-2)
+    np.testing.assert_allclose(teacher.k_axes, params.k0)  # no translational error
