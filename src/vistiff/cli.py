@@ -220,9 +220,11 @@ def experiment(
     the bolt slides, for the learned, the variability-based and a sweep of constant
     stiffnesses.
 
-    screw: the tutor drives a self-tapping screw, its stiffness channel setting
-    the rotational stiffness (low to seat, high to turn); a periodic DMP learns
-    the ratchet cycle and drives the screw alone (paper Figs. 10-11).
+    screw: the reactive teacher drives a self-tapping screw, its stiffness
+    channel setting the rotational stiffness about the tool axis; a periodic DMP
+    learns the ratchet cycle and drives the screw alone (paper Figs. 10-11); the
+    learned stiffness against constant ones on misaligned slots, and an ablation
+    of the seating stiffness.
 
     force: the reactive teacher (tremor, signal-dependent noise) holds 10/15/20 N on a
     rigid plate at 100/300/1000 N/m with force feedback, over independent trials; the
@@ -309,10 +311,15 @@ def _experiment_screw(out: Path, quick: bool, seed: int, video: bool) -> None:
                   f"{'[green]success[/green]' if rep['success'] else '[red]failure[/red]'}, "
                   f"depth {1000 * rep['depth_m']:.2f} mm in {rep['time_s']:.1f} s")
     for e in metrics["constant_sweep"]:
-        console.print(f"  constant k_rz {e['stiffness']:5.3g} Nm/rad: depth "
-                      f"{1000 * e['depth']:.2f} mm, peak force {e['peak_force']:.1f} N")
+        console.print(f"  constant k_rz {e['stiffness']:5.3g} Nm/rad: success rate "
+                      f"{e['success']:.2f}, depth {1000 * e['depth']:.2f} ± "
+                      f"{1000 * e['depth_std']:.2f} mm, peak force {e['peak_force']:.1f} N")
     console.print(_dominance.sentence(metrics["constant_sweep"], metrics["learned"],
-                                      "Nm/rad", "success"))
+                                      "Nm/rad", "success rate"))
+    for e in metrics["seating_ablation"]:
+        console.print(f"  seating at {e['stiffness']:5.3g} Nm/rad: success rate "
+                      f"{e['success_rate']:.2f}, depth {1000 * e['depth']:.3f} mm")
+    console.print(screw.seating_sentence(metrics["seating_ablation"]))
     console.print(f"report: [bold]{out / 'report.md'}[/bold]")
 
 

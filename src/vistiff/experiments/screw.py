@@ -1,11 +1,15 @@
 """Experiment ``screw``: teach a self-tapping screw with modulated rotational stiffness, learn
 the ratcheting cycle with a periodic DMP and drive the screw autonomously (teleoperation
-paper §3.2, Figs. 10-11).
+paper §3.2, Figs. 10-11); then compare the learned stiffness with constant ones on
+misaligned slots and ablate the seating stiffness.
 
-The tutor's stiffness channel sets the rotational stiffness about the tool axis:
-low (0 Nm/rad) to let the tip seat in the cross slot, high (50 Nm/rad) to turn it
-90°, then the tool lifts and turns back: a periodic cycle the DMP learns
-together with the motion (x, y, z, rotation about z).
+The teacher's stiffness channel sets the rotational stiffness about the tool axis
+(0-50 Nm/rad). The headline teacher is :class:`~vistiff.teach.ReactiveTeacher`: it
+follows the ratchet path (seat, turn, withdraw, turn back in the air) and chooses the
+stiffness from the rotation error it sees, with the one parameter set
+:data:`~vistiff.teach.HUMAN`. The paper's scripted schedule (0 Nm/rad to seat, 50 to
+turn) stays as ``teacher="scripted"``. A 5-channel periodic DMP learns x, y, z, the
+rotation about z and its stiffness.
 """
 
 from __future__ import annotations
