@@ -41,10 +41,11 @@ def misalignments(n: int, rng: np.random.Generator) -> np.ndarray:
     return rng.uniform(-MISALIGN, MISALIGN, n)
 
 
-def misaligned_scene(seed: int, delta: float):
-    """The screw scene of ``seed`` with its slot turned by ``delta`` rad (same place, same
-    pitch: the cross repeats every π/2, so the yaw is wrapped into ±π/4)."""
-    yaw = vistiff.make("screw", seed=seed).head_yaw + delta
+def misaligned_scene(seed: int, head_yaw: float, delta: float):
+    """The screw scene of ``seed`` (whose slot is at ``head_yaw`` rad) with its slot turned
+    by ``delta`` rad; the same place and pitch (the cross repeats every π/2, so the yaw is
+    wrapped into ±π/4)."""
+    yaw = head_yaw + delta
     return vistiff.make("screw", seed=seed,
                         head_yaw=float((yaw + np.pi / 4) % (np.pi / 2) - np.pi / 4))
 
@@ -60,8 +61,9 @@ def drive(task, dmp: PeriodicDMP, period: float, max_cycles: int, k_rot: float |
 
     ``k_rot`` None plays the learned rotational stiffness (clipped to :data:`K_ROT`); a
     float (Nm/rad) holds it constant. ``film`` is ``task -> context manager`` or None;
-    ``log`` (lists by name) receives 10 ms samples.
+    ``log`` (lists by name) receives 10 ms samples. The task restarts from its seed first.
     """
+    task.reset(seed=task.seed)
     start = dmp.reset()
     move_to(task, start[:3], down_yaw(start[3]), _stiffness(K_ROT[1]))
     task.reset_metrics()
@@ -110,8 +112,8 @@ def summarise(stiffness, records: list[dict]) -> dict:
     return row
 
 
-def seating_trial(seed: int, k_seat: float, delta: float) -> dict:
-    """Land the blade ``delta`` rad off the slot of scene ``seed``, press for
+def seating_trial(task, k_seat: float, delta: float) -> dict:
+    """Land the blade ``delta`` rad off the slot of ``task`` (restarted from its seed), press for
     :data:`SEAT_TIME` s at rotational stiffness ``k_seat`` (Nm/rad), then turn
     :data:`STROKE` in :data:`TURN_TIME` s at 50 Nm/rad from where the tool is.
 
@@ -122,7 +124,7 @@ def seating_trial(seed: int, k_seat: float, delta: float) -> dict:
         the turn), ``turned`` (screw rotation during the turn, rad), ``depth`` (m) and
         ``success`` (turned ≥ :data:`DROVE`).
     """
-    task = vistiff.make("screw", seed=seed)
+    task.reset(seed=task.seed)
     top = task.head_top()
     yaw = nearest_arm(task.slot_yaw(), 0.0) + delta
     move_to(task, top + [0.0, 0.0, 0.02], down_yaw(yaw), _stiffness(K_ROT[1]), seconds=1.5)
@@ -141,7 +143,7 @@ def seating_trial(seed: int, k_seat: float, delta: float) -> dict:
                                         stiffness=k))
         task.step(1)
     turned = task.turned - turned0
-    return {"seed": seed, "misalignment": float(delta), "seated": bool(seated),
+    return {"seed": task.seed, "misalignment": float(delta), "seated": bool(seated),
             "turned": float(turned), "depth": task.depth, "success": bool(turned >= DROVE)}
 
 

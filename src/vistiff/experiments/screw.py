@@ -94,9 +94,10 @@ def _yaw(quat: np.ndarray) -> np.ndarray:
 
 
 def _teach(out: Path, seed: int, demo_cycles: int, films: Films,
-           teacher: str) -> tuple[float, PeriodicDMP]:
-    """The demonstration (``out/demos.h5``): the depth it reached (m) and the periodic DMP
-    fitted to its cycles 2.. (each cycle stretched onto :data:`PERIOD`)."""
+           teacher: str) -> tuple[dict, PeriodicDMP]:
+    """The demonstration (``out/demos.h5``): what it did (depth m, duration s, the
+    commanded k_rz Nm/rad) and the periodic DMP fitted to its cycles 2.. (each cycle
+    stretched onto :data:`PERIOD`)."""
     task = vistiff.make("screw", seed=seed)
     phases = _cycle(task)
     _approach(task, phases[-1].pos, _slot_arm(task))
@@ -118,7 +119,11 @@ def _teach(out: Path, seed: int, demo_cycles: int, films: Films,
         ys.append(np.column_stack([demo["cmd_pos"], _yaw(demo["cmd_quat"]),
                                    demo["cmd_stiffness"][:, 5]])[sel])
     dmp = PeriodicDMP(5).fit(np.concatenate(ts), np.concatenate(ys), omega=2 * np.pi / PERIOD)
-    return task.depth, dmp
+    k = demo["cmd_stiffness"][:, 5]
+    return {"depth_m": task.depth, "cycles": demo_cycles, "period_s": PERIOD,
+            "duration_s": float(t[-1]),
+            "k_rz_Nm_per_rad": {"min": float(k.min()), "median": float(np.median(k)),
+                                "max": float(k.max())}}, dmp
 
 
 def run(out: Path | str, quick: bool = False, seed: int = 0, show_progress: bool = True,
@@ -150,7 +155,7 @@ def run(out: Path | str, quick: bool = False, seed: int = 0, show_progress: bool
         bar = progress.add_task("screw: teaching",
                                 total=2 + (1 + len(SWEEP)) * mode["trials"]
                                 + len(SEATING) * mode["seeds"])
-        demo_depth, dmp = _teach(out, seed, demo_cycles, films, teacher)
+        demo, dmp = _teach(out, seed, demo_cycles, films, teacher)
         progress.advance(bar)
         progress.update(bar, description="screw: reproducing")
         rep, log = vistiff.make("screw", seed=seed), {}
@@ -158,10 +163,9 @@ def run(out: Path | str, quick: bool = False, seed: int = 0, show_progress: bool
             task, "reproduction", "the learned skill screws alone"))
         log = {n: np.asarray(v) for n, v in log.items()}
         progress.advance(bar)
-        comparison = _comparison(dmp, log, seed, mode, progress, bar)
+        comparison = _comparison(dmp, log, seed, rep.head_yaw, mode, progress, bar)
         ablation = _ablation(seed, mode["seeds"], progress, bar)
-    metrics = _metrics(demo_depth, demo_cycles, rep, log, comparison, ablation, seed, quick,
-                       teacher, mode)
+    metrics = _metrics(demo, rep, log, comparison, ablation, seed, quick, teacher, mode)
     _figure(out / "screw.png", log)
     _dominance.tradeoff_figure(out / "tradeoff.png", comparison["constant_sweep"],
                                comparison["learned"], "depth", "depth reached [mm], mean",
@@ -171,45 +175,44 @@ def run(out: Path | str, quick: bool = False, seed: int = 0, show_progress: bool
     return films.publish(metrics, _report(metrics, dmp), show_progress)
 
 
-def _comparison(dmp: PeriodicDMP, log: dict, seed: int, mode: dict, progress, bar) -> dict:
-    """The learned profile and the constant sweep on the same misaligned slots."""
+def _comparison(dmp: PeriodicDMP, log: dict, seed: int, head_yaw: float, mode: dict,
+                progress, bar) -> dict:
+    """The learned profile and the constant sweep on the same misaligned slots of scene
+    ``seed`` (its slot at ``head_yaw`` rad when taught)."""
     deltas = trials.misalignments(mode["trials"], np.random.default_rng([seed, 11]))
-    rows = {}
-    for name, k_rot in [("learned", None), *[(f"{k:.3g}", k) for k in SWEEP]]:
-        progress.update(bar, description=f"screw: misaligned slot, k_rz {name}")
-        records = []
-        for delta in deltas:
-            task = trials.misaligned_scene(seed, float(delta))
+    profiles = [("learned", None), *[(f"{k:.3g}", k) for k in SWEEP]]
+    records = {name: [] for name, _ in profiles}
+    for i, delta in enumerate(deltas):
+        task = trials.misaligned_scene(seed, head_yaw, float(delta))
+        for name, k_rot in profiles:  # every profile on this slot, restarting the scene
+            progress.update(bar, description=f"screw: misaligned slot {i + 1}, k_rz {name}")
             trials.drive(task, dmp, PERIOD, mode["trial_cycles"], k_rot=k_rot)
-            records.append(trials.outcome(task, float(delta)))
+            records[name].append(trials.outcome(task, float(delta)))
             progress.advance(bar)
-        rows[name] = trials.summarise(k_rot if k_rot is None else float(k_rot), records)
-    learned = rows.pop("learned")
-    learned["stiffness"] = _profile(log)
+    learned = trials.summarise(_profile(log), records.pop("learned"))
     return {"misalignments": deltas.tolist(), "learned": learned,
-            "constant_sweep": list(rows.values())}
+            "constant_sweep": [trials.summarise(float(k), records[name])
+                               for name, k in profiles[1:]]}
 
 
 def _ablation(seed: int, n_seeds: int, progress, bar) -> list[dict]:
     """The seating ablation: every stiffness of :data:`SEATING` on the same ``n_seeds``
     scenes and misalignments."""
     deltas = trials.misalignments(n_seeds, np.random.default_rng([seed, 13]))
-    rows = []
-    for k in SEATING:
-        progress.update(bar, description=f"screw: seating at {k:.3g} Nm/rad")
-        records = []
-        for i, delta in enumerate(deltas):
-            records.append(trials.seating_trial(seed + i, k, float(delta)))
+    records = {k: [] for k in SEATING}
+    for i, delta in enumerate(deltas):
+        task = vistiff.make("screw", seed=seed + i)
+        for k in SEATING:
+            progress.update(bar, description=f"screw: seating at {k:.3g} Nm/rad, scene {i + 1}")
+            records[k].append(trials.seating_trial(task, k, float(delta)))
             progress.advance(bar)
-        rows.append(trials.seating_entry(k, records))
-    return rows
+    return [trials.seating_entry(k, records[k]) for k in SEATING]
 
 
-def _metrics(demo_depth, demo_cycles, rep, log, comparison, ablation, seed, quick, teacher,
-             mode) -> dict:
+def _metrics(demo, rep, log, comparison, ablation, seed, quick, teacher, mode) -> dict:
     dom = _dominance.dominating(comparison["constant_sweep"], comparison["learned"])
     return {
-        "demonstration": {"depth_m": demo_depth, "cycles": demo_cycles, "period_s": PERIOD},
+        "demonstration": demo,
         "reproduction": {"success": bool(rep.success()), "depth_m": rep.depth,
                          "target_depth_m": rep.target_depth,
                          "time_s": float(log["time"][-1] - log["time"][0]),
@@ -239,8 +242,11 @@ def _report(m: dict, dmp: PeriodicDMP) -> str:
     return "\n".join([
         "# Screw: teaching with modulated rotational stiffness, autonomous driving", "",
         f"- Teacher: {m['teacher']}. It drove the screw {1000 * d['depth_m']:.2f} mm in "
-        f"{d['cycles']} ratchet cycles of {d['period_s']} s; its rotational stiffness about "
-        f"the tool axis was {_range(m['learned']['stiffness'])} Nm/rad as learned.",
+        f"{d['duration_s']:.1f} s of teleoperation (ratchet cycles of about {d['period_s']} s; "
+        f"cycles 2-{d['cycles']} learned), commanding {d['k_rz_Nm_per_rad']['min']:.1f}-"
+        f"{d['k_rz_Nm_per_rad']['max']:.1f} Nm/rad about the tool axis (median "
+        f"{d['k_rz_Nm_per_rad']['median']:.1f}); the learned profile plays "
+        f"{_range(m['learned']['stiffness'])} Nm/rad.",
         f"- Reproduced by the periodic DMP: **{'success' if r['success'] else 'failure'}**, "
         f"depth {1000 * r['depth_m']:.2f} mm (target {1000 * r['target_depth_m']:.1f} mm) "
         f"in {r['time_s']:.1f} s.",

@@ -20,10 +20,15 @@ SLOT_DEPTH = 0.006  # depth of the slot below the head's top, m
 CHAMFER = 0.0025  # width of the 45° chamfers along the slot edges, m
 CHAMFER_ANGLE = np.deg2rad(45.0)
 MATERIAL_TOP = 0.05
+START_FORCE, FULL_FORCE = 2.0, 10.0  # axial force from which the thread cuts / fully, N
+JAM_ANGLE = np.deg2rad(6.0)  # tool-to-screw-axis angle from which the thread jams, rad
+TORQUE_START, TORQUE_ENGAGED = 0.3, 1.5  # driving torque at depth 0 / when engaged, Nm
+ENGAGED_LENGTH = 0.01  # depth at which the whole thread is engaged, m
+BINDING = 2.0  # extra driving torque at the jam angle, × the driving torque
 
 
-def thread_lead(force: float, tilt: float, pitch: float, start_force: float = 2.0,
-                full_force: float = 10.0, jam_angle: float = np.deg2rad(6.0)) -> float:
+def thread_lead(force: float, tilt: float, pitch: float, start_force: float = START_FORCE,
+                full_force: float = FULL_FORCE, jam_angle: float = JAM_ANGLE) -> float:
     """Axial advance of the screw per radian of turn, dz/dθ = (pitch/2π)·η, m/rad.
 
     Parameters
@@ -55,9 +60,9 @@ def thread_lead(force: float, tilt: float, pitch: float, start_force: float = 2.
     return float(pitch / (2 * np.pi) * by_force * max(1.0 - tilt / jam_angle, 0.0))
 
 
-def drive_torque(depth: float, tilt: float, torque_start: float = 0.3,
-                 torque_engaged: float = 1.5, engaged_length: float = 0.01,
-                 jam_angle: float = np.deg2rad(6.0), binding: float = 2.0) -> float:
+def drive_torque(depth: float, tilt: float, torque_start: float = TORQUE_START,
+                 torque_engaged: float = TORQUE_ENGAGED, engaged_length: float = ENGAGED_LENGTH,
+                 jam_angle: float = JAM_ANGLE, binding: float = BINDING) -> float:
     """The material's friction torque against turning the screw, Nm.
 
     τ = (τ_start + (τ_engaged − τ_start)·min(depth/L, 1))·(1 + binding·min(φ/φ_jam, 1)):
@@ -116,7 +121,8 @@ class Screw(Task):
     which the driving torque must stay well below. These are order-of-magnitude
     figures, not a datasheet value for one screw; the force and angle constants
     are chosen here (a hand presses a small screwdriver with about 10 N; a cross
-    recess tolerates a few degrees of wobble) and are not measured.
+    recess tolerates a few degrees of wobble) and are not measured. :attr:`lead`
+    holds the current dz/dθ, m/rad.
 
     Options
     -------
@@ -134,11 +140,8 @@ class Screw(Task):
     horizon = 30.0
     object_bodies = ("screw",)
     stiffness_range = (0.0, 2000.0)
-    torque_start, torque_engaged = 0.3, 1.5  # driving torque at depth 0 and when engaged, Nm
-    engaged_length = 0.01  # depth at which the whole thread is engaged, m
-    start_force, full_force = 2.0, 10.0  # axial force from which the thread cuts / fully, N
-    jam_angle = np.deg2rad(6.0)  # tool-to-screw-axis angle at which the thread jams, rad
-    binding = 2.0  # extra driving torque at the jam angle, × the driving torque
+    torque_start, torque_engaged, engaged_length = TORQUE_START, TORQUE_ENGAGED, ENGAGED_LENGTH
+    start_force, full_force, jam_angle, binding = START_FORCE, FULL_FORCE, JAM_ANGLE, BINDING
 
     def __init__(self, pitch: float | None = None, target_depth: float | None = None,
                  head_yaw: float | None = None, **kwargs) -> None:
