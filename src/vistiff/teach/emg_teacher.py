@@ -204,5 +204,5 @@ class EMGTeacher(ReactiveTeacher):
         for key, value in (("time", t), ("co_contraction", co),
                            ("activation_true", self.a.copy()), ("rms", rms[-1].copy()),
                            ("activation", self.channel),
-                           ("sensed_error", float(np.linalg.norm(self.sensed_error(t))))):
+                           ("sensed_error", float(np.linalg.norm(self.sensed_error(t)[:3])))):
             self.log[key].append(value)
