@@ -52,26 +52,31 @@ def env_throughput(task: str, episodes: int) -> dict:
             "bare_atomic_steps_per_s": bare, "ratio": prim / bare}
 
 
-def update_cost(obs_dim: int, n: int, p: int, repeats: int = 10) -> dict:
-    """Milliseconds per hybrid-SAC update for the MAPLE and CPU presets (one thread)."""
+def update_ms(obs_dim: int, n: int, p: int, preset: dict, repeats: int = 10) -> float:
+    """Milliseconds per hybrid-SAC update with ``preset`` (one thread, a synthetic batch)."""
     import torch
 
-    from vistiff.rl.sac import SAC_PRESETS, HybridSAC, SACConfig
+    from vistiff.rl.sac import HybridSAC, SACConfig
 
     torch.set_num_threads(1)
-    out = {}
-    for preset in ("maple", "cpu"):
-        cfg = SACConfig.from_dict(SAC_PRESETS[preset])
-        agent = HybridSAC(obs_dim, n, p, cfg)
-        b = cfg.batch_size
-        batch = {"obs": torch.randn(b, obs_dim), "k": torch.randint(0, n, (b,)),
-                 "params": torch.rand(b, p) * 2 - 1, "reward": torch.randn(b),
-                 "next_obs": torch.randn(b, obs_dim), "done": torch.zeros(b)}
+    cfg = SACConfig.from_dict(preset)
+    agent, b = HybridSAC(obs_dim, n, p, cfg), cfg.batch_size
+    batch = {"obs": torch.randn(b, obs_dim), "k": torch.randint(0, n, (b,)),
+             "params": torch.rand(b, p) * 2 - 1, "reward": torch.randn(b),
+             "next_obs": torch.randn(b, obs_dim), "done": torch.zeros(b)}
+    agent.update(batch)
+    start = time.perf_counter()
+    for _ in range(repeats):
         agent.update(batch)
-        start = time.perf_counter()
-        for _ in range(repeats):
-            agent.update(batch)
-        out[f"{preset}_ms_per_update"] = 1000 * (time.perf_counter() - start) / repeats
+    return 1000 * (time.perf_counter() - start) / repeats
+
+
+def update_cost(obs_dim: int, n: int, p: int, repeats: int = 10) -> dict:
+    """Milliseconds per hybrid-SAC update for the MAPLE and CPU presets (one thread)."""
+    from vistiff.rl.sac import SAC_PRESETS
+
+    out = {f"{preset}_ms_per_update": update_ms(obs_dim, n, p, SAC_PRESETS[preset], repeats)
+           for preset in ("maple", "cpu")}
     out["maple_over_cpu"] = out["maple_ms_per_update"] / out["cpu_ms_per_update"]
     return out
 

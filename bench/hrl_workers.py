@@ -23,7 +23,9 @@ import time
 from pathlib import Path
 
 import numpy as np
+from hrl_speed import update_ms
 
+from vistiff.rl.pamdp import make_env
 from vistiff.rl.sac import SAC_PRESETS
 from vistiff.rl.train import TrainConfig, train
 
@@ -52,28 +54,6 @@ def measure(task: str, steps: int, workers: int, preset: dict, upc: int, out: Pa
             "updates": int(last["updates"] - first["updates"]),
             "timed_wall_s": last["wall_s"] - first["wall_s"],
             "timed_atomic_steps": int(last["atomic_steps"] - first["atomic_steps"])}
-
-
-def update_ms(task: str, preset: dict, repeats: int = 30) -> float:
-    """Milliseconds per hybrid-SAC update of ``preset`` on ``task``'s shapes (one thread)."""
-    import torch
-
-    from vistiff.rl.pamdp import make_env
-    from vistiff.rl.sac import HybridSAC, SACConfig
-
-    torch.set_num_threads(1)
-    env = make_env(task)
-    d, n, p = env.observation_space.shape[0], len(env.names), env.max_params
-    cfg = SACConfig.from_dict(preset)
-    agent, b = HybridSAC(d, n, p, cfg), cfg.batch_size
-    batch = {"obs": torch.randn(b, d), "k": torch.randint(0, n, (b,)),
-             "params": torch.rand(b, p) * 2 - 1, "reward": torch.randn(b),
-             "next_obs": torch.randn(b, d), "done": torch.zeros(b)}
-    agent.update(batch)
-    start = time.perf_counter()
-    for _ in range(repeats):
-        agent.update(batch)
-    return 1000 * (time.perf_counter() - start) / repeats
 
 
 def report(m: dict) -> str:
@@ -108,7 +88,9 @@ def main() -> None:
     preset = SAC_PRESETS[args.preset]
     runs = [measure(args.task, args.steps, w, preset, args.updates_per_call, args.out)
             for w in args.workers]
-    ms = update_ms(args.task, preset)
+    env = make_env(args.task)
+    ms = update_ms(env.observation_space.shape[0], len(env.names), env.max_params, preset,
+                   repeats=30)
     base = next(r for r in runs if r["workers"] == 0)
     m = {"task": args.task, "steps": args.steps, "preset_name": args.preset,
          "preset": preset, "updates_per_call": args.updates_per_call, "update_ms": ms,

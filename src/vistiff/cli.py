@@ -782,7 +782,7 @@ def _paced(viewer, draw, started=None):
     return tick
 
 
-PRESETS = ("maple", "cpu")
+PRESETS = ("maple", "cpu", "small")
 
 
 def _ray_or_exit() -> None:
@@ -836,7 +836,8 @@ def train(
     = None,
     seed: Annotated[int, typer.Option(help="Random seed.")] = 0,
     preset: Annotated[str, typer.Option(help="SAC hyperparameters: maple (batch 1024, lr "
-                                             "3e-5) or cpu (batch 256, lr 3e-4).")]
+                                             "3e-5), cpu (batch 256, lr 3e-4) or small "
+                                             "(cpu with hidden 128).")]
     = "maple",
     eval_every: Annotated[int, typer.Option(help="Atomic steps between evaluations.")]
     = 10_000,
