@@ -159,7 +159,11 @@ def test_train_eval_and_hrl_experiment(tmp_path) -> None:
                                      "--seeds", "1", "--out", str(exp)])
     assert result.exit_code == 0, result.output
     metrics = json.loads((exp / "metrics.json").read_text())
-    assert set(metrics["lift"]) == {"impedance", "maple"}
+    assert set(metrics["lift"]) == {"impedance", "maple", "maple_sweep"}
+    # --quick sweeps MAPLE's top stiffness only, which is then its entry.
+    assert [e["static_stiffness_N_per_m"] for e in metrics["lift"]["maple_sweep"]] == [400.0]
+    assert metrics["lift"]["maple"]["run_label"] == "maple-K400"
+    assert (exp / "runs" / "lift-maple-K400-s0" / "policy.npz").is_file()
     curves = figures["hrl_learning_curves.png"].axes[0].lines
     assert [ln.get_label() for ln in curves] == ["impedance", "maple"]
     for ln in curves:  # success rates in %, over increasing training steps

@@ -111,6 +111,11 @@ def test_affordances_follow_the_formulas(lift) -> None:
     assert lib.affordance("reach", np.concatenate((_u(lib, c), np.ones(3)))) == 0.0
     # lift names no keypoints for push: nothing to push, afforded nowhere.
     assert lib.affordance("push", np.concatenate((_u(lib, c), np.zeros(3), -np.ones(3)))) == 0.0
+    # The ablation without coupling scores position only, whatever the stiffness.
+    plain = ImpedancePrimitives(lift, adaptive=False, coupled_affordance=False)
+    assert plain.affordance("reach", np.concatenate((_u(plain, far), half))) == \
+        pytest.approx(a_pos, rel=1e-9)
+    assert plain.affordance("reach", np.concatenate((_u(plain, c), np.ones(3)))) == 1.0
 
 
 def test_gripper_primitives_keep_the_commanded_stiffness(lift) -> None:

@@ -1,13 +1,17 @@
 """Experiment ``hrl``: impedance primitives vs. MAPLE's static ones (HRL paper, §V).
 
-For every task and seed, hybrid SAC trains twice on the primitive environment: with
-the stiffness in the action, the coupled affordance and adaptive stiffness
-("impedance"), and with static stiffness and the position affordance ("maple"). The
+For every task and seed, hybrid SAC trains on the primitive environment: with the
+stiffness in the action, the coupled affordance and adaptive stiffness ("impedance"),
+and with static stiffness and the position affordance ("maple") at each stiffness of a
+sweep; MAPLE's entry is the best of the sweep (:mod:`._hrl_arms`). On door and wipe the
+impedance method also trains without the coupled affordance and without the adaptive
+law (the ablations). The
 output folder gets learning curves (success vs. atomic steps), a table of final
 success, contact force and controller energy, primitive-sequence statistics and the
 stiffness over one episode of each task, plus ``metrics.json`` keyed by task and method.
-Runs live in ``OUT/runs/<task>-<method>-s<seed>``; a finished run is reused, an
-unfinished one resumed.
+Runs live in ``OUT/runs/<task>-<label>-s<seed>`` (labels: ``impedance``,
+``maple-K<N/m>``, ``impedance-uncoupled``, ``impedance-nonadaptive``); a finished run is
+reused, an unfinished one resumed.
 """
 
 from __future__ import annotations
@@ -22,6 +26,7 @@ import numpy as np
 from vistiff._checks import positive_int
 from vistiff.experiments import _output
 from vistiff.experiments._films import Films
+from vistiff.experiments._hrl_arms import Arm, arms, pick_maple
 from vistiff.rl.evaluate import EVAL_SEED, evaluate, run_episode
 from vistiff.rl.pamdp import METHODS, make_env
 from vistiff.rl.sac import SAC_PRESETS
@@ -35,14 +40,16 @@ PRESET_SAC = SAC_PRESETS
 STEPS, QUICK_STEPS = 200_000, 900
 
 
-def run_name(task: str, method: str, seed: int) -> str:
-    """Folder name of one run inside ``OUT/runs``."""
-    return f"{task}-{method}-s{seed}"
+def run_name(task: str, label: str, seed: int) -> str:
+    """Folder name of one run inside ``OUT/runs`` (``label``: an :class:`Arm`'s)."""
+    return f"{task}-{label}-s{seed}"
 
 
-def _config(task: str, method: str, seed: int, steps: int, quick: bool,
+def _config(task: str, arm: Arm, seed: int, steps: int, quick: bool,
             minutes: float | None = None, workers: int = 0) -> TrainConfig:
-    return TrainConfig(task=task, method=method, steps=steps, seed=seed, workers=workers,
+    return TrainConfig(task=task, method=arm.method, adaptive=arm.adaptive,
+                       env_options=dict(arm.env_options), steps=steps, seed=seed,
+                       workers=workers,
                        max_wall_s=None if minutes is None else 60.0 * minutes,
                        random_steps=300 if quick else 5_000,
                        eval_every=450 if quick else 10_000,
@@ -140,6 +147,11 @@ def _evaluate_run(path: Path, config: TrainConfig, episodes: int,
     res = evaluate(env, lambda o: agent.act(o, deterministic=True), episodes)
     done = json.loads((path / "metrics.json").read_text())
     res["wall_s"], res["atomic_steps"] = done["wall_s"], done["atomic_steps"]
+    steps, success, wall = _curve(path)
+    reached = np.flatnonzero(success >= 0.9)
+    res["atomic_steps_to_90"], res["wall_s_to_90"] = (
+        (float(steps[reached[0]]), float(wall[reached[0]])) if reached.size
+        else (float("nan"), float("nan")))
     return res
 
 
@@ -157,6 +169,11 @@ def _method_metrics(per_seed: list[dict]) -> dict:
     return {
         "success_rate": mean("success_rate"),
         "success_rate_per_seed": [r["success_rate"] for r in per_seed],
+        "success_rate_any_step": mean("success_rate_any_step"),
+        # Over the seeds whose training evaluations reached 90 % (NaN if none did).
+        "seeds_reaching_90": int(sum(np.isfinite(r["atomic_steps_to_90"]) for r in per_seed)),
+        "atomic_steps_to_90": mean("atomic_steps_to_90"),
+        "wall_s_to_90": mean("wall_s_to_90"),
         "mean_force_N": mean("mean_force"), "peak_force_N": mean("peak_force"),
         "peak_object_force_N": mean("peak_object_force"),
         "controller_energy_J": mean("controller_energy"),
@@ -174,7 +191,8 @@ def run(out: Path | str, tasks: tuple[str, ...] = TASKS, seeds: int = 3,
         eval_episodes: int | None = None, minutes: float | None = None,
         show_progress: bool = True, video: bool = False, workers: int = 0,
         ray: str | None = None) -> dict:
-    """Train both methods on ``tasks`` × ``seeds`` and write the comparison.
+    """Train every arm (:func:`._hrl_arms.arms`) on ``tasks`` × ``seeds`` and write the
+    comparison.
 
     Parameters
     ----------
@@ -205,9 +223,11 @@ def run(out: Path | str, tasks: tuple[str, ...] = TASKS, seeds: int = 3,
     Returns
     -------
     dict
-        ``metrics.json``: per task and method, the final success rate (mean and per
-        seed), mean and peak contact force, controller energy, mean stiffness, atomic
-        steps, wall-clock, and the primitive-sequence statistics.
+        ``metrics.json``: per task and label ("impedance", "maple": the best of
+        "maple_sweep", the ablations on door and wipe), the final success rate (at the
+        episode's end, mean and per seed; at any step), mean and peak contact force,
+        peak object force, controller energy, mean stiffness, atomic steps and
+        wall-clock per run and to 90 % success, and the primitive-sequence statistics.
     """
     bad = [t for t in tasks if t not in TASKS]
     if bad or not tasks:
@@ -220,32 +240,39 @@ def run(out: Path | str, tasks: tuple[str, ...] = TASKS, seeds: int = 3,
                                 "minutes": minutes, "quick": quick, "workers": workers,
                                 "ray": ray,
                                 "sac": SAC_PRESETS["quick" if quick else "cpu"]}}
-    curves: dict = {}
-    grid = {run_name(t, m, s): _config(t, m, s, steps, quick, minutes, workers)
-            for t in tasks for m in METHODS for s in range(seed, seed + seeds)}
+    task_arms = {t: arms(t, quick) for t in tasks}
+    seed_range = range(seed, seed + seeds)
+    grid = {run_name(t, a.label, s): _config(t, a, s, steps, quick, minutes, workers)
+            for t in tasks for a in task_arms[t] for s in seed_range}
     if ray is not None:
         _train_on_ray(out, grid, ray, workers)
+    curves: dict = {}
     for task in tasks:
         metrics[task] = {}
-        for method in METHODS:
+        for arm in task_arms[task]:
             per_seed = []
-            for s in range(seed, seed + seeds):
-                name = run_name(task, method, s)
-                path = out / "runs" / name
-                per_seed.append(_evaluate_run(path, grid[name], n_eval, show_progress))
-                curves[(task, method, s)] = _curve(path)
-            metrics[task][method] = _method_metrics(per_seed)
+            for s in seed_range:
+                path = out / "runs" / run_name(task, arm.label, s)
+                per_seed.append(_evaluate_run(path, grid[path.name], n_eval, show_progress))
+                curves[(task, arm.label, s)] = _curve(path)
+            metrics[task][arm.label] = _method_metrics(per_seed)
+        pick_maple(metrics[task], task_arms[task])
+    labels = {(t, m): m if m == "impedance" else metrics[t]["maple"]["run_label"]
+              for t in tasks for m in METHODS}
     traces = {t: _stiffness_episode(t, out / "runs" / run_name(t, "impedance", seed),
                                     EVAL_SEED) for t in tasks}
-    _figures(out, tasks, seeds, seed, curves, traces)
+    _figures(out, tasks, seed_range, {(t, m, s): curves[(t, labels[(t, m)], s)]
+                                      for t in tasks for m in METHODS for s in seed_range},
+             traces)
     films = Films(out, video)
     for task in tasks if video else ():
         for method in METHODS:
-            _film_episode(films, task, method, out / "runs" / run_name(task, method, seed))
+            _film_episode(films, task, method,
+                          out / "runs" / run_name(task, labels[(task, method)], seed))
     return films.publish(metrics, _report(metrics, tasks), show_progress)
 
 
-def _figures(out: Path, tasks, seeds: int, seed: int, curves: dict, traces: dict) -> None:
+def _figures(out: Path, tasks, seed_range: range, curves: dict, traces: dict) -> None:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -256,7 +283,7 @@ def _figures(out: Path, tasks, seeds: int, seed: int, curves: dict, traces: dict
                              layout="constrained")
     for ax, task in zip(axes[0], tasks, strict=True):
         for method in METHODS:
-            runs = [curves[(task, method, s)] for s in range(seed, seed + seeds)]
+            runs = [curves[(task, method, s)] for s in seed_range]
             n = min(len(r[0]) for r in runs)
             x = runs[0][0][:n]
             y = np.array([r[1][:n] for r in runs])
@@ -268,7 +295,8 @@ def _figures(out: Path, tasks, seeds: int, seed: int, curves: dict, traces: dict
         ax.set_ylim(-5, 105)
     axes[0][0].set_ylabel("success rate (%)")
     axes[0][0].legend()
-    fig.suptitle(f"learning curves (mean and range over {seeds} seed(s))")
+    fig.suptitle(f"learning curves (mean and range over {len(seed_range)} seed(s); maple: "
+                 "its best static stiffness)")
     fig.savefig(out / "hrl_learning_curves.png", dpi=110)
     plt.close(fig)
 
@@ -296,28 +324,40 @@ def _figures(out: Path, tasks, seeds: int, seed: int, curves: dict, traces: dict
     plt.close(fig)
 
 
+def _row(task: str, label: str, r: dict) -> str:
+    sd = np.std(r["success_rate_per_seed"])
+    return (f"| {task} | {label} | {100 * r['success_rate']:.0f} ± {100 * sd:.0f} % | "
+            f"{r['mean_force_N']:.2f} | {r['peak_force_N']:.1f} | "
+            f"{r['peak_object_force_N']:.1f} | {r['controller_energy_J']:.1f} | "
+            f"{r['mean_stiffness_N_per_m']:.0f} | {r['sequences']['mean_calls']:.1f} | "
+            f"{r['atomic_steps_per_run']:.0f} | {r['wall_s_per_run']:.0f} |")
+
+
 def _report(m: dict, tasks) -> str:
     cfg = m["config"]
     quick = " (quick: a pipeline check, not a result)" if cfg["quick"] else ""
+    head = ("| task | method | success (mean ± sd over seeds) | mean force (N) | peak force (N) "
+            "| peak object force (N) | energy (J) | mean K (N/m) | calls/episode | "
+            "atomic steps | wall per run (s) |")
+    rule = "|---|---|---|---|---|---|---|---|---|---|---|"
     lines = [
         "# HRL over impedance primitives vs. MAPLE",
         "",
         f"{cfg['seeds']} seed(s) per task and method, SAC {cfg['sac'] or 'MAPLE defaults'}"
-        f"{quick}. Success: deterministic policy, success at any atomic step; the last two "
-        "columns give what each run trained for.",
-        "",
-        "| task | method | success | mean force (N) | peak force (N) | energy (J) | "
-        "mean K (N/m) | calls/episode | atomic steps | wall per run (s) |",
-        "|---|---|---|---|---|---|---|---|---|---|",
+        f"{quick}. Success: deterministic policy, success at the end of the episode; the "
+        "last two columns give what each run trained for. MAPLE's row is the best "
+        "static stiffness of its sweep (below).",
+        "", head, rule,
     ]
     for t in tasks:
-        for method in METHODS:
-            r = m[t][method]
-            lines.append(
-                f"| {t} | {method} | {100 * r['success_rate']:.0f} % | {r['mean_force_N']:.2f} "
-                f"| {r['peak_force_N']:.1f} | {r['controller_energy_J']:.1f} | "
-                f"{r['mean_stiffness_N_per_m']:.0f} | {r['sequences']['mean_calls']:.1f} | "
-                f"{r['atomic_steps_per_run']:.0f} | {r['wall_s_per_run']:.0f} |")
+        k = m[t]["maple"]["static_stiffness_N_per_m"]
+        for label, r in m[t].items():
+            if label != "maple_sweep":
+                lines.append(_row(t, f"maple ({k:g} N/m)" if label == "maple" else label, r))
+    lines += ["", "MAPLE's static stiffness sweep:", "", head, rule]
+    for t in tasks:
+        for r in m[t]["maple_sweep"]:
+            lines.append(_row(t, f"maple {r['static_stiffness_N_per_m']:g} N/m", r))
     lines += ["", "Most common primitive sequences (impedance):", ""]
     for t in tasks:
         top = m[t]["impedance"]["sequences"]["top_sequences"]

@@ -35,7 +35,7 @@ def resolve_adaptive(method: str, adaptive: bool | None) -> bool:
 def make_env(task: str, method: str = "impedance", adaptive: bool | None = None,
              seed: int | None = None, budget: int | None = None,
              aff_penalty: float = AFFORDANCE_PENALTY, static_stiffness: float | None = None,
-             **task_options: Any) -> PrimitiveEnv:
+             coupled_affordance: bool = True, **task_options: Any) -> PrimitiveEnv:
     """The PAMDP environment of ``task`` (one of :data:`TASKS`) for ``method``.
 
     Parameters
@@ -54,6 +54,9 @@ def make_env(task: str, method: str = "impedance", adaptive: bool | None = None,
         Affordance penalty weight (15).
     static_stiffness : float, optional
         N/m of the MAPLE mode (default: the top of the task's range).
+    coupled_affordance : bool
+        The impedance method's stiffness affordance coupled to the position one (default);
+        False is the ablation that scores position only.
     **task_options
         Passed to :func:`vistiff.make`.
     """
@@ -62,7 +65,7 @@ def make_env(task: str, method: str = "impedance", adaptive: bool | None = None,
     t = make_task(task, seed=seed, **task_options)
     library = ImpedancePrimitives(t, variable_stiffness=method == "impedance",
                                   adaptive=adaptive, static_stiffness=static_stiffness,
-                                  spec=task_spec)
+                                  spec=task_spec, coupled_affordance=coupled_affordance)
     return PrimitiveEnv(t, library, budget=task_spec.episode_budget if budget is None
                         else budget, aff_penalty=aff_penalty, seed=seed)
 

@@ -214,11 +214,15 @@ class ImpedancePrimitives:
         Arrival tolerance of the final stage of reach, grasp and push, m.
     spec : PrimitiveSpec, optional
         Workspace, affordance threshold and keypoints; default ``SPECS[task.name]``.
+    coupled_affordance : bool
+        Couple the stiffness affordance to the position affordance (the HRL paper); False
+        scores position only, as MAPLE does (an ablation of the variable mode).
     """
 
     def __init__(self, task: Task, variable_stiffness: bool = True, adaptive: bool = True,
                  static_stiffness: float | None = None, atomic_dt: float = 0.05,
-                 tolerance: float = 0.015, spec: PrimitiveSpec | None = None) -> None:
+                 tolerance: float = 0.015, spec: PrimitiveSpec | None = None,
+                 coupled_affordance: bool = True) -> None:
         if spec is None and task.name not in SPECS:
             raise InvalidArgumentError(
                 f"task {task.name!r} has no primitive spec (workspace, keypoints) in "
@@ -234,6 +238,7 @@ class ImpedancePrimitives:
         self.spec = SPECS[task.name] if spec is None else spec
         self.variable = bool(variable_stiffness)
         self.adaptive = bool(adaptive)
+        self.coupled = bool(coupled_affordance)
         self.k_min, self.k_max = (float(v) for v in task.stiffness_range)
         self.static_k = (self.k_max if static_stiffness is None else
                          finite_scalar("static_stiffness", static_stiffness, self.k_min,
@@ -294,7 +299,7 @@ class ImpedancePrimitives:
         Atomic, open and close score 1. The others score MAPLE's position affordance of
         their target (for push: its start) against the spec's keypoints (0 where it names
         none for them), coupled by the geometric mean with the stiffness affordance in
-        the variable mode.
+        the variable mode (unless ``coupled_affordance`` is off).
         """
         p = self._check(name, params)
         if name in ("atomic", "open", "close"):
@@ -303,7 +308,7 @@ class ImpedancePrimitives:
         # A primitive the task names no keypoints for has nothing to act on: afforded nowhere.
         a_pos = (0.0 if kp is None else
                  affordance.position(self.position(p[:3]), kp, self.spec.affordance_threshold))
-        if not self.variable:
+        if not (self.variable and self.coupled):
             return a_pos
         a_stiff = affordance.stiffness(self.stiffness_of(name, p), self.k_min, self.k_max)
         return affordance.coupled(a_pos, a_stiff)

@@ -51,7 +51,7 @@ EVAL_COLUMNS = ("atomic_steps", "wall_s", "updates", "success_rate", "mean_retur
 
 
 #: :func:`vistiff.rl.pamdp.make_env` options a run may set (``env_options``).
-ENV_OPTIONS = ("budget", "aff_penalty", "static_stiffness")
+ENV_OPTIONS = ("budget", "aff_penalty", "static_stiffness", "coupled_affordance")
 
 
 class CheckpointError(VistiffError, ValueError):
@@ -100,7 +100,8 @@ class TrainConfig:
         Passed to :func:`vistiff.make`.
     env_options : dict
         Passed to :func:`vistiff.rl.pamdp.make_env`: any of ``budget`` (atomic steps per
-        episode), ``aff_penalty`` and ``static_stiffness`` (N/m, MAPLE's fixed one).
+        episode), ``aff_penalty``, ``static_stiffness`` (N/m, MAPLE's fixed one) and
+        ``coupled_affordance``.
     """
 
     task: str
