@@ -1,10 +1,11 @@
 """HRL speed: primitive-environment throughput against the bare controlled task, and the
 cost of one hybrid-SAC update with MAPLE's and the CPU preset's hyperparameters.
 
-Both are ratios measured in the same run: atomic steps of the PAMDP environment
-against ``task.step(50)`` chunks of the same task (what the primitives add on top of the
-controller: Python stage logic, power sampling, affordances), and a MAPLE update
-against a CPU-preset update.
+Both are ratios measured in the same run: atomic steps of the PAMDP environment under
+random primitive calls, against replaying the Commands and physics steps those calls
+sent straight into ``task.step`` (the same states and contacts: what the primitives add
+on top of the controller is their Python stage logic, power sampling and affordances),
+and a MAPLE update against a CPU-preset update.
 
 Usage::
 
@@ -21,33 +22,70 @@ from pathlib import Path
 import numpy as np
 
 from vistiff.rl.pamdp import make_env
+from vistiff.rl.primitives import TaskDrive
+
+
+class _Recorder(TaskDrive):
+    """The task's own drive, logging every Command and physics step it passes on."""
+
+    def __init__(self, task) -> None:
+        super().__init__(task)
+        self.log: list[tuple[str, object]] = []
+
+    def command(self, cmd) -> None:
+        self.log.append(("command", cmd))
+        super().command(cmd)
+
+    def step(self, n: int) -> None:
+        self.log.append(("step", n))
+        super().step(n)
+
+
+def _episode(env, seed: int) -> int:
+    """One episode of uniformly random primitive calls; its atomic steps."""
+    rng = np.random.default_rng(seed)
+    env.reset(seed=seed)
+    done = False
+    while not done:
+        action = (int(rng.integers(len(env.names))), rng.uniform(-1, 1, env.max_params))
+        *_, term, trunc, _ = env.step(action)
+        done = term or trunc
+    return env.steps
+
+
+def _replay(env, seed: int, log: list) -> float:
+    """Reset to ``seed`` and send ``log`` straight to the task; the seconds it took."""
+    t = env.task
+    env.reset(seed=seed)
+    start = time.perf_counter()
+    for kind, arg in log:
+        if kind == "command":
+            t.controller.command(arg)
+        else:
+            t.step(arg)
+    return time.perf_counter() - start
 
 
 def env_throughput(task: str, episodes: int) -> dict:
-    """Atomic steps per second: random primitive calls vs. bare 50-step chunks."""
+    """Atomic steps per second of random primitive calls, against replaying the very
+    Commands and physics steps they sent straight into ``task.step`` (same states, same
+    contacts: the difference is what the primitives add). Each episode is timed and then
+    replayed at once, so that drifts of the machine's speed hit both sides alike; the
+    primitive side also pays for the logging."""
     env = make_env(task, seed=0)
-    rng = np.random.default_rng(0)
-
-    def episode(seed: int) -> int:
-        env.reset(seed=seed)
-        done = False
-        while not done:
-            action = (int(rng.integers(len(env.names))), rng.uniform(-1, 1, env.max_params))
-            *_, term, trunc, _ = env.step(action)
-            done = term or trunc
-        return env.steps
-
-    episode(2**31 - 1)  # compile and warm up before timing
-    start, steps = time.perf_counter(), 0
+    _episode(env, 2**31 - 1)  # compile and warm up before timing
+    lib, t = env.library, env.task
+    steps, prim_s, bare_s = 0, 0.0, 0.0
     for ep in range(episodes):
-        steps += episode(ep)
-    prim = steps / (time.perf_counter() - start)
-    t = env.task
-    t.reset(seed=0)
-    start = time.perf_counter()
-    for _ in range(steps):
-        t.step(50)
-    bare = steps / (time.perf_counter() - start)
+        lib.drive = _Recorder(t)
+        start = time.perf_counter()
+        steps += _episode(env, ep)
+        prim_s += time.perf_counter() - start
+        final = t.data.qpos.copy()
+        bare_s += _replay(env, ep, lib.drive.log)
+        # The replay went through the same states: like is compared with like.
+        np.testing.assert_allclose(t.data.qpos, final, atol=1e-9)
+    prim, bare = steps / prim_s, steps / bare_s
     return {"task": task, "primitive_atomic_steps_per_s": prim,
             "bare_atomic_steps_per_s": bare, "ratio": prim / bare}
 
