@@ -186,6 +186,23 @@ def _method_metrics(per_seed: list[dict]) -> dict:
     }
 
 
+def _evaluate_arms(out: Path, task: str, task_arms: list[Arm], grid: dict[str, TrainConfig],
+                   seed_range: range, n_eval: int, show_progress: bool,
+                   curves: dict) -> dict:
+    """Train (or reuse) and evaluate every arm of ``task`` over the seeds; its entry of
+    ``metrics.json``, MAPLE's sweep folded into its best (``curves`` gets each run's)."""
+    entries = {}
+    for arm in task_arms:
+        per_seed = []
+        for s in seed_range:
+            path = out / "runs" / run_name(task, arm.label, s)
+            per_seed.append(_evaluate_run(path, grid[path.name], n_eval, show_progress))
+            curves[(task, arm.label, s)] = _curve(path)
+        entries[arm.label] = _method_metrics(per_seed)
+    pick_maple(entries, task_arms)
+    return entries
+
+
 def run(out: Path | str, tasks: tuple[str, ...] = TASKS, seeds: int = 3,
         steps: int | None = None, quick: bool = False, seed: int = 0,
         eval_episodes: int | None = None, minutes: float | None = None,
@@ -248,15 +265,8 @@ def run(out: Path | str, tasks: tuple[str, ...] = TASKS, seeds: int = 3,
         _train_on_ray(out, grid, ray, workers)
     curves: dict = {}
     for task in tasks:
-        metrics[task] = {}
-        for arm in task_arms[task]:
-            per_seed = []
-            for s in seed_range:
-                path = out / "runs" / run_name(task, arm.label, s)
-                per_seed.append(_evaluate_run(path, grid[path.name], n_eval, show_progress))
-                curves[(task, arm.label, s)] = _curve(path)
-            metrics[task][arm.label] = _method_metrics(per_seed)
-        pick_maple(metrics[task], task_arms[task])
+        metrics[task] = _evaluate_arms(out, task, task_arms[task], grid, seed_range, n_eval,
+                                       show_progress, curves)
     labels = {(t, m): m if m == "impedance" else metrics[t]["maple"]["run_label"]
               for t in tasks for m in METHODS}
     traces = {t: _stiffness_episode(t, out / "runs" / run_name(t, "impedance", seed),
