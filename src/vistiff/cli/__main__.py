@@ -1,0 +1,5 @@
+"""``python -m vistiff.cli``."""
+
+from vistiff.cli import app
+
+app()

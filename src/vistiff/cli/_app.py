@@ -1,0 +1,134 @@
+"""The Typer applications, the console and what several commands share."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated
+
+import typer
+from rich.console import Console
+from rich.markup import escape
+
+import vistiff
+
+app = typer.Typer(
+    help="vistiff: teach a simulated Franka Panda when to be stiff and when to be compliant.",
+    no_args_is_help=True,
+    add_completion=False,
+)
+
+
+bench_app = typer.Typer(help="Measure performance.", no_args_is_help=True)
+
+
+app.add_typer(bench_app, name="bench")
+
+
+robot_app = typer.Typer(help="Talk to a robot (or its simulator).", no_args_is_help=True)
+
+
+app.add_typer(robot_app, name="robot")
+
+
+data_app = typer.Typer(help="Demonstration datasets: export to LeRobot / robomimic, import, "
+                            "summarise (docs/data.md).", no_args_is_help=True)
+
+
+app.add_typer(data_app, name="data")
+
+
+console = Console()
+
+
+def _version(value: bool) -> None:
+    if value:
+        console.print(f"vistiff {vistiff.__version__}")
+        raise typer.Exit()
+
+
+@app.callback()
+def main(
+    version: Annotated[bool, typer.Option("--version", callback=_version, is_eager=True,
+                                          help="Print the version and exit.")] = False,
+) -> None:
+    """vistiff: variable-impedance skills on a simulated Franka Panda (MuJoCo, 1 kHz)."""
+
+
+#: ``--video FILE.mp4`` of expert, play and eval.
+VideoOption = Annotated[Path | None, typer.Option(
+    "--video", help="Also write an MP4 (25 fps, with time, commanded stiffness and contact "
+    "force drawn in) of the first episode to this file (needs vistiff\\[video]).")]
+
+
+WorkersOption = Annotated[int | None, typer.Option(
+    help="Collect experience in N worker processes beside the learner (default: in the "
+         "learner's own process). One per free core; the learner needs one too.")]
+
+
+def _check_video_path(path: Path | None) -> None:
+    if path is not None and path.suffix.lower() != ".mp4":
+        console.print(f"[red]--video must name an .mp4 file, got {escape(str(path))}[/red]")
+        raise typer.Exit(2)
+
+
+def _write_video(recorder, path: Path) -> None:
+    """Render and encode ``recorder``'s snapshots to ``path``; exit 1 when it cannot."""
+    from vistiff.errors import VistiffError
+
+    try:
+        info = recorder.write(path, console=console)
+    except (VistiffError, ValueError) as exc:
+        console.print(f"[red]no video:[/red] {escape(str(exc))}")
+        raise typer.Exit(1) from None
+    console.print(f"video: [bold]{path}[/bold] ({info.frames} frames, {info.seconds:.1f} s, "
+                  f"{info.bytes / 1e3:.0f} kB, rendered and encoded in {info.encode_s:.1f} s)")
+
+
+def _finite(value: object) -> object:
+    if isinstance(value, dict):
+        return {k: _finite(v) for k, v in value.items()}
+    if isinstance(value, float) and value != value:
+        return None
+    return value
+
+
+def _check_task(task: str) -> None:
+    if task not in vistiff.tasks.names():
+        console.print(f"[red]unknown task {task!r}[/red]; choose one of: "
+                      + ", ".join(vistiff.tasks.names()))
+        raise typer.Exit(2)
+
+
+def _ray_or_exit() -> None:
+    try:
+        import ray.tune  # noqa: F401
+    except ImportError:
+        from vistiff.rl.ray_grid import INSTALL
+
+        console.print("[red]--ray needs Ray Tune[/red]: " + escape(INSTALL))
+        raise typer.Exit(1) from None
+
+
+def _check_workers(workers: int | None) -> None:
+    if workers is None:
+        return
+    if workers < 1:
+        console.print(f"[red]error:[/red] --workers must be at least 1, got {workers} (leave "
+                      "it out to collect in the learner's own process)")
+        raise typer.Exit(2)
+    from vistiff.rl.workers import usable_cores
+
+    if workers > usable_cores():
+        console.print(f"[yellow]warning:[/yellow] --workers {workers} exceeds the "
+                      f"{usable_cores()} usable CPU cores; workers and learner will share them")
+
+
+def _rl_or_exit() -> None:
+    try:
+        import torch  # noqa: F401
+    except ImportError:
+        # escape(): the console's markup would swallow "[rl]" and print "pip install 'vistiff'".
+        console.print("[red]training needs PyTorch[/red]: " + escape(
+            "pip install 'vistiff[rl]' (on a CPU machine: pip install torch==2.13.0 first, for "
+            "the CPU build)"))
+        raise typer.Exit(1) from None

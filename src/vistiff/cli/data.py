@@ -1,0 +1,112 @@
+"""`vistiff data export|import|info`."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Annotated
+
+import typer
+from rich.markup import escape
+
+from vistiff.cli._app import console, data_app
+
+FORMATS = ("lerobot", "robomimic")
+
+
+@data_app.command("export")
+def data_export(
+    demos: Annotated[Path, typer.Argument(help="A vistiff demo file (HDF5).")],
+    out: Annotated[Path, typer.Option(help="Dataset folder (lerobot) or HDF5 file (robomimic).")],
+    format_: Annotated[str, typer.Option("--format", help="lerobot (v3.0) or robomimic.")]
+    = "lerobot",
+    force: Annotated[bool, typer.Option(help="Replace an existing OUT.")] = False,
+) -> None:
+    """Export demonstrations, stiffness as its own feature (action.stiffness; robomimic:
+    action_dict/stiffness). Written beside OUT and renamed when complete."""
+    import time
+
+    from vistiff.errors import VistiffError
+
+    if format_ not in FORMATS:
+        console.print(f"[red]unknown format {format_!r}[/red]; choose one of: "
+                      + ", ".join(FORMATS))
+        raise typer.Exit(2)
+    start = time.perf_counter()
+    try:
+        with console.status(f"exporting {demos} as {format_}"):
+            if format_ == "lerobot":
+                from vistiff.data.lerobot import export_lerobot
+
+                res = export_lerobot(demos, out, force=force)
+                n, frames = res["total_episodes"], res["total_frames"]
+            else:
+                from vistiff.data.robomimic import export_robomimic
+
+                res = export_robomimic(demos, out, force=force)
+                n, frames = res["demos"], res["frames"]
+    except (VistiffError, ValueError, ImportError) as exc:
+        console.print(f"[red]error:[/red] {escape(str(exc))}")
+        raise typer.Exit(2) from None
+    console.print(f"{n} episodes, {frames} frames → [bold]{out}[/bold] ({format_}, "
+                  f"{time.perf_counter() - start:.1f} s)")
+
+
+@data_app.command("import")
+def data_import(
+    root: Annotated[Path, typer.Argument(help="A LeRobot v3 dataset folder.")],
+    out: Annotated[Path, typer.Option(help="vistiff demo file (HDF5) to write.")],
+    format_: Annotated[str, typer.Option("--format", help="lerobot.")] = "lerobot",
+    stiffness: Annotated[str, typer.Option(help="dataset (its action.stiffness) or "
+                                                "variability (estimated across episodes).")]
+    = "dataset",
+    task: Annotated[str | None, typer.Option(help="Task name stored with each demo.")] = None,
+    force: Annotated[bool, typer.Option(help="Replace an existing OUT.")] = False,
+) -> None:
+    """Read a LeRobot dataset back into a vistiff demo file (for `fit` and the skills)."""
+    from vistiff.errors import VistiffError
+
+    if format_ != "lerobot":
+        console.print(f"[red]unknown format {format_!r}[/red]; import reads: lerobot")
+        raise typer.Exit(2)
+    from vistiff.data.lerobot import import_lerobot
+
+    try:
+        res = import_lerobot(root, out, stiffness=stiffness, task=task, force=force)
+    except (VistiffError, ValueError, ImportError) as exc:
+        console.print(f"[red]error:[/red] {escape(str(exc))}")
+        raise typer.Exit(2) from None
+    console.print(f"{res['episodes']} episodes, {res['frames']} frames → [bold]{out}[/bold]; "
+                  f"stiffness: {stiffness}; filled: {', '.join(res['filled']) or 'nothing'}")
+
+
+@data_app.command("info")
+def data_info(
+    path: Annotated[Path, typer.Argument(help="Demo file, robomimic file or LeRobot folder.")],
+    json_out: Annotated[bool, typer.Option("--json", help="Print JSON.")] = False,
+) -> None:
+    """Episodes, duration, rates, features with units, stiffness range, completeness."""
+    from vistiff.data.info import info
+    from vistiff.errors import VistiffError
+
+    try:
+        res = info(path)
+    except (VistiffError, ValueError, ImportError) as exc:
+        console.print(f"[red]error:[/red] {escape(str(exc))}")
+        raise typer.Exit(2) from None
+    if json_out:
+        typer.echo(json.dumps(res, indent=2))
+        return
+    console.print(f"[bold]{path}[/bold] ({res['kind']}): {res['episodes']} episodes, "
+                  f"{res['frames']} frames at {res['rate_hz']:g} Hz ({res['duration_s']:.1f} s); "
+                  f"all complete: {res['all_complete']}")
+    for key, units in res["features"].items():
+        console.print(f"  {key:<23} {escape(units)}")
+    if "calls" in res:  # recorded policy episodes
+        usage = ", ".join(f"{n} {c}" for n, c in res["calls_per_primitive"].items() if c)
+        console.print(f"  primitive calls: {res['calls']} ({usage}); mean return "
+                      f"{res['mean_return']:.4g}")
+    r = res["stiffness_range"]
+    console.print(f"  stiffness: {r['translational_N_per_m'][0]:.0f}–"
+                  f"{r['translational_N_per_m'][1]:.0f} N/m, {r['rotational_Nm_per_rad'][0]:.0f}–"
+                  f"{r['rotational_Nm_per_rad'][1]:.0f} Nm/rad")

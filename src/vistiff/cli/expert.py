@@ -1,0 +1,119 @@
+"""`vistiff tasks` and `vistiff expert`."""
+
+from __future__ import annotations
+
+import json
+from contextlib import nullcontext
+from pathlib import Path
+from typing import Annotated
+
+import typer
+from rich.markup import escape
+from rich.table import Table
+
+import vistiff
+from vistiff.cli._app import (
+    VideoOption,
+    _check_task,
+    _check_video_path,
+    _finite,
+    _write_video,
+    app,
+    console,
+)
+
+
+@app.command()
+def tasks() -> None:
+    """List the registered tasks with a one-line description."""
+    table = Table(title="vistiff tasks: vistiff.make(name), gymnasium.make('vistiff/<Name>-v0')")
+    table.add_column("name")
+    table.add_column("tool")
+    table.add_column("description")
+    for name in vistiff.tasks.names():
+        cls = vistiff.tasks.registry.task_class(name)
+        table.add_row(name, cls.tool, cls.description)
+    console.print(table)
+
+
+@app.command()
+def expert(
+    task: Annotated[str, typer.Argument(help="Task name, see `vistiff tasks`.")],
+    episodes: Annotated[int, typer.Option(min=1, help="Randomised episodes.")] = 20,
+    seed: Annotated[int, typer.Option(min=0, help="Seed of the first episode.")] = 0,
+    primitives: Annotated[bool, typer.Option(
+        "--primitives", help="Run the primitive oracle instead: scripted primitives and "
+        "parameters from the privileged object state, through the same primitive "
+        "environment a learner uses (lift, door, push, wipe).")] = False,
+    method: Annotated[str, typer.Option(help="With --primitives: impedance (stiffness in "
+                                              "the action) or maple (static).")] = "impedance",
+    stiffness: Annotated[float | None, typer.Option(
+        help="With --primitives --method impedance: the oracle's stiffness, N/m "
+             "(default: the top of the task's range).")] = None,
+    json_out: Annotated[bool, typer.Option("--json", help="Print JSON.")] = False,
+    video: VideoOption = None,
+) -> None:
+    """Run TASK's scripted expert (or, with --primitives, its primitive oracle) over
+    randomised episodes: success rate and mean metrics. --video films the scripted
+    expert's first episode (seed SEED)."""
+    _check_task(task)
+    _check_video_path(video)
+    if video is not None and primitives:
+        console.print("[red]--video films the scripted expert; leave out --primitives[/red]")
+        raise typer.Exit(2)
+    if video is not None:
+        _film_expert(task, seed, video)
+    if primitives:
+        result = _oracle(task, method, episodes, seed, stiffness, json_out)
+    else:
+        result = _scripted_expert(task, episodes, seed, json_out)
+    if json_out:
+        typer.echo(json.dumps(_finite(result), indent=2))
+        return
+    kind = f"primitive oracle ({method})" if primitives else "scripted expert"
+    table = Table(title=f"{task}: {kind}, {episodes} episodes from seed {seed}")
+    table.add_column("metric")
+    table.add_column("mean", justify="right")
+    table.add_row("success rate", f"{100 * result['success_rate']:.0f} %")
+    values = result["metrics"] if not primitives else result
+    for key, value in values.items():
+        if key != "success" and isinstance(value, float) and key != "success_rate":
+            table.add_row(key, f"{value:.4g}")
+    console.print(table)
+
+
+def _film_expert(task: str, seed: int, path: Path) -> None:
+    """Film one episode of TASK's scripted expert from ``seed`` to ``path``."""
+    from vistiff.tasks.expert import run_policy
+    from vistiff.video import VideoRecorder
+
+    t = vistiff.make(task, seed=seed)
+    recorder = VideoRecorder(t)
+    with recorder, console.status(f"{task}: filming the expert's episode (seed {seed})"):
+        run_policy(t, t.expert())
+    _write_video(recorder, path)
+
+
+def _scripted_expert(task: str, episodes: int, seed: int, quiet: bool) -> dict:
+    from rich.progress import Progress
+
+    from vistiff.tasks.expert import evaluate
+
+    with Progress(disable=quiet, transient=True, console=console) as progress:
+        bar = progress.add_task(f"{task}: expert episodes", total=episodes)
+        return evaluate(task, episodes, seed, on_episode=lambda i, m: progress.advance(bar))
+
+
+def _oracle(task: str, method: str, episodes: int, seed: int, stiffness: float | None,
+            quiet: bool) -> dict:
+    from vistiff.errors import VistiffError
+    from vistiff.rl.oracle import evaluate_oracle
+
+    try:
+        with console.status(f"{task}: primitive oracle, {episodes} episodes",
+                            spinner="dots") if not quiet else nullcontext():
+            return evaluate_oracle(task, method=method, episodes=episodes, seed=seed,
+                                   stiffness=stiffness)
+    except (VistiffError, ValueError) as exc:
+        console.print(f"[red]{escape(str(exc))}[/red]")
+        raise typer.Exit(2) from None

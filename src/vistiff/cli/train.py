@@ -1,0 +1,165 @@
+"""`vistiff train` and `vistiff eval`: the HRL learner."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Annotated
+
+import typer
+from rich.markup import escape
+from rich.table import Table
+
+from vistiff.cli._app import (
+    VideoOption,
+    WorkersOption,
+    _check_video_path,
+    _check_workers,
+    _finite,
+    _rl_or_exit,
+    _write_video,
+    app,
+    console,
+)
+
+PRESETS = ("maple", "cpu", "small")
+
+
+@app.command()
+def train(
+    task: Annotated[str, typer.Argument(help="lift, door, push or wipe.")],
+    out: Annotated[Path, typer.Option(help="Run folder: config, checkpoint, CSV and "
+                                           "TensorBoard logs, metrics.json.")],
+    method: Annotated[str, typer.Option(help="impedance: stiffness in the action (HRL "
+                                             "paper); maple: static stiffness.")]
+    = "impedance",
+    adaptive: Annotated[bool | None, typer.Option(
+        "--adaptive/--no-adaptive", help="Adapt stiffness during primitives (default: on "
+                                         "for impedance, off for maple).")] = None,
+    steps: Annotated[int | None, typer.Option(help="Atomic steps to train for (default "
+                                                   "100000; with --resume: the run's own).")]
+    = None,
+    seed: Annotated[int, typer.Option(help="Random seed.")] = 0,
+    preset: Annotated[str, typer.Option(help="SAC hyperparameters: maple (batch 1024, lr "
+                                             "3e-5), cpu (batch 256, lr 3e-4) or small "
+                                             "(cpu with hidden 128).")]
+    = "maple",
+    eval_every: Annotated[int, typer.Option(help="Atomic steps between evaluations.")]
+    = 10_000,
+    eval_episodes: Annotated[int, typer.Option(help="Episodes per evaluation.")] = 10,
+    checkpoint_every: Annotated[int, typer.Option(help="Atomic steps between checkpoints.")]
+    = 10_000,
+    minutes: Annotated[float | None, typer.Option(help="Also stop after this much "
+                                                       "wall-clock time.")] = None,
+    workers: WorkersOption = None,
+    resume: Annotated[bool, typer.Option(help="Continue the run in OUT from its checkpoint "
+                                              "(--steps sets the new total).")] = False,
+    force: Annotated[bool, typer.Option(help="Overwrite an existing run folder.")] = False,
+) -> None:
+    """Train hybrid SAC over impedance primitives (or MAPLE's static ones) on TASK.
+
+    Steps count atomic steps (50 ms of the 1 kHz controller each), as in MAPLE.
+    Evaluation uses the deterministic policy on seeds 10000, 10001, ...; the
+    checkpoint is written at episode ends, so --resume continues exactly (without
+    --workers; with them, a resumed run continues the same logs but not bit for bit).
+    """
+    _rl_or_exit()
+    _check_workers(workers)
+    from vistiff.errors import VistiffError
+    from vistiff.rl.sac import SAC_PRESETS
+    from vistiff.rl.train import TrainConfig
+    from vistiff.rl.train import train as run_training
+
+    if preset not in PRESETS:
+        console.print(f"[red]unknown preset {preset!r}[/red]; choose one of: "
+                      + ", ".join(PRESETS))
+        raise typer.Exit(2)
+    try:
+        config = None if resume else TrainConfig(
+            task=task, method=method, adaptive=adaptive,
+            steps=100_000 if steps is None else steps, seed=seed,
+            eval_every=eval_every, eval_episodes=eval_episodes,
+            checkpoint_every=checkpoint_every, sac=dict(SAC_PRESETS[preset]),
+            workers=workers or 0, max_wall_s=None if minutes is None else 60.0 * minutes)
+        res = run_training(out, config, resume=resume, force=force,
+                           steps=steps if resume else None)  # None keeps the run's total
+    except (ValueError, VistiffError) as exc:
+        console.print(f"[red]error:[/red] {escape(str(exc))}")
+        raise typer.Exit(2) from None
+    except KeyboardInterrupt:
+        console.print(f"interrupted; continue with: vistiff train {task} --out {out} --resume")
+        raise typer.Exit(130) from None
+    console.print(f"{task} ({method}): success {100 * res['success_rate']:.0f} % after "
+                  f"{res['atomic_steps']} atomic steps, {res['wall_s']:.0f} s; run in "
+                  f"[bold]{out}[/bold]")
+
+
+@app.command("eval")
+def eval_run(
+    run: Annotated[Path, typer.Argument(help="A run folder written by `vistiff train`.")],
+    episodes: Annotated[int, typer.Option(min=1, help="Evaluation episodes.")] = 20,
+    seed: Annotated[int, typer.Option(min=0, help="Seed of the first episode.")] = 10_000,
+    json_out: Annotated[bool, typer.Option("--json", help="Print JSON.")] = False,
+    video: VideoOption = None,
+    record: Annotated[Path | None, typer.Option(
+        "--record", help="Also save every evaluation episode (per atomic step: TCP state, "
+        "wrench, commanded pose, stiffness and gripper, primitive, call index, reward; per "
+        "call: primitive and parameters) as demos to DIR/episodes.h5, for `vistiff data "
+        "export|info`; the figures go to DIR/eval.json.")] = None,
+    force: Annotated[bool, typer.Option(help="Replace an existing DIR/episodes.h5.")] = False,
+) -> None:
+    """Evaluate a trained run's deterministic policy: success rate, return, primitive
+    usage, mean stiffness, contact force and controller energy."""
+    _rl_or_exit()
+    _check_video_path(video)
+    episodes_file = None if record is None else record / "episodes.h5"
+    if episodes_file is not None and episodes_file.exists() and not force:
+        console.print(f"[red]error:[/red] {escape(str(episodes_file))} exists; pass --force "
+                      "to replace it")
+        raise typer.Exit(2)
+    from vistiff.errors import VistiffError
+    from vistiff.rl.evaluate import evaluate
+    from vistiff.rl.pamdp import make_env
+    from vistiff.rl.train import load_agent
+
+    try:
+        config, agent = load_agent(run)
+    except (ValueError, VistiffError) as exc:
+        console.print(f"[red]error:[/red] {escape(str(exc))}")
+        raise typer.Exit(2) from None
+    env = make_env(**config.env_kwargs())
+    policy = lambda o: agent.act(o, deterministic=True)  # noqa: E731
+    if video is not None:
+        from vistiff.rl.evaluate import run_episode
+        from vistiff.video import VideoRecorder
+
+        recorder = VideoRecorder(env.task)
+        with recorder:
+            run_episode(env, policy, seed)
+        _write_video(recorder, video)
+    if episodes_file is None:
+        res = evaluate(env, policy, episodes, seed=seed)
+    else:
+        from vistiff.rl.record import record_evaluation
+
+        res = record_evaluation(env, policy, episodes, seed, episodes_file, force=force,
+                                device=f"policy:{config.method}", attrs={"run": str(run)})
+    res.pop("episodes")
+    if episodes_file is not None:
+        (record / "eval.json").write_text(json.dumps(_finite(res), indent=2))
+    if json_out:
+        typer.echo(json.dumps(_finite(res), indent=2))
+        return
+    if episodes_file is not None:
+        console.print(f"episodes: [bold]{escape(str(episodes_file))}[/bold] ({episodes}; "
+                      f"`vistiff data export {escape(str(episodes_file))} --format lerobot`)")
+    table = Table(title=f"{config.task} ({config.method}), {episodes} episodes from seed {seed}")
+    table.add_column("metric")
+    table.add_column("value", justify="right")
+    table.add_row("success rate", f"{100 * res['success_rate']:.0f} %")
+    for key in ("mean_return", "mean_stiffness", "peak_force", "mean_force",
+                "controller_energy", "mean_calls"):
+        table.add_row(key, f"{res[key]:.4g}")
+    for name, share in res["primitive_usage"].items():
+        table.add_row(f"usage: {name}", f"{100 * share:.0f} %")
+    console.print(table)
