@@ -182,3 +182,27 @@ def test_install_hints_keep_their_extras(monkeypatch) -> None:
     result = runner.invoke(app, ["train", "lift", "--out", "never-written", "--steps", "10"])
     assert result.exit_code == 1 and "vistiff[rl]" in result.output
     assert "vistiff[devices]" in runner.invoke(app, ["teach", "--help"]).output
+
+
+def test_train_env_options_reach_the_run_and_bad_ones_write_nothing(tmp_path) -> None:
+    pytest.importorskip("torch")
+    from vistiff.rl.pamdp import make_env
+    from vistiff.rl.train import load_agent
+
+    out = tmp_path / "maple"
+    result = runner.invoke(app, ["train", "door", "--out", str(out), "--method", "maple",
+                                 "--static-stiffness", "50", "--aff-penalty", "3",
+                                 "--steps", "150", "--eval-episodes", "1"])
+    assert result.exit_code == 0, result.output
+    config = json.loads((out / "config.json").read_text())
+    assert config["env_options"] == {"static_stiffness": 50.0, "aff_penalty": 3.0}
+    trained, _ = load_agent(out)
+    env = make_env(**trained.env_kwargs())
+    assert env.library.static_k == 50.0 and env.aff_penalty == 3.0
+    for wrong, word in ((["--static-stiffness", "50"], "needs method='maple'"),
+                        (["--method", "maple", "--uncoupled"], "needs method='impedance'"),
+                        (["--method", "maple", "--static-stiffness", "5000"], "in [0.0, 400.0]")):
+        bad = tmp_path / "bad"
+        result = runner.invoke(app, ["train", "door", "--out", str(bad), *wrong])
+        assert result.exit_code == 2 and word in " ".join(result.output.split())
+        assert not bad.exists()

@@ -25,6 +25,17 @@ from vistiff.cli._app import (
 PRESETS = ("maple", "cpu", "small")
 
 
+def _env_options(static_stiffness: float | None, coupled: bool,
+                 aff_penalty: float | None) -> dict:
+    """The run's ``env_options`` from the options given (defaults left out)."""
+    options: dict = {} if coupled else {"coupled_affordance": False}
+    if static_stiffness is not None:
+        options["static_stiffness"] = static_stiffness
+    if aff_penalty is not None:
+        options["aff_penalty"] = aff_penalty
+    return options
+
+
 @app.command()
 def train(
     task: Annotated[str, typer.Argument(help="lift, door, push or wipe.")],
@@ -52,6 +63,14 @@ def train(
     minutes: Annotated[float | None, typer.Option(help="Also stop after this much "
                                                        "wall-clock time.")] = None,
     workers: WorkersOption = None,
+    static_stiffness: Annotated[float | None, typer.Option(
+        help="maple: its fixed stiffness, N/m (default: the top of the task's range).")]
+    = None,
+    coupled: Annotated[bool, typer.Option(
+        "--coupled/--uncoupled", help="impedance: couple the stiffness affordance to the "
+                                      "position one (--uncoupled: the ablation).")] = True,
+    aff_penalty: Annotated[float | None, typer.Option(
+        help="Affordance penalty weight per call (default 15).")] = None,
     resume: Annotated[bool, typer.Option(help="Continue the run in OUT from its checkpoint "
                                               "(--steps sets the new total).")] = False,
     force: Annotated[bool, typer.Option(help="Overwrite an existing run folder.")] = False,
@@ -80,7 +99,8 @@ def train(
             steps=100_000 if steps is None else steps, seed=seed,
             eval_every=eval_every, eval_episodes=eval_episodes,
             checkpoint_every=checkpoint_every, sac=dict(SAC_PRESETS[preset]),
-            workers=workers or 0, max_wall_s=None if minutes is None else 60.0 * minutes)
+            workers=workers or 0, max_wall_s=None if minutes is None else 60.0 * minutes,
+            env_options=_env_options(static_stiffness, coupled, aff_penalty))
         res = run_training(out, config, resume=resume, force=force,
                            steps=steps if resume else None)  # None keeps the run's total
     except (ValueError, VistiffError) as exc:

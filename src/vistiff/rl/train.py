@@ -38,6 +38,7 @@ from vistiff.rl.sac import HybridSAC, SACConfig
 from vistiff.rl.spec import TASKS
 from vistiff.rl.workers import RolloutWorkers, random_action, run_training_episode
 from vistiff.skills import save_skill
+from vistiff.tasks.registry import task_class
 
 CHECKPOINT_FORMAT = "vistiff-hrl-checkpoint"
 CHECKPOINT_VERSION = 2
@@ -141,6 +142,16 @@ class TrainConfig:
             self.max_wall_s = finite_scalar("max_wall_s", self.max_wall_s, 0.0, low_open=True)
         SACConfig.from_dict(self.sac)
         known_keys("environment", self.env_options, set(ENV_OPTIONS))
+        if "static_stiffness" in self.env_options:
+            if self.method != "maple":
+                raise InvalidArgumentError(
+                    f"static_stiffness={self.env_options['static_stiffness']!r} needs "
+                    f"method='maple', got method={self.method!r} (impedance picks its own)")
+            lo, hi = task_class(self.task).stiffness_range  # checked before any file
+            finite_scalar("static_stiffness", self.env_options["static_stiffness"], lo, hi)
+        if self.env_options.get("coupled_affordance") is False and self.method != "impedance":
+            raise InvalidArgumentError("coupled_affordance=False needs method='impedance': "
+                                       "MAPLE's affordance scores position only anyway")
 
     def env_kwargs(self) -> dict:
         """Arguments of :func:`vistiff.rl.pamdp.make_env` for this run's environment."""
