@@ -16,27 +16,13 @@ app = typer.Typer(
     no_args_is_help=True,
     add_completion=False,
 )
-
-
 bench_app = typer.Typer(help="Measure performance.", no_args_is_help=True)
-
-
 app.add_typer(bench_app, name="bench")
-
-
 robot_app = typer.Typer(help="Talk to a robot (or its simulator).", no_args_is_help=True)
-
-
 app.add_typer(robot_app, name="robot")
-
-
 data_app = typer.Typer(help="Demonstration datasets: export to LeRobot / robomimic, import, "
                             "summarise (docs/data.md).", no_args_is_help=True)
-
-
 app.add_typer(data_app, name="data")
-
-
 console = Console()
 
 
