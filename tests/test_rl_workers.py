@@ -104,7 +104,7 @@ def test_worker_counts_are_checked() -> None:
         check_workers(usable_cores() + 1)
     with pytest.raises(ValueError, match="workers"):
         TrainConfig(task="lift", workers=-1)
-    assert np.isscalar(worker_seed(3, 10, 1))
+    assert worker_seed(3, 10, 1) == worker_seed(3, 10, 1) != worker_seed(3, 10, 0)
 
 
 def test_workers_exit_when_their_learner_is_killed(tmp_path) -> None:

@@ -98,15 +98,20 @@ def _ray_or_exit() -> None:
 def _check_workers(workers: int | None) -> None:
     if workers is None:
         return
-    if workers < 1:
-        console.print(f"[red]error:[/red] --workers must be at least 1, got {workers} (leave "
-                      "it out to collect in the learner's own process)")
-        raise typer.Exit(2)
-    from vistiff.rl.workers import usable_cores
+    import warnings
 
-    if workers > usable_cores():
-        console.print(f"[yellow]warning:[/yellow] --workers {workers} exceeds the "
-                      f"{usable_cores()} usable CPU cores; workers and learner will share them")
+    from vistiff.rl.workers import check_workers
+
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        try:
+            check_workers(workers)
+        except ValueError as exc:
+            console.print(f"[red]error:[/red] --{escape(str(exc))} (leave --workers out to "
+                          "collect in the learner's own process)")
+            raise typer.Exit(2) from None
+    for w in caught:
+        console.print(f"[yellow]warning:[/yellow] {escape(str(w.message))}")
 
 
 def _rl_or_exit() -> None:

@@ -56,8 +56,14 @@ def thread_lead(force: float, tilt: float, pitch: float, start_force: float = ST
         raise InvalidArgumentError(f"start_force and full_force must be finite with 0 ≤ "
                                    f"start_force < full_force, got {start_force}, {full_force}")
     finite_scalar("jam_angle", jam_angle, 0.0, np.pi / 2, low_open=True)
-    by_force = np.clip((force - start_force) / (full_force - start_force), 0.0, 1.0)
-    return float(pitch / (2 * np.pi) * by_force * max(1.0 - tilt / jam_angle, 0.0))
+    return _lead(force, tilt, pitch, start_force, full_force, jam_angle)
+
+
+def _lead(force: float, tilt: float, pitch: float, start_force: float, full_force: float,
+          jam_angle: float) -> float:
+    """:func:`thread_lead` on checked arguments (the screw's logic tick calls it)."""
+    by_force = min(max((force - start_force) / (full_force - start_force), 0.0), 1.0)
+    return pitch / (2 * np.pi) * by_force * max(1.0 - tilt / jam_angle, 0.0)
 
 
 def drive_torque(depth: float, tilt: float, torque_start: float = TORQUE_START,
@@ -88,6 +94,12 @@ def drive_torque(depth: float, tilt: float, torque_start: float = TORQUE_START,
     length = finite_scalar("engaged_length", engaged_length, 0.0, np.inf, low_open=True)
     jam = finite_scalar("jam_angle", jam_angle, 0.0, np.pi / 2, low_open=True)
     bind = finite_scalar("binding", binding, 0.0)
+    return _torque(depth, tilt, t0, t1, length, jam, bind)
+
+
+def _torque(depth: float, tilt: float, t0: float, t1: float, length: float, jam: float,
+            bind: float) -> float:
+    """:func:`drive_torque` on checked arguments (the screw's logic tick calls it)."""
     return (t0 + (t1 - t0) * min(depth / length, 1.0)) * (1.0 + bind * min(tilt / jam, 1.0))
 
 
@@ -243,7 +255,10 @@ class Screw(Task):
         m.eq_data[self._eq, :5] = 0.0  # the thread holds the screw where it is
         self.data.eq_active[self._eq] = True
         self.lead = 0.0
-        m.dof_frictionloss[self._turn_dof] = drive_torque(0.0, 0.0, **self._torque_law())
+        # Check the thread's constants once here; the logic tick uses the bare formulas.
+        self._law = self._torque_law()
+        thread_lead(0.0, 0.0, self.pitch, self.start_force, self.full_force, self.jam_angle)
+        m.dof_frictionloss[self._turn_dof] = _torque(0.0, 0.0, *self._law)
 
     @property
     def depth(self) -> float:
@@ -273,19 +288,23 @@ class Screw(Task):
         axis = self.data.xmat[self.model.body("screw").id].reshape(3, 3)[:, 2]
         return float(np.arccos(np.clip(abs(tool @ axis), 0.0, 1.0)))
 
-    def _torque_law(self) -> dict:
-        return {"torque_start": self.torque_start, "torque_engaged": self.torque_engaged,
-                "engaged_length": self.engaged_length, "jam_angle": self.jam_angle,
-                "binding": self.binding}
+    def _torque_law(self) -> tuple[float, ...]:
+        """The driving-torque constants, checked once per episode (they are class
+        attributes a subclass or a test may change)."""
+        return tuple(finite_scalar(name, getattr(self, name), 0.0, hi, low_open=open_)
+                     for name, hi, open_ in (("torque_start", np.inf, False),
+                                             ("torque_engaged", np.inf, False),
+                                             ("engaged_length", np.inf, True),
+                                             ("jam_angle", np.pi / 2, True),
+                                             ("binding", np.inf, False)))
 
     def on_logic_tick(self) -> None:
         m, eq = self.model, self._eq
         tilt = self.tilt()
         # (The joint limit at depth 0 is soft: the depth may read a few µm below it.)
-        m.dof_frictionloss[self._turn_dof] = drive_torque(max(self.depth, 0.0), tilt,
-                                                          **self._torque_law())
-        lead = thread_lead(self.axial_force(), tilt, self.pitch, self.start_force,
-                           self.full_force, self.jam_angle)
+        m.dof_frictionloss[self._turn_dof] = _torque(max(self.depth, 0.0), tilt, *self._law)
+        lead = _lead(self.axial_force(), tilt, self.pitch, self.start_force, self.full_force,
+                     self.jam_angle)
         # depth = c0 + lead·turn, re-linearised about the current turn so that the
         # thread's target depth stays continuous (no creep from re-anchoring at the
         # measured depth, which the soft constraint lets sag).

@@ -179,8 +179,7 @@ class EMGTeacher(ReactiveTeacher):
         """Arm, co-contraction and muscles by ``dt``; the channel is the latest sEMG activation."""
         reading = super().read(t, dt)
         p = self.muscles
-        co = self.interface.voltage_for(self.stiffness_command, self.channel_axis) / \
-            self.interface.v_max
+        co = reading.channel / self.interface.v_max  # the co-contraction the arm just chose
         self.a = activation_step(self.a, excitation(co, float(self.effort[2]), p), dt, p)
         self._due += dt * p.fs
         n = int(self._due)
