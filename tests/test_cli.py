@@ -78,11 +78,7 @@ def test_view_unknown_task() -> None:
     assert "empty" in result.output
 
 
-def test_view_pretrained_says_none_ships_and_points_to_policy() -> None:
-    result = runner.invoke(app, ["view", "lift", "--pretrained"])
-    assert result.exit_code == 2
-    assert "no pretrained policy ships" in result.output
-    assert "vistiff view lift --policy RUN" in result.output
+def test_view_takes_one_source_of_actions() -> None:
     both = runner.invoke(app, ["view", "lift", "--expert", "--policy", "run"])
     assert both.exit_code == 2 and "choose one of" in both.output
 

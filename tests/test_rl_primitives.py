@@ -296,3 +296,32 @@ def test_primitive_env_reward_terms_sum_to_the_reward() -> None:
             -15.0 * (1.0 - info["affordance"]), rel=1e-12)
         assert r == (info["reward_progress"] + info["reward_success"]
                      + info["reward_affordance_penalty"])
+
+
+def test_termination_on_success_pays_for_the_budget_left() -> None:
+    """The oracle lifts the cube: the call that lifts it ends the episode, with 2 per atomic
+    step left (progress 1 + success 1, what holding it would earn); without the option the
+    same call leaves the episode running."""
+    from vistiff.rl.oracle import PrimitiveOracle
+
+    for terminate in (True, False):
+        env = make_env("lift", seed=0, terminate_on_success=terminate)
+        oracle = PrimitiveOracle(env)
+        obs, _ = env.reset(seed=4)
+        while True:
+            _, r, term, trunc, info = env.step(oracle(obs))
+            if env.task.success() or trunc:
+                break
+        assert env.task.success() and term == terminate and not trunc
+        left = 150 - env.steps
+        assert left > 0 and info["reward_hold_bonus"] == (2.0 * left if terminate else 0.0)
+        assert r == pytest.approx(info["reward_progress"] + info["reward_success"]
+                                  + info["reward_affordance_penalty"]
+                                  + info["reward_hold_bonus"], rel=1e-12)
+    env = make_env("lift", seed=0, terminate_on_success=True)
+    env.reset(seed=4)
+    env.terminated = True
+    with pytest.raises(ValueError, match="reset"):
+        env.step((0, np.zeros(env.max_params)))
+    with pytest.raises(ValueError, match="terminate_on_success"):
+        make_env("lift", terminate_on_success=1)

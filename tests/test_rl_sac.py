@@ -190,3 +190,61 @@ def test_corrupted_and_foreign_checkpoints_are_rejected(tmp_path) -> None:
 def test_bad_training_options_are_rejected(kwargs, match) -> None:
     with pytest.raises(ValueError, match=match):
         _config(**kwargs)
+
+
+def test_demonstrations_are_the_oracle_episodes_and_count_as_experience(tmp_path) -> None:
+    """The first rows are oracle episodes: their returns equal the oracle's own, replayed
+    independently at the documented seeds and stiffness draws."""
+    from vistiff.rl.oracle import PrimitiveOracle
+    from vistiff.rl.train import DEMO_SEED
+
+    train(tmp_path / "run", _config(steps=450, demo_episodes=2), show_progress=False)
+    with open(tmp_path / "run" / "train.csv") as f:
+        rows = list(csv.DictReader(f))
+    assert [float(r["demo"]) for r in rows] == [1.0, 1.0, 0.0]
+    env = make_env("lift")
+    ks = np.random.default_rng([3, DEMO_SEED]).uniform(0.0, 400.0, 2)
+    for i, (row, k) in enumerate(zip(rows[:2], ks, strict=True)):
+        ep = evaluate(env, PrimitiveOracle(env, float(k)), 1, seed=DEMO_SEED + i)
+        assert float(row["return"]) == pytest.approx(ep["mean_return"], rel=1e-9)
+    assert float(rows[1]["atomic_steps"]) == 300.0  # they count towards the steps
+    with pytest.raises(ValueError, match="demo_episodes"):
+        _config(demo_episodes=-1)
+
+
+def test_observations_are_standardised_by_the_data_before_the_first_update(tmp_path) -> None:
+    run = tmp_path / "run"
+    train(run, _config(sac={**TINY, "normalize_obs": True}), show_progress=False)
+    _, agent = load_agent(run)
+    first = load_checkpoint(run / "checkpoint.pt")["buffer"]["obs"][:TINY["batch_size"]]
+    first = first.numpy().astype(np.float64)
+    std = np.maximum(first.std(axis=0, ddof=1), 1e-2)
+    norm = agent.policy.norm
+    np.testing.assert_allclose(norm.shift.numpy(), first.mean(axis=0), rtol=1e-5, atol=1e-6)
+    np.testing.assert_allclose(norm.scale.numpy(), 1.0 / std, rtol=1e-4)
+    obs = first[:3].astype(np.float32)
+    np.testing.assert_allclose(norm(torch.from_numpy(obs)).numpy(),
+                               (first[:3] - first.mean(axis=0)) / std, rtol=1e-3, atol=1e-4)
+    # A learner without the option keeps the identity.
+    plain = HybridSAC(agent.obs_dim, agent.n, agent.p, SACConfig(**TINY))
+    assert torch.equal(plain.policy.norm(torch.from_numpy(obs)), torch.from_numpy(obs))
+
+
+def test_a_policy_saved_before_normalisation_loads_with_the_identity(tmp_path) -> None:
+    from vistiff.skills import load_skill, save_skill
+
+    agent = HybridSAC(8, 3, 4, SACConfig(**TINY), seed=1)
+    save_skill(tmp_path / "new.npz", agent)
+    data = dict(np.load(tmp_path / "new.npz", allow_pickle=False))
+    old = {k: v for k, v in data.items() if not k.startswith("actor.norm.")}
+    assert len(old) == len(data) - 2
+    header = json.loads(str(old["header"]))
+    header["entries"] = {k: v for k, v in header["entries"].items()
+                         if not k.startswith("actor.norm.")}
+    old["header"] = np.array(json.dumps(header))
+    np.savez(tmp_path / "old.npz", **old)
+    loaded = load_skill(tmp_path / "old.npz")
+    obs = np.linspace(-1, 1, 8)
+    assert loaded.act(obs, deterministic=True)[0] == agent.act(obs, deterministic=True)[0]
+    np.testing.assert_allclose(loaded.act(obs, deterministic=True)[1],
+                               agent.act(obs, deterministic=True)[1], rtol=1e-6)

@@ -26,9 +26,11 @@ PRESETS = ("maple", "cpu", "small")
 
 
 def _env_options(static_stiffness: float | None, coupled: bool,
-                 aff_penalty: float | None) -> dict:
+                 aff_penalty: float | None, terminate: bool = False) -> dict:
     """The run's ``env_options`` from the options given (defaults left out)."""
     options: dict = {} if coupled else {"coupled_affordance": False}
+    if terminate:
+        options["terminate_on_success"] = True
     if static_stiffness is not None:
         options["static_stiffness"] = static_stiffness
     if aff_penalty is not None:
@@ -71,6 +73,14 @@ def train(
                                       "position one (--uncoupled: the ablation).")] = True,
     aff_penalty: Annotated[float | None, typer.Option(
         help="Affordance penalty weight per call (default 15).")] = None,
+    terminate_on_success: Annotated[bool, typer.Option(
+        help="End an episode once the task succeeds, paying the reward of holding the "
+             "success for the budget left (MAPLE runs the whole budget).")] = False,
+    demos: Annotated[int, typer.Option(
+        min=0, help="Episodes of the primitive oracle to learn from first (0: none, as "
+                    "in MAPLE); they count towards --steps.")] = 0,
+    updates_per_call: Annotated[int, typer.Option(
+        min=1, help="Gradient updates per primitive call.")] = 1,
     resume: Annotated[bool, typer.Option(help="Continue the run in OUT from its checkpoint "
                                               "(--steps sets the new total).")] = False,
     force: Annotated[bool, typer.Option(help="Overwrite an existing run folder.")] = False,
@@ -100,7 +110,9 @@ def train(
             eval_every=eval_every, eval_episodes=eval_episodes,
             checkpoint_every=checkpoint_every, sac=dict(SAC_PRESETS[preset]),
             workers=workers or 0, max_wall_s=None if minutes is None else 60.0 * minutes,
-            env_options=_env_options(static_stiffness, coupled, aff_penalty))
+            demo_episodes=demos, updates_per_call=updates_per_call,
+            env_options=_env_options(static_stiffness, coupled, aff_penalty,
+                                     terminate_on_success))
         res = run_training(out, config, resume=resume, force=force,
                            steps=steps if resume else None)  # None keeps the run's total
     except (ValueError, VistiffError) as exc:
@@ -116,7 +128,13 @@ def train(
 
 @app.command("eval")
 def eval_run(
-    run: Annotated[Path, typer.Argument(help="A run folder written by `vistiff train`.")],
+    run: Annotated[Path | None, typer.Argument(
+        help="A run folder written by `vistiff train`, or its policy.npz.")] = None,
+    pretrained: Annotated[str | None, typer.Option(
+        "--pretrained", metavar="TASK",
+        help="Evaluate the policy shipped with vistiff for TASK instead of a run.")] = None,
+    method: Annotated[str, typer.Option(help="With --pretrained: impedance or maple.")]
+    = "impedance",
     episodes: Annotated[int, typer.Option(min=1, help="Evaluation episodes.")] = 20,
     seed: Annotated[int, typer.Option(min=0, help="Seed of the first episode.")] = 10_000,
     json_out: Annotated[bool, typer.Option("--json", help="Print JSON.")] = False,
@@ -128,26 +146,32 @@ def eval_run(
         "export|info`; the figures go to DIR/eval.json.")] = None,
     force: Annotated[bool, typer.Option(help="Replace an existing DIR/episodes.h5.")] = False,
 ) -> None:
-    """Evaluate a trained run's deterministic policy: success rate, return, primitive
-    usage, mean stiffness, contact force and controller energy."""
+    """Evaluate a trained policy's deterministic actions (a run, or --pretrained TASK):
+    success rate, return, primitive usage, mean stiffness, contact force and controller
+    energy."""
     _rl_or_exit()
     _check_video_path(video)
+    if (run is None) == (pretrained is None):
+        console.print("[red]error:[/red] give either RUN or --pretrained TASK")
+        raise typer.Exit(2)
     episodes_file = None if record is None else record / "episodes.h5"
     if episodes_file is not None and episodes_file.exists() and not force:
         console.print(f"[red]error:[/red] {escape(str(episodes_file))} exists; pass --force "
                       "to replace it")
         raise typer.Exit(2)
+    from vistiff.backends.policy import load_policy, policy_env
     from vistiff.errors import VistiffError
     from vistiff.rl.evaluate import evaluate
-    from vistiff.rl.pamdp import make_env
-    from vistiff.rl.train import load_agent
+    from vistiff.rl.pretrained import pretrained_policy
 
     try:
-        config, agent = load_agent(run)
-    except (ValueError, VistiffError) as exc:
+        if pretrained is not None:
+            run = pretrained_policy(pretrained, method)
+        settings, agent = load_policy(run)
+    except (ValueError, VistiffError, OSError) as exc:
         console.print(f"[red]error:[/red] {escape(str(exc))}")
         raise typer.Exit(2) from None
-    env = make_env(**config.env_kwargs())
+    env = policy_env(settings)
     policy = lambda o: agent.act(o, deterministic=True)  # noqa: E731
     if video is not None:
         from vistiff.rl.evaluate import run_episode
@@ -163,7 +187,8 @@ def eval_run(
         from vistiff.rl.record import record_evaluation
 
         res = record_evaluation(env, policy, episodes, seed, episodes_file, force=force,
-                                device=f"policy:{config.method}", attrs={"run": str(run)})
+                                device=f"policy:{settings['method']}",
+                                attrs={"run": str(run)})
     res.pop("episodes")
     if episodes_file is not None:
         (record / "eval.json").write_text(json.dumps(_finite(res), indent=2))
@@ -173,7 +198,8 @@ def eval_run(
     if episodes_file is not None:
         console.print(f"episodes: [bold]{escape(str(episodes_file))}[/bold] ({episodes}; "
                       f"`vistiff data export {escape(str(episodes_file))} --format lerobot`)")
-    table = Table(title=f"{config.task} ({config.method}), {episodes} episodes from seed {seed}")
+    table = Table(title=f"{settings['task']} ({settings['method']}), {episodes} episodes "
+                        f"from seed {seed}")
     table.add_column("metric")
     table.add_column("value", justify="right")
     table.add_row("success rate", f"{100 * res['success_rate']:.0f} %")

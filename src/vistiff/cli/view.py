@@ -25,8 +25,10 @@ def view(
         "train` or its policy.npz (needs PyTorch). Its deterministic action plays episode "
         "after episode.")] = None,
     pretrained: Annotated[bool, typer.Option(
-        "--pretrained", help="A policy shipped with vistiff (none ships yet: use --policy).")]
-    = False,
+        "--pretrained", help="Let the policy shipped with vistiff for TASK act (see "
+                             "`vistiff eval --pretrained`; needs PyTorch).")] = False,
+    method: Annotated[str, typer.Option(help="With --pretrained: impedance or maple.")]
+    = "impedance",
 ) -> None:
     """Open TASK in MuJoCo's interactive viewer: the controller holds the pose, or the
     scripted expert (--expert) or a trained policy (--policy RUN) acts."""
@@ -35,11 +37,13 @@ def view(
         console.print("[red]choose one of --expert, --policy and --pretrained[/red]")
         raise typer.Exit(2)
     if pretrained:
-        console.print("[red]no pretrained policy ships with vistiff yet[/red] (the HRL "
-                      "learner does not reach its targets; docs/hrl.md). Train one and "
-                      f"watch it: vistiff train {task} --out RUN, then vistiff view {task} "
-                      "--policy RUN")
-        raise typer.Exit(2)
+        from vistiff.rl.pretrained import UnknownPretrainedError, pretrained_policy
+
+        try:
+            policy = pretrained_policy(task, method)
+        except UnknownPretrainedError as exc:
+            console.print(f"[red]error:[/red] {escape(str(exc))}")
+            raise typer.Exit(2) from None
     if policy is not None:
         _view_policy(task, policy, seed)
         return

@@ -36,6 +36,9 @@ FORCE_SCALE = FORCE_SCALE_N
 #: Weight of the affordance penalty −w · (1 − affordance), reward units per call (MAPLE
 #: and the HRL paper: 15).
 AFFORDANCE_PENALTY = 15.0
+#: Reward per atomic step of a held success (progress 1 plus success 1): what an episode
+#: that ends on success is paid for each step of the budget it leaves.
+HELD_SUCCESS_REWARD = 2.0
 
 
 class PrimitiveLibrary(Protocol):
@@ -103,6 +106,11 @@ class PrimitiveEnv(gym.Env):
         Weight of the affordance penalty (MAPLE and the HRL paper: 15).
     seed : int, optional
         Seed of the first reset.
+    terminate_on_success : bool
+        End the episode (``terminated``) at the first call after which the task's success
+        holds, paying :data:`HELD_SUCCESS_REWARD` for each atomic step of the budget left
+        (``reward_hold_bonus``): the return of holding the success to the end, without
+        the steps. Off by default, as in MAPLE.
 
     Notes
     -----
@@ -113,8 +121,9 @@ class PrimitiveEnv(gym.Env):
     ``ever_success`` (at any atomic step of the episode so far) and the reward terms, as in
     Gymnasium's MuJoCo environments: ``reward_progress`` (the clipped progress summed over
     the call's atomic steps), ``reward_success`` (its atomic steps in success) and
-    ``reward_affordance_penalty`` (−aff_penalty · (1 − affordance)); the reward is
-    ``reward_progress + reward_success + reward_affordance_penalty``. ``episode_log`` keeps
+    ``reward_affordance_penalty`` (−aff_penalty · (1 − affordance)) and
+    ``reward_hold_bonus`` (0 unless the call ends the episode on success); the reward is
+    their sum. ``episode_log`` keeps
     these dicts for the running episode. ``observers`` (:class:`EpisodeObserver`) hear of
     every reset, atomic step and call.
     """
@@ -122,8 +131,13 @@ class PrimitiveEnv(gym.Env):
     metadata = {"render_modes": []}
 
     def __init__(self, task: Task, library: PrimitiveLibrary, budget: int | None = None,
-                 aff_penalty: float = AFFORDANCE_PENALTY, seed: int | None = None) -> None:
+                 aff_penalty: float = AFFORDANCE_PENALTY, seed: int | None = None,
+                 terminate_on_success: bool = False) -> None:
         self.task, self.library = task, library
+        if not isinstance(terminate_on_success, bool):
+            raise InvalidArgumentError(f"terminate_on_success must be a bool, got "
+                                       f"{terminate_on_success!r}")
+        self.terminate_on_success = terminate_on_success
         self.budget = positive_int("budget", DEFAULT_BUDGET_ATOMIC_STEPS if budget is None
                                    else budget)
         self.aff_penalty = finite_scalar("aff_penalty", aff_penalty, 0.0)
@@ -137,7 +151,7 @@ class PrimitiveEnv(gym.Env):
         self.observation_space = spaces.Box(-np.inf, np.inf, shape=(n_obs,), dtype=np.float64)
         self._seed_next = seed
         self.steps = 0
-        self.ever_success = False
+        self.ever_success = self.terminated = False
         self.episode_log: list[dict[str, Any]] = []
         self.observers: list[EpisodeObserver] = []
 
@@ -159,7 +173,7 @@ class PrimitiveEnv(gym.Env):
         self.task.reset(seed=seed)
         self.library.reset()
         self.steps = 0
-        self.ever_success = False
+        self.ever_success = self.terminated = False
         self.episode_log = []
         for o in self.observers:
             o.on_reset(self)
@@ -185,8 +199,9 @@ class PrimitiveEnv(gym.Env):
     def step(self, action: tuple[int, np.ndarray]
              ) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
         name, params = self.split_action(action)
-        if self.steps >= self.budget:
-            raise InvalidArgumentError("the episode's budget is spent; call reset()")
+        if self.steps >= self.budget or self.terminated:
+            raise InvalidArgumentError("the episode is over (budget spent or success "
+                                       "reached); call reset()")
         task = self.task
         progress, successes = 0.0, 0.0
 
@@ -206,11 +221,14 @@ class PrimitiveEnv(gym.Env):
             return self.steps >= self.budget
 
         result = self.library.execute(name, params, on_step)
+        success = bool(task.success())
+        terminated = self.terminated = self.terminate_on_success and success
         terms = {"reward_progress": progress, "reward_success": successes,
-                 "reward_affordance_penalty": -self.aff_penalty * (1.0 - result.affordance)}
-        reward = (terms["reward_progress"] + terms["reward_success"]
-                  + terms["reward_affordance_penalty"])
-        truncated = self.steps >= self.budget
+                 "reward_affordance_penalty": -self.aff_penalty * (1.0 - result.affordance),
+                 "reward_hold_bonus": (HELD_SUCCESS_REWARD * (self.budget - self.steps)
+                                       if terminated else 0.0)}
+        reward = sum(terms.values())
+        truncated = self.steps >= self.budget and not terminated
         k = result.stiffness
         info = {
             "primitive": name, "params": params.copy(),
@@ -218,9 +236,9 @@ class PrimitiveEnv(gym.Env):
             "stiffness_trace": k.copy(),
             "primitive_success": result.success, "affordance": result.affordance,
             "atomic_steps": result.atomic_steps, "episode_steps": self.steps,
-            "success": bool(task.success()), "ever_success": self.ever_success, **terms,
+            "success": success, "ever_success": self.ever_success, **terms,
         }
         self.episode_log.append(info)
         for o in self.observers:
             o.on_call(self, info)
-        return self._observe(), reward, False, truncated, info
+        return self._observe(), reward, terminated, truncated, info

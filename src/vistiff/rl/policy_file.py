@@ -61,15 +61,18 @@ def decode_policy(data: SkillData) -> Any:
     config = SACConfig.from_dict(data.param("config", (dict,)))
     with torch.random.fork_rng(devices=[]):
         agent = HybridSAC(*dims, config)
+    # Files from before the observation normalisation act with the identity.
+    arrays = {**{PREFIX + k: v.numpy() for k, v in agent.policy.norm.state_dict(
+        prefix="norm.").items()}, **data.arrays}
     expected = agent.policy.state_dict()
-    saved = {k[len(PREFIX):] for k in data.arrays if k.startswith(PREFIX)}
-    if saved != set(expected) or len(saved) != len(data.arrays):
+    saved = {k[len(PREFIX):] for k in arrays if k.startswith(PREFIX)}
+    if saved != set(expected) or len(saved) != len(arrays):
         raise data.fail(f"the actor's tensors do not match a HybridSAC of dims {dims}: "
                         f"missing {sorted(set(expected) - saved)}, unexpected "
-                        f"{sorted(set(data.arrays) - {PREFIX + k for k in expected})}")
+                        f"{sorted(set(arrays) - {PREFIX + k for k in expected})}")
     state = {name: torch.from_numpy(data.array(PREFIX + name, tuple(t.shape),
                                                t.numpy().dtype.name))
-             for name, t in expected.items()}
+             if PREFIX + name in data.arrays else t for name, t in expected.items()}
     agent.policy.load_state_dict(state)
     agent.updates = data.param("updates", (int,))
     return agent

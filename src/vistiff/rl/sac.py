@@ -51,6 +51,12 @@ class SACConfig:
         Discrete target entropy = factor · log K.
     entropy_warmup : int
         Updates during which the parameter target entropy is 0 instead of −P.
+    normalize_obs : bool
+        Standardise every observation entry by the mean and standard deviation of the
+        replay buffer before the first update (the random phase's data; see
+        :meth:`HybridSAC.fit_obs_normalization`), frozen from then on and stored with the
+        actor. Positions in metres vary by centimetres, so
+        unscaled they reach the networks as differences of ~0.01. Off in MAPLE.
     independent_heads : bool
         Train each parameter head on its own critic with equal weight (and its
         temperature on the heads' mean entropy), instead of weighting head k by
@@ -67,14 +73,16 @@ class SACConfig:
     discrete_entropy_factor: float = 0.5
     entropy_warmup: int = 0
     independent_heads: bool = False
+    normalize_obs: bool = False
 
     def __post_init__(self) -> None:
         self.hidden = positive_int("hidden", self.hidden)
         self.batch_size = positive_int("batch_size", self.batch_size)
         self.entropy_warmup = positive_int("entropy_warmup", self.entropy_warmup, zero=True)
-        if not isinstance(self.independent_heads, bool):
-            raise InvalidArgumentError(f"independent_heads must be a bool, got "
-                                       f"{self.independent_heads!r}")
+        for name in ("independent_heads", "normalize_obs"):
+            if not isinstance(getattr(self, name), bool):
+                raise InvalidArgumentError(f"{name} must be a bool, got "
+                                           f"{getattr(self, name)!r}")
         for name in ("lr", "gamma", "tau"):
             setattr(self, name, finite_scalar(name, getattr(self, name), 0.0, 1.0, True))
         self.reward_scale = finite_scalar("reward_scale", self.reward_scale, 0.0, low_open=True)
@@ -105,18 +113,48 @@ def _mlp(n_in: int, n_out: int, hidden: int) -> nn.Sequential:
                          nn.ReLU(), nn.Linear(hidden, n_out))
 
 
+#: Smallest standard deviation :class:`ObsNorm` divides by (observation units: 1 cm for
+#: positions), so that an entry constant in the random phase is not blown up later.
+OBS_STD_FLOOR = 1e-2
+
+
+class ObsNorm(nn.Module):
+    """(obs − shift) · scale, with buffers that travel in the state dict (identity until
+    :meth:`fit`)."""
+
+    def __init__(self, obs_dim: int) -> None:
+        super().__init__()
+        self.register_buffer("shift", torch.zeros(obs_dim))
+        self.register_buffer("scale", torch.ones(obs_dim))
+
+    def forward(self, obs: torch.Tensor) -> torch.Tensor:
+        return (obs - self.shift) * self.scale
+
+    def fit(self, obs: torch.Tensor) -> None:
+        """Standardise by the mean and standard deviation of ``obs`` (N, d)."""
+        with torch.no_grad():
+            self.shift.copy_(obs.mean(0))
+            self.scale.copy_(1.0 / obs.std(0).clamp_min(OBS_STD_FLOOR))
+
+    def complete(self, state: dict, prefix: str) -> dict:
+        """``state`` with identity buffers where a state dict from before them lacks them."""
+        return {**{prefix + k: v for k, v in self.state_dict().items()}, **state}
+
+
 class HybridPolicy(nn.Module):
-    """π(k|s) and one tanh-Gaussian π_k(a|s) per primitive."""
+    """π(k|s) and one tanh-Gaussian π_k(a|s) per primitive, on normalised observations."""
 
     def __init__(self, obs_dim: int, n_discrete: int, param_dim: int, hidden: int) -> None:
         super().__init__()
         self.n, self.p = n_discrete, param_dim
+        self.norm = ObsNorm(obs_dim)
         self.task = _mlp(obs_dim, n_discrete, hidden)
         self.heads = nn.ModuleList(_mlp(obs_dim, 2 * param_dim, hidden)
                                    for _ in range(n_discrete))
 
     def forward(self, obs: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
         """Logits (B, K), means (B, K, P) and log-stds (B, K, P) of the pre-tanh Gaussians."""
+        obs = self.norm(obs)
         out = torch.stack([h(obs) for h in self.heads], dim=1)
         mean, log_std = out[..., :self.p], out[..., self.p:]
         return self.task(obs), mean, log_std.clamp(LOG_STD_MIN, LOG_STD_MAX)
@@ -197,6 +235,16 @@ class HybridSAC:
         return self.policy.act(obs, deterministic)
 
     # ------------------------------------------------------------ learning
+    def fit_obs_normalization(self, obs: np.ndarray) -> None:
+        """Standardise observations, for the actor and the critics alike, by the mean and
+        standard deviation of ``obs`` (N, obs_dim) (see ``SACConfig.normalize_obs``)."""
+        obs = np.asarray(obs, dtype=np.float32)
+        if obs.ndim != 2 or obs.shape[1] != self.obs_dim or obs.shape[0] < 2 \
+                or not np.all(np.isfinite(obs)):
+            raise InvalidArgumentError(f"obs must be finite, of shape (N ≥ 2, {self.obs_dim}), "
+                                       f"got shape {obs.shape}")
+        self.policy.norm.fit(torch.from_numpy(obs))
+
     def _q_all(self, q: nn.Module, obs: torch.Tensor, a: torch.Tensor) -> torch.Tensor:
         """Q for every primitive: obs (B, d), params (B, K, P) → (B, K)."""
         b = obs.shape[0]
@@ -213,20 +261,23 @@ class HybridSAC:
         c = self.config
         obs, k, params = batch["obs"], batch["k"], batch["params"]
         alpha_s, alpha_p = self.log_alpha_s.exp().detach(), self.log_alpha_p.exp().detach()
+        norm = self.policy.norm
         with torch.no_grad():
             a2, logp2, logpi2 = self.policy.sample_all(batch["next_obs"])
-            q_next = torch.min(self._q_all(self.q1_target, batch["next_obs"], a2),
-                               self._q_all(self.q2_target, batch["next_obs"], a2))
+            next_n = norm(batch["next_obs"])
+            q_next = torch.min(self._q_all(self.q1_target, next_n, a2),
+                               self._q_all(self.q2_target, next_n, a2))
             v_next = (logpi2.exp() * (q_next - alpha_p * logp2 - alpha_s * logpi2)).sum(-1)
             y = c.reward_scale * batch["reward"] + (1.0 - batch["done"]) * c.gamma * v_next
-        x = torch.cat((obs, self._eye[k], params), dim=-1)
+        obs_n = norm(obs)
+        x = torch.cat((obs_n, self._eye[k], params), dim=-1)
         q_loss = F.mse_loss(self.q1(x).squeeze(-1), y) + F.mse_loss(self.q2(x).squeeze(-1), y)
         self.opt_q.zero_grad()
         q_loss.backward()
         self.opt_q.step()
 
         a, logp, logpi = self.policy.sample_all(obs)
-        q_new = torch.min(self._q_all(self.q1, obs, a), self._q_all(self.q2, obs, a))
+        q_new = torch.min(self._q_all(self.q1, obs_n, a), self._q_all(self.q2, obs_n, a))
         pi = logpi.exp()
         head_cost = alpha_p * logp - q_new
         if c.independent_heads:
@@ -283,7 +334,8 @@ class HybridSAC:
             raise InvalidArgumentError(
                 f"checkpoint dims {state.get('dims')} do not match this learner's "
                 f"{[self.obs_dim, self.n, self.p]}")
-        for name in ("policy", "q1", "q2", "q1_target", "q2_target"):
+        self.policy.load_state_dict(self.policy.norm.complete(state["policy"], "norm."))
+        for name in ("q1", "q2", "q1_target", "q2_target"):
             getattr(self, name).load_state_dict(state[name])
         with torch.no_grad():
             self.log_alpha_s.copy_(state["log_alpha"][:1])

@@ -31,6 +31,7 @@ from vistiff._checks import finite_scalar, known_keys, positive_int
 from vistiff.envs.primitive_env import PrimitiveEnv
 from vistiff.errors import InvalidArgumentError, VistiffError
 from vistiff.rl.evaluate import EVAL_SEED, evaluate
+from vistiff.rl.oracle import PrimitiveOracle
 from vistiff.rl.pamdp import make_env, resolve_adaptive
 from vistiff.rl.primitives import NAMES
 from vistiff.rl.replay import ReplayBuffer
@@ -46,13 +47,14 @@ CHECKPOINT_VERSION = 2
 READABLE_VERSIONS = (1, 2)
 TRAIN_COLUMNS = ("episode", "atomic_steps", "calls", "updates", "return", "success",
                  "wall_s", "q_loss", "alpha_s", "alpha_p", "entropy_s", "entropy_p",
-                 "q_mean", *(f"n_{name}" for name in NAMES))
+                 "q_mean", *(f"n_{name}" for name in NAMES), "demo")
 EVAL_COLUMNS = ("atomic_steps", "wall_s", "updates", "success_rate", "mean_return",
                 "mean_stiffness", "peak_force", "mean_force", "controller_energy")
 
 
 #: :func:`vistiff.rl.pamdp.make_env` options a run may set (``env_options``).
-ENV_OPTIONS = ("budget", "aff_penalty", "static_stiffness", "coupled_affordance")
+ENV_OPTIONS = ("budget", "aff_penalty", "static_stiffness", "coupled_affordance",
+               "terminate_on_success")
 
 
 class CheckpointError(VistiffError, ValueError):
@@ -88,6 +90,12 @@ class TrainConfig:
     buffer_size : int
     threads : int
         torch CPU threads (results are bit-identical only for the same count).
+    demo_episodes : int
+        Episodes of the primitive oracle (:mod:`vistiff.rl.oracle`) played first, from
+        seeds ``DEMO_SEED + i``, each at a stiffness drawn uniformly in the task's range
+        (impedance method). They go through the same learning as every episode (buffer,
+        updates, ``train.csv`` rows with ``demo`` = 1) and count towards ``steps``. 0 (the
+        default, MAPLE's) learns from its own experience only.
     workers : int
         Worker processes collecting experience (:mod:`vistiff.rl.workers`); 0 collects
         in the learner's own process, the only mode in which a resumed run ends
@@ -117,6 +125,7 @@ class TrainConfig:
     checkpoint_every: int = 10_000
     buffer_size: int = 1_000_000
     threads: int = 1
+    demo_episodes: int = 0
     workers: int = 0
     max_wall_s: float | None = None
     sac: dict = field(default_factory=dict)
@@ -137,6 +146,7 @@ class TrainConfig:
         self.checkpoint_every = positive_int("checkpoint_every", self.checkpoint_every)
         self.buffer_size = positive_int("buffer_size", self.buffer_size)
         self.threads = positive_int("threads", self.threads)
+        self.demo_episodes = positive_int("demo_episodes", self.demo_episodes, zero=True)
         self.workers = positive_int("workers", self.workers, zero=True)
         if self.max_wall_s is not None:
             self.max_wall_s = finite_scalar("max_wall_s", self.max_wall_s, 0.0, low_open=True)
@@ -409,6 +419,8 @@ class _Learning:
         self.buffer.add(*transition)
         batch = self.agent.config.batch_size
         if len(self.buffer) >= batch:
+            if self.agent.updates == 0 and self.agent.config.normalize_obs:
+                self.agent.fit_obs_normalization(self.buffer.obs[:len(self.buffer)])
             for _ in range(self.config.updates_per_call):
                 self.stats = self.agent.update(self.buffer.sample(batch, self.rng))
 
@@ -438,6 +450,32 @@ def _train_episode(env: PrimitiveEnv, learning: _Learning) -> dict[str, float]:
     ret, success = run_training_episode(env, choose, int(learning.rng.integers(2**31)),
                                         on_call)
     return learning.episode_row(ret, success, primitives, env.names)
+
+
+#: First seed of the oracle's demonstration episodes (apart from training's random
+#: seeds, evaluation's 10000 on and the 50-episode evaluations' 50000 on).
+DEMO_SEED = 70_000
+
+
+def _demo_episodes(env: PrimitiveEnv, learning: _Learning, done: int
+                   ) -> Iterator[dict[str, float]]:
+    """Play the oracle episodes after the first ``done`` ones in this process, learning
+    from each call; yields each one's log row. The stiffness draws have their own random
+    stream, so a run's training stream is the same with or without demonstrations."""
+    lib, config = env.library, learning.config
+    draws = np.random.default_rng([config.seed, DEMO_SEED])
+    ks = draws.uniform(lib.k_min, lib.k_max, config.demo_episodes)
+    primitives: list[int] = []
+
+    def on_call(transition: tuple, atomic: int) -> None:
+        primitives.append(transition[1])
+        learning.learn(transition, atomic)
+
+    for i in range(done, config.demo_episodes):
+        primitives.clear()
+        ret, success = run_training_episode(env, PrimitiveOracle(env, float(ks[i])),
+                                            DEMO_SEED + i, on_call)
+        yield {**learning.episode_row(ret, success, primitives, env.names), "demo": 1.0}
 
 
 def _ingest_episode(workers: RolloutWorkers, learning: _Learning,
@@ -526,16 +564,21 @@ def train(out: Path | str, config: TrainConfig | None = None, resume: bool = Fal
         counters, rows = _restore(state, agent, buffer, rng)
     logs = _Logs(out, rows, counters.atomic)
     t_start = time.perf_counter() - counters.wall
+    learning = _Learning(agent, buffer, rng, config, counters)
+    demo_col = TRAIN_COLUMNS.index("demo")
+    demos = _demo_episodes(env, learning, sum(r[demo_col] == 1.0 for r in rows["train"]))
     try:
-        with _progress_bar(show_progress) as bar, _episode_source(
-                env, _Learning(agent, buffer, rng, config, counters)) as next_episode:
+        with _progress_bar(show_progress) as bar, _episode_source(env, learning
+                                                                  ) as next_episode:
             job = bar.add_task(f"{config.task} {config.method}", total=config.steps,
                                completed=counters.atomic, info="")
             while counters.atomic < config.steps and not _out_of_time(config, t_start):
                 if counters.atomic >= counters.next_eval:
                     _evaluate(eval_env, agent, config.eval_episodes, counters, logs, t_start)
                     counters.next_eval += config.eval_every
-                row = next_episode()
+                row = next(demos, None)
+                if row is None:
+                    row = {**next_episode(), "demo": 0.0}
                 logs.add("train", {**row, "episode": counters.episodes,
                                    "atomic_steps": counters.atomic, "calls": counters.calls,
                                    "updates": agent.updates,
