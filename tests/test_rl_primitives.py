@@ -325,3 +325,26 @@ def test_termination_on_success_pays_for_the_budget_left() -> None:
         env.step((0, np.zeros(env.max_params)))
     with pytest.raises(ValueError, match="terminate_on_success"):
         make_env("lift", terminate_on_success=1)
+
+
+def test_potential_shaping_pays_the_change_of_progress_not_its_sum() -> None:
+    """With a weight W the progress term is W · (progress after − before), read from the
+    task around each call; a hand that only holds still earns nothing."""
+    env = make_env("lift", seed=0, potential_shaping=50.0, budget=1000)
+    env.reset(seed=5)
+    rng = np.random.default_rng(2)
+    for _ in range(5):
+        before = float(np.clip(env.task.progress(), 0.0, 1.0))
+        action = (int(rng.integers(len(env.names))), rng.uniform(-1, 1, env.max_params))
+        _, r, _, _, info = env.step(action)
+        after = float(np.clip(env.task.progress(), 0.0, 1.0))
+        assert info["reward_progress"] == pytest.approx(50.0 * (after - before), abs=1e-9)
+        assert r == pytest.approx(sum(info[k] for k in (
+            "reward_progress", "reward_success", "reward_affordance_penalty",
+            "reward_hold_bonus")), rel=1e-12)
+    close = env.names.index("close")
+    env.step((close, np.zeros(env.max_params)))
+    _, r, _, _, info = env.step((close, np.zeros(env.max_params)))
+    assert abs(info["reward_progress"]) < 1e-6 and abs(r) < 1e-6
+    with pytest.raises(ValueError, match="potential_shaping"):
+        make_env("lift", potential_shaping=float("nan"))

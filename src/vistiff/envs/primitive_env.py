@@ -106,6 +106,11 @@ class PrimitiveEnv(gym.Env):
         Weight of the affordance penalty (MAPLE and the HRL paper: 15).
     seed : int, optional
         Seed of the first reset.
+    potential_shaping : float, optional
+        Pay progress as ``potential_shaping`` · (progress after the call − progress before
+        it), potential-based shaping (Ng, Harada & Russell 1999), instead of MAPLE's sum of
+        progress over the call's atomic steps (None, the default). The sum pays a hand
+        parked near the object on every step; the difference pays only for getting closer.
     terminate_on_success : bool
         End the episode (``terminated``) at the first call after which the task's success
         holds, paying :data:`HELD_SUCCESS_REWARD` for each atomic step of the budget left
@@ -132,8 +137,11 @@ class PrimitiveEnv(gym.Env):
 
     def __init__(self, task: Task, library: PrimitiveLibrary, budget: int | None = None,
                  aff_penalty: float = AFFORDANCE_PENALTY, seed: int | None = None,
+                 potential_shaping: float | None = None,
                  terminate_on_success: bool = False) -> None:
         self.task, self.library = task, library
+        self.potential_shaping = (None if potential_shaping is None else finite_scalar(
+            "potential_shaping", potential_shaping, 0.0, low_open=True))
         if not isinstance(terminate_on_success, bool):
             raise InvalidArgumentError(f"terminate_on_success must be a bool, got "
                                        f"{terminate_on_success!r}")
@@ -204,6 +212,7 @@ class PrimitiveEnv(gym.Env):
                                        "reached); call reset()")
         task = self.task
         progress, successes = 0.0, 0.0
+        before = float(np.clip(task.progress(), 0.0, 1.0))
 
         def on_step() -> bool:
             nonlocal progress, successes
@@ -221,6 +230,9 @@ class PrimitiveEnv(gym.Env):
             return self.steps >= self.budget
 
         result = self.library.execute(name, params, on_step)
+        if self.potential_shaping is not None:
+            after = float(np.clip(task.progress(), 0.0, 1.0))
+            progress = self.potential_shaping * (after - before)
         success = bool(task.success())
         terminated = self.terminated = self.terminate_on_success and success
         terms = {"reward_progress": progress, "reward_success": successes,

@@ -35,8 +35,8 @@ def resolve_adaptive(method: str, adaptive: bool | None) -> bool:
 def make_env(task: str, method: str = "impedance", adaptive: bool | None = None,
              seed: int | None = None, budget: int | None = None,
              aff_penalty: float = AFFORDANCE_PENALTY, static_stiffness: float | None = None,
-             coupled_affordance: bool = True, terminate_on_success: bool = False,
-             **task_options: Any) -> PrimitiveEnv:
+             coupled_affordance: bool = True, potential_shaping: float | None = None,
+             terminate_on_success: bool = False, **task_options: Any) -> PrimitiveEnv:
     """The PAMDP environment of ``task`` (one of :data:`TASKS`) for ``method``.
 
     Parameters
@@ -58,6 +58,9 @@ def make_env(task: str, method: str = "impedance", adaptive: bool | None = None,
     coupled_affordance : bool
         The impedance method's stiffness affordance coupled to the position one (default);
         False is the ablation that scores position only.
+    potential_shaping : float, optional
+        Pay progress by its change over a call, times this weight, instead of MAPLE's
+        per-step sum (see :class:`~vistiff.envs.PrimitiveEnv`).
     terminate_on_success : bool
         End episodes on success, paying for the budget left (see
         :class:`~vistiff.envs.PrimitiveEnv`); off by default, as in MAPLE.
@@ -72,6 +75,7 @@ def make_env(task: str, method: str = "impedance", adaptive: bool | None = None,
                                   spec=task_spec, coupled_affordance=coupled_affordance)
     return PrimitiveEnv(t, library, budget=task_spec.episode_budget if budget is None
                         else budget, aff_penalty=aff_penalty, seed=seed,
+                        potential_shaping=potential_shaping,
                         terminate_on_success=terminate_on_success)
 
 

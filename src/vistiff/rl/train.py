@@ -54,7 +54,7 @@ EVAL_COLUMNS = ("atomic_steps", "wall_s", "updates", "success_rate", "mean_retur
 
 #: :func:`vistiff.rl.pamdp.make_env` options a run may set (``env_options``).
 ENV_OPTIONS = ("budget", "aff_penalty", "static_stiffness", "coupled_affordance",
-               "terminate_on_success")
+               "potential_shaping", "terminate_on_success")
 
 
 class CheckpointError(VistiffError, ValueError):
