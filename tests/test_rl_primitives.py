@@ -343,8 +343,16 @@ def test_potential_shaping_pays_the_change_of_progress_not_its_sum() -> None:
             "reward_progress", "reward_success", "reward_affordance_penalty",
             "reward_hold_bonus")), rel=1e-12)
     close = env.names.index("close")
-    env.step((close, np.zeros(env.max_params)))
+    summed = make_env("lift", seed=0, budget=1000)
+    from vistiff.rl.oracle import Call, PrimitiveOracle
+
+    for e in (env, summed):  # the hand parked 3 cm above the cube
+        e.reset(seed=5)
+        e.step(PrimitiveOracle(e).encode(Call("reach", target=e.task.cube_pos() + [0, 0, 0.03])))
+        for _ in range(3):  # let the arm settle
+            e.step((close, np.zeros(e.max_params)))
     _, r, _, _, info = env.step((close, np.zeros(env.max_params)))
-    assert abs(info["reward_progress"]) < 1e-6 and abs(r) < 1e-6
+    assert abs(info["reward_progress"]) < 0.1 and abs(r) < 0.1
+    assert summed.step((close, np.zeros(env.max_params)))[4]["reward_progress"] > 1.0
     with pytest.raises(ValueError, match="potential_shaping"):
         make_env("lift", potential_shaping=float("nan"))
