@@ -301,11 +301,12 @@ def test_primitive_env_reward_terms_sum_to_the_reward() -> None:
 def test_termination_on_success_pays_for_the_budget_left() -> None:
     """The oracle lifts the cube: the call that lifts it ends the episode, with 2 per atomic
     step left (progress 1 + success 1, what holding it would earn); without the option the
-    same call leaves the episode running."""
+    same call leaves the episode running; with potential shaping nothing is left to pay."""
     from vistiff.rl.oracle import PrimitiveOracle
 
-    for terminate in (True, False):
-        env = make_env("lift", seed=0, terminate_on_success=terminate)
+    for terminate, shaping in ((True, None), (False, None), (True, 50.0)):
+        env = make_env("lift", seed=0, terminate_on_success=terminate,
+                       potential_shaping=shaping)
         oracle = PrimitiveOracle(env)
         obs, _ = env.reset(seed=4)
         while True:
@@ -314,7 +315,9 @@ def test_termination_on_success_pays_for_the_budget_left() -> None:
                 break
         assert env.task.success() and term == terminate and not trunc
         left = 150 - env.steps
-        assert left > 0 and info["reward_hold_bonus"] == (2.0 * left if terminate else 0.0)
+        # With potential shaping holding earns nothing, so ending early costs nothing.
+        held = 2.0 if shaping is None else 0.0
+        assert left > 0 and info["reward_hold_bonus"] == (held * left if terminate else 0.0)
         assert r == pytest.approx(info["reward_progress"] + info["reward_success"]
                                   + info["reward_affordance_penalty"]
                                   + info["reward_hold_bonus"], rel=1e-12)

@@ -111,11 +111,13 @@ class PrimitiveEnv(gym.Env):
         it), potential-based shaping (Ng, Harada & Russell 1999), instead of MAPLE's sum of
         progress over the call's atomic steps (None, the default). The sum pays a hand
         parked near the object on every step; the difference pays only for getting closer.
+        Success is then paid through the potential alone (progress is 1 on success), with
+        no per-step success reward, so holding a success earns nothing more.
     terminate_on_success : bool
         End the episode (``terminated``) at the first call after which the task's success
-        holds, paying :data:`HELD_SUCCESS_REWARD` for each atomic step of the budget left
-        (``reward_hold_bonus``): the return of holding the success to the end, without
-        the steps. Off by default, as in MAPLE.
+        holds, paying what holding it to the end of the budget would earn
+        (``reward_hold_bonus``): :data:`HELD_SUCCESS_REWARD` per atomic step left with the
+        summed progress, nothing with potential shaping. Off by default, as in MAPLE.
 
     Notes
     -----
@@ -230,15 +232,16 @@ class PrimitiveEnv(gym.Env):
             return self.steps >= self.budget
 
         result = self.library.execute(name, params, on_step)
+        held = HELD_SUCCESS_REWARD
         if self.potential_shaping is not None:
             after = float(np.clip(task.progress(), 0.0, 1.0))
-            progress = self.potential_shaping * (after - before)
+            progress, successes, held = self.potential_shaping * (after - before), 0.0, 0.0
         success = bool(task.success())
         terminated = self.terminated = self.terminate_on_success and success
         terms = {"reward_progress": progress, "reward_success": successes,
                  "reward_affordance_penalty": -self.aff_penalty * (1.0 - result.affordance),
-                 "reward_hold_bonus": (HELD_SUCCESS_REWARD * (self.budget - self.steps)
-                                       if terminated else 0.0)}
+                 "reward_hold_bonus": held * (self.budget - self.steps) if terminated
+                 else 0.0}
         reward = sum(terms.values())
         truncated = self.steps >= self.budget and not terminated
         k = result.stiffness
