@@ -202,3 +202,21 @@ def test_train_env_options_reach_the_run_and_bad_ones_write_nothing(tmp_path) ->
         result = runner.invoke(app, ["train", "door", "--out", str(bad), *wrong])
         assert result.exit_code == 2 and word in " ".join(result.output.split())
         assert not bad.exists()
+
+
+def test_train_learning_options_reach_the_run(tmp_path) -> None:
+    pytest.importorskip("torch")
+    from vistiff.rl.pamdp import make_env
+    from vistiff.rl.train import load_agent
+
+    out = tmp_path / "run"
+    result = runner.invoke(app, ["train", "lift", "--out", str(out), "--preset", "vistiff",
+                                 "--terminate-on-success", "--potential-shaping", "50",
+                                 "--random-steps", "100", "--updates-per-call", "2",
+                                 "--demos", "1", "--steps", "200", "--eval-episodes", "1"])
+    assert result.exit_code == 0, result.output
+    config, agent = load_agent(out)
+    assert (config.random_steps, config.updates_per_call, config.demo_episodes) == (100, 2, 1)
+    assert agent.config.normalize_obs and agent.config.independent_heads
+    env = make_env(**config.env_kwargs())
+    assert env.terminate_on_success and env.potential_shaping == 50.0

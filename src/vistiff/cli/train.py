@@ -22,15 +22,18 @@ from vistiff.cli._app import (
     console,
 )
 
-PRESETS = ("maple", "cpu", "small")
+PRESETS = ("maple", "cpu", "small", "vistiff")
 
 
 def _env_options(static_stiffness: float | None, coupled: bool,
-                 aff_penalty: float | None, terminate: bool = False) -> dict:
+                 aff_penalty: float | None, terminate: bool = False,
+                 potential_shaping: float | None = None) -> dict:
     """The run's ``env_options`` from the options given (defaults left out)."""
     options: dict = {} if coupled else {"coupled_affordance": False}
     if terminate:
         options["terminate_on_success"] = True
+    if potential_shaping is not None:
+        options["potential_shaping"] = potential_shaping
     if static_stiffness is not None:
         options["static_stiffness"] = static_stiffness
     if aff_penalty is not None:
@@ -54,8 +57,10 @@ def train(
     = None,
     seed: Annotated[int, typer.Option(help="Random seed.")] = 0,
     preset: Annotated[str, typer.Option(help="SAC hyperparameters: maple (batch 1024, lr "
-                                             "3e-5), cpu (batch 256, lr 3e-4) or small "
-                                             "(cpu with hidden 128).")]
+                                             "3e-5), cpu (batch 256, lr 3e-4), small "
+                                             "(cpu with hidden 128) or vistiff (small with "
+                                             "standardised observations and independent "
+                                             "parameter heads).")]
     = "maple",
     eval_every: Annotated[int, typer.Option(help="Atomic steps between evaluations.")]
     = 10_000,
@@ -76,6 +81,12 @@ def train(
     terminate_on_success: Annotated[bool, typer.Option(
         help="End an episode once the task succeeds, paying the reward of holding the "
              "success for the budget left (MAPLE runs the whole budget).")] = False,
+    potential_shaping: Annotated[float | None, typer.Option(
+        help="Pay progress by its change over a call, times this weight (default: MAPLE's "
+             "per-step sum).")] = None,
+    random_steps: Annotated[int, typer.Option(
+        min=0, help="Atomic steps of uniformly random actions before the policy acts.")]
+    = 3_000,
     demos: Annotated[int, typer.Option(
         min=0, help="Episodes of the primitive oracle to learn from first (0: none, as "
                     "in MAPLE); they count towards --steps.")] = 0,
@@ -111,8 +122,9 @@ def train(
             checkpoint_every=checkpoint_every, sac=dict(SAC_PRESETS[preset]),
             workers=workers or 0, max_wall_s=None if minutes is None else 60.0 * minutes,
             demo_episodes=demos, updates_per_call=updates_per_call,
+            random_steps=random_steps,
             env_options=_env_options(static_stiffness, coupled, aff_penalty,
-                                     terminate_on_success))
+                                     terminate_on_success, potential_shaping))
         res = run_training(out, config, resume=resume, force=force,
                            steps=steps if resume else None)  # None keeps the run's total
     except (ValueError, VistiffError) as exc:
