@@ -248,3 +248,22 @@ def test_a_policy_saved_before_normalisation_loads_with_the_identity(tmp_path) -
     assert loaded.act(obs, deterministic=True)[0] == agent.act(obs, deterministic=True)[0]
     np.testing.assert_allclose(loaded.act(obs, deterministic=True)[1],
                                agent.act(obs, deterministic=True)[1], rtol=1e-6)
+
+
+def test_temperatures_stay_under_their_bound() -> None:
+    """Both temperatures start at 1; bounded at 0.5, they are at most 0.5 after the first
+    update, whichever way their losses pull."""
+    agent = HybridSAC(4, 3, 2, SACConfig(**TINY, max_alpha=0.5), seed=0)
+    batch = {"obs": torch.randn(16, 4), "k": torch.randint(0, 3, (16,)),
+             "params": torch.rand(16, 2) * 2 - 1, "reward": torch.randn(16),
+             "next_obs": torch.randn(16, 4), "done": torch.zeros(16)}
+    first = agent.update(batch)
+    second = agent.update(batch)
+    assert first["alpha_s"] == first["alpha_p"] == 1.0  # the ones the first update used
+    assert second["alpha_s"] <= 0.5 + 1e-7 and second["alpha_p"] <= 0.5 + 1e-7
+    free = HybridSAC(4, 3, 2, SACConfig(**TINY), seed=0)
+    free.update(batch)
+    assert float(free.log_alpha_s.detach().exp()) > 0.5  # unbounded: one small step from 1
+    for bad in (0.0, -1.0, float("nan")):
+        with pytest.raises(ValueError, match="max_alpha"):
+            SACConfig(max_alpha=bad)

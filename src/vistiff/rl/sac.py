@@ -51,6 +51,11 @@ class SACConfig:
         Discrete target entropy = factor · log K.
     entropy_warmup : int
         Updates during which the parameter target entropy is 0 instead of −P.
+    max_alpha : float, optional
+        Upper bound of both temperatures (None: unbounded, as in MAPLE). A task policy that
+        the critic pushes below its target entropy raises α, whose entropy bonus inflates
+        every soft value and with it the critic's noise, which pushes the policy further
+        from the target: bounded, the loop cannot run away.
     normalize_obs : bool
         Standardise every observation entry by the mean and standard deviation of the
         replay buffer before the first update (the random phase's data; see
@@ -73,6 +78,7 @@ class SACConfig:
     discrete_entropy_factor: float = 0.5
     entropy_warmup: int = 0
     independent_heads: bool = False
+    max_alpha: float | None = None
     normalize_obs: bool = False
 
     def __post_init__(self) -> None:
@@ -88,6 +94,8 @@ class SACConfig:
         self.reward_scale = finite_scalar("reward_scale", self.reward_scale, 0.0, low_open=True)
         self.discrete_entropy_factor = finite_scalar(
             "discrete_entropy_factor", self.discrete_entropy_factor, 0.0, 1.0)
+        if self.max_alpha is not None:
+            self.max_alpha = finite_scalar("max_alpha", self.max_alpha, 0.0, low_open=True)
 
     @classmethod
     def from_dict(cls, d: dict) -> SACConfig:
@@ -106,7 +114,7 @@ SAC_PRESETS: dict[str, dict[str, float | int]] = {
     "cpu": {"batch_size": 256, "hidden": 256, "lr": 3e-4, "tau": 5e-3},
     "small": {"batch_size": 256, "hidden": 128, "lr": 3e-4, "tau": 5e-3},
     "vistiff": {"batch_size": 256, "hidden": 128, "lr": 3e-4, "tau": 5e-3,
-                "normalize_obs": True, "independent_heads": True},
+                "normalize_obs": True, "independent_heads": True, "max_alpha": 1.0},
     "quick": {"batch_size": 16, "hidden": 32, "lr": 3e-3, "tau": 5e-3},
 }
 
@@ -304,6 +312,10 @@ class HybridSAC:
         self.opt_alpha.zero_grad()
         alpha_loss.backward()
         self.opt_alpha.step()
+        if c.max_alpha is not None:
+            with torch.no_grad():
+                for log_alpha in (self.log_alpha_s, self.log_alpha_p):
+                    log_alpha.clamp_(max=math.log(c.max_alpha))
 
         with torch.no_grad():
             for net, tgt in ((self.q1, self.q1_target), (self.q2, self.q2_target)):
