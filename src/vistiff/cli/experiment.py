@@ -30,6 +30,10 @@ def experiment(
     minutes: Annotated[float | None, typer.Option(help="hrl: wall-clock limit per run.")]
     = None,
     workers: WorkersOption = None,
+    recipe: Annotated[str, typer.Option(
+        help="hrl: how every run learns: vistiff (the settings that learned lift here: "
+             "docs/hrl.md) or maple (MAPLE's reward and exploration, cpu preset).")]
+    = "vistiff",
     ray: Annotated[str | None, typer.Option(
         help="hrl: train the task x method x seed grid as Ray Tune trials: 'local' (Ray on "
              "this machine), 'auto' (the cluster this machine is in) or the head's "
@@ -73,7 +77,8 @@ def experiment(
                       + ", ".join(EXPERIMENTS))
         raise typer.Exit(2)
     if name == "hrl":
-        _experiment_hrl(out, quick, seed, tasks, seeds, steps, minutes, video, workers, ray)
+        _experiment_hrl(out, quick, seed, tasks, seeds, steps, minutes, video, workers, ray,
+                        recipe)
     else:
         _EXPERIMENT_SUMMARIES[name](out, quick, seed, video)
     if video:
@@ -85,7 +90,7 @@ def experiment(
 
 def _experiment_hrl(out: Path, quick: bool, seed: int, tasks: str, seeds: int,
                     steps: int | None, minutes: float | None, video: bool,
-                    workers: int | None, ray: str | None) -> None:
+                    workers: int | None, ray: str | None, recipe: str = "vistiff") -> None:
     """Run ``vistiff experiment hrl`` and print success and contact force per task and method."""
     _rl_or_exit()
     _check_workers(workers)
@@ -97,7 +102,7 @@ def _experiment_hrl(out: Path, quick: bool, seed: int, tasks: str, seeds: int,
     try:
         m = hrl.run(out, tasks=tuple(t.strip() for t in tasks.split(",") if t.strip()),
                     seeds=seeds, steps=steps, quick=quick, seed=seed, minutes=minutes,
-                    video=video, workers=workers or 0, ray=ray)
+                    video=video, workers=workers or 0, ray=ray, recipe=recipe)
     except (ValueError, VistiffError) as exc:
         console.print(f"[red]error:[/red] {escape(str(exc))}")
         raise typer.Exit(2) from None

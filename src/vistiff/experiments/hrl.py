@@ -45,17 +45,37 @@ def run_name(task: str, label: str, seed: int) -> str:
     return f"{task}-{label}-s{seed}"
 
 
+#: How the experiment trains, over the arm's own settings: "vistiff", the third pass on
+#: lift (docs/hrl.md: standardised observations, independent heads, bounded
+#: temperatures, potential-based shaping, termination on success, 20 oracle
+#: demonstrations), or "maple", MAPLE's reward and exploration with the cpu preset.
+RECIPES = ("vistiff", "maple")
+_VISTIFF_ENV = {"terminate_on_success": True, "aff_penalty": 3.0, "potential_shaping": 50.0}
+
+
 def _config(task: str, arm: Arm, seed: int, steps: int, quick: bool,
-            minutes: float | None = None, workers: int = 0) -> TrainConfig:
+            minutes: float | None = None, workers: int = 0,
+            recipe: str = "vistiff") -> TrainConfig:
+    vistiff = recipe == "vistiff"
+    env = {**(_VISTIFF_ENV if vistiff else {}), **arm.env_options}
+    random_steps = 3_500 if vistiff else 5_000
     return TrainConfig(task=task, method=arm.method, adaptive=arm.adaptive,
-                       env_options=dict(arm.env_options), steps=steps, seed=seed,
+                       env_options=env, steps=steps, seed=seed,
                        workers=workers,
                        max_wall_s=None if minutes is None else 60.0 * minutes,
-                       random_steps=300 if quick else 5_000,
+                       random_steps=300 if quick else random_steps,
+                       updates_per_call=2 if vistiff else 1,
+                       demo_episodes=(1 if quick else 20) if vistiff else 0,
                        eval_every=450 if quick else 10_000,
                        eval_episodes=1 if quick else 10,
                        checkpoint_every=450 if quick else 20_000,
-                       sac=dict(SAC_PRESETS["quick" if quick else "cpu"]))
+                       sac=dict(_preset(quick, recipe)))
+
+
+def _preset(quick: bool, recipe: str) -> dict:
+    if quick:
+        return SAC_PRESETS["quick"]
+    return SAC_PRESETS["vistiff" if recipe == "vistiff" else "cpu"]
 
 
 def _train_or_reuse(path: Path, config: TrainConfig, show_progress: bool) -> None:
@@ -207,7 +227,7 @@ def run(out: Path | str, tasks: tuple[str, ...] = TASKS, seeds: int = 3,
         steps: int | None = None, quick: bool = False, seed: int = 0,
         eval_episodes: int | None = None, minutes: float | None = None,
         show_progress: bool = True, video: bool = False, workers: int = 0,
-        ray: str | None = None) -> dict:
+        ray: str | None = None, recipe: str = "vistiff") -> dict:
     """Train every arm (:func:`._hrl_arms.arms`) on ``tasks`` × ``seeds`` and write the
     comparison.
 
@@ -236,6 +256,9 @@ def run(out: Path | str, tasks: tuple[str, ...] = TASKS, seeds: int = 3,
         Train the grid as Ray Tune trials (:mod:`vistiff.rl.ray_grid`): "local", "auto"
         or a cluster's HOST:PORT; results and checkpoints under ``OUT/ray``. Without
         it, the runs train one after another in this process.
+    recipe : {"vistiff", "maple"}
+        How every arm trains (:data:`RECIPES`): the settings that learned lift here, or
+        MAPLE's reward and exploration with the "cpu" preset.
 
     Returns
     -------
@@ -250,16 +273,18 @@ def run(out: Path | str, tasks: tuple[str, ...] = TASKS, seeds: int = 3,
     if bad or not tasks:
         raise ValueError(f"tasks must be a non-empty subset of {list(TASKS)}, got {tasks!r}")
     seeds = positive_int("seeds", seeds)
+    if recipe not in RECIPES:
+        raise ValueError(f"recipe must be one of {list(RECIPES)}, got {recipe!r}")
     out = _output.prepare(out)
     steps = steps or (QUICK_STEPS if quick else STEPS)
     n_eval = eval_episodes or (2 if quick else 20)
     metrics: dict = {"config": {"tasks": list(tasks), "seeds": seeds, "steps": steps,
                                 "minutes": minutes, "quick": quick, "workers": workers,
-                                "ray": ray,
-                                "sac": SAC_PRESETS["quick" if quick else "cpu"]}}
+                                "ray": ray, "recipe": recipe,
+                                "sac": _preset(quick, recipe)}}
     task_arms = {t: arms(t, quick) for t in tasks}
     seed_range = range(seed, seed + seeds)
-    grid = {run_name(t, a.label, s): _config(t, a, s, steps, quick, minutes, workers)
+    grid = {run_name(t, a.label, s): _config(t, a, s, steps, quick, minutes, workers, recipe)
             for t in tasks for a in task_arms[t] for s in seed_range}
     if ray is not None:
         _train_on_ray(out, grid, ray, workers)
