@@ -31,9 +31,9 @@ def experiment(
     = None,
     workers: WorkersOption = None,
     recipe: Annotated[str, typer.Option(
-        help="hrl: how every run learns: vistiff (the settings that learned lift here: "
-             "docs/hrl.md) or maple (MAPLE's reward and exploration, cpu preset).")]
-    = "vistiff",
+        help="hrl: how every run learns: maple (MAPLE's reward and exploration, cpu "
+             "preset) or vistiff (the third pass's settings, docs/hrl.md: faster at first, "
+             "then unstable).")] = "maple",
     ray: Annotated[str | None, typer.Option(
         help="hrl: train the task x method x seed grid as Ray Tune trials: 'local' (Ray on "
              "this machine), 'auto' (the cluster this machine is in) or the head's "
@@ -90,7 +90,7 @@ def experiment(
 
 def _experiment_hrl(out: Path, quick: bool, seed: int, tasks: str, seeds: int,
                     steps: int | None, minutes: float | None, video: bool,
-                    workers: int | None, ray: str | None, recipe: str = "vistiff") -> None:
+                    workers: int | None, ray: str | None, recipe: str = "maple") -> None:
     """Run ``vistiff experiment hrl`` and print success and contact force per task and method."""
     _rl_or_exit()
     _check_workers(workers)

@@ -79,8 +79,9 @@ def train(
     aff_penalty: Annotated[float | None, typer.Option(
         help="Affordance penalty weight per call (default 15).")] = None,
     terminate_on_success: Annotated[bool, typer.Option(
-        help="End an episode once the task succeeds, paying the reward of holding the "
-             "success for the budget left (MAPLE runs the whole budget).")] = False,
+        help="End an episode once the task succeeds, paying what holding the success to "
+             "the end would earn (nothing with --potential-shaping); MAPLE runs the whole "
+             "budget.")] = False,
     potential_shaping: Annotated[float | None, typer.Option(
         help="Pay progress by its change over a call, times this weight (default: MAPLE's "
              "per-step sum).")] = None,

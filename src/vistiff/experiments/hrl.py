@@ -45,17 +45,18 @@ def run_name(task: str, label: str, seed: int) -> str:
     return f"{task}-{label}-s{seed}"
 
 
-#: How the experiment trains, over the arm's own settings: "vistiff", the third pass on
-#: lift (docs/hrl.md: standardised observations, independent heads, bounded
+#: How the experiment trains, over the arm's own settings: "maple", MAPLE's reward and
+#: exploration with the cpu preset (door: 2 of 3 seeds at 100 %), or "vistiff", the
+#: third pass on lift (docs/hrl.md: standardised observations, independent heads, bounded
 #: temperatures, potential-based shaping, termination on success, 20 oracle
-#: demonstrations), or "maple", MAPLE's reward and exploration with the cpu preset.
-RECIPES = ("vistiff", "maple")
+#: demonstrations), measured faster at first and then unstable.
+RECIPES = ("maple", "vistiff")
 _VISTIFF_ENV = {"terminate_on_success": True, "aff_penalty": 3.0, "potential_shaping": 50.0}
 
 
 def _config(task: str, arm: Arm, seed: int, steps: int, quick: bool,
             minutes: float | None = None, workers: int = 0,
-            recipe: str = "vistiff") -> TrainConfig:
+            recipe: str = "maple") -> TrainConfig:
     vistiff = recipe == "vistiff"
     env = {**(_VISTIFF_ENV if vistiff else {}), **arm.env_options}
     random_steps = 3_500 if vistiff else 5_000
@@ -227,7 +228,7 @@ def run(out: Path | str, tasks: tuple[str, ...] = TASKS, seeds: int = 3,
         steps: int | None = None, quick: bool = False, seed: int = 0,
         eval_episodes: int | None = None, minutes: float | None = None,
         show_progress: bool = True, video: bool = False, workers: int = 0,
-        ray: str | None = None, recipe: str = "vistiff") -> dict:
+        ray: str | None = None, recipe: str = "maple") -> dict:
     """Train every arm (:func:`._hrl_arms.arms`) on ``tasks`` × ``seeds`` and write the
     comparison.
 
@@ -256,9 +257,9 @@ def run(out: Path | str, tasks: tuple[str, ...] = TASKS, seeds: int = 3,
         Train the grid as Ray Tune trials (:mod:`vistiff.rl.ray_grid`): "local", "auto"
         or a cluster's HOST:PORT; results and checkpoints under ``OUT/ray``. Without
         it, the runs train one after another in this process.
-    recipe : {"vistiff", "maple"}
-        How every arm trains (:data:`RECIPES`): the settings that learned lift here, or
-        MAPLE's reward and exploration with the "cpu" preset.
+    recipe : {"maple", "vistiff"}
+        How every arm trains (:data:`RECIPES`): MAPLE's reward and exploration with the
+        "cpu" preset, or the third pass's settings.
 
     Returns
     -------
