@@ -43,3 +43,19 @@ def test_maple_is_the_best_of_its_sweep_ties_to_the_lower_force() -> None:
     assert entries["maple"]["run_label"] == "maple-K200"
     assert entries["maple"]["static_stiffness_N_per_m"] == 200.0
     assert [e["static_stiffness_N_per_m"] for e in entries["maple_sweep"]] == [50.0, 200.0, 400.0]
+
+
+def test_the_vistiff_recipe_keeps_each_arms_own_settings() -> None:
+    pytest.importorskip("torch")
+    from vistiff.experiments.hrl import _config
+
+    for arm in arms("door", quick=False):
+        config = _config("door", arm, 0, 1000, quick=False, recipe="vistiff")
+        env = make_env(**config.env_kwargs())
+        assert env.terminate_on_success and env.potential_shaping == 50.0
+        assert env.aff_penalty == 3.0 and config.demo_episodes == 20
+        assert env.library.coupled == (arm.label != "impedance-uncoupled")
+        if arm.method == "maple":
+            assert env.library.static_k == arm.env_options["static_stiffness"]
+        plain = _config("door", arm, 0, 1000, quick=False)
+        assert plain.demo_episodes == 0 and "potential_shaping" not in plain.env_options
