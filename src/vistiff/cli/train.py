@@ -58,9 +58,9 @@ def train(
     seed: Annotated[int, typer.Option(help="Random seed.")] = 0,
     preset: Annotated[str, typer.Option(help="SAC hyperparameters: maple (batch 1024, lr "
                                              "3e-5), cpu (batch 256, lr 3e-4), small "
-                                             "(cpu with hidden 128) or vistiff (small with "
-                                             "standardised observations and independent "
-                                             "parameter heads).")]
+                                             "(cpu with hidden 128) or vistiff (small at lr "
+                                             "1e-4, standardised observations, independent "
+                                             "heads, temperatures at most 1).")]
     = "maple",
     eval_every: Annotated[int, typer.Option(help="Atomic steps between evaluations.")]
     = 10_000,

@@ -106,14 +106,15 @@ class SACConfig:
 #: Hyperparameter presets (:class:`SACConfig` fields over MAPLE's defaults): "maple"
 #: (MAPLE's own: batch 1024, lr 3e-5; 143 ms per update on one core of the 2-core CI
 #: machine), "cpu" (what the ``hrl`` experiment and ``vistiff train --preset cpu`` use on
-#: a CPU: 38 ms), "small" (the issue-10 lift runs' hidden 128: 17.5 ms), "vistiff" (small,
-#: with standardised observations and independent heads: the third pass on lift, see
-#: docs/hrl.md) and "quick" (tiny networks for pipeline checks).
+#: a CPU: 38 ms), "small" (the issue-10 lift runs' hidden 128: 17.5 ms), "vistiff" (small
+#: at lr 1e-4, with standardised observations, independent heads and temperatures bounded
+#: at 1: what learned lift in the third pass, see docs/hrl.md) and "quick" (tiny networks
+#: for pipeline checks).
 SAC_PRESETS: dict[str, dict[str, float | int]] = {
     "maple": {},
     "cpu": {"batch_size": 256, "hidden": 256, "lr": 3e-4, "tau": 5e-3},
     "small": {"batch_size": 256, "hidden": 128, "lr": 3e-4, "tau": 5e-3},
-    "vistiff": {"batch_size": 256, "hidden": 128, "lr": 3e-4, "tau": 5e-3,
+    "vistiff": {"batch_size": 256, "hidden": 128, "lr": 1e-4, "tau": 5e-3,
                 "normalize_obs": True, "independent_heads": True, "max_alpha": 1.0},
     "quick": {"batch_size": 16, "hidden": 32, "lr": 3e-3, "tau": 5e-3},
 }
