@@ -49,7 +49,7 @@ def run_name(task: str, label: str, seed: int) -> str:
 #: exploration with the cpu preset (door: 2 of 3 seeds at 100 %), or "vistiff", the
 #: third pass on lift (docs/hrl.md: standardised observations, independent heads, bounded
 #: temperatures, potential-based shaping, termination on success, 20 oracle
-#: demonstrations), measured faster at first and then unstable.
+#: demonstrations, lr 1e-4): lift learned on 1 seed of 3, door unstable.
 RECIPES = ("maple", "vistiff")
 _VISTIFF_ENV = {"terminate_on_success": True, "aff_penalty": 3.0, "potential_shaping": 50.0}
 

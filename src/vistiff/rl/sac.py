@@ -60,8 +60,8 @@ class SACConfig:
         Standardise every observation entry by the mean and standard deviation of the
         replay buffer before the first update (the random phase's data; see
         :meth:`HybridSAC.fit_obs_normalization`), frozen from then on and stored with the
-        actor. Positions in metres vary by centimetres, so
-        unscaled they reach the networks as differences of ~0.01. Off in MAPLE.
+        actor. Positions in metres vary by centimetres, so unscaled they reach the
+        networks as differences of ~0.01. Off in MAPLE.
     independent_heads : bool
         Train each parameter head on its own critic with equal weight (and its
         temperature on the heads' mean entropy), instead of weighting head k by
@@ -150,7 +150,9 @@ class ObsNorm(nn.Module):
 
     def complete(self, state: dict, prefix: str) -> dict:
         """``state`` with identity buffers where a state dict from before them lacks them."""
-        return {**{prefix + k: v for k, v in self.state_dict().items()}, **state}
+        identity = {prefix + "shift": torch.zeros_like(self.shift),
+                    prefix + "scale": torch.ones_like(self.scale)}
+        return {**identity, **state}
 
 
 class HybridPolicy(nn.Module):
