@@ -214,7 +214,8 @@ class PrimitiveEnv(gym.Env):
                                        "reached); call reset()")
         task = self.task
         progress, successes = 0.0, 0.0
-        before = float(np.clip(task.progress(), 0.0, 1.0))
+        shaped = self.potential_shaping is not None
+        before = float(np.clip(task.progress(), 0.0, 1.0)) if shaped else 0.0
 
         def on_step() -> bool:
             nonlocal progress, successes
@@ -233,7 +234,7 @@ class PrimitiveEnv(gym.Env):
 
         result = self.library.execute(name, params, on_step)
         held = HELD_SUCCESS_REWARD
-        if self.potential_shaping is not None:
+        if shaped:
             after = float(np.clip(task.progress(), 0.0, 1.0))
             progress, successes, held = self.potential_shaping * (after - before), 0.0, 0.0
         success = bool(task.success())

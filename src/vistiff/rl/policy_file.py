@@ -62,8 +62,8 @@ def decode_policy(data: SkillData) -> Any:
     with torch.random.fork_rng(devices=[]):
         agent = HybridSAC(*dims, config)
     # Files from before the observation normalisation act with the identity.
-    arrays = {**{PREFIX + k: v.numpy() for k, v in agent.policy.norm.state_dict(
-        prefix="norm.").items()}, **data.arrays}
+    identity = agent.policy.norm.complete({}, "norm.")
+    arrays = {**{PREFIX + k: v.numpy() for k, v in identity.items()}, **data.arrays}
     expected = agent.policy.state_dict()
     saved = {k[len(PREFIX):] for k in arrays if k.startswith(PREFIX)}
     if saved != set(expected) or len(saved) != len(arrays):
