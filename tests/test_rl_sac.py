@@ -186,6 +186,11 @@ def test_corrupted_and_foreign_checkpoints_are_rejected(tmp_path) -> None:
     ({"steps": -5}, "steps"), ({"seed": -1}, "seed"), ({"sac": {"lr": float("nan")}}, "lr"),
     ({"sac": {"batchsize": 3}}, "batchsize"), ({"max_wall_s": 0.0}, "max_wall_s"),
     ({"method": "maple", "adaptive": True}, "adaptive"),
+    ({"demo_fraction": 0.3}, "demo_episodes > 0"),
+    ({"demo_fraction": 1.0, "demo_episodes": 2}, "below 1"),
+    ({"demo_fraction": float("nan"), "demo_episodes": 2}, "demo_fraction"),
+    ({"demo_fraction": -0.1, "demo_episodes": 2}, "demo_fraction"),
+    ({"sac": {"critic_layer_norm": 1}}, "critic_layer_norm"),
 ])
 def test_bad_training_options_are_rejected(kwargs, match) -> None:
     with pytest.raises(ValueError, match=match):
@@ -267,3 +272,30 @@ def test_temperatures_stay_under_their_bound() -> None:
     for bad in (0.0, -1.0, float("nan")):
         with pytest.raises(ValueError, match="max_alpha"):
             SACConfig(max_alpha=bad)
+
+
+def test_demonstrations_stay_in_the_buffer_and_fill_their_share_of_batches(tmp_path) -> None:
+    run = tmp_path / "run"
+    train(run, _config(steps=450, demo_episodes=2, demo_fraction=0.5), show_progress=False)
+    with open(run / "train.csv") as f:
+        rows = list(csv.DictReader(f))
+    buffer = load_checkpoint(run / "checkpoint.pt")["buffer"]
+    assert buffer["kept"] == int(float(rows[1]["calls"]))  # the two oracle episodes' calls
+    assert float(rows[0]["demo"]) == 1.0 and float(rows[2]["demo"]) == 0.0
+
+
+def test_layer_normalised_critics_stay_bounded_far_from_the_data() -> None:
+    """After layer normalisation and ReLU each hidden vector has norm ≤ √H·max|γ| + ‖β‖,
+    so |Q| ≤ ‖w_out‖·that + |b_out| for any input; a plain critic grows with the input."""
+    torch.manual_seed(0)
+    ln = HybridSAC(6, 3, 2, SACConfig(**TINY, critic_layer_norm=True), seed=0).q1
+    plain = HybridSAC(6, 3, 2, SACConfig(**TINY), seed=0).q1
+    norm2, out = ln[4], ln[6]
+    h = TINY["hidden"]
+    bound = (out.weight.norm() * (h ** 0.5 * norm2.weight.abs().max() + norm2.bias.norm())
+             + out.bias.abs()).item()
+    x = torch.randn(256, 11)
+    with torch.no_grad():
+        for scale in (1.0, 1e3, 1e6):
+            assert ln(scale * x).abs().max().item() <= bound + 1e-5
+        assert plain(1e6 * x).abs().max().item() > 1e3 * plain(x).abs().max().item()

@@ -91,6 +91,11 @@ def train(
     demos: Annotated[int, typer.Option(
         min=0, help="Episodes of the primitive oracle to learn from first (0: none, as "
                     "in MAPLE); they count towards --steps.")] = 0,
+    demo_fraction: Annotated[float, typer.Option(
+        min=0.0, max=0.99, help="Share of every batch drawn from the demonstrations "
+                                "(needs --demos; 0: uniform over the buffer).")] = 0.0,
+    critic_layer_norm: Annotated[bool, typer.Option(
+        help="Layer normalisation in the critics' hidden layers (RLPD).")] = False,
     updates_per_call: Annotated[int, typer.Option(
         min=1, help="Gradient updates per primitive call.")] = 1,
     resume: Annotated[bool, typer.Option(help="Continue the run in OUT from its checkpoint "
@@ -120,9 +125,12 @@ def train(
             task=task, method=method, adaptive=adaptive,
             steps=100_000 if steps is None else steps, seed=seed,
             eval_every=eval_every, eval_episodes=eval_episodes,
-            checkpoint_every=checkpoint_every, sac=dict(SAC_PRESETS[preset]),
+            checkpoint_every=checkpoint_every,
+            sac={**SAC_PRESETS[preset], **({"critic_layer_norm": True}
+                                           if critic_layer_norm else {})},
             workers=workers or 0, max_wall_s=None if minutes is None else 60.0 * minutes,
-            demo_episodes=demos, updates_per_call=updates_per_call,
+            demo_episodes=demos, demo_fraction=demo_fraction,
+            updates_per_call=updates_per_call,
             random_steps=random_steps,
             env_options=_env_options(static_stiffness, coupled, aff_penalty,
                                      terminate_on_success, potential_shaping))

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import torch
 
-from vistiff._checks import positive_int
+from vistiff._checks import finite_scalar, positive_int
 from vistiff.errors import InvalidArgumentError
 
 _FIELDS = ("obs", "k", "params", "reward", "next_obs", "done")
@@ -13,6 +13,9 @@ _FIELDS = ("obs", "k", "params", "reward", "next_obs", "done")
 
 class ReplayBuffer:
     """A ring buffer of (obs, primitive k, params, reward, next_obs, done).
+
+    The first :attr:`kept` transitions (set by :meth:`keep`; the demonstrations) are never
+    overwritten, and :meth:`sample` can draw a fixed share of every batch from them.
 
     Parameters
     ----------
@@ -30,6 +33,7 @@ class ReplayBuffer:
         self.done = np.zeros(capacity, np.float32)
         self.size = 0
         self.head = 0
+        self.kept = 0
 
     def __len__(self) -> int:
         return self.size
@@ -40,20 +44,33 @@ class ReplayBuffer:
         i = self.head
         self.obs[i], self.k[i], self.params[i] = obs, k, params
         self.reward[i], self.next_obs[i], self.done[i] = reward, next_obs, float(done)
-        self.head = (i + 1) % self.capacity
+        self.head = i + 1 if i + 1 < self.capacity else self.kept
         self.size = min(self.size + 1, self.capacity)
 
-    def sample(self, batch_size: int, rng: np.random.Generator) -> dict[str, torch.Tensor]:
-        """A uniform batch as tensors (see :meth:`HybridSAC.update`)."""
+    def keep(self) -> None:
+        """Protect every transition stored so far from being overwritten."""
+        if self.size == self.capacity:
+            raise InvalidArgumentError("cannot keep the transitions of a full replay buffer")
+        self.kept = self.size
+
+    def sample(self, batch_size: int, rng: np.random.Generator,
+               kept_fraction: float = 0.0) -> dict[str, torch.Tensor]:
+        """A batch as tensors (see :meth:`HybridSAC.update`): round(``kept_fraction`` ·
+        ``batch_size``) transitions drawn uniformly from the kept ones (none while there
+        are none), the rest uniformly from the whole buffer."""
         if self.size == 0:
             raise InvalidArgumentError("cannot sample from an empty replay buffer")
-        idx = rng.integers(0, self.size, size=batch_size)
+        kept_fraction = finite_scalar("kept_fraction", kept_fraction, 0.0, 1.0)
+        n_kept = round(kept_fraction * batch_size) if self.kept else 0
+        idx = rng.integers(0, self.size, size=batch_size - n_kept)
+        if n_kept:
+            idx = np.concatenate((rng.integers(0, self.kept, size=n_kept), idx))
         return {f: torch.from_numpy(getattr(self, f)[idx]) for f in _FIELDS}
 
     def state_dict(self) -> dict:
-        """The stored part as tensors, plus the ring position."""
+        """The stored part as tensors, plus the ring position and the kept count."""
         n = self.size
-        return {"size": n, "head": self.head,
+        return {"size": n, "head": self.head, "kept": self.kept,
                 **{f: torch.from_numpy(getattr(self, f)[:n].copy()) for f in _FIELDS}}
 
     def load_state_dict(self, state: dict) -> None:
@@ -65,3 +82,4 @@ class ReplayBuffer:
         for f in _FIELDS:
             getattr(self, f)[:n] = state[f].numpy()
         self.size, self.head = n, int(state["head"])
+        self.kept = int(state.get("kept", 0))  # states from before keep() kept none

@@ -67,6 +67,11 @@ class SACConfig:
         temperature on the heads' mean entropy), instead of weighting head k by
         π(k|s) as MAPLE does. With MAPLE's weighting, the head of a primitive the task
         policy avoids gets gradients scaled down by its small π(k|s).
+    critic_layer_norm : bool
+        Layer normalisation after each hidden layer of the critics (RLPD, Ball et al.
+        2023): it bounds how far a critic can extrapolate to actions the data lacks, the
+        overestimation that let critic targets grow to 2557 on lift (docs/hrl.md). Off in
+        MAPLE.
     """
 
     hidden: int = 256
@@ -80,12 +85,13 @@ class SACConfig:
     independent_heads: bool = False
     max_alpha: float | None = None
     normalize_obs: bool = False
+    critic_layer_norm: bool = False
 
     def __post_init__(self) -> None:
         self.hidden = positive_int("hidden", self.hidden)
         self.batch_size = positive_int("batch_size", self.batch_size)
         self.entropy_warmup = positive_int("entropy_warmup", self.entropy_warmup, zero=True)
-        for name in ("independent_heads", "normalize_obs"):
+        for name in ("independent_heads", "normalize_obs", "critic_layer_norm"):
             if not isinstance(getattr(self, name), bool):
                 raise InvalidArgumentError(f"{name} must be a bool, got "
                                            f"{getattr(self, name)!r}")
@@ -120,9 +126,11 @@ SAC_PRESETS: dict[str, dict[str, float | int]] = {
 }
 
 
-def _mlp(n_in: int, n_out: int, hidden: int) -> nn.Sequential:
-    return nn.Sequential(nn.Linear(n_in, hidden), nn.ReLU(), nn.Linear(hidden, hidden),
-                         nn.ReLU(), nn.Linear(hidden, n_out))
+def _mlp(n_in: int, n_out: int, hidden: int, layer_norm: bool = False) -> nn.Sequential:
+    def block(n: int) -> list[nn.Module]:
+        return [nn.Linear(n, hidden), *([nn.LayerNorm(hidden)] if layer_norm else []),
+                nn.ReLU()]
+    return nn.Sequential(*block(n_in), *block(hidden), nn.Linear(hidden, n_out))
 
 
 #: Smallest standard deviation :class:`ObsNorm` divides by (observation units: 1 cm for
@@ -226,9 +234,9 @@ class HybridSAC:
         self.p = positive_int("param_dim", param_dim)
         torch.manual_seed(seed)
         self.policy = HybridPolicy(self.obs_dim, self.n, self.p, c.hidden)
-        q_in = self.obs_dim + self.n + self.p
-        self.q1, self.q2 = _mlp(q_in, 1, c.hidden), _mlp(q_in, 1, c.hidden)
-        self.q1_target, self.q2_target = _mlp(q_in, 1, c.hidden), _mlp(q_in, 1, c.hidden)
+        self.q1, self.q2, self.q1_target, self.q2_target = (
+            _mlp(self.obs_dim + self.n + self.p, 1, c.hidden, c.critic_layer_norm)
+            for _ in range(4))
         self.q1_target.load_state_dict(self.q1.state_dict())
         self.q2_target.load_state_dict(self.q2.state_dict())
         for p in (*self.q1_target.parameters(), *self.q2_target.parameters()):

@@ -95,7 +95,13 @@ class TrainConfig:
         seeds ``DEMO_SEED + i``, each at a stiffness drawn uniformly in the task's range
         (impedance method). They go through the same learning as every episode (buffer,
         updates, ``train.csv`` rows with ``demo`` = 1) and count towards ``steps``. 0 (the
-        default, MAPLE's) learns from its own experience only.
+        default, MAPLE's) learns from its own experience only. Their transitions stay in
+        the replay buffer for the whole run.
+    demo_fraction : float
+        Share of every batch drawn from the demonstrations' transitions once the first
+        demonstration has ended (the rest uniformly from the whole buffer), in [0, 1);
+        needs ``demo_episodes`` > 0. RLPD (Ball et al. 2023) draws half of each batch
+        from its offline data; 0 (the default) samples the buffer uniformly.
     workers : int
         Worker processes collecting experience (:mod:`vistiff.rl.workers`); 0 collects
         in the learner's own process, the only mode in which a resumed run ends
@@ -126,6 +132,7 @@ class TrainConfig:
     buffer_size: int = 1_000_000
     threads: int = 1
     demo_episodes: int = 0
+    demo_fraction: float = 0.0
     workers: int = 0
     max_wall_s: float | None = None
     sac: dict = field(default_factory=dict)
@@ -147,6 +154,13 @@ class TrainConfig:
         self.buffer_size = positive_int("buffer_size", self.buffer_size)
         self.threads = positive_int("threads", self.threads)
         self.demo_episodes = positive_int("demo_episodes", self.demo_episodes, zero=True)
+        self.demo_fraction = finite_scalar("demo_fraction", self.demo_fraction, 0.0, 1.0)
+        if self.demo_fraction == 1.0:
+            raise InvalidArgumentError("demo_fraction must be below 1, got 1.0: the run "
+                                       "would never learn from its own experience")
+        if self.demo_fraction > 0 and self.demo_episodes == 0:
+            raise InvalidArgumentError(f"demo_fraction={self.demo_fraction!r} needs "
+                                       "demo_episodes > 0: there is nothing to draw it from")
         self.workers = positive_int("workers", self.workers, zero=True)
         if self.max_wall_s is not None:
             self.max_wall_s = finite_scalar("max_wall_s", self.max_wall_s, 0.0, low_open=True)
@@ -422,7 +436,8 @@ class _Learning:
             if self.agent.updates == 0 and self.agent.config.normalize_obs:
                 self.agent.fit_obs_normalization(self.buffer.obs[:len(self.buffer)])
             for _ in range(self.config.updates_per_call):
-                self.stats = self.agent.update(self.buffer.sample(batch, self.rng))
+                self.stats = self.agent.update(
+                    self.buffer.sample(batch, self.rng, self.config.demo_fraction))
 
     def episode_row(self, ret: float, success: bool, primitives: list[int],
                     names: tuple[str, ...]) -> dict[str, float]:
@@ -475,6 +490,7 @@ def _demo_episodes(env: PrimitiveEnv, learning: _Learning, done: int
         primitives.clear()
         ret, success = run_training_episode(env, PrimitiveOracle(env, float(ks[i])),
                                             DEMO_SEED + i, on_call)
+        learning.buffer.keep()
         yield {**learning.episode_row(ret, success, primitives, env.names), "demo": 1.0}
 
 
