@@ -191,6 +191,7 @@ def test_corrupted_and_foreign_checkpoints_are_rejected(tmp_path) -> None:
     ({"demo_fraction": float("nan"), "demo_episodes": 2}, "demo_fraction"),
     ({"demo_fraction": -0.1, "demo_episodes": 2}, "demo_fraction"),
     ({"sac": {"critic_layer_norm": 1}}, "critic_layer_norm"),
+    ({"sac": {"bc_weight": 1.0}}, "nothing to clone"),
 ])
 def test_bad_training_options_are_rejected(kwargs, match) -> None:
     with pytest.raises(ValueError, match=match):
@@ -299,3 +300,48 @@ def test_layer_normalised_critics_stay_bounded_far_from_the_data() -> None:
         for scale in (1.0, 1e3, 1e6):
             assert ln(scale * x).abs().max().item() <= bound + 1e-5
         assert plain(1e6 * x).abs().max().item() > 1e3 * plain(x).abs().max().item()
+
+
+def _bc_batch(demo_reward: float) -> dict[str, torch.Tensor]:
+    """64 transitions from one state: 16 demonstrations of primitive 2 at params 0.5,
+    the rest random actions paid 1; demonstrations paid ``demo_reward``."""
+    g = torch.Generator().manual_seed(0)
+    n, d = 64, 16
+    k = torch.randint(0, 3, (n,), generator=g)
+    params = torch.rand(n, 2, generator=g) * 2 - 1
+    kept = torch.arange(n) < d
+    k[kept], params[kept] = 2, 0.5
+    reward = torch.where(kept, torch.tensor(demo_reward), torch.tensor(1.0))
+    obs = torch.zeros(n, 3)
+    return {"obs": obs, "k": k, "params": params, "reward": reward, "next_obs": obs,
+            "done": torch.ones(n), "kept": kept}
+
+
+def _demo_share(demo_reward: float, bc_weight: float) -> tuple[float, np.ndarray]:
+    """π(demonstrated primitive | s) and its head's mean parameters after 300 updates."""
+    agent = HybridSAC(3, 3, 2, SACConfig(hidden=32, batch_size=64, lr=3e-3, tau=0.05,
+                                         reward_scale=1.0, bc_weight=bc_weight), seed=0)
+    batch = _bc_batch(demo_reward)
+    for _ in range(300):
+        agent.update(batch)
+    with torch.no_grad():
+        logits, mean, _ = agent.policy(torch.zeros(1, 3))
+    return float(torch.softmax(logits, -1)[0, 2]), torch.tanh(mean[0, 2]).numpy()
+
+
+def test_behaviour_cloning_follows_demonstrations_the_critic_does_not_rate_lower() -> None:
+    """Paid like any action, the demonstrated primitive and parameters are learnt (a
+    flat critic alone leaves them at chance); paid less, the Q-filter drops them and the
+    policy is the one learnt without cloning."""
+    torch.manual_seed(0)
+    share_bc, params_bc = _demo_share(1.0, 5.0)
+    share_plain, params_plain = _demo_share(1.0, 0.0)
+    assert share_bc > share_plain + 0.2
+    assert np.all(np.abs(params_bc - 0.5) < np.abs(params_plain - 0.5))
+    assert np.all(params_bc > 0.2)  # towards 0.5, held back by the entropy bonus
+    worse_bc, _ = _demo_share(-1.0, 5.0)
+    worse_plain, _ = _demo_share(-1.0, 0.0)
+    assert worse_bc == pytest.approx(worse_plain, abs=0.05)
+    for bad in (-1.0, float("inf")):
+        with pytest.raises(ValueError, match="bc_weight"):
+            SACConfig(bc_weight=bad)

@@ -96,6 +96,9 @@ def train(
                                 "(needs --demos; 0: uniform over the buffer).")] = 0.0,
     critic_layer_norm: Annotated[bool, typer.Option(
         help="Layer normalisation in the critics' hidden layers (RLPD).")] = False,
+    bc_weight: Annotated[float, typer.Option(
+        min=0.0, help="Weight of Q-filtered behaviour cloning of the demonstrations in the "
+                      "policy loss (needs --demos; 0: none).")] = 0.0,
     updates_per_call: Annotated[int, typer.Option(
         min=1, help="Gradient updates per primitive call.")] = 1,
     resume: Annotated[bool, typer.Option(help="Continue the run in OUT from its checkpoint "
@@ -126,8 +129,9 @@ def train(
             steps=100_000 if steps is None else steps, seed=seed,
             eval_every=eval_every, eval_episodes=eval_episodes,
             checkpoint_every=checkpoint_every,
-            sac={**SAC_PRESETS[preset], **({"critic_layer_norm": True}
-                                           if critic_layer_norm else {})},
+            sac={**SAC_PRESETS[preset],
+                 **({"critic_layer_norm": True} if critic_layer_norm else {}),
+                 **({"bc_weight": bc_weight} if bc_weight else {})},
             workers=workers or 0, max_wall_s=None if minutes is None else 60.0 * minutes,
             demo_episodes=demos, demo_fraction=demo_fraction,
             updates_per_call=updates_per_call,

@@ -57,7 +57,8 @@ class ReplayBuffer:
                kept_fraction: float = 0.0) -> dict[str, torch.Tensor]:
         """A batch as tensors (see :meth:`HybridSAC.update`): round(``kept_fraction`` ·
         ``batch_size``) transitions drawn uniformly from the kept ones (none while there
-        are none), the rest uniformly from the whole buffer."""
+        are none), the rest uniformly from the whole buffer; ``kept`` (B,) bool marks the
+        kept transitions wherever they were drawn."""
         if self.size == 0:
             raise InvalidArgumentError("cannot sample from an empty replay buffer")
         kept_fraction = finite_scalar("kept_fraction", kept_fraction, 0.0, 1.0)
@@ -65,7 +66,8 @@ class ReplayBuffer:
         idx = rng.integers(0, self.size, size=batch_size - n_kept)
         if n_kept:
             idx = np.concatenate((rng.integers(0, self.kept, size=n_kept), idx))
-        return {f: torch.from_numpy(getattr(self, f)[idx]) for f in _FIELDS}
+        return {**{f: torch.from_numpy(getattr(self, f)[idx]) for f in _FIELDS},
+                "kept": torch.from_numpy(idx < self.kept)}
 
     def state_dict(self) -> dict:
         """The stored part as tensors, plus the ring position and the kept count."""

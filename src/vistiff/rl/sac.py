@@ -72,6 +72,13 @@ class SACConfig:
         2023): it bounds how far a critic can extrapolate to actions the data lacks, the
         overestimation that let critic targets grow to 2557 on lift (docs/hrl.md). Off in
         MAPLE.
+    bc_weight : float
+        Weight of a behaviour-cloning term on the demonstrations in the policy loss
+        (Nair et al. 2018, with their Q-filter): on each demonstration transition of the
+        batch (``batch["kept"]``) whose action the critic rates above the policy's, the
+        cross-entropy of the demonstrated primitive plus the squared distance of its
+        head's mean parameters (tanh of the mean) to the demonstrated ones. 0 (the
+        default, MAPLE's) learns from the critic alone.
     """
 
     hidden: int = 256
@@ -86,6 +93,7 @@ class SACConfig:
     max_alpha: float | None = None
     normalize_obs: bool = False
     critic_layer_norm: bool = False
+    bc_weight: float = 0.0
 
     def __post_init__(self) -> None:
         self.hidden = positive_int("hidden", self.hidden)
@@ -100,6 +108,7 @@ class SACConfig:
         self.reward_scale = finite_scalar("reward_scale", self.reward_scale, 0.0, low_open=True)
         self.discrete_entropy_factor = finite_scalar(
             "discrete_entropy_factor", self.discrete_entropy_factor, 0.0, 1.0)
+        self.bc_weight = finite_scalar("bc_weight", self.bc_weight, 0.0)
         if self.max_alpha is not None:
             self.max_alpha = finite_scalar("max_alpha", self.max_alpha, 0.0, low_open=True)
 
@@ -274,9 +283,30 @@ class HybridSAC:
                        self._eye.expand(b, self.n, self.n), a), dim=-1)
         return q(x).squeeze(-1)
 
+    def _bc_loss(self, batch: dict[str, torch.Tensor], x: torch.Tensor, pi: torch.Tensor,
+                 q_new: torch.Tensor) -> torch.Tensor:
+        """Q-filtered behaviour cloning of the batch's demonstration transitions: summed
+        over them, divided by the batch size and multiplied by the batch's mean |Q| (so
+        that ``bc_weight`` is free of the reward's scale, as in TD3+BC); 0 where the
+        filter lets none through."""
+        with torch.no_grad():
+            v_pi = (pi * q_new).sum(-1)
+            q_demo = torch.min(self.q1(x), self.q2(x)).squeeze(-1)
+            use = batch["kept"] & (q_demo > v_pi)
+            q_scale = v_pi.abs().mean()
+        if not use.any():
+            return torch.zeros(())
+        logits, mean, _ = self.policy(batch["obs"][use])
+        k = batch["k"][use]
+        chosen = torch.tanh(mean[torch.arange(k.shape[0]), k])
+        bc = (F.cross_entropy(logits, k, reduction="sum")
+              + ((chosen - batch["params"][use]) ** 2).sum())
+        return q_scale * bc / x.shape[0]
+
     def update(self, batch: dict[str, torch.Tensor]) -> dict[str, float]:
         """One gradient step on a batch: obs (B, d), k (B,) int64, params (B, P),
-        reward (B,), next_obs (B, d), done (B,) float; returns the losses, temperatures,
+        reward (B,), next_obs (B, d), done (B,) float, and optionally kept (B,) bool (the
+        demonstration transitions, for ``bc_weight``); returns the losses, temperatures,
         the entropies of the task policy and (expected over primitives) of the parameter
         heads (nats; the latter differential, so it may be negative), and the mean critic
         target (in reward units × ``reward_scale``)."""
@@ -310,6 +340,8 @@ class HybridSAC:
         else:
             w_heads = pi.detach()
             pi_loss = (pi * (alpha_s * logpi + head_cost)).sum(-1).mean()
+        if c.bc_weight > 0 and "kept" in batch:
+            pi_loss = pi_loss + c.bc_weight * self._bc_loss(batch, x, pi, q_new)
         self.opt_policy.zero_grad()
         pi_loss.backward()
         self.opt_policy.step()

@@ -164,7 +164,9 @@ class TrainConfig:
         self.workers = positive_int("workers", self.workers, zero=True)
         if self.max_wall_s is not None:
             self.max_wall_s = finite_scalar("max_wall_s", self.max_wall_s, 0.0, low_open=True)
-        SACConfig.from_dict(self.sac)
+        if SACConfig.from_dict(self.sac).bc_weight > 0 and self.demo_episodes == 0:
+            raise InvalidArgumentError(f"sac bc_weight={self.sac['bc_weight']!r} needs "
+                                       "demo_episodes > 0: there is nothing to clone")
         known_keys("environment", self.env_options, set(ENV_OPTIONS))
         if "static_stiffness" in self.env_options:
             if self.method != "maple":
