@@ -345,3 +345,26 @@ def test_behaviour_cloning_follows_demonstrations_the_critic_does_not_rate_lower
     for bad in (-1.0, float("inf")):
         with pytest.raises(ValueError, match="bc_weight"):
             SACConfig(bc_weight=bad)
+
+
+def test_the_best_policy_is_the_latest_one_that_scored_the_best_evaluation(tmp_path) -> None:
+    from vistiff.rl.train import EVAL_COLUMNS, _keep_best
+    from vistiff.skills import load_skill
+
+    config = _config()
+    col = EVAL_COLUMNS.index("success_rate")
+    evals: list[list[float]] = []
+    obs = np.linspace(-1.0, 1.0, 25)
+    kept = []
+    for i, score in enumerate((0.2, 0.6, 0.4, 0.6, 0.1)):
+        agent = HybridSAC(25, 6, 9, SACConfig(**TINY), seed=i)
+        evals.append([0.0] * len(EVAL_COLUMNS))
+        evals[-1][col] = score
+        _keep_best(tmp_path, agent, config, evals)
+        kept.append(load_skill(tmp_path / "best_policy.npz").act(obs, deterministic=True))
+        if i == 3:
+            expected = agent.act(obs, deterministic=True)
+    # Rewritten at 0.2, 0.6 and the second 0.6; kept through 0.4 and 0.1.
+    assert kept[2][0] == kept[1][0] and np.allclose(kept[2][1], kept[1][1])
+    assert not np.allclose(kept[3][1], kept[1][1])
+    assert kept[4][0] == expected[0] and np.allclose(kept[4][1], expected[1])

@@ -4,7 +4,9 @@ A run folder holds ``config.json``, ``checkpoint.pt`` (written at episode ends, 
 dicts and tensors only: loading never unpickles arbitrary objects), ``train.csv`` (one
 row per episode), ``eval.csv`` (one row per evaluation), ``tb/`` (TensorBoard, when the
 ``tensorboard`` package is installed) and, when done, ``metrics.json`` and
-``policy.npz`` (the actor, an ``hrl-policy`` skill file). A run resumed
+``policy.npz`` (the actor, an ``hrl-policy`` skill file). ``best_policy.npz`` is the
+actor as of the latest in-training evaluation that scored at least as well as every
+earlier one (model selection on the evaluation seeds, which no test uses). A run resumed
 from its checkpoint continues exactly: the learner, optimiser, replay buffer and every
 random stream are restored, so it ends with the same parameters as an uninterrupted run.
 """
@@ -416,6 +418,15 @@ def _evaluate(env: PrimitiveEnv, agent: HybridSAC, episodes: int, counters: Coun
     return res
 
 
+def _keep_best(out: Path, agent: HybridSAC, config: TrainConfig,
+               evals: list[list[float]]) -> None:
+    """Write ``best_policy.npz`` when the latest evaluation (last of ``evals``, rows in
+    :data:`EVAL_COLUMNS`) scored at least the best success of the earlier ones."""
+    col = EVAL_COLUMNS.index("success_rate")
+    if all(evals[-1][col] >= row[col] for row in evals[:-1]):
+        save_policy(out / "best_policy.npz", agent, config)
+
+
 @dataclass
 class _Learning:
     """The learner's side of a run: what each call of experience goes through."""
@@ -593,6 +604,7 @@ def train(out: Path | str, config: TrainConfig | None = None, resume: bool = Fal
             while counters.atomic < config.steps and not _out_of_time(config, t_start):
                 if counters.atomic >= counters.next_eval:
                     _evaluate(eval_env, agent, config.eval_episodes, counters, logs, t_start)
+                    _keep_best(out, agent, config, rows["eval"])
                     counters.next_eval += config.eval_every
                 row = next(demos, None)
                 if row is None:
@@ -608,6 +620,7 @@ def train(out: Path | str, config: TrainConfig | None = None, resume: bool = Fal
                     counters.next_ckpt += config.checkpoint_every
                     _announce(on_checkpoint, out, counters, rows, False)
         final = _evaluate(eval_env, agent, config.eval_episodes, counters, logs, t_start)
+        _keep_best(out, agent, config, rows["eval"])
         _checkpoint(out, agent, buffer, rng, counters, rows, t_start)
         save_policy(out / "policy.npz", agent, config)
     finally:
