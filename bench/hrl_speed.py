@@ -101,7 +101,8 @@ def update_ms(obs_dim: int, n: int, p: int, preset: dict, repeats: int = 10) -> 
     agent, b = HybridSAC(obs_dim, n, p, cfg), cfg.batch_size
     batch = {"obs": torch.randn(b, obs_dim), "k": torch.randint(0, n, (b,)),
              "params": torch.rand(b, p) * 2 - 1, "reward": torch.randn(b),
-             "next_obs": torch.randn(b, obs_dim), "done": torch.zeros(b)}
+             "next_obs": torch.randn(b, obs_dim), "done": torch.zeros(b),
+             "kept": torch.arange(b) < b // 4}  # a quarter demonstrations (bc_weight)
     agent.update(batch)
     start = time.perf_counter()
     for _ in range(repeats):

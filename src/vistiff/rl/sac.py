@@ -77,7 +77,9 @@ class SACConfig:
         (Nair et al. 2018, with their Q-filter): on each demonstration transition of the
         batch (``batch["kept"]``) whose action the critic rates above the policy's, the
         cross-entropy of the demonstrated primitive plus the squared distance of its
-        head's mean parameters (tanh of the mean) to the demonstrated ones. 0 (the
+        head's mean parameters (tanh of the mean) to the demonstrated ones, summed over
+        them, divided by the batch size and scaled by the batch's mean |Q| (as TD3+BC
+        does, so that the weight does not depend on the reward's scale). 0 (the
         default, MAPLE's) learns from the critic alone.
     """
 
