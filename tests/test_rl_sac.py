@@ -368,3 +368,17 @@ def test_the_best_policy_is_the_latest_one_that_scored_the_best_evaluation(tmp_p
     assert kept[2][0] == kept[1][0] and np.allclose(kept[2][1], kept[1][1])
     assert not np.allclose(kept[3][1], kept[1][1])
     assert kept[4][0] == expected[0] and np.allclose(kept[4][1], expected[1])
+
+
+def test_a_run_drawing_from_its_demonstrations_resumes_exactly(tmp_path) -> None:
+    """Split after the demonstrations, the resumed run keeps them and their batch share:
+    it ends with the parameters of the uninterrupted run."""
+    kw = dict(demo_episodes=2, demo_fraction=0.5,
+              sac={**TINY, "critic_layer_norm": True, "bc_weight": 1.0})
+    train(tmp_path / "whole", _config(**kw), show_progress=False)
+    train(tmp_path / "split", _config(**{**kw, "steps": 450}), show_progress=False)
+    train(tmp_path / "split", resume=True, steps=600, show_progress=False)
+    _, whole = load_agent(tmp_path / "whole")
+    _, split = load_agent(tmp_path / "split")
+    assert whole.updates == split.updates > 0
+    np.testing.assert_array_equal(whole.parameters_vector(), split.parameters_vector())
