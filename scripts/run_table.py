@@ -1,12 +1,16 @@
-"""Markdown tables of training runs: one row per run, then mean ± sd over the runs.
+"""Markdown tables of training runs: one row per run, then one row per group of runs.
 
     vistiff eval RUN --episodes 50 --seed 50000 --json > RUN-eval50.json
-    python scripts/run_table.py RUN RUN RUN [--eval-suffix -eval50.json]
+    python scripts/run_table.py --group impedance RUN RUN RUN --group maple-K200 RUN ...
 
 Each run folder gives its training figures (``metrics.json``, ``eval.csv``); the
 evaluation JSON beside it (``RUN`` + suffix, as written by ``vistiff eval --json``)
-gives the fresh-seed figures. A run without that JSON is listed with its training
-figures only, and left out of the mean. Every number printed comes from those files.
+gives the fresh-seed figures. The group table gives success at the end of the episode
+as mean ± sd over the group's evaluated runs (sd with ddof 1), the means of the other
+figures, and the atomic steps and wall-clock to the first in-training evaluation
+≥ 90 %, averaged over the runs that reached it. A run without its evaluation JSON is
+listed with its training figures only and left out of its group's row. Every number
+printed comes from those files.
 """
 
 from __future__ import annotations
@@ -18,51 +22,79 @@ from pathlib import Path
 
 import numpy as np
 
-COLUMNS = ("run", "trained", "first eval ≥ 90 %", "fresh seeds: end / any step",
-           "mean contact force", "peak object force", "energy")
+RUN_COLUMNS = ("run", "trained", "first eval ≥ 90 %", "fresh seeds: end / any step",
+               "mean contact force", "peak object force", "energy")
+GROUP_COLUMNS = ("group", "runs", "success, end (mean ± sd)", "per run", "any step",
+                 "mean / peak contact force (N)", "peak object force (N)", "energy (J)",
+                 "to 90 % (steps, s; runs that got there)")
 
 
-def _first_at_least(run: Path, level: float) -> str:
+def _first_at_least(run: Path, level: float) -> tuple[float, float] | None:
     with open(run / "eval.csv") as f:
         for r in csv.DictReader(f):
             if float(r["success_rate"]) >= level:
-                return f"{float(r['atomic_steps']):,.0f} steps, {float(r['wall_s']):.0f} s"
-    return "never"
+                return float(r["atomic_steps"]), float(r["wall_s"])
+    return None
 
 
-def _row(run: Path, suffix: str) -> tuple[list[str], dict | None]:
+def _evaluation(run: Path, suffix: str) -> dict | None:
+    path = run.with_name(run.name + suffix)
+    return json.loads(path.read_text()) if path.exists() else None
+
+
+def _run_row(run: Path, ev: dict | None) -> list[str]:
     m = json.loads((run / "metrics.json").read_text())
-    trained = f"{m['atomic_steps']:,} steps, {m['wall_s']:.0f} s"
-    cells = [run.name, trained, _first_at_least(run, 0.9)]
-    ev_path = run.with_name(run.name + suffix)
-    if not ev_path.exists():
-        return cells + ["(not evaluated)", "", "", ""], None
-    ev = json.loads(ev_path.read_text())
-    cells += [f"{100 * ev['success_rate']:.0f} % / {100 * ev['success_rate_any_step']:.0f} %",
-              f"{ev['mean_force']:.2f} N", f"{ev['peak_object_force']:.0f} N",
-              f"{ev['controller_energy']:.0f} J"]
-    return cells, ev
+    first = _first_at_least(run, 0.9)
+    cells = [run.name, f"{m['atomic_steps']:,} steps, {m['wall_s']:.0f} s",
+             "never" if first is None else f"{first[0]:,.0f} steps, {first[1]:.0f} s"]
+    if ev is None:
+        return cells + ["(not evaluated)", "", "", ""]
+    return cells + [f"{100 * ev['success_rate']:.0f} % / {100 * ev['success_rate_any_step']:.0f} %",
+                    f"{ev['mean_force']:.2f} N", f"{ev['peak_object_force']:.0f} N",
+                    f"{ev['controller_energy']:.0f} J"]
+
+
+def _group_row(name: str, runs: list[Path], evals: list[dict | None]) -> list[str]:
+    done = [e for e in evals if e is not None]
+    if not done:
+        return [name, "0"] + [""] * (len(GROUP_COLUMNS) - 2)
+    s = 100 * np.array([e["success_rate"] for e in done])
+    sd = s.std(ddof=1) if len(s) > 1 else 0.0
+    mean = {k: np.mean([e[k] for e in done]) for k in
+            ("success_rate_any_step", "mean_force", "peak_force", "peak_object_force",
+             "controller_energy")}
+    reached = [f for f in (_first_at_least(r, 0.9) for r, e in zip(runs, evals, strict=True)
+                           if e is not None) if f is not None]
+    to90 = (f"{np.mean([f[0] for f in reached]):,.0f}, {np.mean([f[1] for f in reached]):.0f}"
+            f" ({len(reached)} of {len(done)})" if reached else f"never (0 of {len(done)})")
+    return [name, str(len(done)), f"{s.mean():.0f} ± {sd:.0f} %",
+            ", ".join(f"{v:.0f}" for v in s), f"{100 * mean['success_rate_any_step']:.0f} %",
+            f"{mean['mean_force']:.1f} / {mean['peak_force']:.0f}",
+            f"{mean['peak_object_force']:.0f}", f"{mean['controller_energy']:.0f}", to90]
+
+
+def _table(columns: tuple[str, ...], rows: list[list[str]]) -> str:
+    lines = ["| " + " | ".join(columns) + " |", "|" + "---|" * len(columns)]
+    return "\n".join(lines + ["| " + " | ".join(r) + " |" for r in rows])
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("runs", nargs="+", type=Path)
+    ap.add_argument("runs", nargs="*", type=Path, help="Runs outside any group.")
+    ap.add_argument("--group", nargs="+", action="append", default=[],
+                    metavar=("NAME", "RUN"), help="A label, then its run folders.")
     ap.add_argument("--eval-suffix", default="-eval50.json",
                     help="The evaluation JSON is the run folder's name plus this.")
     args = ap.parse_args()
-    print("| " + " | ".join(COLUMNS) + " |")
-    print("|" + "---|" * len(COLUMNS))
-    evals = []
-    for run in args.runs:
-        cells, ev = _row(run, args.eval_suffix)
-        print("| " + " | ".join(cells) + " |")
-        if ev is not None:
-            evals.append(ev)
-    if evals:
-        s = 100 * np.array([e["success_rate"] for e in evals])
-        print(f"\nSuccess at the end of the episode over {len(evals)} runs: "
-              f"{s.mean():.0f} ± {s.std(ddof=1) if len(s) > 1 else 0.0:.0f} % "
-              f"(per run: {', '.join(f'{v:.0f}' for v in s)}).")
+    groups = [(name, [Path(r) for r in runs]) for name, *runs in args.group]
+    if args.runs:
+        groups.insert(0, ("runs", args.runs))
+    run_rows, group_rows = [], []
+    for name, runs in groups:
+        evals = [_evaluation(r, args.eval_suffix) for r in runs]
+        run_rows += [_run_row(r, e) for r, e in zip(runs, evals, strict=True)]
+        group_rows.append(_group_row(name, runs, evals))
+    print(_table(RUN_COLUMNS, run_rows) + "\n\n" + _table(GROUP_COLUMNS, group_rows))
 
 
 if __name__ == "__main__":

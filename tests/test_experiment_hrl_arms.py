@@ -1,11 +1,15 @@
 """The hrl experiment's arms: MAPLE's sweep spans the task's stiffness range, its entry is
-the best of the sweep, and the ablations train on door and wipe only."""
+the best of the sweep, and the ablations train on door and wipe only; its report's spread
+over seeds."""
 
 from __future__ import annotations
+
+import statistics
 
 import pytest
 
 from vistiff.experiments._hrl_arms import arms, maple_stiffnesses, pick_maple
+from vistiff.experiments.hrl import _row
 from vistiff.rl.pamdp import make_env
 from vistiff.tasks.registry import task_class
 
@@ -59,3 +63,16 @@ def test_the_vistiff_recipe_keeps_each_arms_own_settings() -> None:
             assert env.library.static_k == arm.env_options["static_stiffness"]
         plain = _config("door", arm, 0, 1000, quick=False)
         assert plain.demo_episodes == 0 and "potential_shaping" not in plain.env_options
+
+
+def test_the_report_spreads_success_by_the_sample_sd_over_seeds() -> None:
+    per_seed = [0.64, 1.0, 1.0]
+    r = {"success_rate": sum(per_seed) / 3, "success_rate_per_seed": per_seed,
+         "mean_force_N": 1.0, "peak_force_N": 2.0, "peak_object_force_N": 3.0,
+         "controller_energy_J": 4.0, "mean_stiffness_N_per_m": 5.0,
+         "sequences": {"mean_calls": 6.0}, "atomic_steps_per_run": 7.0,
+         "wall_s_per_run": 8.0}
+    sd = 100 * statistics.stdev(per_seed)  # 20.8, where the population sd is 17.0
+    assert f"| 88 ± {sd:.0f} % |" in _row("door", "impedance", r)
+    r["success_rate_per_seed"] = [0.5]
+    assert "| 50 ± 0 % |" in _row("door", "impedance", {**r, "success_rate": 0.5})

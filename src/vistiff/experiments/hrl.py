@@ -360,7 +360,9 @@ def _figures(out: Path, tasks, seed_range: range, curves: dict, traces: dict) ->
 
 
 def _row(task: str, label: str, r: dict) -> str:
-    sd = np.std(r["success_rate_per_seed"])
+    per_seed = r["success_rate_per_seed"]
+    # The sample sd over seeds, as docs/results.md reports it.
+    sd = np.std(per_seed, ddof=1) if len(per_seed) > 1 else 0.0
     return (f"| {task} | {label} | {100 * r['success_rate']:.0f} ± {100 * sd:.0f} % | "
             f"{r['mean_force_N']:.2f} | {r['peak_force_N']:.1f} | "
             f"{r['peak_object_force_N']:.1f} | {r['controller_energy_J']:.1f} | "
