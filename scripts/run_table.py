@@ -16,11 +16,12 @@ printed comes from those files.
 from __future__ import annotations
 
 import argparse
-import csv
 import json
 from pathlib import Path
 
 import numpy as np
+
+from vistiff.experiments.hrl import to_90
 
 RUN_COLUMNS = ("run", "trained", "first eval ≥ 90 %", "fresh seeds: end / any step",
                "mean contact force", "peak object force", "energy")
@@ -29,12 +30,9 @@ GROUP_COLUMNS = ("group", "runs", "success, end (mean ± sd)", "per run", "any s
                  "to 90 % (steps, s; runs that got there)")
 
 
-def _first_at_least(run: Path, level: float) -> tuple[float, float] | None:
-    with open(run / "eval.csv") as f:
-        for r in csv.DictReader(f):
-            if float(r["success_rate"]) >= level:
-                return float(r["atomic_steps"]), float(r["wall_s"])
-    return None
+def _first_at_least(run: Path) -> tuple[float, float] | None:
+    steps, wall = to_90(run)
+    return None if np.isnan(steps) else (steps, wall)
 
 
 def _evaluation(run: Path, suffix: str) -> dict | None:
@@ -44,7 +42,7 @@ def _evaluation(run: Path, suffix: str) -> dict | None:
 
 def _run_row(run: Path, ev: dict | None) -> list[str]:
     m = json.loads((run / "metrics.json").read_text())
-    first = _first_at_least(run, 0.9)
+    first = _first_at_least(run)
     cells = [run.name, f"{m['atomic_steps']:,} steps, {m['wall_s']:.0f} s",
              "never" if first is None else f"{first[0]:,.0f} steps, {first[1]:.0f} s"]
     if ev is None:
@@ -63,7 +61,7 @@ def _group_row(name: str, runs: list[Path], evals: list[dict | None]) -> list[st
     mean = {k: np.mean([e[k] for e in done]) for k in
             ("success_rate_any_step", "mean_force", "peak_force", "peak_object_force",
              "controller_energy")}
-    reached = [f for f in (_first_at_least(r, 0.9) for r, e in zip(runs, evals, strict=True)
+    reached = [f for f in (_first_at_least(r) for r, e in zip(runs, evals, strict=True)
                            if e is not None) if f is not None]
     to90 = (f"{np.mean([f[0] for f in reached]):,.0f}, {np.mean([f[1] for f in reached]):.0f}"
             f" ({len(reached)} of {len(done)})" if reached else f"never (0 of {len(done)})")

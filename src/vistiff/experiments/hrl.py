@@ -167,12 +167,18 @@ def _evaluate_run(path: Path, config: TrainConfig, episodes: int,
     res = evaluate(env, lambda o: agent.act(o, deterministic=True), episodes)
     done = json.loads((path / "metrics.json").read_text())
     res["wall_s"], res["atomic_steps"] = done["wall_s"], done["atomic_steps"]
-    steps, success, wall = _curve(path)
-    reached = np.flatnonzero(success >= 0.9)
-    res["atomic_steps_to_90"], res["wall_s_to_90"] = (
-        (float(steps[reached[0]]), float(wall[reached[0]])) if reached.size
-        else (float("nan"), float("nan")))
+    res["atomic_steps_to_90"], res["wall_s_to_90"] = to_90(path)
     return res
+
+
+def to_90(run: Path) -> tuple[float, float]:
+    """Atomic steps and wall-clock (s) at the run's first in-training evaluation scoring
+    ≥ 90 % (``eval.csv``); NaN, NaN if none did."""
+    steps, success, wall = _curve(run)
+    reached = np.flatnonzero(success >= 0.9)
+    if not reached.size:
+        return float("nan"), float("nan")
+    return float(steps[reached[0]]), float(wall[reached[0]])
 
 
 def _finite_mean(results: list[dict], key: str) -> float:
