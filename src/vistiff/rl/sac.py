@@ -212,7 +212,13 @@ class HybridPolicy(nn.Module):
     def sample_all(self, obs: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
         """For every primitive: reparameterised params (B, K, P), their log-probs (B, K),
         and log π(k|s) (B, K)."""
-        logits, mean, log_std = self(obs)
+        return self.sample_from(*self(obs))
+
+    @staticmethod
+    def sample_from(logits: torch.Tensor, mean: torch.Tensor, log_std: torch.Tensor
+                    ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        """:meth:`sample_all` from the outputs of :meth:`forward` (logits (B, K), means and
+        log-stds (B, K, P)), for a caller that needs those outputs too."""
         u = mean + log_std.exp() * torch.randn_like(mean)
         a = torch.tanh(u)
         logp = (-0.5 * ((u - mean) / log_std.exp()) ** 2 - log_std
@@ -286,11 +292,13 @@ class HybridSAC:
         return q(x).squeeze(-1)
 
     def _bc_loss(self, batch: dict[str, torch.Tensor], x: torch.Tensor, pi: torch.Tensor,
-                 q_new: torch.Tensor) -> torch.Tensor:
+                 q_new: torch.Tensor, logits: torch.Tensor, mean: torch.Tensor
+                 ) -> torch.Tensor:
         """Q-filtered behaviour cloning of the batch's demonstration transitions: summed
         over them, divided by the batch size and multiplied by the batch's mean |Q| (so
         that ``bc_weight`` is free of the reward's scale, as in TD3+BC); 0 where the
-        filter lets none through."""
+        filter lets none through. ``logits`` (B, K) and ``mean`` (B, K, P) are the policy's
+        outputs on the whole batch, from the pass the SAC loss made."""
         with torch.no_grad():
             v_pi = (pi * q_new).sum(-1)
             q_demo = torch.min(self.q1(x), self.q2(x)).squeeze(-1)
@@ -298,10 +306,9 @@ class HybridSAC:
             q_scale = v_pi.abs().mean()
         if not use.any():
             return torch.zeros(())
-        logits, mean, _ = self.policy(batch["obs"][use])
         k = batch["k"][use]
-        chosen = torch.tanh(mean[torch.arange(k.shape[0]), k])
-        bc = (F.cross_entropy(logits, k, reduction="sum")
+        chosen = torch.tanh(mean[use][torch.arange(k.shape[0]), k])
+        bc = (F.cross_entropy(logits[use], k, reduction="sum")
               + ((chosen - batch["params"][use]) ** 2).sum())
         return q_scale * bc / x.shape[0]
 
@@ -330,7 +337,8 @@ class HybridSAC:
         q_loss.backward()
         self.opt_q.step()
 
-        a, logp, logpi = self.policy.sample_all(obs)
+        logits, mean, log_std = self.policy(obs)
+        a, logp, logpi = self.policy.sample_from(logits, mean, log_std)
         q_new = torch.min(self._q_all(self.q1, obs_n, a), self._q_all(self.q2, obs_n, a))
         pi = logpi.exp()
         head_cost = alpha_p * logp - q_new
@@ -343,7 +351,7 @@ class HybridSAC:
             w_heads = pi.detach()
             pi_loss = (pi * (alpha_s * logpi + head_cost)).sum(-1).mean()
         if c.bc_weight > 0 and "kept" in batch:
-            pi_loss = pi_loss + c.bc_weight * self._bc_loss(batch, x, pi, q_new)
+            pi_loss = pi_loss + c.bc_weight * self._bc_loss(batch, x, pi, q_new, logits, mean)
         self.opt_policy.zero_grad()
         pi_loss.backward()
         self.opt_policy.step()
