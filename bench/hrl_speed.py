@@ -9,12 +9,16 @@ and a MAPLE update against a CPU-preset update.
 
 Usage::
 
-    python bench/hrl_speed.py [--task lift] [--json out.json]
+    python bench/hrl_speed.py [--task lift] [--json out.json] [--runs RUN...]
+
+``--runs`` also splits finished one-process training runs' wall-clock into updates
+(their count times one update at the run's own settings, timed here) and the rest.
 """
 
 from __future__ import annotations
 
 import argparse
+import csv
 import json
 import time
 from pathlib import Path
@@ -120,11 +124,37 @@ def update_cost(obs_dim: int, n: int, p: int, repeats: int = 10) -> dict:
     return out
 
 
+def run_share(run: Path, repeats: int = 30) -> dict:
+    """Where a finished one-process training run spent its wall-clock: its update count
+    past the random phase times one update of its own SAC configuration, timed here,
+    against the wall-clock of that stretch (the rest is simulation, primitives, buffer
+    and evaluations). Meaningful for ``workers: 0`` runs, timed under the same load."""
+    cfg = json.loads((run / "config.json").read_text())
+    if cfg.get("workers", 0) != 0:
+        raise SystemExit(f"{run}: the share is for one-process runs, it used workers")
+    with open(run / "train.csv") as f:
+        rows = [r for r in csv.DictReader(f) if float(r["updates"]) > 0]
+    first, last = rows[0], rows[-1]
+    e = make_env(cfg["task"])
+    ms = update_ms(e.observation_space.shape[0], len(e.names), e.max_params, cfg["sac"],
+                   repeats)
+    updates = float(last["updates"]) - float(first["updates"])
+    wall = float(last["wall_s"]) - float(first["wall_s"])
+    steps = float(last["atomic_steps"]) - float(first["atomic_steps"])
+    return {"run": str(run), "task": cfg["task"], "ms_per_update": ms,
+            "updates": int(updates), "wall_s": wall, "atomic_steps": int(steps),
+            "updates_per_100k_atomic": 1e5 * updates / steps,
+            "update_share": updates * ms / 1000 / wall}
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--task", default="lift")
     ap.add_argument("--episodes", type=int, default=10)
     ap.add_argument("--json", type=Path)
+    ap.add_argument("--runs", type=Path, nargs="+", default=[],
+                    help="one-process run folders: also the share of their wall-clock "
+                         "spent in updates, at their own SAC settings")
     args = ap.parse_args()
     env = env_throughput(args.task, args.episodes)
     e = make_env(args.task)
@@ -136,6 +166,12 @@ def main() -> None:
     s = res["sac"]
     print(f"hybrid SAC update: MAPLE {s['maple_ms_per_update']:.1f} ms, CPU preset "
           f"{s['cpu_ms_per_update']:.1f} ms ({s['maple_over_cpu']:.1f}x)")
+    res["runs"] = [run_share(r) for r in args.runs]
+    for r in res["runs"]:
+        print(f"{r['run']}: {r['ms_per_update']:.1f} ms per update, "
+              f"{r['updates_per_100k_atomic']:.0f} updates per 100k atomic steps, updates "
+              f"{100 * r['update_share']:.0f} % of {r['wall_s']:.0f} s, the rest "
+              f"{100 * (1 - r['update_share']):.0f} %")
     if args.json:
         args.json.write_text(json.dumps(res, indent=2) + "\n")
 

@@ -79,20 +79,24 @@ def main() -> None:
     ap.add_argument("--steps", type=int, default=20_000)
     ap.add_argument("--workers", type=int, nargs="+", default=[0, 1, 2])
     ap.add_argument("--preset", default="cpu", choices=sorted(SAC_PRESETS))
+    ap.add_argument("--critic-layer-norm", action="store_true",
+                    help="LayerNorm critics over the preset (the preset that reached the "
+                         "lift target: vistiff with them)")
     ap.add_argument("--updates-per-call", type=int, default=1)
     ap.add_argument("--out", type=Path, default=Path("bench-out/hrl-workers"))
     args = ap.parse_args()
     if 0 not in args.workers:
         ap.error("--workers must include 0, the single-process baseline")
     args.out.mkdir(parents=True, exist_ok=True)
-    preset = SAC_PRESETS[args.preset]
+    preset = {**SAC_PRESETS[args.preset], "critic_layer_norm": args.critic_layer_norm}
     runs = [measure(args.task, args.steps, w, preset, args.updates_per_call, args.out)
             for w in args.workers]
     env = make_env(args.task)
     ms = update_ms(env.observation_space.shape[0], len(env.names), env.max_params, preset,
                    repeats=30)
     base = next(r for r in runs if r["workers"] == 0)
-    m = {"task": args.task, "steps": args.steps, "preset_name": args.preset,
+    name = args.preset + (" + LayerNorm critics" if args.critic_layer_norm else "")
+    m = {"task": args.task, "steps": args.steps, "preset_name": name,
          "preset": preset, "updates_per_call": args.updates_per_call, "update_ms": ms,
          "update_share_one_process": float(np.clip(
              base["updates"] * ms / 1000 / base["timed_wall_s"], 0.0, 1.0)),
