@@ -215,12 +215,12 @@ def test_train_learning_options_reach_the_run(tmp_path) -> None:
                                  "--random-steps", "100", "--updates-per-call", "2",
                                  "--demos", "1", "--steps", "200", "--eval-episodes", "1",
                                  "--demo-fraction", "0.25", "--critic-layer-norm",
-                                 "--bc-weight", "0.5"])
+                                 "--bc-weight", "0.5", "--no-bc-filter"])
     assert result.exit_code == 0, result.output
     config, agent = load_agent(out)
     assert (config.random_steps, config.updates_per_call, config.demo_episodes) == (100, 2, 1)
     assert config.demo_fraction == 0.25 and agent.config.critic_layer_norm
-    assert agent.config.bc_weight == 0.5
+    assert agent.config.bc_weight == 0.5 and agent.config.bc_filter is False
     assert agent.config.normalize_obs and agent.config.independent_heads
     env = make_env(**config.env_kwargs())
     assert env.terminate_on_success and env.potential_shaping == 50.0

@@ -317,10 +317,12 @@ def _bc_batch(demo_reward: float) -> dict[str, torch.Tensor]:
             "done": torch.ones(n), "kept": kept}
 
 
-def _demo_share(demo_reward: float, bc_weight: float) -> tuple[float, np.ndarray]:
+def _demo_share(demo_reward: float, bc_weight: float, bc_filter: bool = True
+                ) -> tuple[float, np.ndarray]:
     """π(demonstrated primitive | s) and its head's mean parameters after 300 updates."""
     agent = HybridSAC(3, 3, 2, SACConfig(hidden=32, batch_size=64, lr=3e-3, tau=0.05,
-                                         reward_scale=1.0, bc_weight=bc_weight), seed=0)
+                                         reward_scale=1.0, bc_weight=bc_weight,
+                                         bc_filter=bc_filter), seed=0)
     batch = _bc_batch(demo_reward)
     for _ in range(300):
         agent.update(batch)
@@ -345,6 +347,18 @@ def test_behaviour_cloning_follows_demonstrations_the_critic_does_not_rate_lower
     for bad in (-1.0, float("inf")):
         with pytest.raises(ValueError, match="bc_weight"):
             SACConfig(bc_weight=bad)
+
+
+def test_behaviour_cloning_without_the_q_filter_clones_demonstrations_paid_less() -> None:
+    """Without the filter the demonstrations are cloned whatever the critic says: paid
+    less than the other actions, the demonstrated primitive still gains over no cloning."""
+    torch.manual_seed(0)
+    worse_unfiltered, params = _demo_share(-1.0, 5.0, bc_filter=False)
+    worse_plain, params_plain = _demo_share(-1.0, 0.0)
+    assert worse_unfiltered > worse_plain + 0.2
+    assert np.all(np.abs(params - 0.5) < np.abs(params_plain - 0.5))
+    with pytest.raises(ValueError, match="bc_filter"):
+        SACConfig(bc_filter="no")
 
 
 def test_the_best_policy_is_the_latest_one_that_scored_the_best_evaluation(tmp_path) -> None:

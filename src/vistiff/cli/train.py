@@ -99,6 +99,9 @@ def train(
     bc_weight: Annotated[float, typer.Option(
         min=0.0, help="Weight of Q-filtered behaviour cloning of the demonstrations in the "
                       "policy loss (needs --demos; 0: none).")] = 0.0,
+    bc_filter: Annotated[bool, typer.Option(
+        help="Clone only the demonstrations the critic rates above the policy (Q-filter); "
+             "--no-bc-filter clones them all (TD3+BC).")] = True,
     updates_per_call: Annotated[int, typer.Option(
         min=1, help="Gradient updates per primitive call.")] = 1,
     resume: Annotated[bool, typer.Option(help="Continue the run in OUT from its checkpoint "
@@ -131,7 +134,8 @@ def train(
             checkpoint_every=checkpoint_every,
             sac={**SAC_PRESETS[preset],
                  **({"critic_layer_norm": True} if critic_layer_norm else {}),
-                 **({"bc_weight": bc_weight} if bc_weight else {})},
+                 **({"bc_weight": bc_weight} if bc_weight else {}),
+                 **({} if bc_filter else {"bc_filter": False})},
             workers=workers or 0, max_wall_s=None if minutes is None else 60.0 * minutes,
             demo_episodes=demos, demo_fraction=demo_fraction,
             updates_per_call=updates_per_call,

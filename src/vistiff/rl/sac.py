@@ -81,6 +81,11 @@ class SACConfig:
         them, divided by the batch size and scaled by the batch's mean |Q| (as TD3+BC
         does, so that the weight does not depend on the reward's scale). 0 (the
         default, MAPLE's) learns from the critic alone.
+    bc_filter : bool
+        Keep the Q-filter of ``bc_weight`` (the default). Off, every demonstration
+        transition of the batch is cloned, as TD3+BC does: a critic that overrates the
+        policy's own actions shuts the filter (on push, 32 % of the demonstrations
+        passed while the critic valued the policy at 287 and its episodes returned 13).
     """
 
     hidden: int = 256
@@ -96,12 +101,13 @@ class SACConfig:
     normalize_obs: bool = False
     critic_layer_norm: bool = False
     bc_weight: float = 0.0
+    bc_filter: bool = True
 
     def __post_init__(self) -> None:
         self.hidden = positive_int("hidden", self.hidden)
         self.batch_size = positive_int("batch_size", self.batch_size)
         self.entropy_warmup = positive_int("entropy_warmup", self.entropy_warmup, zero=True)
-        for name in ("independent_heads", "normalize_obs", "critic_layer_norm"):
+        for name in ("independent_heads", "normalize_obs", "critic_layer_norm", "bc_filter"):
             if not isinstance(getattr(self, name), bool):
                 raise InvalidArgumentError(f"{name} must be a bool, got "
                                            f"{getattr(self, name)!r}")
@@ -294,15 +300,16 @@ class HybridSAC:
     def _bc_loss(self, batch: dict[str, torch.Tensor], x: torch.Tensor, pi: torch.Tensor,
                  q_new: torch.Tensor, logits: torch.Tensor, mean: torch.Tensor
                  ) -> torch.Tensor:
-        """Q-filtered behaviour cloning of the batch's demonstration transitions: summed
-        over them, divided by the batch size and multiplied by the batch's mean |Q| (so
-        that ``bc_weight`` is free of the reward's scale, as in TD3+BC); 0 where the
-        filter lets none through. ``logits`` (B, K) and ``mean`` (B, K, P) are the policy's
-        outputs on the whole batch, from the pass the SAC loss made."""
+        """Behaviour cloning of the batch's demonstration transitions (Q-filtered unless
+        ``bc_filter`` is off): summed over them, divided by the batch size and multiplied
+        by the batch's mean |Q| (so that ``bc_weight`` is free of the reward's scale, as in
+        TD3+BC); 0 where the filter lets none through. ``logits`` (B, K) and ``mean``
+        (B, K, P) are the policy's outputs on the whole batch, from the pass the SAC loss
+        made."""
         with torch.no_grad():
             v_pi = (pi * q_new).sum(-1)
             q_demo = torch.min(self.q1(x), self.q2(x)).squeeze(-1)
-            use = batch["kept"] & (q_demo > v_pi)
+            use = batch["kept"] & (q_demo > v_pi) if self.config.bc_filter else batch["kept"]
             q_scale = v_pi.abs().mean()
         if not use.any():
             return torch.zeros(())
