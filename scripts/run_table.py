@@ -3,7 +3,8 @@
     vistiff eval RUN --episodes 50 --seed 50000 --json > RUN-eval50.json
     python scripts/run_table.py --group impedance RUN RUN RUN --group maple-K200 RUN ...
 
-Each run folder gives its training figures (``metrics.json``, ``eval.csv``); the
+Each run folder gives its training figures (``metrics.json``, or the checkpoint of a run
+stopped before writing it, and ``eval.csv``); the
 evaluation JSON beside it (``RUN`` + suffix, as written by ``vistiff eval --json``)
 gives the fresh-seed figures. The group table gives success at the end of the episode
 as mean ± sd over the group's evaluated runs (sd with ddof 1), the means of the other
@@ -40,10 +41,21 @@ def _evaluation(run: Path, suffix: str) -> dict | None:
     return json.loads(path.read_text()) if path.exists() else None
 
 
+def _trained(run: Path) -> str:
+    """Atomic steps and wall-clock trained: from ``metrics.json``, or for a run stopped
+    before writing it, from its checkpoint (what its evaluation loads)."""
+    if (run / "metrics.json").exists():
+        m = json.loads((run / "metrics.json").read_text())
+        return f"{m['atomic_steps']:,} steps, {m['wall_s']:.0f} s"
+    from vistiff.rl.train import load_checkpoint
+
+    c = load_checkpoint(run / "checkpoint.pt")["counters"]
+    return f"{c['atomic']:,} steps, {c['wall']:.0f} s (stopped)"
+
+
 def _run_row(run: Path, ev: dict | None) -> list[str]:
-    m = json.loads((run / "metrics.json").read_text())
     first = _first_at_least(run)
-    cells = [run.name, f"{m['atomic_steps']:,} steps, {m['wall_s']:.0f} s",
+    cells = [run.name, _trained(run),
              "never" if first is None else f"{first[0]:,.0f} steps, {first[1]:.0f} s"]
     if ev is None:
         return cells + ["(not evaluated)", "", "", ""]
