@@ -126,8 +126,8 @@ def update_cost(obs_dim: int, n: int, p: int, repeats: int = 10) -> dict:
 
 def run_share(run: Path, repeats: int = 30) -> dict:
     """Where a finished one-process training run spent its wall-clock: its update count
-    past the random phase times one update of its own SAC configuration, timed here,
-    against the wall-clock of that stretch (the rest is simulation, primitives, buffer
+    from its first update to its end times one update of its own SAC configuration,
+    timed here, against the wall-clock of that stretch (the rest is simulation, primitives, buffer
     and evaluations). Meaningful for ``workers: 0`` runs, timed under the same load."""
     cfg = json.loads((run / "config.json").read_text())
     if cfg.get("workers", 0) != 0:

@@ -97,8 +97,9 @@ def train(
     critic_layer_norm: Annotated[bool, typer.Option(
         help="Layer normalisation in the critics' hidden layers (RLPD).")] = False,
     bc_weight: Annotated[float, typer.Option(
-        min=0.0, help="Weight of Q-filtered behaviour cloning of the demonstrations in the "
-                      "policy loss (needs --demos; 0: none).")] = 0.0,
+        min=0.0, help="Weight of behaviour cloning of the demonstrations in the policy "
+                      "loss (Q-filtered unless --no-bc-filter; needs --demos; 0: none).")
+    ] = 0.0,
     bc_filter: Annotated[bool, typer.Option(
         help="Clone only the demonstrations the critic rates above the policy (Q-filter); "
              "--no-bc-filter clones them all (TD3+BC).")] = True,

@@ -74,18 +74,18 @@ class SACConfig:
         MAPLE.
     bc_weight : float
         Weight of a behaviour-cloning term on the demonstrations in the policy loss
-        (Nair et al. 2018, with their Q-filter): on each demonstration transition of the
-        batch (``batch["kept"]``) whose action the critic rates above the policy's, the
-        cross-entropy of the demonstrated primitive plus the squared distance of its
-        head's mean parameters (tanh of the mean) to the demonstrated ones, summed over
-        them, divided by the batch size and scaled by the batch's mean |Q| (as TD3+BC
-        does, so that the weight does not depend on the reward's scale). 0 (the
-        default, MAPLE's) learns from the critic alone.
+        (Nair et al. 2018, with their Q-filter unless ``bc_filter`` is off): on each
+        demonstration transition of the batch (``batch["kept"]``) whose action the critic
+        rates above the policy's, the cross-entropy of the demonstrated primitive plus
+        the squared distance of its head's mean parameters (tanh of the mean) to the
+        demonstrated ones, summed over them, divided by the batch size and scaled by the
+        batch's mean |Q| (as TD3+BC does, so that the weight does not depend on the
+        reward's scale). 0 (the default, MAPLE's) learns from the critic alone.
     bc_filter : bool
         Keep the Q-filter of ``bc_weight`` (the default). Off, every demonstration
         transition of the batch is cloned, as TD3+BC does: a critic that overrates the
-        policy's own actions shuts the filter (on push, 32 % of the demonstrations
-        passed while the critic valued the policy at 287 and its episodes returned 13).
+        policy's own actions shuts the filter (on push, 24 % of the demonstrations
+        passed while the critic valued the policy at 261 and its episodes returned 11).
     """
 
     hidden: int = 256
