@@ -224,3 +224,7 @@ def test_train_learning_options_reach_the_run(tmp_path) -> None:
     assert agent.config.normalize_obs and agent.config.independent_heads
     env = make_env(**config.env_kwargs())
     assert env.terminate_on_success and env.potential_shaping == 50.0
+    idle = runner.invoke(app, ["train", "lift", "--out", str(tmp_path / "idle"),
+                               "--no-bc-filter", "--steps", "10"])
+    assert idle.exit_code == 2 and "bc_weight > 0" in " ".join(idle.output.split())
+    assert not (tmp_path / "idle").exists()

@@ -358,7 +358,9 @@ def test_behaviour_cloning_without_the_q_filter_clones_demonstrations_paid_less(
     assert worse_unfiltered > worse_plain + 0.2
     assert np.all(np.abs(params - 0.5) < np.abs(params_plain - 0.5))
     with pytest.raises(ValueError, match="bc_filter"):
-        SACConfig(bc_filter="no")
+        SACConfig(bc_filter="no", bc_weight=1.0)
+    with pytest.raises(ValueError, match="bc_weight > 0"):
+        SACConfig(bc_filter=False)
 
 
 def test_the_best_policy_is_the_latest_one_that_scored_the_best_evaluation(tmp_path) -> None:

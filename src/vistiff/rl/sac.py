@@ -117,6 +117,10 @@ class SACConfig:
         self.discrete_entropy_factor = finite_scalar(
             "discrete_entropy_factor", self.discrete_entropy_factor, 0.0, 1.0)
         self.bc_weight = finite_scalar("bc_weight", self.bc_weight, 0.0)
+        if not self.bc_filter and self.bc_weight == 0:
+            raise InvalidArgumentError("bc_filter=False only acts on behaviour cloning, which "
+                                       "is off: set bc_weight > 0 (--bc-weight) or keep the "
+                                       "filter")
         if self.max_alpha is not None:
             self.max_alpha = finite_scalar("max_alpha", self.max_alpha, 0.0, low_open=True)
 
