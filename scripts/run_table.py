@@ -53,8 +53,7 @@ def _trained(run: Path) -> str:
     return f"{c['atomic']:,} steps, {c['wall']:.0f} s (stopped)"
 
 
-def _run_row(run: Path, ev: dict | None) -> list[str]:
-    first = _first_at_least(run)
+def _run_row(run: Path, ev: dict | None, first: tuple[float, float] | None) -> list[str]:
     cells = [run.name, _trained(run),
              "never" if first is None else f"{first[0]:,.0f} steps, {first[1]:.0f} s"]
     if ev is None:
@@ -64,7 +63,8 @@ def _run_row(run: Path, ev: dict | None) -> list[str]:
                     f"{ev['controller_energy']:.0f} J"]
 
 
-def _group_row(name: str, runs: list[Path], evals: list[dict | None]) -> list[str]:
+def _group_row(name: str, evals: list[dict | None],
+               firsts: list[tuple[float, float] | None]) -> list[str]:
     done = [e for e in evals if e is not None]
     if not done:
         return [name, "0"] + [""] * (len(GROUP_COLUMNS) - 2)
@@ -73,8 +73,7 @@ def _group_row(name: str, runs: list[Path], evals: list[dict | None]) -> list[st
     mean = {k: np.mean([e[k] for e in done]) for k in
             ("success_rate_any_step", "mean_force", "peak_force", "peak_object_force",
              "controller_energy")}
-    reached = [f for f in (_first_at_least(r) for r, e in zip(runs, evals, strict=True)
-                           if e is not None) if f is not None]
+    reached = [f for f, e in zip(firsts, evals, strict=True) if e is not None and f is not None]
     to90 = (f"{np.mean([f[0] for f in reached]):,.0f}, {np.mean([f[1] for f in reached]):.0f}"
             f" ({len(reached)} of {len(done)})" if reached else f"never (0 of {len(done)})")
     return [name, str(len(done)), f"{s.mean():.0f} ± {sd:.0f} %",
@@ -102,8 +101,9 @@ def main() -> None:
     run_rows, group_rows = [], []
     for name, runs in groups:
         evals = [_evaluation(r, args.eval_suffix) for r in runs]
-        run_rows += [_run_row(r, e) for r, e in zip(runs, evals, strict=True)]
-        group_rows.append(_group_row(name, runs, evals))
+        firsts = [_first_at_least(r) for r in runs]
+        run_rows += [_run_row(*row) for row in zip(runs, evals, firsts, strict=True)]
+        group_rows.append(_group_row(name, evals, firsts))
     print(_table(RUN_COLUMNS, run_rows) + "\n\n" + _table(GROUP_COLUMNS, group_rows))
 
 
