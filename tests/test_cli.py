@@ -215,16 +215,22 @@ def test_train_learning_options_reach_the_run(tmp_path) -> None:
                                  "--random-steps", "100", "--updates-per-call", "2",
                                  "--demos", "1", "--steps", "200", "--eval-episodes", "1",
                                  "--demo-fraction", "0.25", "--critic-layer-norm",
-                                 "--bc-weight", "0.5", "--no-bc-filter"])
+                                 "--bc-weight", "0.5", "--no-bc-filter",
+                                 "--no-bc-stiffness"])
     assert result.exit_code == 0, result.output
     config, agent = load_agent(out)
     assert (config.random_steps, config.updates_per_call, config.demo_episodes) == (100, 2, 1)
     assert config.demo_fraction == 0.25 and agent.config.critic_layer_norm
     assert agent.config.bc_weight == 0.5 and agent.config.bc_filter is False
+    assert config.bc_stiffness is False
     assert agent.config.normalize_obs and agent.config.independent_heads
     env = make_env(**config.env_kwargs())
     assert env.terminate_on_success and env.potential_shaping == 50.0
     idle = runner.invoke(app, ["train", "lift", "--out", str(tmp_path / "idle"),
                                "--no-bc-filter", "--steps", "10"])
+    assert idle.exit_code == 2 and "bc_weight > 0" in " ".join(idle.output.split())
+    assert not (tmp_path / "idle").exists()
+    idle = runner.invoke(app, ["train", "lift", "--out", str(tmp_path / "idle"),
+                               "--no-bc-stiffness", "--steps", "10"])
     assert idle.exit_code == 2 and "bc_weight > 0" in " ".join(idle.output.split())
     assert not (tmp_path / "idle").exists()

@@ -192,6 +192,8 @@ def test_corrupted_and_foreign_checkpoints_are_rejected(tmp_path) -> None:
     ({"demo_fraction": -0.1, "demo_episodes": 2}, "demo_fraction"),
     ({"sac": {"critic_layer_norm": 1}}, "critic_layer_norm"),
     ({"sac": {"bc_weight": 1.0}}, "nothing to clone"),
+    ({"bc_stiffness": False}, "bc_weight > 0"),
+    ({"bc_stiffness": "no", "demo_episodes": 1, "sac": {"bc_weight": 1.0}}, "bc_stiffness"),
 ])
 def test_bad_training_options_are_rejected(kwargs, match) -> None:
     with pytest.raises(ValueError, match=match):
@@ -398,3 +400,50 @@ def test_a_run_drawing_from_its_demonstrations_resumes_exactly(tmp_path) -> None
     _, split = load_agent(tmp_path / "split")
     assert whole.updates == split.updates > 0
     np.testing.assert_array_equal(whole.parameters_vector(), split.parameters_vector())
+
+
+def test_cloning_leaves_the_parameters_outside_its_mask_to_the_critic() -> None:
+    """The cloning loss's gradient on the policy's means is, per demonstration row,
+    2 (tanh μ − a) (1 − tanh² μ) q / B on the masked-in parameters of the demonstrated
+    primitive and 0 on the others (here parameter 1: the stiffness a run leaves out)."""
+    from torch.nn import functional as F
+
+    mask = np.array([[True, False]] * 3)
+    agent = HybridSAC(3, 3, 2, SACConfig(hidden=32, bc_weight=1.0, bc_filter=False),
+                      clone_mask=mask)
+    batch = _bc_batch(1.0)
+    n = batch["k"].shape[0]
+    logits = torch.zeros(n, 3, requires_grad=True)
+    mean = torch.full((n, 3, 2), 0.3, requires_grad=True)
+    x = torch.cat((batch["obs"], F.one_hot(batch["k"], 3).float(), batch["params"]), -1)
+    q = torch.full((n, 3), 2.0)  # |V| = 2, the loss's scale
+    agent._bc_loss(batch, x, torch.softmax(logits, -1).detach(), q, logits, mean).backward()
+    t = np.tanh(0.3)
+    want = np.zeros((n, 3, 2))
+    demo = batch["kept"].numpy()
+    want[demo, 2, 0] = 2 * (t - 0.5) * (1 - t ** 2) * 2.0 / n
+    np.testing.assert_allclose(mean.grad.numpy(), want, rtol=1e-5, atol=1e-9)
+    for bad in (np.ones((3, 3), bool), np.ones((3, 2))):
+        with pytest.raises(ValueError, match="clone_mask"):
+            HybridSAC(3, 3, 2, clone_mask=bad)
+
+
+def test_a_run_without_stiffness_cloning_masks_each_primitives_stiffness(tmp_path) -> None:
+    """The parameters its learner leaves out are exactly those in which two oracle calls
+    that differ only in stiffness differ: none for open and close."""
+    from vistiff.rl.oracle import Call, PrimitiveOracle
+    from vistiff.rl.train import _learner
+
+    env = make_env("push")
+    config = _config(task="push", demo_episodes=1, bc_stiffness=False,
+                     sac={**TINY, "bc_weight": 1.0})
+    agent, _, _ = _learner(env, config, None)
+    oracle = PrimitiveOracle(env)
+    for name in env.names:
+        call = {"target": np.array([0.5, 0.0, 0.1]), "push": np.array([0.0, 0.05, 0.0])}
+        call = call if name in ("reach", "grasp", "push") else {}
+        i, soft = oracle.encode(Call(name, stiffness=100.0, **call))
+        _, stiff = oracle.encode(Call(name, stiffness=300.0, **call))
+        used = np.arange(env.max_params) < env.param_dims[i]
+        left_out = used & (agent._clone[i].numpy() == 0)
+        np.testing.assert_array_equal(left_out, soft != stiff, err_msg=name)

@@ -103,6 +103,10 @@ def train(
     bc_filter: Annotated[bool, typer.Option(
         help="Clone only the demonstrations the critic rates above the policy (Q-filter); "
              "--no-bc-filter clones them all (TD3+BC).")] = True,
+    bc_stiffness: Annotated[bool, typer.Option(
+        help="Clone the demonstrations' stiffness too; --no-bc-stiffness clones their "
+             "primitives and motions only (the oracle's stiffness is a random draw) and "
+             "leaves stiffness to the critic.")] = True,
     updates_per_call: Annotated[int, typer.Option(
         min=1, help="Gradient updates per primitive call.")] = 1,
     resume: Annotated[bool, typer.Option(help="Continue the run in OUT from its checkpoint "
@@ -138,7 +142,7 @@ def train(
                  **({"bc_weight": bc_weight} if bc_weight else {}),
                  **({} if bc_filter else {"bc_filter": False})},
             workers=workers or 0, max_wall_s=None if minutes is None else 60.0 * minutes,
-            demo_episodes=demos, demo_fraction=demo_fraction,
+            demo_episodes=demos, demo_fraction=demo_fraction, bc_stiffness=bc_stiffness,
             updates_per_call=updates_per_call,
             random_steps=random_steps,
             env_options=_env_options(static_stiffness, coupled, aff_penalty,

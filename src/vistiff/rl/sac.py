@@ -251,14 +251,26 @@ class HybridSAC:
     config : SACConfig, optional
     seed : int
         Seeds network initialisation and the learner's own random stream.
+    clone_mask : ndarray of bool, shape (n_discrete, param_dim), optional
+        The parameters of each primitive that behaviour cloning (``bc_weight``) copies
+        from the demonstrations; default all of them.
     """
 
     def __init__(self, obs_dim: int, n_discrete: int, param_dim: int,
-                 config: SACConfig | None = None, seed: int = 0) -> None:
+                 config: SACConfig | None = None, seed: int = 0,
+                 clone_mask: np.ndarray | None = None) -> None:
         self.config = c = config or SACConfig()
         self.obs_dim = positive_int("obs_dim", obs_dim)
         self.n = positive_int("n_discrete", n_discrete)
         self.p = positive_int("param_dim", param_dim)
+        self._clone = torch.ones(self.n, self.p)
+        if clone_mask is not None:
+            mask = np.asarray(clone_mask)
+            if mask.shape != (self.n, self.p) or mask.dtype != np.bool_:
+                raise InvalidArgumentError(
+                    f"clone_mask must be a bool array of shape ({self.n}, {self.p}), got "
+                    f"{mask.dtype} {mask.shape}")
+            self._clone = torch.from_numpy(mask.astype(np.float32))
         torch.manual_seed(seed)
         self.policy = HybridPolicy(self.obs_dim, self.n, self.p, c.hidden)
         self.q1, self.q2, self.q1_target, self.q2_target = (
@@ -320,7 +332,7 @@ class HybridSAC:
         k = batch["k"][use]
         chosen = torch.tanh(mean[use][torch.arange(k.shape[0]), k])
         bc = (F.cross_entropy(logits[use], k, reduction="sum")
-              + ((chosen - batch["params"][use]) ** 2).sum())
+              + (self._clone[k] * (chosen - batch["params"][use]) ** 2).sum())
         return q_scale * bc / x.shape[0]
 
     def update(self, batch: dict[str, torch.Tensor]) -> dict[str, float]:

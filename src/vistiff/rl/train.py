@@ -35,7 +35,7 @@ from vistiff.errors import InvalidArgumentError, VistiffError
 from vistiff.rl.evaluate import EVAL_SEED, evaluate
 from vistiff.rl.oracle import PrimitiveOracle
 from vistiff.rl.pamdp import make_env, resolve_adaptive
-from vistiff.rl.primitives import NAMES
+from vistiff.rl.primitives import MOTION_DIMS, NAMES
 from vistiff.rl.replay import ReplayBuffer
 from vistiff.rl.sac import HybridSAC, SACConfig
 from vistiff.rl.spec import TASKS
@@ -104,6 +104,11 @@ class TrainConfig:
         demonstration has ended (the rest uniformly from the whole buffer), in [0, 1);
         needs ``demo_episodes`` > 0. RLPD (Ball et al. 2023) draws half of each batch
         from its offline data; 0 (the default) samples the buffer uniformly.
+    bc_stiffness : bool
+        Behaviour cloning (``sac`` ``bc_weight``) copies the demonstrations' stiffness
+        parameters too (the default). Off, it copies their primitives and motion
+        parameters only and leaves stiffness to the critic: the oracle's stiffness is a
+        random draw per episode, not a choice to imitate. Needs ``bc_weight`` > 0.
     workers : int
         Worker processes collecting experience (:mod:`vistiff.rl.workers`); 0 collects
         in the learner's own process, the only mode in which a resumed run ends
@@ -135,6 +140,7 @@ class TrainConfig:
     threads: int = 1
     demo_episodes: int = 0
     demo_fraction: float = 0.0
+    bc_stiffness: bool = True
     workers: int = 0
     max_wall_s: float | None = None
     sac: dict = field(default_factory=dict)
@@ -166,9 +172,15 @@ class TrainConfig:
         self.workers = positive_int("workers", self.workers, zero=True)
         if self.max_wall_s is not None:
             self.max_wall_s = finite_scalar("max_wall_s", self.max_wall_s, 0.0, low_open=True)
-        if SACConfig.from_dict(self.sac).bc_weight > 0 and self.demo_episodes == 0:
+        bc_weight = SACConfig.from_dict(self.sac).bc_weight
+        if bc_weight > 0 and self.demo_episodes == 0:
             raise InvalidArgumentError(f"sac bc_weight={self.sac['bc_weight']!r} needs "
                                        "demo_episodes > 0: there is nothing to clone")
+        if not isinstance(self.bc_stiffness, bool):
+            raise InvalidArgumentError(f"bc_stiffness must be a bool, got {self.bc_stiffness!r}")
+        if not self.bc_stiffness and bc_weight == 0:
+            raise InvalidArgumentError("bc_stiffness=False only acts on behaviour cloning, "
+                                       "which is off: set sac bc_weight > 0 (--bc-weight)")
         known_keys("environment", self.env_options, set(ENV_OPTIONS))
         if "static_stiffness" in self.env_options:
             if self.method != "maple":
@@ -334,11 +346,21 @@ def _learner(env: PrimitiveEnv, config: TrainConfig, state: dict | None
     """A fresh learner, replay buffer and random stream for ``env``."""
     obs_dim, p = env.observation_space.shape[0], env.max_params
     agent = HybridSAC(obs_dim, len(env.names), p, SACConfig.from_dict(config.sac),
-                      seed=config.seed)
+                      seed=config.seed,
+                      clone_mask=None if config.bc_stiffness else _motion_mask(env))
     # Calls never outnumber atomic steps; a resumed buffer keeps at least what it holds.
     stored = 0 if state is None else int(state["buffer"]["size"])
     buffer = ReplayBuffer(max(min(config.buffer_size, config.steps), stored), obs_dim, p)
     return agent, buffer, np.random.default_rng(config.seed)
+
+
+def _motion_mask(env: PrimitiveEnv) -> np.ndarray:
+    """(K, P) bool: each primitive's motion parameters, the leading ones before its
+    stiffness parameters (:data:`vistiff.rl.primitives.MOTION_DIMS`)."""
+    mask = np.zeros((len(env.names), env.max_params), dtype=bool)
+    for i, name in enumerate(env.names):
+        mask[i, :MOTION_DIMS[name]] = True
+    return mask
 
 
 def _restore(state: dict, agent: HybridSAC, buffer: ReplayBuffer,
