@@ -148,6 +148,24 @@ def test_wall_clock_limit_stops_at_an_episode_end(tmp_path) -> None:
     assert 150 <= res["atomic_steps"] < 100_000 and res["atomic_steps"] % 150 == 0
 
 
+def test_a_run_stopped_by_its_clock_resumes_under_a_longer_limit(tmp_path) -> None:
+    """Stopped by max_wall_s, a run resumed with a new limit ends where an uninterrupted
+    run of the same steps ends, parameters and all."""
+    train(tmp_path / "whole", _config(), show_progress=False)
+    first = train(tmp_path / "split", _config(max_wall_s=1e-3), show_progress=False)
+    assert first["atomic_steps"] < 600
+    train(tmp_path / "split", resume=True, max_wall_s=1e4, show_progress=False)
+    _, whole = load_agent(tmp_path / "whole")
+    config, split = load_agent(tmp_path / "split")
+    assert config.max_wall_s == 1e4
+    np.testing.assert_array_equal(whole.parameters_vector(), split.parameters_vector())
+    for bad in (0.0, float("nan")):
+        with pytest.raises(ValueError, match="max_wall_s"):
+            train(tmp_path / "split", resume=True, max_wall_s=bad, show_progress=False)
+    with pytest.raises(ValueError, match="resumed run"):
+        train(tmp_path / "new", _config(), max_wall_s=10.0, show_progress=False)
+
+
 def test_run_folder_is_never_overwritten_without_force(tmp_path) -> None:
     out = tmp_path / "run"
     out.mkdir()

@@ -67,8 +67,9 @@ def train(
     eval_episodes: Annotated[int, typer.Option(help="Episodes per evaluation.")] = 10,
     checkpoint_every: Annotated[int, typer.Option(help="Atomic steps between checkpoints.")]
     = 10_000,
-    minutes: Annotated[float | None, typer.Option(help="Also stop after this much "
-                                                       "wall-clock time.")] = None,
+    minutes: Annotated[float | None, typer.Option(
+        help="Also stop after this much wall-clock time, minutes (with --resume: a new "
+             "total over the whole run).")] = None,
     workers: WorkersOption = None,
     static_stiffness: Annotated[float | None, typer.Option(
         help="maple: its fixed stiffness, N/m (default: the top of the task's range).")]
@@ -110,7 +111,7 @@ def train(
     updates_per_call: Annotated[int, typer.Option(
         min=1, help="Gradient updates per primitive call.")] = 1,
     resume: Annotated[bool, typer.Option(help="Continue the run in OUT from its checkpoint "
-                                              "(--steps sets the new total).")] = False,
+                                              "(--steps and --minutes set new totals).")] = False,
     force: Annotated[bool, typer.Option(help="Overwrite an existing run folder.")] = False,
 ) -> None:
     """Train hybrid SAC over impedance primitives (or MAPLE's static ones) on TASK.
@@ -148,7 +149,8 @@ def train(
             env_options=_env_options(static_stiffness, coupled, aff_penalty,
                                      terminate_on_success, potential_shaping))
         res = run_training(out, config, resume=resume, force=force,
-                           steps=steps if resume else None)  # None keeps the run's total
+                           steps=steps if resume else None,  # None keeps the run's total
+                           max_wall_s=60.0 * minutes if resume and minutes is not None else None)
     except (ValueError, VistiffError) as exc:
         console.print(f"[red]error:[/red] {escape(str(exc))}")
         raise typer.Exit(2) from None

@@ -326,10 +326,14 @@ class Counters:
 
 
 def _open_run(out: Path, config: TrainConfig | None, resume: bool, force: bool,
-              steps: int | None) -> tuple[TrainConfig, dict | None]:
+              steps: int | None, max_wall_s: float | None
+              ) -> tuple[TrainConfig, dict | None]:
     """Prepare the run folder; the configuration and, on resume, the checkpoint state."""
     if not resume and config is None:  # checked before --force may empty the folder
         raise InvalidArgumentError("config is needed to start a new run")
+    if not resume and (steps, max_wall_s) != (None, None):
+        raise InvalidArgumentError("steps and max_wall_s extend a resumed run; a new run "
+                                   "takes them from its config")
     _prepare_run(out, resume, force)
     state = None
     if resume:
@@ -337,6 +341,8 @@ def _open_run(out: Path, config: TrainConfig | None, resume: bool, force: bool,
         config = _read_config(out)
         if steps is not None:
             config.steps = positive_int("steps", steps)
+        if max_wall_s is not None:
+            config.max_wall_s = finite_scalar("max_wall_s", max_wall_s, 0.0, low_open=True)
     (out / "config.json").write_text(json.dumps(asdict(config), indent=2) + "\n")
     return config, state
 
@@ -576,7 +582,8 @@ OnCheckpoint = Callable[[Path, dict], None]
 
 def train(out: Path | str, config: TrainConfig | None = None, resume: bool = False,
           force: bool = False, steps: int | None = None, show_progress: bool = True,
-          on_checkpoint: OnCheckpoint | None = None) -> dict:
+          on_checkpoint: OnCheckpoint | None = None, max_wall_s: float | None = None
+          ) -> dict:
     """Train (or resume) a run in folder ``out``.
 
     Parameters
@@ -598,6 +605,9 @@ def train(out: Path | str, config: TrainConfig | None = None, resume: bool = Fal
         ``atomic_steps``, ``episodes``, ``wall_s``, ``success_rate`` (of the last
         evaluation, NaN before one) and ``done`` (True once, after ``metrics.json`` and
         ``policy.npz`` are written). Ray Tune's trials report through it.
+    max_wall_s : float, optional
+        On resume: a new wall-clock limit, s over the whole run (to extend a run that
+        stopped at its ``max_wall_s``).
 
     Returns
     -------
@@ -606,7 +616,7 @@ def train(out: Path | str, config: TrainConfig | None = None, resume: bool = Fal
         per-episode list), plus ``atomic_steps``, ``calls``, ``updates``, ``wall_s``.
     """
     out = Path(out)
-    config, state = _open_run(out, config, resume, force, steps)
+    config, state = _open_run(out, config, resume, force, steps, max_wall_s)
     torch.set_num_threads(config.threads)
     env, eval_env = (make_env(**config.env_kwargs()) for _ in range(2))
     agent, buffer, rng = _learner(env, config, state)
