@@ -212,6 +212,7 @@ def test_train_learning_options_reach_the_run(tmp_path) -> None:
     out = tmp_path / "run"
     result = runner.invoke(app, ["train", "lift", "--out", str(out), "--preset", "vistiff",
                                  "--terminate-on-success", "--potential-shaping", "50",
+                                 "--success-bonus", "20",
                                  "--random-steps", "100", "--updates-per-call", "2",
                                  "--demos", "1", "--steps", "200", "--eval-episodes", "1",
                                  "--demo-fraction", "0.25", "--critic-layer-norm",
@@ -226,10 +227,17 @@ def test_train_learning_options_reach_the_run(tmp_path) -> None:
     assert agent.config.normalize_obs and agent.config.independent_heads
     env = make_env(**config.env_kwargs())
     assert env.terminate_on_success and env.potential_shaping == 50.0
+    assert env.success_bonus == 20.0
     idle = runner.invoke(app, ["train", "lift", "--out", str(tmp_path / "idle"),
                                "--no-bc-filter", "--steps", "10"])
     assert idle.exit_code == 2 and "bc_weight > 0" in " ".join(idle.output.split())
     assert not (tmp_path / "idle").exists()
+    for flags in (["--no-bc-stiffness"], ["--success-bonus", "5"]):
+        idle = runner.invoke(app, ["train", "lift", "--out", str(tmp_path / "idle"),
+                                   *flags, "--steps", "10"])
+        assert idle.exit_code == 2, flags
+        assert not (tmp_path / "idle").exists()
+    assert "terminate_on_success" in " ".join(idle.output.split())
     idle = runner.invoke(app, ["train", "lift", "--out", str(tmp_path / "idle"),
                                "--no-bc-stiffness", "--steps", "10"])
     assert idle.exit_code == 2 and "bc_weight > 0" in " ".join(idle.output.split())

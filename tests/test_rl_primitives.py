@@ -330,6 +330,32 @@ def test_termination_on_success_pays_for_the_budget_left() -> None:
         make_env("lift", terminate_on_success=1)
 
 
+def test_a_success_bonus_is_paid_once_by_the_call_that_ends_on_success() -> None:
+    """The oracle's lift, played twice from one seed: with the bonus, its return is the
+    plain run's plus the bonus, all of it on the last call."""
+    from vistiff.rl.oracle import PrimitiveOracle
+
+    returns, last = [], []
+    for bonus in (0.0, 50.0):
+        env = make_env("lift", seed=0, terminate_on_success=True, potential_shaping=50.0,
+                       success_bonus=bonus)
+        oracle, (obs, _), ret, done = PrimitiveOracle(env), env.reset(seed=4), 0.0, False
+        while not done:
+            obs, r, term, trunc, info = env.step(oracle(obs))
+            ret, done = ret + r, term or trunc
+            assert info["reward_success_bonus"] == (bonus if term else 0.0)
+        assert term and r == pytest.approx(sum(v for k, v in info.items()
+                                               if k.startswith("reward_")), rel=1e-12)
+        returns.append(ret)
+        last.append(info["reward_success_bonus"])
+    assert returns[1] == pytest.approx(returns[0] + 50.0, rel=1e-9) and last == [0.0, 50.0]
+    with pytest.raises(ValueError, match="terminate_on_success"):
+        make_env("lift", success_bonus=10.0)
+    for bad in (-1.0, float("nan"), float("inf")):
+        with pytest.raises(ValueError, match="success_bonus"):
+            make_env("lift", terminate_on_success=True, success_bonus=bad)
+
+
 def test_potential_shaping_pays_the_change_of_progress_not_its_sum() -> None:
     """With a weight W the progress term is W · (progress after − before), read from the
     task around each call; a hand that only holds still earns nothing."""

@@ -27,13 +27,16 @@ PRESETS = ("maple", "cpu", "small", "vistiff")
 
 def _env_options(static_stiffness: float | None, coupled: bool,
                  aff_penalty: float | None, terminate: bool = False,
-                 potential_shaping: float | None = None) -> dict:
+                 potential_shaping: float | None = None, success_bonus: float = 0.0
+                 ) -> dict:
     """The run's ``env_options`` from the options given (defaults left out)."""
     options: dict = {} if coupled else {"coupled_affordance": False}
     if terminate:
         options["terminate_on_success"] = True
     if potential_shaping is not None:
         options["potential_shaping"] = potential_shaping
+    if success_bonus:
+        options["success_bonus"] = success_bonus
     if static_stiffness is not None:
         options["static_stiffness"] = static_stiffness
     if aff_penalty is not None:
@@ -86,6 +89,9 @@ def train(
     potential_shaping: Annotated[float | None, typer.Option(
         help="Pay progress by its change over a call, times this weight (default: MAPLE's "
              "per-step sum).")] = None,
+    success_bonus: Annotated[float, typer.Option(
+        min=0.0, help="Reward paid once, on the call that ends an episode on success "
+                      "(needs --terminate-on-success; 0: none).")] = 0.0,
     random_steps: Annotated[int, typer.Option(
         min=0, help="Atomic steps of uniformly random actions before the policy acts.")]
     = 3_000,
@@ -147,7 +153,8 @@ def train(
             updates_per_call=updates_per_call,
             random_steps=random_steps,
             env_options=_env_options(static_stiffness, coupled, aff_penalty,
-                                     terminate_on_success, potential_shaping))
+                                     terminate_on_success, potential_shaping,
+                                     success_bonus))
         res = run_training(out, config, resume=resume, force=force,
                            steps=steps if resume else None,  # None keeps the run's total
                            max_wall_s=60.0 * minutes if resume and minutes is not None else None)

@@ -118,6 +118,11 @@ class PrimitiveEnv(gym.Env):
         holds, paying what holding it to the end of the budget would earn
         (``reward_hold_bonus``): :data:`HELD_SUCCESS_REWARD` per atomic step left with the
         summed progress, nothing with potential shaping. Off by default, as in MAPLE.
+    success_bonus : float
+        Paid once, by the call that ends the episode on success (``reward_success_bonus``;
+        needs ``terminate_on_success``). Potential shaping pays a call that stops 1 cm
+        short of the target's tolerance almost as much as one that succeeds; this pays
+        the success itself. 0 by default.
 
     Notes
     -----
@@ -129,8 +134,8 @@ class PrimitiveEnv(gym.Env):
     Gymnasium's MuJoCo environments: ``reward_progress`` (the clipped progress summed over
     the call's atomic steps), ``reward_success`` (its atomic steps in success) and
     ``reward_affordance_penalty`` (−aff_penalty · (1 − affordance)) and
-    ``reward_hold_bonus`` (0 unless the call ends the episode on success); the reward is
-    their sum. ``episode_log`` keeps
+    ``reward_hold_bonus`` and ``reward_success_bonus`` (0 unless the call ends the
+    episode on success); the reward is their sum. ``episode_log`` keeps
     these dicts for the running episode. ``observers`` (:class:`EpisodeObserver`) hear of
     every reset, atomic step and call.
     """
@@ -140,7 +145,7 @@ class PrimitiveEnv(gym.Env):
     def __init__(self, task: Task, library: PrimitiveLibrary, budget: int | None = None,
                  aff_penalty: float = AFFORDANCE_PENALTY, seed: int | None = None,
                  potential_shaping: float | None = None,
-                 terminate_on_success: bool = False) -> None:
+                 terminate_on_success: bool = False, success_bonus: float = 0.0) -> None:
         self.task, self.library = task, library
         self.potential_shaping = (None if potential_shaping is None else finite_scalar(
             "potential_shaping", potential_shaping, 0.0, low_open=True))
@@ -148,6 +153,11 @@ class PrimitiveEnv(gym.Env):
             raise InvalidArgumentError(f"terminate_on_success must be a bool, got "
                                        f"{terminate_on_success!r}")
         self.terminate_on_success = terminate_on_success
+        self.success_bonus = finite_scalar("success_bonus", success_bonus, 0.0)
+        if self.success_bonus > 0 and not terminate_on_success:
+            raise InvalidArgumentError(f"success_bonus={success_bonus!r} is paid by the call "
+                                       "that ends the episode on success: it needs "
+                                       "terminate_on_success=True")
         self.budget = positive_int("budget", DEFAULT_BUDGET_ATOMIC_STEPS if budget is None
                                    else budget)
         self.aff_penalty = finite_scalar("aff_penalty", aff_penalty, 0.0)
@@ -242,7 +252,8 @@ class PrimitiveEnv(gym.Env):
         terms = {"reward_progress": progress, "reward_success": successes,
                  "reward_affordance_penalty": -self.aff_penalty * (1.0 - result.affordance),
                  "reward_hold_bonus": held * (self.budget - self.steps) if terminated
-                 else 0.0}
+                 else 0.0,
+                 "reward_success_bonus": self.success_bonus if terminated else 0.0}
         reward = sum(terms.values())
         truncated = self.steps >= self.budget and not terminated
         k = result.stiffness

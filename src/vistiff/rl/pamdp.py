@@ -36,7 +36,8 @@ def make_env(task: str, method: str = "impedance", adaptive: bool | None = None,
              seed: int | None = None, budget: int | None = None,
              aff_penalty: float = AFFORDANCE_PENALTY, static_stiffness: float | None = None,
              coupled_affordance: bool = True, potential_shaping: float | None = None,
-             terminate_on_success: bool = False, **task_options: Any) -> PrimitiveEnv:
+             terminate_on_success: bool = False, success_bonus: float = 0.0,
+             **task_options: Any) -> PrimitiveEnv:
     """The PAMDP environment of ``task`` (one of :data:`TASKS`) for ``method``.
 
     Parameters
@@ -64,6 +65,9 @@ def make_env(task: str, method: str = "impedance", adaptive: bool | None = None,
     terminate_on_success : bool
         End episodes on success, paying for the budget left (see
         :class:`~vistiff.envs.PrimitiveEnv`); off by default, as in MAPLE.
+    success_bonus : float
+        Reward paid once, by the call that ends the episode on success (needs
+        ``terminate_on_success``; 0 by default).
     **task_options
         Passed to :func:`vistiff.make`.
     """
@@ -76,7 +80,8 @@ def make_env(task: str, method: str = "impedance", adaptive: bool | None = None,
     return PrimitiveEnv(t, library, budget=task_spec.episode_budget if budget is None
                         else budget, aff_penalty=aff_penalty, seed=seed,
                         potential_shaping=potential_shaping,
-                        terminate_on_success=terminate_on_success)
+                        terminate_on_success=terminate_on_success,
+                        success_bonus=success_bonus)
 
 
 def register_primitive_envs() -> None:

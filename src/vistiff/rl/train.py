@@ -56,7 +56,7 @@ EVAL_COLUMNS = ("atomic_steps", "wall_s", "updates", "success_rate", "mean_retur
 
 #: :func:`vistiff.rl.pamdp.make_env` options a run may set (``env_options``).
 ENV_OPTIONS = ("budget", "aff_penalty", "static_stiffness", "coupled_affordance",
-               "potential_shaping", "terminate_on_success")
+               "potential_shaping", "terminate_on_success", "success_bonus")
 
 
 class CheckpointError(VistiffError, ValueError):
@@ -122,8 +122,9 @@ class TrainConfig:
         Passed to :func:`vistiff.make`.
     env_options : dict
         Passed to :func:`vistiff.rl.pamdp.make_env`: any of ``budget`` (atomic steps per
-        episode), ``aff_penalty``, ``static_stiffness`` (N/m, MAPLE's fixed one) and
-        ``coupled_affordance``.
+        episode), ``aff_penalty``, ``static_stiffness`` (N/m, MAPLE's fixed one),
+        ``coupled_affordance``, ``potential_shaping``, ``terminate_on_success`` and
+        ``success_bonus``.
     """
 
     task: str
@@ -616,9 +617,11 @@ def train(out: Path | str, config: TrainConfig | None = None, resume: bool = Fal
         per-episode list), plus ``atomic_steps``, ``calls``, ``updates``, ``wall_s``.
     """
     out = Path(out)
+    # A new run's environment options are checked by building it, before any file is written.
+    env = make_env(**config.env_kwargs()) if config is not None and not resume else None
     config, state = _open_run(out, config, resume, force, steps, max_wall_s)
     torch.set_num_threads(config.threads)
-    env, eval_env = (make_env(**config.env_kwargs()) for _ in range(2))
+    env, eval_env = env or make_env(**config.env_kwargs()), make_env(**config.env_kwargs())
     agent, buffer, rng = _learner(env, config, state)
     counters, rows = Counters(next_ckpt=config.checkpoint_every), {"train": [], "eval": []}
     if state is not None:
