@@ -232,13 +232,9 @@ def test_train_learning_options_reach_the_run(tmp_path) -> None:
                                "--no-bc-filter", "--steps", "10"])
     assert idle.exit_code == 2 and "bc_weight > 0" in " ".join(idle.output.split())
     assert not (tmp_path / "idle").exists()
-    for flags in (["--no-bc-stiffness"], ["--success-bonus", "5"]):
+    for flags, says in ((["--no-bc-stiffness"], "bc_weight > 0"),
+                        (["--success-bonus", "5"], "terminate_on_success")):
         idle = runner.invoke(app, ["train", "lift", "--out", str(tmp_path / "idle"),
                                    *flags, "--steps", "10"])
-        assert idle.exit_code == 2, flags
+        assert idle.exit_code == 2 and says in " ".join(idle.output.split()), flags
         assert not (tmp_path / "idle").exists()
-    assert "terminate_on_success" in " ".join(idle.output.split())
-    idle = runner.invoke(app, ["train", "lift", "--out", str(tmp_path / "idle"),
-                               "--no-bc-stiffness", "--steps", "10"])
-    assert idle.exit_code == 2 and "bc_weight > 0" in " ".join(idle.output.split())
-    assert not (tmp_path / "idle").exists()

@@ -446,7 +446,7 @@ def test_cloning_leaves_the_parameters_outside_its_mask_to_the_critic() -> None:
             HybridSAC(3, 3, 2, clone_mask=bad)
 
 
-def test_a_run_without_stiffness_cloning_masks_each_primitives_stiffness(tmp_path) -> None:
+def test_a_run_without_stiffness_cloning_masks_each_primitives_stiffness() -> None:
     """The parameters its learner leaves out are exactly those in which two oracle calls
     that differ only in stiffness differ: none for open and close."""
     from vistiff.rl.oracle import Call, PrimitiveOracle
