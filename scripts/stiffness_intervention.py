@@ -1,7 +1,7 @@
 """A trained policy played as learnt, and with the stiffness of some primitives overridden.
 
     python scripts/stiffness_intervention.py RUN --stiffness 100 400 [--primitives push] \
-        [--episodes 50] [--seed 50000]
+        [--episodes 50] [--seed 50000] [--no-adaptive]
 
 Each setting plays the same deterministic policy on the same seeds; only the three
 translational stiffness parameters of the named primitives' calls are replaced by the
@@ -9,7 +9,9 @@ given stiffness (N/m), their motion left as the policy chose it. If success rise
 the override, the policy's own stiffness choice is what costs it success; if not, its
 motions are. Prints a markdown table: success at the end and at any step, mean return,
 mean contact force and peak object force, and the policy's own mean commanded
-stiffness on those primitives.
+stiffness on those primitives. ``--no-adaptive`` plays an impedance policy trained with
+the adaptive stiffness law with the law switched off, so that the overridden stiffness
+is the one held through each call rather than the law's starting point.
 """
 
 from __future__ import annotations
@@ -52,8 +54,12 @@ def main() -> None:
     ap.add_argument("--primitives", nargs="+", default=["push"])
     ap.add_argument("--episodes", type=int, default=50)
     ap.add_argument("--seed", type=int, default=50_000)
+    ap.add_argument("--no-adaptive", action="store_true",
+                    help="play with the adaptive stiffness law off")
     args = ap.parse_args()
     settings, agent = load_policy(args.run)
+    if args.no_adaptive:
+        settings = {**settings, "adaptive": False}
     env = policy_env(settings)
     lib = env.library
     if not lib.variable:
