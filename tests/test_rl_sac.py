@@ -212,6 +212,7 @@ def test_corrupted_and_foreign_checkpoints_are_rejected(tmp_path) -> None:
     ({"sac": {"bc_weight": 1.0}}, "nothing to clone"),
     ({"bc_stiffness": False}, "bc_weight > 0"),
     ({"bc_stiffness": "no", "demo_episodes": 1, "sac": {"bc_weight": 1.0}}, "bc_stiffness"),
+    ({"n_step": 0}, "n_step"), ({"n_step": 2.5}, "n_step"),
 ])
 def test_bad_training_options_are_rejected(kwargs, match) -> None:
     with pytest.raises(ValueError, match=match):

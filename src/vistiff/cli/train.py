@@ -116,6 +116,9 @@ def train(
              "leaves stiffness to the critic.")] = True,
     updates_per_call: Annotated[int, typer.Option(
         min=1, help="Gradient updates per primitive call.")] = 1,
+    n_step: Annotated[int, typer.Option(
+        min=1, help="Calls per critic target: n-step returns over primitive calls (1: "
+                    "one-step, MAPLE's).")] = 1,
     resume: Annotated[bool, typer.Option(help="Continue the run in OUT from its checkpoint "
                                               "(--steps and --minutes set new totals).")] = False,
     force: Annotated[bool, typer.Option(help="Overwrite an existing run folder.")] = False,
@@ -151,6 +154,7 @@ def train(
             workers=workers or 0, max_wall_s=None if minutes is None else 60.0 * minutes,
             demo_episodes=demos, demo_fraction=demo_fraction, bc_stiffness=bc_stiffness,
             updates_per_call=updates_per_call,
+            n_step=n_step,
             random_steps=random_steps,
             env_options=_env_options(static_stiffness, coupled, aff_penalty,
                                      terminate_on_success, potential_shaping,

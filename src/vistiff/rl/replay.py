@@ -8,11 +8,14 @@ import torch
 from vistiff._checks import finite_scalar, positive_int
 from vistiff.errors import InvalidArgumentError
 
-_FIELDS = ("obs", "k", "params", "reward", "next_obs", "done")
+_FIELDS = ("obs", "k", "params", "reward", "next_obs", "done", "horizon")
 
 
 class ReplayBuffer:
-    """A ring buffer of (obs, primitive k, params, reward, next_obs, done).
+    """A ring buffer of (obs, primitive k, params, reward, next_obs, done, horizon).
+
+    ``horizon`` is the number of calls the reward sums (1 unless the transitions are
+    n-step ones, :mod:`vistiff.rl.nstep`), so that the target bootstraps with γ^horizon.
 
     The first :attr:`kept` transitions (set by :meth:`keep`; the demonstrations) are never
     overwritten, and :meth:`sample` can draw a fixed share of every batch from them.
@@ -31,6 +34,7 @@ class ReplayBuffer:
         self.params = np.zeros((capacity, param_dim), np.float32)
         self.reward = np.zeros(capacity, np.float32)
         self.done = np.zeros(capacity, np.float32)
+        self.horizon = np.ones(capacity, np.float32)
         self.size = 0
         self.head = 0
         self.kept = 0
@@ -39,11 +43,12 @@ class ReplayBuffer:
         return self.size
 
     def add(self, obs: np.ndarray, k: int, params: np.ndarray, reward: float,
-            next_obs: np.ndarray, done: bool) -> None:
+            next_obs: np.ndarray, done: bool, horizon: int = 1) -> None:
         """Store one transition (overwrites the oldest when full)."""
         i = self.head
         self.obs[i], self.k[i], self.params[i] = obs, k, params
         self.reward[i], self.next_obs[i], self.done[i] = reward, next_obs, float(done)
+        self.horizon[i] = horizon
         self.head = i + 1 if i + 1 < self.capacity else self.kept
         self.size = min(self.size + 1, self.capacity)
 
@@ -81,7 +86,9 @@ class ReplayBuffer:
         if n > self.capacity or state["obs"].shape[1:] != self.obs.shape[1:] \
                 or state["params"].shape[1:] != self.params.shape[1:]:
             raise InvalidArgumentError("replay buffer state does not fit this buffer")
-        for f in _FIELDS:
+        # States from before n-step returns hold one-call transitions only.
+        self.horizon[:n] = 1.0
+        for f in (f for f in _FIELDS if f in state):
             getattr(self, f)[:n] = state[f].numpy()
         self.size, self.head = n, int(state["head"])
         self.kept = int(state.get("kept", 0))  # states from before keep() kept none

@@ -338,7 +338,9 @@ class HybridSAC:
     def update(self, batch: dict[str, torch.Tensor]) -> dict[str, float]:
         """One gradient step on a batch: obs (B, d), k (B,) int64, params (B, P),
         reward (B,), next_obs (B, d), done (B,) float, and optionally kept (B,) bool (the
-        demonstration transitions, for ``bc_weight``); returns the losses, temperatures,
+        demonstration transitions, for ``bc_weight``) and horizon (B,) float (calls the
+        reward sums, n-step returns: the target bootstraps with γ^horizon; 1 when
+        absent); returns the losses, temperatures,
         the entropies of the task policy and (expected over primitives) of the parameter
         heads (nats; the latter differential, so it may be negative), and the mean critic
         target (in reward units × ``reward_scale``)."""
@@ -352,7 +354,8 @@ class HybridSAC:
             q_next = torch.min(self._q_all(self.q1_target, next_n, a2),
                                self._q_all(self.q2_target, next_n, a2))
             v_next = (logpi2.exp() * (q_next - alpha_p * logp2 - alpha_s * logpi2)).sum(-1)
-            y = c.reward_scale * batch["reward"] + (1.0 - batch["done"]) * c.gamma * v_next
+            discount = c.gamma ** batch["horizon"] if "horizon" in batch else c.gamma
+            y = c.reward_scale * batch["reward"] + (1.0 - batch["done"]) * discount * v_next
         obs_n = norm(obs)
         x = torch.cat((obs_n, self._eye[k], params), dim=-1)
         q_loss = F.mse_loss(self.q1(x).squeeze(-1), y) + F.mse_loss(self.q2(x).squeeze(-1), y)

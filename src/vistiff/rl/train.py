@@ -33,6 +33,7 @@ from vistiff._checks import finite_scalar, known_keys, positive_int
 from vistiff.envs.primitive_env import PrimitiveEnv
 from vistiff.errors import InvalidArgumentError, VistiffError
 from vistiff.rl.evaluate import EVAL_SEED, evaluate
+from vistiff.rl.nstep import NStep
 from vistiff.rl.oracle import PrimitiveOracle
 from vistiff.rl.pamdp import make_env, resolve_adaptive
 from vistiff.rl.primitives import MOTION_DIMS, NAMES
@@ -85,6 +86,10 @@ class TrainConfig:
         Atomic steps of uniformly random actions before the policy acts.
     updates_per_call : int
         Gradient steps per primitive call once the buffer holds a batch.
+    n_step : int
+        Calls per critic target (:mod:`vistiff.rl.nstep`): each stored transition's
+        reward sums the next ``n_step`` calls' rewards, discounted, and its target
+        bootstraps from the state after them. 1 (the default, MAPLE's) is one-step SAC.
     eval_every, eval_episodes : int
         Evaluate (deterministic policy, seeds from 10000) every so many atomic steps.
     checkpoint_every : int
@@ -134,6 +139,7 @@ class TrainConfig:
     seed: int = 0
     random_steps: int = 3_000
     updates_per_call: int = 1
+    n_step: int = 1
     eval_every: int = 10_000
     eval_episodes: int = 10
     checkpoint_every: int = 10_000
@@ -157,6 +163,7 @@ class TrainConfig:
         self.random_steps = positive_int("random_steps", self.random_steps, zero=True)
         self.updates_per_call = positive_int("updates_per_call", self.updates_per_call,
                                               zero=True)
+        self.n_step = positive_int("n_step", self.n_step)
         self.eval_every = positive_int("eval_every", self.eval_every)
         self.eval_episodes = positive_int("eval_episodes", self.eval_episodes)
         self.checkpoint_every = positive_int("checkpoint_every", self.checkpoint_every)
@@ -467,12 +474,17 @@ class _Learning:
     counters: Counters
     stats: dict[str, float] = field(default_factory=dict)
 
+    def __post_init__(self) -> None:
+        self.returns = NStep(self.config.n_step, self.agent.config.gamma)
+
     def learn(self, transition: tuple, atomic: int) -> None:
-        """Store one call's transition, count it, and update ``updates_per_call`` times
-        once the buffer holds a batch (keeping the last update's stats)."""
+        """Store one call's transition (as an n-step one once it is complete), count it,
+        and update ``updates_per_call`` times once the buffer holds a batch (keeping the
+        last update's stats)."""
         self.counters.atomic += atomic
         self.counters.calls += 1
-        self.buffer.add(*transition)
+        for complete in self.returns.add(*transition):
+            self.buffer.add(*complete)
         batch = self.agent.config.batch_size
         if len(self.buffer) >= batch:
             if self.agent.updates == 0 and self.agent.config.normalize_obs:
@@ -483,7 +495,10 @@ class _Learning:
 
     def episode_row(self, ret: float, success: bool, primitives: list[int],
                     names: tuple[str, ...]) -> dict[str, float]:
-        """Count the finished episode; its ``train.csv`` row (primitive counts by name)."""
+        """Count the finished episode and store its calls still waiting for their n-step
+        returns; its ``train.csv`` row (primitive counts by name)."""
+        for complete in self.returns.flush():
+            self.buffer.add(*complete)
         self.counters.episodes += 1
         used = Counter(names[k] for k in primitives)
         return {"return": ret, "success": float(success), **self.stats,
@@ -532,8 +547,9 @@ def _demo_episodes(env: PrimitiveEnv, learning: _Learning, done: int
         primitives.clear()
         ret, success = run_training_episode(env, PrimitiveOracle(env, float(ks[i])),
                                             DEMO_SEED + i, on_call)
-        learning.buffer.keep()
-        yield {**learning.episode_row(ret, success, primitives, env.names), "demo": 1.0}
+        row = learning.episode_row(ret, success, primitives, env.names)
+        learning.buffer.keep()  # after the row: it stores the episode's last n-step calls
+        yield {**row, "demo": 1.0}
 
 
 def _ingest_episode(workers: RolloutWorkers, learning: _Learning,
