@@ -58,14 +58,13 @@ def test_a_bad_n_is_rejected_by_name(n) -> None:
 
 def test_the_target_bootstraps_with_gamma_to_the_horizon() -> None:
     """An update on horizon-2 transitions at γ = 0.9 is the update at γ = 0.81."""
-    rng = np.random.default_rng(0)
     batch = {"obs": torch.randn(16, 5), "k": torch.randint(0, 3, (16,)),
              "params": torch.rand(16, 4) * 2 - 1, "reward": torch.randn(16),
              "next_obs": torch.randn(16, 5), "done": torch.zeros(16)}
     figures = []
     for gamma, horizon in ((0.9, 2.0), (0.81, None)):
         agent = HybridSAC(5, 3, 4, SACConfig(**TINY, gamma=gamma), seed=1)
-        torch.manual_seed(int(rng.integers(1)))
+        torch.manual_seed(0)  # the same sampled next actions in both
         extra = {} if horizon is None else {"horizon": torch.full((16,), horizon)}
         figures.append(agent.update({**batch, **extra}))
     assert figures[0]["q_mean"] == pytest.approx(figures[1]["q_mean"], rel=1e-5)

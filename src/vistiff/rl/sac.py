@@ -340,10 +340,10 @@ class HybridSAC:
         reward (B,), next_obs (B, d), done (B,) float, and optionally kept (B,) bool (the
         demonstration transitions, for ``bc_weight``) and horizon (B,) float (calls the
         reward sums, n-step returns: the target bootstraps with γ^horizon; 1 when
-        absent); returns the losses, temperatures,
-        the entropies of the task policy and (expected over primitives) of the parameter
-        heads (nats; the latter differential, so it may be negative), and the mean critic
-        target (in reward units × ``reward_scale``)."""
+        absent); returns the losses, temperatures, the entropies of the task policy and
+        (expected over primitives) of the parameter heads (nats; the latter differential,
+        so it may be negative), and the mean critic target (in reward units ×
+        ``reward_scale``)."""
         c = self.config
         obs, k, params = batch["obs"], batch["k"], batch["params"]
         alpha_s, alpha_p = self.log_alpha_s.exp().detach(), self.log_alpha_p.exp().detach()
