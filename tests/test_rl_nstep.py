@@ -52,7 +52,7 @@ def test_one_step_passes_every_transition_through() -> None:
 
 @pytest.mark.parametrize("n", [0, -1, 1.5, True])
 def test_a_bad_n_is_rejected_by_name(n) -> None:
-    with pytest.raises(ValueError, match="n"):
+    with pytest.raises(ValueError, match="n must be a positive int"):
         NStep(n, 0.99)
 
 
