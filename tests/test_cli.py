@@ -128,8 +128,15 @@ def test_train_eval_and_hrl_experiment(tmp_path) -> None:
     assert again.exit_code == 2 and "--force" in again.output
     assert runner.invoke(app, [*args, "--force"]).exit_code == 0
     # --resume without --steps keeps the run's own total: nothing more to train
-    result = runner.invoke(app, ["train", "lift", "--out", str(out), "--resume"])
-    assert result.exit_code == 0 and "after 300 atomic steps" in result.output, result.output
+    result = runner.invoke(app, ["train", "lift", "--out", str(out), "--resume", "--method",
+                                 "maple"])  # the run's own method, not the option's
+    assert result.exit_code == 0, result.output
+    assert "lift (impedance): success" in result.output
+    assert "after 300 atomic steps" in result.output, result.output
+    result = runner.invoke(app, ["train", "door", "--out", str(out), "--resume"])
+    said = " ".join(result.output.split())  # the console wraps long paths
+    assert result.exit_code == 2 and "holds a 'lift' run" in said, said
+    assert "vistiff train lift --out" in said
     result = runner.invoke(app, ["eval", str(out), "--episodes", "1", "--json"])
     assert result.exit_code == 0, result.output
     assert set(json.loads(result.output)) >= {"success_rate", "mean_return", "primitive_usage",

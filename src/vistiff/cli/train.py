@@ -142,6 +142,8 @@ def train(
                       + ", ".join(PRESETS))
         raise typer.Exit(2)
     try:
+        if resume:
+            method = _resumed_method(out, task)
         config = None if resume else TrainConfig(
             task=task, method=method, adaptive=adaptive,
             steps=100_000 if steps is None else steps, seed=seed,
@@ -171,6 +173,19 @@ def train(
     console.print(f"{task} ({method}): success {100 * res['success_rate']:.0f} % after "
                   f"{res['atomic_steps']} atomic steps, {res['wall_s']:.0f} s; run in "
                   f"[bold]{out}[/bold]")
+
+
+def _resumed_method(out: Path, task: str) -> str:
+    """The method of the run in ``out``, after checking that it is a ``task`` run."""
+    from vistiff.errors import InvalidArgumentError
+    from vistiff.rl.train import read_run_config
+
+    run = read_run_config(out)
+    if run.task != task:
+        raise InvalidArgumentError(f"TASK is {task!r}, but {out} holds a {run.task!r} run; "
+                                   f"resume it with: vistiff train {run.task} --out {out} "
+                                   "--resume")
+    return run.method
 
 
 @app.command("eval")

@@ -231,7 +231,15 @@ def load_checkpoint(path: Path | str) -> dict:
     return state
 
 
-def _read_config(run: Path) -> TrainConfig:
+def read_run_config(run: Path | str) -> TrainConfig:
+    """The configuration a run folder was started with (its ``config.json``).
+
+    Raises
+    ------
+    CheckpointError
+        When ``run`` has no readable ``config.json``.
+    """
+    run = Path(run)
     cfg_path = run / "config.json"
     if not cfg_path.is_file():
         raise CheckpointError(f"{run} is not a training run: no config.json")
@@ -244,7 +252,7 @@ def _read_config(run: Path) -> TrainConfig:
 def load_agent(run: Path | str) -> tuple[TrainConfig, HybridSAC]:
     """The configuration and learner of a run folder (from its checkpoint)."""
     run = Path(run)
-    config = _read_config(run)
+    config = read_run_config(run)
     state = load_checkpoint(run / "checkpoint.pt")
     obs_dim, n, p = (int(v) for v in state["agent"]["dims"])
     agent = HybridSAC(obs_dim, n, p, SACConfig.from_dict(state["agent"]["config"]))
@@ -346,7 +354,7 @@ def _open_run(out: Path, config: TrainConfig | None, resume: bool, force: bool,
     state = None
     if resume:
         state = load_checkpoint(out / "checkpoint.pt")
-        config = _read_config(out)
+        config = read_run_config(out)
         if steps is not None:
             config.steps = positive_int("steps", steps)
         if max_wall_s is not None:
