@@ -64,3 +64,65 @@ def test_cli_prints_the_oracle_figures_as_json() -> None:
     data = json.loads(result.output)
     assert data["task"] == "door" and data["method"] == "maple" and data["episodes"] == 1
     assert 0.0 <= data["success_rate"] <= 1.0 and "peak_force" in data
+
+
+def _calls(oracle: PrimitiveOracle, obs: np.ndarray, n: int) -> tuple[set, np.ndarray]:
+    """``n`` calls of ``oracle`` on one unchanged scene: the primitives and the params."""
+    calls = [oracle(obs) for _ in range(n)]
+    return {k for k, _ in calls}, np.array([p for _, p in calls])
+
+
+def test_demonstration_noise_moves_the_motion_and_nothing_else() -> None:
+    env = make_env("push", method="impedance")
+    obs, _ = env.reset(seed=11)
+    kinds, clean = _calls(PrimitiveOracle(env, 200.0), obs, 1)
+    noisy_kinds, noisy = _calls(PrimitiveOracle(env, 200.0, noise=0.05, seed=3), obs, 400)
+    assert kinds == noisy_kinds == {env.names.index("push")}
+    diff = noisy - clean
+    inside = np.abs(clean[0, :6]) < 0.8  # no clipping at the box for these
+    assert inside.sum() >= 3
+    assert abs(diff[:, :6][:, inside].std() - 0.05) < 0.005
+    assert abs(diff[:, :6][:, inside].mean()) < 0.005
+    np.testing.assert_array_equal(diff[:, 6:], 0.0)  # stiffness as planned
+    # the same seed draws the same noise: a resumed run replays its demonstrations
+    np.testing.assert_array_equal(
+        _calls(PrimitiveOracle(env, 200.0, noise=0.05, seed=3), obs, 400)[1], noisy)
+
+
+def test_demonstration_noise_leaves_the_gripper_command_alone() -> None:
+    env = make_env("push", method="impedance")
+    obs, _ = env.reset(seed=11)
+    goal = env.task.model.body("goal").mocapid[0]
+    env.task.data.mocap_pos[goal, :2] = env.task.block_pos()[:2]  # the block is home
+    kinds, clean = _calls(PrimitiveOracle(env), obs, 1)
+    _, noisy = _calls(PrimitiveOracle(env, noise=0.3, seed=0), obs, 50)
+    assert kinds == {env.names.index("atomic")}
+    np.testing.assert_array_equal(noisy[:, 4], clean[0, 4])  # open stays open
+    assert np.all(noisy[:, :4].std(axis=0) > 0.1)
+
+
+def test_demonstration_noise_must_be_a_finite_non_negative_number() -> None:
+    env = make_env("push", method="impedance")
+    for bad in (-0.1, float("nan"), float("inf")):
+        with pytest.raises(ValueError, match="noise"):
+            PrimitiveOracle(env, noise=bad)
+
+
+def test_a_run_stores_the_noisy_demonstration_calls(tmp_path) -> None:
+    """Same seed with and without demo_noise: the first demonstration call (same scene,
+    same stiffness draw) differs in its motion parameters only."""
+    pytest.importorskip("torch")
+    from vistiff.rl.train import TrainConfig, load_checkpoint, train
+
+    params = {}
+    for noise in (0.0, 0.05):
+        config = TrainConfig(task="push", steps=200, seed=4, random_steps=200,
+                             eval_every=10_000, eval_episodes=1, checkpoint_every=200,
+                             sac={"batch_size": 16, "hidden": 16}, demo_episodes=1,
+                             demo_noise=noise)
+        train(tmp_path / f"n{noise}", config, show_progress=False)
+        state = load_checkpoint(tmp_path / f"n{noise}" / "checkpoint.pt")
+        params[noise] = state["buffer"]["params"].numpy()[0]
+    moved = params[0.05] - params[0.0]
+    assert np.all(moved[:6] != 0.0) and np.all(np.abs(moved[:6]) < 0.3)
+    np.testing.assert_array_equal(moved[6:], 0.0)

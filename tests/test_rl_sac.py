@@ -213,6 +213,9 @@ def test_corrupted_and_foreign_checkpoints_are_rejected(tmp_path) -> None:
     ({"bc_stiffness": False}, "bc_weight > 0"),
     ({"bc_stiffness": "no", "demo_episodes": 1, "sac": {"bc_weight": 1.0}}, "bc_stiffness"),
     ({"n_step": 0}, "n_step"), ({"n_step": 2.5}, "n_step"),
+    ({"demo_noise": 0.1}, "demo_noise=0.1 needs demo_episodes > 0"),
+    ({"demo_noise": float("nan"), "demo_episodes": 2}, "demo_noise"),
+    ({"demo_noise": -0.1, "demo_episodes": 2}, "demo_noise"),
 ])
 def test_bad_training_options_are_rejected(kwargs, match) -> None:
     with pytest.raises(ValueError, match=match):

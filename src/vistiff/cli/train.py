@@ -101,6 +101,10 @@ def train(
     demo_fraction: Annotated[float, typer.Option(
         min=0.0, max=0.99, help="Share of every batch drawn from the demonstrations "
                                 "(needs --demos; 0: uniform over the buffer).")] = 0.0,
+    demo_noise: Annotated[float, typer.Option(
+        min=0.0, help="Std of the noise on the demonstrations' motion parameters, in the "
+                      "[-1, 1] action units; the oracle corrects its perturbed calls "
+                      "(DART; needs --demos; 0: exact).")] = 0.0,
     critic_layer_norm: Annotated[bool, typer.Option(
         help="Layer normalisation in the critics' hidden layers (RLPD).")] = False,
     bc_weight: Annotated[float, typer.Option(
@@ -155,6 +159,7 @@ def train(
                  **({} if bc_filter else {"bc_filter": False})},
             workers=workers or 0, max_wall_s=None if minutes is None else 60.0 * minutes,
             demo_episodes=demos, demo_fraction=demo_fraction, bc_stiffness=bc_stiffness,
+            demo_noise=demo_noise,
             updates_per_call=updates_per_call,
             n_step=n_step,
             random_steps=random_steps,

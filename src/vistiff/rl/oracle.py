@@ -14,7 +14,7 @@ call in physical units; :class:`PrimitiveOracle` turns it into the action.
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -70,15 +70,26 @@ class PrimitiveOracle:
         Translational stiffness (N/m) of every stiffness-carrying call in the impedance
         method, within the task's range; default the top of the range (what MAPLE's
         static method uses). Ignored by the static method.
+    noise : float, optional
+        Standard deviation of Gaussian noise added to every call's motion parameters in
+        [−1, 1] units (clipped to that box; the stiffness and the atomic gripper command
+        are left as planned). The plan reads the scene after each noisy call and corrects
+        it, so the episode also shows recoveries from the errors a learner makes (DART,
+        Laskey et al. 2017). 0 (the default) plays the plan exactly.
+    seed : int or sequence of int, optional
+        Seed of the noise stream.
     """
 
-    def __init__(self, env: PrimitiveEnv, stiffness: float | None = None) -> None:
+    def __init__(self, env: PrimitiveEnv, stiffness: float | None = None,
+                 noise: float = 0.0, seed: int | Sequence[int] | None = None) -> None:
         if env.task.name not in PLANS:
             raise UnknownTaskError(f"no primitive oracle for task {env.task.name!r}; there "
                                    f"are oracles for {sorted(PLANS)}")
         lib = env.library
         self.stiffness = (lib.k_max if stiffness is None
                           else finite_scalar("stiffness", stiffness, lib.k_min, lib.k_max))
+        self.noise = finite_scalar("noise", noise, 0.0)
+        self._rng = np.random.default_rng(seed)
         self.env, self.plan = env, PLANS[env.task.name]
         self._episode, self.memory = -1, {}
 
@@ -87,7 +98,18 @@ class PrimitiveOracle:
         if task.episode != self._episode:
             self._episode, self.memory = task.episode, {}
         self.memory["steps_left"] = self.env.budget - self.env.steps
-        return self.encode(self.plan(task, self.memory))
+        index, params = self.encode(self.plan(task, self.memory))
+        return index, self._perturbed(self.env.names[index], params)
+
+    def _perturbed(self, name: str, params: np.ndarray) -> np.ndarray:
+        """``params`` with noise on ``name``'s motion parameters (not atomic's gripper)."""
+        # atomic's last motion parameter is its gripper command, open or close
+        dims = MOTION_DIMS[name] - 1 if name == "atomic" else MOTION_DIMS[name]
+        if self.noise == 0.0 or dims == 0:
+            return params
+        out = params.copy()
+        out[:dims] = np.clip(out[:dims] + self._rng.normal(0.0, self.noise, dims), -1.0, 1.0)
+        return out
 
     def encode(self, call: Call) -> tuple[int, np.ndarray]:
         """The action of ``call``: its index in the library and params in [−1, 1]."""

@@ -109,6 +109,11 @@ class TrainConfig:
         demonstration has ended (the rest uniformly from the whole buffer), in [0, 1);
         needs ``demo_episodes`` > 0. RLPD (Ball et al. 2023) draws half of each batch
         from its offline data; 0 (the default) samples the buffer uniformly.
+    demo_noise : float
+        Standard deviation of the noise on the demonstrations' motion parameters ([−1, 1]
+        units; :class:`~vistiff.rl.oracle.PrimitiveOracle` ``noise``): the oracle
+        corrects its own perturbed calls, so the demonstrations also show recoveries.
+        Needs ``demo_episodes`` > 0; 0 (the default) plays the oracle exactly.
     bc_stiffness : bool
         Behaviour cloning (``sac`` ``bc_weight``) copies the demonstrations' stiffness
         parameters too (the default). Off, it copies their primitives and motion
@@ -147,6 +152,7 @@ class TrainConfig:
     threads: int = 1
     demo_episodes: int = 0
     demo_fraction: float = 0.0
+    demo_noise: float = 0.0
     bc_stiffness: bool = True
     workers: int = 0
     max_wall_s: float | None = None
@@ -169,26 +175,10 @@ class TrainConfig:
         self.checkpoint_every = positive_int("checkpoint_every", self.checkpoint_every)
         self.buffer_size = positive_int("buffer_size", self.buffer_size)
         self.threads = positive_int("threads", self.threads)
-        self.demo_episodes = positive_int("demo_episodes", self.demo_episodes, zero=True)
-        self.demo_fraction = finite_scalar("demo_fraction", self.demo_fraction, 0.0, 1.0)
-        if self.demo_fraction == 1.0:
-            raise InvalidArgumentError("demo_fraction must be below 1, got 1.0: the run "
-                                       "would never learn from its own experience")
-        if self.demo_fraction > 0 and self.demo_episodes == 0:
-            raise InvalidArgumentError(f"demo_fraction={self.demo_fraction!r} needs "
-                                       "demo_episodes > 0: there is nothing to draw it from")
         self.workers = positive_int("workers", self.workers, zero=True)
         if self.max_wall_s is not None:
             self.max_wall_s = finite_scalar("max_wall_s", self.max_wall_s, 0.0, low_open=True)
-        bc_weight = SACConfig.from_dict(self.sac).bc_weight
-        if bc_weight > 0 and self.demo_episodes == 0:
-            raise InvalidArgumentError(f"sac bc_weight={self.sac['bc_weight']!r} needs "
-                                       "demo_episodes > 0: there is nothing to clone")
-        if not isinstance(self.bc_stiffness, bool):
-            raise InvalidArgumentError(f"bc_stiffness must be a bool, got {self.bc_stiffness!r}")
-        if not self.bc_stiffness and bc_weight == 0:
-            raise InvalidArgumentError("bc_stiffness=False only acts on behaviour cloning, "
-                                       "which is off: set sac bc_weight > 0 (--bc-weight)")
+        self._check_demonstrations()
         known_keys("environment", self.env_options, set(ENV_OPTIONS))
         if "static_stiffness" in self.env_options:
             if self.method != "maple":
@@ -200,6 +190,27 @@ class TrainConfig:
         if self.env_options.get("coupled_affordance") is False and self.method != "impedance":
             raise InvalidArgumentError("coupled_affordance=False needs method='impedance': "
                                        "MAPLE's affordance scores position only anyway")
+
+    def _check_demonstrations(self) -> None:
+        self.demo_episodes = positive_int("demo_episodes", self.demo_episodes, zero=True)
+        self.demo_fraction = finite_scalar("demo_fraction", self.demo_fraction, 0.0, 1.0)
+        self.demo_noise = finite_scalar("demo_noise", self.demo_noise, 0.0)
+        if self.demo_fraction == 1.0:
+            raise InvalidArgumentError("demo_fraction must be below 1, got 1.0: the run "
+                                       "would never learn from its own experience")
+        for name in ("demo_fraction", "demo_noise"):
+            if getattr(self, name) > 0 and self.demo_episodes == 0:
+                raise InvalidArgumentError(f"{name}={getattr(self, name)!r} needs "
+                                           "demo_episodes > 0: there are no demonstrations")
+        bc_weight = SACConfig.from_dict(self.sac).bc_weight
+        if bc_weight > 0 and self.demo_episodes == 0:
+            raise InvalidArgumentError(f"sac bc_weight={self.sac['bc_weight']!r} needs "
+                                       "demo_episodes > 0: there is nothing to clone")
+        if not isinstance(self.bc_stiffness, bool):
+            raise InvalidArgumentError(f"bc_stiffness must be a bool, got {self.bc_stiffness!r}")
+        if not self.bc_stiffness and bc_weight == 0:
+            raise InvalidArgumentError("bc_stiffness=False only acts on behaviour cloning, "
+                                       "which is off: set sac bc_weight > 0 (--bc-weight)")
 
     def env_kwargs(self) -> dict:
         """Arguments of :func:`vistiff.rl.pamdp.make_env` for this run's environment."""
@@ -553,8 +564,10 @@ def _demo_episodes(env: PrimitiveEnv, learning: _Learning, done: int
 
     for i in range(done, config.demo_episodes):
         primitives.clear()
-        ret, success = run_training_episode(env, PrimitiveOracle(env, float(ks[i])),
-                                            DEMO_SEED + i, on_call)
+        # one noise stream per episode, so that a resume inside the demonstrations is exact
+        oracle = PrimitiveOracle(env, float(ks[i]), noise=config.demo_noise,
+                                 seed=[config.seed, DEMO_SEED, i])
+        ret, success = run_training_episode(env, oracle, DEMO_SEED + i, on_call)
         row = learning.episode_row(ret, success, primitives, env.names)
         learning.buffer.keep()  # after the row: it stores the episode's last n-step calls
         yield {**row, "demo": 1.0}
