@@ -50,6 +50,10 @@ def expert(
     stiffness: Annotated[float | None, typer.Option(
         help="With --primitives --method impedance: the oracle's stiffness, N/m "
              "(default: the top of the task's range).")] = None,
+    noise: Annotated[float, typer.Option(
+        min=0.0, help="With --primitives: std of the noise on the oracle's motion "
+                      "parameters, in [-1, 1] action units (what --demo-noise of "
+                      "`vistiff train` plays).")] = 0.0,
     json_out: Annotated[bool, typer.Option("--json", help="Print JSON.")] = False,
     video: VideoOption = None,
 ) -> None:
@@ -61,10 +65,13 @@ def expert(
     if video is not None and primitives:
         console.print("[red]--video films the scripted expert; leave out --primitives[/red]")
         raise typer.Exit(2)
+    if noise > 0 and not primitives:
+        console.print("[red]--noise perturbs the primitive oracle; add --primitives[/red]")
+        raise typer.Exit(2)
     if video is not None:
         _film_expert(task, seed, video)
     if primitives:
-        result = _oracle(task, method, episodes, seed, stiffness, json_out)
+        result = _oracle(task, method, episodes, seed, stiffness, noise, json_out)
     else:
         result = _scripted_expert(task, episodes, seed, json_out)
     if json_out:
@@ -105,7 +112,7 @@ def _scripted_expert(task: str, episodes: int, seed: int, quiet: bool) -> dict:
 
 
 def _oracle(task: str, method: str, episodes: int, seed: int, stiffness: float | None,
-            quiet: bool) -> dict:
+            noise: float, quiet: bool) -> dict:
     from vistiff.errors import VistiffError
     from vistiff.rl.oracle import evaluate_oracle
 
@@ -113,7 +120,7 @@ def _oracle(task: str, method: str, episodes: int, seed: int, stiffness: float |
         with console.status(f"{task}: primitive oracle, {episodes} episodes",
                             spinner="dots") if not quiet else nullcontext():
             return evaluate_oracle(task, method=method, episodes=episodes, seed=seed,
-                                   stiffness=stiffness)
+                                   stiffness=stiffness, noise=noise)
     except (VistiffError, ValueError) as exc:
         console.print(f"[red]{escape(str(exc))}[/red]")
         raise typer.Exit(2) from None

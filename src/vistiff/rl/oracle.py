@@ -243,13 +243,15 @@ PLANS: dict[str, Plan] = {"lift": _lift_plan, "push": _push_plan, "door": _door_
 
 
 def evaluate_oracle(task: str, method: str = "impedance", episodes: int = 50,
-                    seed: int = 0, stiffness: float | None = None,
+                    seed: int = 0, stiffness: float | None = None, noise: float = 0.0,
                     **env_options: object) -> dict:
     """The oracle's figures on ``episodes`` episodes from ``seed`` (see
     :func:`vistiff.rl.evaluate.evaluate`), without the per-episode list.
 
     ``stiffness`` (N/m) is the impedance oracle's fixed stiffness (default the top of
-    the task's range); ``env_options`` go to :func:`vistiff.rl.pamdp.make_env`.
+    the task's range); ``noise`` perturbs its motion parameters (:class:`PrimitiveOracle`;
+    drawn from a stream seeded with ``seed``); ``env_options`` go to
+    :func:`vistiff.rl.pamdp.make_env`.
 
     Raises
     ------
@@ -260,8 +262,8 @@ def evaluate_oracle(task: str, method: str = "impedance", episodes: int = 50,
         raise UnknownTaskError(f"no primitive oracle for task {task!r}; there are oracles "
                                f"for {sorted(PLANS)}")
     env = make_env(task, method=method, **env_options)
-    oracle = PrimitiveOracle(env, stiffness)
+    oracle = PrimitiveOracle(env, stiffness, noise=noise, seed=seed)
     result = evaluate(env, oracle, episodes, seed=seed)
-    return {"task": task, "method": method, "episodes": episodes, "seed": seed,
+    return {"task": task, "method": method, "episodes": episodes, "seed": seed, "noise": noise,
             "stiffness": oracle.stiffness if env.library.variable else env.library.static_k,
             **{k: v for k, v in result.items() if k != "episodes"}}
