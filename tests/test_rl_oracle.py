@@ -65,8 +65,10 @@ def test_cli_prints_the_oracle_figures_as_json() -> None:
     assert data["task"] == "door" and data["method"] == "maple" and data["episodes"] == 1
     assert 0.0 <= data["success_rate"] <= 1.0 and "peak_force" in data
     assert data["noise"] == 0.0
-    result = CliRunner().invoke(app, ["expert", "door", "--noise", "0.1"])
-    assert result.exit_code == 2 and "--primitives" in result.output
+    for option in (["--noise", "0.1"], ["--stiffness", "300"], ["--method", "maple"]):
+        result = CliRunner().invoke(app, ["expert", "door", *option])
+        assert result.exit_code == 2 and "--primitives" in result.output, option
+        assert option[0] in result.output, option
 
 
 def _calls(oracle: PrimitiveOracle, obs: np.ndarray, n: int) -> tuple[set, np.ndarray]:

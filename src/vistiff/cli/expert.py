@@ -45,8 +45,9 @@ def expert(
         "--primitives", help="Run the primitive oracle instead: scripted primitives and "
         "parameters from the privileged object state, through the same primitive "
         "environment a learner uses (lift, door, push, wipe).")] = False,
-    method: Annotated[str, typer.Option(help="With --primitives: impedance (stiffness in "
-                                              "the action) or maple (static).")] = "impedance",
+    method: Annotated[str | None, typer.Option(
+        help="With --primitives: impedance (stiffness in the action, the default) or "
+             "maple (static).")] = None,
     stiffness: Annotated[float | None, typer.Option(
         help="With --primitives --method impedance: the oracle's stiffness, N/m "
              "(default: the top of the task's range).")] = None,
@@ -65,9 +66,9 @@ def expert(
     if video is not None and primitives:
         console.print("[red]--video films the scripted expert; leave out --primitives[/red]")
         raise typer.Exit(2)
-    if noise > 0 and not primitives:
-        console.print("[red]--noise perturbs the primitive oracle; add --primitives[/red]")
-        raise typer.Exit(2)
+    if not primitives:
+        _refuse_oracle_options(method=method, stiffness=stiffness, noise=noise or None)
+    method = method or "impedance"
     if video is not None:
         _film_expert(task, seed, video)
     if primitives:
@@ -87,6 +88,16 @@ def expert(
         if key != "success" and isinstance(value, float) and key != "success_rate":
             table.add_row(key, f"{value:.4g}")
     console.print(table)
+
+
+def _refuse_oracle_options(**given: object) -> None:
+    """Exit 2 naming the first option given that only the primitive oracle reads: the
+    scripted expert would ignore it and the user would misread the figures."""
+    for name, value in given.items():
+        if value is not None:
+            console.print(f"[red]--{name} {value} sets the primitive oracle; add "
+                          "--primitives (the scripted expert has no such setting)[/red]")
+            raise typer.Exit(2)
 
 
 def _film_expert(task: str, seed: int, path: Path) -> None:

@@ -192,6 +192,8 @@ class TrainConfig:
                                        "MAPLE's affordance scores position only anyway")
 
     def _check_demonstrations(self) -> None:
+        """Demonstration settings: counts and fractions in range, and none of them
+        set while there are no demonstrations to apply them to."""
         self.demo_episodes = positive_int("demo_episodes", self.demo_episodes, zero=True)
         self.demo_fraction = finite_scalar("demo_fraction", self.demo_fraction, 0.0, 1.0)
         self.demo_noise = finite_scalar("demo_noise", self.demo_noise, 0.0)
