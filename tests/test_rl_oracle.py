@@ -131,3 +131,28 @@ def test_a_run_stores_the_noisy_demonstration_calls(tmp_path) -> None:
     moved = params[0.05] - params[0.0]
     assert np.all(moved[:6] != 0.0) and np.all(np.abs(moved[:6]) < 0.3)
     np.testing.assert_array_equal(moved[6:], 0.0)
+
+
+def test_a_run_plays_its_demonstrations_at_demo_stiffness(tmp_path) -> None:
+    """Every stored demonstration call that carries stiffness carries demo_stiffness:
+    100 N/m in push's 0-400 N/m range is -0.5 in the [-1, 1] action units."""
+    pytest.importorskip("torch")
+    from vistiff.rl.primitives import MOTION_DIMS, STIFF
+    from vistiff.rl.train import TrainConfig, load_checkpoint, train
+
+    config = TrainConfig(task="push", steps=200, seed=4, random_steps=200,
+                         eval_every=10_000, eval_episodes=1, checkpoint_every=200,
+                         sac={"batch_size": 16, "hidden": 16}, demo_episodes=1,
+                         demo_stiffness=100.0)
+    train(tmp_path / "run", config, show_progress=False)
+    buffer = load_checkpoint(tmp_path / "run" / "checkpoint.pt")["buffer"]
+    names = make_env("push", method="impedance").names
+    demo = int(buffer["kept"])  # the demonstrations' transitions lead the buffer
+    stiff = 0
+    for k, params in zip(buffer["k"][:demo].tolist(), buffer["params"][:demo].numpy(),
+                         strict=True):
+        if names[k] in STIFF:
+            dims = MOTION_DIMS[names[k]]
+            np.testing.assert_allclose(params[dims:dims + 3], -0.5, atol=1e-6)
+            stiff += 1
+    assert stiff > 0

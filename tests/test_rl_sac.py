@@ -216,6 +216,10 @@ def test_corrupted_and_foreign_checkpoints_are_rejected(tmp_path) -> None:
     ({"demo_noise": 0.1}, "demo_noise=0.1 needs demo_episodes > 0"),
     ({"demo_noise": float("nan"), "demo_episodes": 2}, "demo_noise"),
     ({"demo_noise": -0.1, "demo_episodes": 2}, "demo_noise"),
+    ({"demo_stiffness": 200.0}, "demo_episodes 0"),
+    ({"demo_stiffness": 200.0, "demo_episodes": 2, "method": "maple"}, "method 'maple'"),
+    ({"demo_stiffness": 500.0, "demo_episodes": 2}, "demo_stiffness"),
+    ({"demo_stiffness": float("nan"), "demo_episodes": 2}, "demo_stiffness"),
 ])
 def test_bad_training_options_are_rejected(kwargs, match) -> None:
     with pytest.raises(ValueError, match=match):

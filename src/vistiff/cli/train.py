@@ -105,6 +105,9 @@ def train(
         min=0.0, help="Std of the noise on the demonstrations' motion parameters, in the "
                       "[-1, 1] action units; the oracle corrects its perturbed calls "
                       "(DART; needs --demos; 0: exact).")] = 0.0,
+    demo_stiffness: Annotated[float | None, typer.Option(
+        help="N/m: play every demonstration at this stiffness instead of a uniform draw "
+             "in the task's range (impedance method; needs --demos).")] = None,
     critic_layer_norm: Annotated[bool, typer.Option(
         help="Layer normalisation in the critics' hidden layers (RLPD).")] = False,
     bc_weight: Annotated[float, typer.Option(
@@ -159,7 +162,7 @@ def train(
                  **({} if bc_filter else {"bc_filter": False})},
             workers=workers or 0, max_wall_s=None if minutes is None else 60.0 * minutes,
             demo_episodes=demos, demo_fraction=demo_fraction, bc_stiffness=bc_stiffness,
-            demo_noise=demo_noise,
+            demo_noise=demo_noise, demo_stiffness=demo_stiffness,
             updates_per_call=updates_per_call,
             n_step=n_step,
             random_steps=random_steps,

@@ -100,9 +100,10 @@ class TrainConfig:
     demo_episodes : int
         Episodes of the primitive oracle (:mod:`vistiff.rl.oracle`) played first, from
         seeds ``DEMO_SEED + i``, each at a stiffness drawn uniformly in the task's range
-        (impedance method). They go through the same learning as every episode (buffer,
-        updates, ``train.csv`` rows with ``demo`` = 1) and count towards ``steps``. 0 (the
-        default, MAPLE's) learns from its own experience only. Their transitions stay in
+        (impedance method; ``demo_stiffness`` fixes it). They go through the same
+        learning as every episode (buffer, updates, ``train.csv`` rows with ``demo`` = 1)
+        and count towards ``steps``. 0 (the default, MAPLE's) learns from its own
+        experience only. Their transitions stay in
         the replay buffer for the whole run.
     demo_fraction : float
         Share of every batch drawn from the demonstrations' transitions once the first
@@ -114,6 +115,10 @@ class TrainConfig:
         units; :class:`~vistiff.rl.oracle.PrimitiveOracle` ``noise``): the oracle
         corrects its own perturbed calls, so the demonstrations also show recoveries.
         Needs ``demo_episodes`` > 0; 0 (the default) plays the oracle exactly.
+    demo_stiffness : float, optional
+        N/m, in the task's stiffness range: every demonstration plays the oracle at this
+        stiffness instead of a uniform draw (impedance method only; MAPLE's play its
+        ``static_stiffness``). None (the default) draws.
     bc_stiffness : bool
         Behaviour cloning (``sac`` ``bc_weight``) copies the demonstrations' stiffness
         parameters too (the default). Off, it copies their primitives and motion
@@ -153,6 +158,7 @@ class TrainConfig:
     demo_episodes: int = 0
     demo_fraction: float = 0.0
     demo_noise: float = 0.0
+    demo_stiffness: float | None = None
     bc_stiffness: bool = True
     workers: int = 0
     max_wall_s: float | None = None
@@ -191,6 +197,17 @@ class TrainConfig:
             raise InvalidArgumentError("coupled_affordance=False needs method='impedance': "
                                        "MAPLE's affordance scores position only anyway")
 
+    def _check_demo_stiffness(self) -> None:
+        if self.demo_stiffness is None:
+            return
+        if self.method != "impedance" or self.demo_episodes == 0:
+            raise InvalidArgumentError(
+                f"demo_stiffness={self.demo_stiffness!r} needs method 'impedance' and "
+                f"demo_episodes > 0, got method {self.method!r} and demo_episodes "
+                f"{self.demo_episodes}: MAPLE's demonstrations play its static_stiffness")
+        lo, hi = task_class(self.task).stiffness_range
+        self.demo_stiffness = finite_scalar("demo_stiffness", self.demo_stiffness, lo, hi)
+
     def _check_demonstrations(self) -> None:
         """Demonstration settings: counts and fractions in range, and none of them
         set while there are no demonstrations to apply them to."""
@@ -204,6 +221,7 @@ class TrainConfig:
             if getattr(self, name) > 0 and self.demo_episodes == 0:
                 raise InvalidArgumentError(f"{name}={getattr(self, name)!r} needs "
                                            "demo_episodes > 0: there are no demonstrations")
+        self._check_demo_stiffness()
         bc_weight = SACConfig.from_dict(self.sac).bc_weight
         if bc_weight > 0 and self.demo_episodes == 0:
             raise InvalidArgumentError(f"sac bc_weight={self.sac['bc_weight']!r} needs "
@@ -554,10 +572,13 @@ def _demo_episodes(env: PrimitiveEnv, learning: _Learning, done: int
                    ) -> Iterator[dict[str, float]]:
     """Play the oracle episodes after the first ``done`` ones in this process, learning
     from each call; yields each one's log row. The stiffness draws have their own random
-    stream, so a run's training stream is the same with or without demonstrations."""
+    stream, so a run's training stream is the same with or without demonstrations (and
+    with or without ``demo_stiffness``)."""
     lib, config = env.library, learning.config
     draws = np.random.default_rng([config.seed, DEMO_SEED])
     ks = draws.uniform(lib.k_min, lib.k_max, config.demo_episodes)
+    if config.demo_stiffness is not None:
+        ks[:] = config.demo_stiffness
     primitives: list[int] = []
 
     def on_call(transition: tuple, atomic: int) -> None:
