@@ -103,8 +103,7 @@ class TrainConfig:
         (impedance method; ``demo_stiffness`` fixes it). They go through the same
         learning as every episode (buffer, updates, ``train.csv`` rows with ``demo`` = 1)
         and count towards ``steps``. 0 (the default, MAPLE's) learns from its own
-        experience only. Their transitions stay in
-        the replay buffer for the whole run.
+        experience only. Their transitions stay in the replay buffer for the whole run.
     demo_fraction : float
         Share of every batch drawn from the demonstrations' transitions once the first
         demonstration has ended (the rest uniformly from the whole buffer), in [0, 1);
