@@ -224,13 +224,14 @@ def test_train_learning_options_reach_the_run(tmp_path) -> None:
                                  "--demos", "1", "--steps", "200", "--eval-episodes", "1",
                                  "--demo-fraction", "0.25", "--critic-layer-norm",
                                  "--bc-weight", "0.5", "--no-bc-filter",
-                                 "--no-bc-stiffness"])
+                                 "--no-bc-stiffness", "--actor-ema", "0.01"])
     assert result.exit_code == 0, result.output
     config, agent = load_agent(out)
     assert (config.random_steps, config.updates_per_call, config.demo_episodes) == (100, 2, 1)
     assert config.demo_fraction == 0.25 and agent.config.critic_layer_norm
     assert agent.config.bc_weight == 0.5 and agent.config.bc_filter is False
     assert config.bc_stiffness is False
+    assert agent.config.actor_ema == 0.01 and agent.acting_policy is agent.policy_average
     assert agent.config.normalize_obs and agent.config.independent_heads
     env = make_env(**config.env_kwargs())
     assert env.terminate_on_success and env.potential_shaping == 50.0
@@ -240,7 +241,8 @@ def test_train_learning_options_reach_the_run(tmp_path) -> None:
     assert idle.exit_code == 2 and "bc_weight > 0" in " ".join(idle.output.split())
     assert not (tmp_path / "idle").exists()
     for flags, says in ((["--no-bc-stiffness"], "bc_weight > 0"),
-                        (["--success-bonus", "5"], "terminate_on_success")):
+                        (["--success-bonus", "5"], "terminate_on_success"),
+                        (["--actor-ema", "0"], "actor_ema")):
         idle = runner.invoke(app, ["train", "lift", "--out", str(tmp_path / "idle"),
                                    *flags, "--steps", "10"])
         assert idle.exit_code == 2 and says in " ".join(idle.output.split()), flags

@@ -121,6 +121,11 @@ def train(
         help="Clone the demonstrations' stiffness too; --no-bc-stiffness clones their "
              "primitives and motions only (the oracle's stiffness is a random draw) and "
              "leaves stiffness to the critic.")] = True,
+    actor_ema: Annotated[float | None, typer.Option(
+        help="Rate in (0, 1] of a moving average of the actor's weights that acts "
+             "deterministically (evaluation and the saved policies; about 1/rate "
+             "updates); exploration keeps the current actor. Default: none, as in "
+             "MAPLE.")] = None,
     updates_per_call: Annotated[int, typer.Option(
         min=1, help="Gradient updates per primitive call.")] = 1,
     n_step: Annotated[int, typer.Option(
@@ -159,7 +164,8 @@ def train(
             sac={**SAC_PRESETS[preset],
                  **({"critic_layer_norm": True} if critic_layer_norm else {}),
                  **({"bc_weight": bc_weight} if bc_weight else {}),
-                 **({} if bc_filter else {"bc_filter": False})},
+                 **({} if bc_filter else {"bc_filter": False}),
+                 **({} if actor_ema is None else {"actor_ema": actor_ema})},
             workers=workers or 0, max_wall_s=None if minutes is None else 60.0 * minutes,
             demo_episodes=demos, demo_fraction=demo_fraction, bc_stiffness=bc_stiffness,
             demo_noise=demo_noise, demo_stiffness=demo_stiffness,

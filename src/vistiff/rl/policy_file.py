@@ -28,11 +28,12 @@ def _is_policy(skill: Any) -> bool:
 
 
 def encode_policy(agent: Any) -> SkillData:
-    """The actor (task policy and per-primitive parameter heads) of a ``HybridSAC``."""
+    """The actor (task policy and per-primitive parameter heads) of a ``HybridSAC``: the
+    one that acts deterministically (:attr:`~vistiff.rl.sac.HybridSAC.acting_policy`)."""
     params = {"dims": [agent.obs_dim, agent.n, agent.p], "config": asdict(agent.config),
               "updates": int(agent.updates)}
     arrays = {PREFIX + name: t.detach().cpu().numpy().copy()
-              for name, t in agent.policy.state_dict().items()}
+              for name, t in agent.acting_policy.state_dict().items()}
     meta = {"obs_dim": agent.obs_dim, "n_primitives": agent.n, "param_dim": agent.p,
             "params_scale": "each primitive parameter in [-1, 1] (tanh-squashed)"}
     return SkillData(KIND, params, arrays, meta)
@@ -74,6 +75,8 @@ def decode_policy(data: SkillData) -> Any:
                                                t.numpy().dtype.name))
              if PREFIX + name in data.arrays else t for name, t in expected.items()}
     agent.policy.load_state_dict(state)
+    if agent.policy_average is not None:
+        agent.policy_average.load_state_dict(state)
     agent.updates = data.param("updates", (int,))
     return agent
 

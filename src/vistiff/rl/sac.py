@@ -14,6 +14,7 @@
 
 from __future__ import annotations
 
+import copy
 import math
 from dataclasses import asdict, dataclass, fields
 
@@ -86,6 +87,13 @@ class SACConfig:
         transition of the batch is cloned, as TD3+BC does: a critic that overrates the
         policy's own actions shuts the filter (on push, 24 % of the demonstrations
         passed while the critic valued the policy at 261 and its episodes returned 11).
+    actor_ema : float, optional
+        Rate r in (0, 1] of an exponential moving average of the actor's weights, updated
+        after every policy step (θ̄ ← (1 − r)·θ̄ + r·θ, over about 1/r updates): the
+        deterministic policy (evaluation, ``best_policy.npz``, ``policy.npz``) acts with
+        the average, exploration with the current actor. On push, two deterministic
+        policies 91 updates apart scored 96 and 86 % (docs/hrl.md, fifteenth pass). None
+        (the default, MAPLE's): the current actor acts in both.
     """
 
     hidden: int = 256
@@ -102,6 +110,7 @@ class SACConfig:
     critic_layer_norm: bool = False
     bc_weight: float = 0.0
     bc_filter: bool = True
+    actor_ema: float | None = None
 
     def __post_init__(self) -> None:
         self.hidden = positive_int("hidden", self.hidden)
@@ -123,6 +132,8 @@ class SACConfig:
                                        "filter")
         if self.max_alpha is not None:
             self.max_alpha = finite_scalar("max_alpha", self.max_alpha, 0.0, low_open=True)
+        if self.actor_ema is not None:
+            self.actor_ema = finite_scalar("actor_ema", self.actor_ema, 0.0, 1.0, True)
 
     @classmethod
     def from_dict(cls, d: dict) -> SACConfig:
@@ -273,6 +284,7 @@ class HybridSAC:
             self._clone = torch.from_numpy(mask.astype(np.float32))
         torch.manual_seed(seed)
         self.policy = HybridPolicy(self.obs_dim, self.n, self.p, c.hidden)
+        self.policy_average = None if c.actor_ema is None else copy.deepcopy(self.policy)
         self.q1, self.q2, self.q1_target, self.q2_target = (
             _mlp(self.obs_dim + self.n + self.p, 1, c.hidden, c.critic_layer_norm)
             for _ in range(4))
@@ -292,8 +304,25 @@ class HybridSAC:
 
     # ------------------------------------------------------------ acting
     def act(self, obs: np.ndarray, deterministic: bool = False) -> tuple[int, np.ndarray]:
-        """A primitive index and its params (P,) in [−1, 1] for one observation (obs_dim,)."""
-        return self.policy.act(obs, deterministic)
+        """A primitive index and its params (P,) in [−1, 1] for one observation (obs_dim,);
+        deterministic, with :attr:`acting_policy`."""
+        return (self.acting_policy if deterministic else self.policy).act(obs, deterministic)
+
+    @property
+    def acting_policy(self) -> HybridPolicy:
+        """The actor that acts deterministically: the weight average of ``actor_ema``
+        when it is set, else the current actor."""
+        return self.policy if self.policy_average is None else self.policy_average
+
+    def _average_actor(self) -> None:
+        """θ̄ ← θ̄ + r·(θ − θ̄) for the weights; the frozen normalisation is copied."""
+        with torch.no_grad():
+            for p, pa in zip(self.policy.parameters(), self.policy_average.parameters(),
+                             strict=True):
+                pa.lerp_(p, self.config.actor_ema)
+            for b, ba in zip(self.policy.buffers(), self.policy_average.buffers(),
+                             strict=True):
+                ba.copy_(b)
 
     # ------------------------------------------------------------ learning
     def fit_obs_normalization(self, obs: np.ndarray) -> None:
@@ -381,6 +410,8 @@ class HybridSAC:
         self.opt_policy.zero_grad()
         pi_loss.backward()
         self.opt_policy.step()
+        if self.policy_average is not None:
+            self._average_actor()
 
         target_p = 0.0 if self.updates < c.entropy_warmup else self.target_entropy_p
         w = pi.detach()
@@ -420,6 +451,8 @@ class HybridSAC:
             "log_alpha": torch.cat((self.log_alpha_s.detach(), self.log_alpha_p.detach())),
             "opt_policy": self.opt_policy.state_dict(), "opt_q": self.opt_q.state_dict(),
             "opt_alpha": self.opt_alpha.state_dict(),
+            **({} if self.policy_average is None
+               else {"policy_average": self.policy_average.state_dict()}),
         }
 
     def load_state_dict(self, state: dict) -> None:
@@ -438,6 +471,9 @@ class HybridSAC:
         self.opt_q.load_state_dict(state["opt_q"])
         self.opt_alpha.load_state_dict(state["opt_alpha"])
         self.updates = int(state["updates"])
+        if self.policy_average is not None:
+            self.policy_average.load_state_dict(
+                self.policy.norm.complete(state["policy_average"], "norm."))
 
     def parameters_vector(self) -> np.ndarray:
         """All learnable parameters flattened (for comparing runs)."""
