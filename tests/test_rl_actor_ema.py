@@ -21,14 +21,19 @@ def _weights(net: torch.nn.Module) -> list[np.ndarray]:
     return [p.detach().numpy().copy() for p in net.parameters()]
 
 
-def _trained(rate: float | None, updates: int, seed: int = 0) -> HybridSAC:
-    rng = np.random.default_rng(seed)
-    agent = HybridSAC(3, 2, 2, SACConfig(**TINY, actor_ema=rate), seed=seed)
+def _random_buffer(rng: np.random.Generator) -> ReplayBuffer:
     buf = ReplayBuffer(64, 3, 2)
     for _ in range(64):
         buf.add(rng.normal(size=3), int(rng.integers(2)), rng.uniform(-1, 1, 2),
                 float(rng.normal()), rng.normal(size=3), bool(rng.integers(2)))
-    agent.fit_obs_normalization(buf.obs[:64])
+    return buf
+
+
+def _trained(rate: float | None, updates: int, seed: int = 0) -> HybridSAC:
+    rng = np.random.default_rng(seed)
+    agent = HybridSAC(3, 2, 2, SACConfig(**TINY, actor_ema=rate), seed=seed)
+    buf = _random_buffer(rng)
+    agent.fit_obs_normalization(buf.obs)
     for _ in range(updates):
         agent.update(buf.sample(16, rng))
     return agent
@@ -38,10 +43,7 @@ def test_the_average_is_the_ema_of_the_actor_after_each_update() -> None:
     rate = 0.3
     rng = np.random.default_rng(1)
     agent = HybridSAC(3, 2, 2, SACConfig(**TINY, actor_ema=rate), seed=1)
-    buf = ReplayBuffer(64, 3, 2)
-    for _ in range(64):
-        buf.add(rng.normal(size=3), int(rng.integers(2)), rng.uniform(-1, 1, 2),
-                float(rng.normal()), rng.normal(size=3), False)
+    buf = _random_buffer(rng)
     expected = _weights(agent.policy)
     for _ in range(4):
         agent.update(buf.sample(16, rng))
