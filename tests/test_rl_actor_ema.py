@@ -1,6 +1,7 @@
 """The actor's weight average (``SACConfig.actor_ema``): an exponential moving average
 of the weights after each policy step, computed here independently; it acts
-deterministically, survives checkpoints and policy files, and bad rates are refused."""
+deterministically, leaves the learner's updates alone, survives checkpoints (resume stays
+exact) and policy files, and bad rates are refused."""
 
 from __future__ import annotations
 
@@ -13,6 +14,7 @@ from vistiff.errors import InvalidArgumentError  # noqa: E402
 from vistiff.rl.policy_file import decode_policy, encode_policy  # noqa: E402
 from vistiff.rl.replay import ReplayBuffer  # noqa: E402
 from vistiff.rl.sac import HybridSAC, SACConfig  # noqa: E402
+from vistiff.rl.train import TrainConfig, load_agent, train  # noqa: E402
 
 TINY = {"hidden": 32, "batch_size": 16, "lr": 1e-2}
 
@@ -102,3 +104,27 @@ def test_checkpoint_and_policy_file_keep_the_average() -> None:
 def test_bad_rates_are_refused_by_name(rate) -> None:
     with pytest.raises(InvalidArgumentError, match="actor_ema"):
         SACConfig(actor_ema=rate)
+
+
+def _run_config(steps: int, rate: float | None) -> TrainConfig:
+    return TrainConfig(task="lift", steps=steps, seed=3, random_steps=300, eval_every=10_000,
+                       eval_episodes=1, checkpoint_every=300,
+                       sac={**TINY, "lr": 1e-3, "actor_ema": rate})
+
+
+def test_the_average_leaves_learning_alone_and_resumes_exactly(tmp_path) -> None:
+    train(tmp_path / "plain", _run_config(600, None), show_progress=False)
+    train(tmp_path / "ema", _run_config(600, 0.1), show_progress=False)
+    train(tmp_path / "split", _run_config(300, 0.1), show_progress=False)
+    train(tmp_path / "split", resume=True, steps=600, show_progress=False)
+    _, plain = load_agent(tmp_path / "plain")
+    _, ema = load_agent(tmp_path / "ema")
+    _, split = load_agent(tmp_path / "split")
+    assert plain.updates == ema.updates == split.updates > 0
+    # Acting deterministically with the average changes no update of the learner.
+    np.testing.assert_array_equal(plain.parameters_vector(), ema.parameters_vector())
+    np.testing.assert_array_equal(ema.parameters_vector(), split.parameters_vector())
+    for w, s in zip(_weights(ema.policy_average), _weights(split.policy_average), strict=True):
+        np.testing.assert_array_equal(w, s)
+    assert any(not np.allclose(w, c) for w, c in zip(_weights(ema.policy_average),
+                                                      _weights(ema.policy), strict=True))
