@@ -249,6 +249,13 @@ class HybridPolicy(nn.Module):
         return a, logp, F.log_softmax(logits, dim=-1)
 
 
+def _polyak(net: nn.Module, average: nn.Module, rate: float) -> None:
+    """θ̄ ← (1 − rate)·θ̄ + rate·θ for every parameter of ``average`` from ``net``."""
+    with torch.no_grad():
+        for p, pa in zip(net.parameters(), average.parameters(), strict=True):
+            pa.mul_(1.0 - rate).add_(p, alpha=rate)
+
+
 class HybridSAC:
     """The learner.
 
@@ -315,11 +322,9 @@ class HybridSAC:
         return self.policy if self.policy_average is None else self.policy_average
 
     def _average_actor(self) -> None:
-        """θ̄ ← θ̄ + r·(θ − θ̄) for the weights; the frozen normalisation is copied."""
+        """The actor's weight average one step on; the frozen normalisation is copied."""
+        _polyak(self.policy, self.policy_average, self.config.actor_ema)
         with torch.no_grad():
-            for p, pa in zip(self.policy.parameters(), self.policy_average.parameters(),
-                             strict=True):
-                pa.lerp_(p, self.config.actor_ema)
             for b, ba in zip(self.policy.buffers(), self.policy_average.buffers(),
                              strict=True):
                 ba.copy_(b)
@@ -427,10 +432,8 @@ class HybridSAC:
                 for log_alpha in (self.log_alpha_s, self.log_alpha_p):
                     log_alpha.clamp_(max=math.log(c.max_alpha))
 
-        with torch.no_grad():
-            for net, tgt in ((self.q1, self.q1_target), (self.q2, self.q2_target)):
-                for p, pt in zip(net.parameters(), tgt.parameters(), strict=True):
-                    pt.mul_(1.0 - c.tau).add_(p, alpha=c.tau)
+        _polyak(self.q1, self.q1_target, c.tau)
+        _polyak(self.q2, self.q2_target, c.tau)
         self.updates += 1
         return {"q_loss": q_loss.item(), "policy_loss": pi_loss.item(),
                 "alpha_s": float(alpha_s), "alpha_p": float(alpha_p),
