@@ -121,6 +121,10 @@ def train(
         help="Clone the demonstrations' stiffness too; --no-bc-stiffness clones their "
              "primitives and motions only (the oracle's stiffness is a random draw) and "
              "leaves stiffness to the critic.")] = True,
+    oracle_labels: Annotated[float, typer.Option(
+        min=0.0, max=0.99, help="DAgger: the oracle labels every training call from the "
+                                "scene, and each update clones this share of the batch "
+                                "size of its labels (needs --bc-weight; 0: none).")] = 0.0,
     actor_ema: Annotated[float | None, typer.Option(
         help="Rate in (0, 1] of a moving average of the actor's weights that acts "
              "deterministically (evaluation and the saved policies; about 1/rate "
@@ -169,6 +173,7 @@ def train(
             workers=workers or 0, max_wall_s=None if minutes is None else 60.0 * minutes,
             demo_episodes=demos, demo_fraction=demo_fraction, bc_stiffness=bc_stiffness,
             demo_noise=demo_noise, demo_stiffness=demo_stiffness,
+            oracle_labels=oracle_labels,
             updates_per_call=updates_per_call,
             n_step=n_step,
             random_steps=random_steps,

@@ -347,37 +347,53 @@ class HybridSAC:
                        self._eye.expand(b, self.n, self.n), a), dim=-1)
         return q(x).squeeze(-1)
 
+    def _clone_sum(self, logits: torch.Tensor, mean: torch.Tensor, k: torch.Tensor,
+                   params: torch.Tensor) -> torch.Tensor:
+        """Summed over the rows: the cross-entropy of primitive ``k`` (n,) under
+        ``logits`` (n, K) plus the squared distance of its head's mean params (tanh of
+        ``mean`` (n, K, P)) to ``params`` (n, P), over the cloned entries."""
+        chosen = torch.tanh(mean[torch.arange(k.shape[0]), k])
+        return (F.cross_entropy(logits, k, reduction="sum")
+                + (self._clone[k] * (chosen - params) ** 2).sum())
+
     def _bc_loss(self, batch: dict[str, torch.Tensor], x: torch.Tensor, pi: torch.Tensor,
                  q_new: torch.Tensor, logits: torch.Tensor, mean: torch.Tensor
                  ) -> torch.Tensor:
         """Behaviour cloning of the batch's demonstration transitions (Q-filtered unless
-        ``bc_filter`` is off): summed over them, divided by the batch size and multiplied
-        by the batch's mean |Q| (so that ``bc_weight`` is free of the reward's scale, as in
-        TD3+BC); 0 where the filter lets none through. ``logits`` (B, K) and ``mean``
-        (B, K, P) are the policy's outputs on the whole batch, from the pass the SAC loss
-        made."""
+        ``bc_filter`` is off) and of its oracle labels (``label_obs``, ``label_k``,
+        ``label_params``; :mod:`vistiff.rl.labels`; never filtered, as in DAgger):
+        summed over them, divided by the batch size and multiplied by the batch's mean
+        |Q| (so that ``bc_weight`` is free of the reward's scale, as in TD3+BC).
+        ``logits`` (B, K) and ``mean`` (B, K, P) are the policy's outputs on the whole
+        batch, from the pass the SAC loss made."""
         with torch.no_grad():
             v_pi = (pi * q_new).sum(-1)
-            q_demo = torch.min(self.q1(x), self.q2(x)).squeeze(-1)
-            use = batch["kept"] & (q_demo > v_pi) if self.config.bc_filter else batch["kept"]
             q_scale = v_pi.abs().mean()
-        if not use.any():
-            return torch.zeros(())
-        k = batch["k"][use]
-        chosen = torch.tanh(mean[use][torch.arange(k.shape[0]), k])
-        bc = (F.cross_entropy(logits[use], k, reduction="sum")
-              + (self._clone[k] * (chosen - batch["params"][use]) ** 2).sum())
+        bc = torch.zeros(())
+        if "kept" in batch:
+            use = batch["kept"]
+            if self.config.bc_filter:
+                with torch.no_grad():
+                    use = use & (torch.min(self.q1(x), self.q2(x)).squeeze(-1) > v_pi)
+            if use.any():
+                bc = bc + self._clone_sum(logits[use], mean[use], batch["k"][use],
+                                          batch["params"][use])
+        if "label_obs" in batch:
+            label_logits, label_mean, _ = self.policy(batch["label_obs"])
+            bc = bc + self._clone_sum(label_logits, label_mean, batch["label_k"],
+                                      batch["label_params"])
         return q_scale * bc / x.shape[0]
 
     def update(self, batch: dict[str, torch.Tensor]) -> dict[str, float]:
         """One gradient step on a batch: obs (B, d), k (B,) int64, params (B, P),
         reward (B,), next_obs (B, d), done (B,) float, and optionally kept (B,) bool (the
-        demonstration transitions, for ``bc_weight``) and horizon (B,) float (calls the
-        reward sums, n-step returns: the target bootstraps with γ^horizon; 1 when
-        absent); returns the losses, temperatures, the entropies of the task policy and
-        (expected over primitives) of the parameter heads (nats; the latter differential,
-        so it may be negative), and the mean critic target (in reward units ×
-        ``reward_scale``)."""
+        demonstration transitions, for ``bc_weight``), oracle labels ``label_obs`` (L, d),
+        ``label_k`` (L,) and ``label_params`` (L, P) (also for ``bc_weight``) and
+        horizon (B,) float (calls the reward sums, n-step returns: the target bootstraps
+        with γ^horizon; 1 when absent); returns the losses, temperatures, the entropies
+        of the task policy and (expected over primitives) of the parameter heads (nats;
+        the latter differential, so it may be negative), and the mean critic target
+        (in reward units × ``reward_scale``)."""
         c = self.config
         obs, k, params = batch["obs"], batch["k"], batch["params"]
         alpha_s, alpha_p = self.log_alpha_s.exp().detach(), self.log_alpha_p.exp().detach()
@@ -410,7 +426,7 @@ class HybridSAC:
         else:
             w_heads = pi.detach()
             pi_loss = (pi * (alpha_s * logpi + head_cost)).sum(-1).mean()
-        if c.bc_weight > 0 and "kept" in batch:
+        if c.bc_weight > 0 and ("kept" in batch or "label_obs" in batch):
             pi_loss = pi_loss + c.bc_weight * self._bc_loss(batch, x, pi, q_new, logits, mean)
         self.opt_policy.zero_grad()
         pi_loss.backward()

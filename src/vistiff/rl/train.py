@@ -33,6 +33,7 @@ from vistiff._checks import finite_scalar, known_keys, positive_int
 from vistiff.envs.primitive_env import PrimitiveEnv
 from vistiff.errors import InvalidArgumentError, VistiffError
 from vistiff.rl.evaluate import EVAL_SEED, evaluate
+from vistiff.rl.labels import LabelBuffer
 from vistiff.rl.nstep import NStep
 from vistiff.rl.oracle import PrimitiveOracle
 from vistiff.rl.pamdp import make_env, resolve_adaptive
@@ -123,6 +124,14 @@ class TrainConfig:
         parameters too (the default). Off, it copies their primitives and motion
         parameters only and leaves stiffness to the critic: the oracle's stiffness is a
         random draw per episode, not a choice to imitate. Needs ``bc_weight`` > 0.
+    oracle_labels : float
+        Share of every batch's size of oracle labels cloned in each update, in [0, 1)
+        (:mod:`vistiff.rl.labels`, DAgger): the primitive oracle labels every training
+        call of the learner from the scene before the call (at ``demo_stiffness``, or
+        the top of the task's range), and ``bc_weight`` clones round(share · batch)
+        labels drawn uniformly beside the demonstrations, without the Q-filter. Needs
+        ``bc_weight`` > 0. 0 (the default) asks the oracle nothing after the
+        demonstrations.
     workers : int
         Worker processes collecting experience (:mod:`vistiff.rl.workers`); 0 collects
         in the learner's own process, the only mode in which a resumed run ends
@@ -159,6 +168,7 @@ class TrainConfig:
     demo_noise: float = 0.0
     demo_stiffness: float | None = None
     bc_stiffness: bool = True
+    oracle_labels: float = 0.0
     workers: int = 0
     max_wall_s: float | None = None
     sac: dict = field(default_factory=dict)
@@ -227,6 +237,13 @@ class TrainConfig:
                                        "demo_episodes > 0: there is nothing to clone")
         if not isinstance(self.bc_stiffness, bool):
             raise InvalidArgumentError(f"bc_stiffness must be a bool, got {self.bc_stiffness!r}")
+        self.oracle_labels = finite_scalar("oracle_labels", self.oracle_labels, 0.0, 1.0)
+        if self.oracle_labels == 1.0:
+            raise InvalidArgumentError("oracle_labels must be below 1, got 1.0: a share of "
+                                       "the batch's size, in [0, 1)")
+        if self.oracle_labels > 0 and bc_weight == 0:
+            raise InvalidArgumentError(f"oracle_labels={self.oracle_labels!r} needs sac "
+                                       "bc_weight > 0 (--bc-weight): the labels are cloned")
         if not self.bc_stiffness and bc_weight == 0:
             raise InvalidArgumentError("bc_stiffness=False only acts on behaviour cloning, "
                                        "which is off: set sac bc_weight > 0 (--bc-weight)")
@@ -416,11 +433,14 @@ def _motion_mask(env: PrimitiveEnv) -> np.ndarray:
 
 
 def _restore(state: dict, agent: HybridSAC, buffer: ReplayBuffer,
-             rng: np.random.Generator) -> tuple[Counters, dict[str, list[list[float]]]]:
-    """Load a checkpoint into the learner, buffer and random streams; its counters and
+             rng: np.random.Generator, labels: LabelBuffer | None
+             ) -> tuple[Counters, dict[str, list[list[float]]]]:
+    """Load a checkpoint into the learner, buffers and random streams; its counters and
     log rows."""
     agent.load_state_dict(state["agent"])
     buffer.load_state_dict(state["buffer"])
+    if labels is not None and "labels" in state:
+        labels.load_state_dict(state["labels"])
     rng.bit_generator.state = state["numpy_rng"]
     torch.set_rng_state(state["torch_rng"])
     width = {"train": len(TRAIN_COLUMNS), "eval": len(EVAL_COLUMNS)}
@@ -431,7 +451,8 @@ def _restore(state: dict, agent: HybridSAC, buffer: ReplayBuffer,
 
 def save_checkpoint(path: Path, agent: HybridSAC, buffer: ReplayBuffer,
                     rng: np.random.Generator, counters: Counters,
-                    rows: dict[str, list[list[float]]]) -> None:
+                    rows: dict[str, list[list[float]]],
+                    labels: LabelBuffer | None = None) -> None:
     """Write a checkpoint atomically (through ``<path>.tmp``).
 
     Parameters
@@ -445,6 +466,8 @@ def save_checkpoint(path: Path, agent: HybridSAC, buffer: ReplayBuffer,
     rows : dict
         Log rows ``{"train": [[...], ...], "eval": [...]}`` in the columns of
         :data:`TRAIN_COLUMNS` and :data:`EVAL_COLUMNS`.
+    labels : LabelBuffer, optional
+        The run's oracle labels (``oracle_labels`` > 0).
     """
     ckpt = {"format": CHECKPOINT_FORMAT, "version": CHECKPOINT_VERSION,
             "agent": agent.state_dict(), "buffer": buffer.state_dict(),
@@ -453,16 +476,19 @@ def save_checkpoint(path: Path, agent: HybridSAC, buffer: ReplayBuffer,
             "rows": {k: torch.tensor(v, dtype=torch.float64).reshape(-1, len(cols))
                      for (k, v), cols in zip(rows.items(), (TRAIN_COLUMNS, EVAL_COLUMNS),
                                              strict=True)}}
+    if labels is not None:
+        ckpt["labels"] = labels.state_dict()
     tmp = path.with_name(path.name + ".tmp")
     torch.save(ckpt, tmp)
     os.replace(tmp, path)
 
 
-def _checkpoint(out: Path, agent: HybridSAC, buffer: ReplayBuffer, rng: np.random.Generator,
-                counters: Counters, rows: dict[str, list[list[float]]], t_start: float) -> None:
+def _checkpoint(out: Path, learning: _Learning, rows: dict[str, list[list[float]]],
+                t_start: float) -> None:
     """Count the wall-clock time up to now and write ``out/checkpoint.pt``."""
-    counters.wall = time.perf_counter() - t_start
-    save_checkpoint(out / "checkpoint.pt", agent, buffer, rng, counters, rows)
+    learning.counters.wall = time.perf_counter() - t_start
+    save_checkpoint(out / "checkpoint.pt", learning.agent, learning.buffer, learning.rng,
+                    learning.counters, rows, learning.labels)
 
 
 def save_policy(path: Path, agent: HybridSAC, config: TrainConfig) -> Path:
@@ -510,10 +536,20 @@ class _Learning:
     rng: np.random.Generator
     config: TrainConfig
     counters: Counters
+    labels: LabelBuffer | None = None
     stats: dict[str, float] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         self.returns = NStep(self.config.n_step, self.agent.config.gamma)
+
+    def _batch(self) -> dict[str, torch.Tensor]:
+        """A batch of the buffer, with its share of oracle labels once there are any."""
+        size = self.agent.config.batch_size
+        batch = self.buffer.sample(size, self.rng, self.config.demo_fraction)
+        if self.labels is not None and len(self.labels):
+            n = max(1, round(self.config.oracle_labels * size))
+            batch.update(self.labels.sample(n, self.rng))
+        return batch
 
     def learn(self, transition: tuple, atomic: int) -> None:
         """Store one call's transition (as an n-step one once it is complete), count it,
@@ -528,8 +564,7 @@ class _Learning:
             if self.agent.updates == 0 and self.agent.config.normalize_obs:
                 self.agent.fit_obs_normalization(self.buffer.obs[:len(self.buffer)])
             for _ in range(self.config.updates_per_call):
-                self.stats = self.agent.update(
-                    self.buffer.sample(batch, self.rng, self.config.demo_fraction))
+                self.stats = self.agent.update(self._batch())
 
     def episode_row(self, ret: float, success: bool, primitives: list[int],
                     names: tuple[str, ...]) -> dict[str, float]:
@@ -543,12 +578,16 @@ class _Learning:
                 **{f"n_{name}": used.get(name, 0) for name in NAMES}}
 
 
-def _train_episode(env: PrimitiveEnv, learning: _Learning) -> dict[str, float]:
+def _train_episode(env: PrimitiveEnv, learning: _Learning,
+                   oracle: PrimitiveOracle | None) -> dict[str, float]:
     """One training episode in this process: act (uniformly at random for the first
-    ``random_steps``), store, update after every call; returns its log row."""
+    ``random_steps``), store, update after every call; with an ``oracle``, store its
+    label of every call's state first. Returns the episode's log row."""
     n, p, counters, primitives = len(env.names), env.max_params, learning.counters, []
 
     def choose(obs: np.ndarray) -> tuple[int, np.ndarray]:
+        if oracle is not None:
+            learning.labels.add(obs, *oracle(obs))
         if counters.atomic < learning.config.random_steps:
             return random_action(learning.rng, n, p)
         return learning.agent.act(obs)
@@ -600,7 +639,10 @@ def _ingest_episode(workers: RolloutWorkers, learning: _Learning,
     """Take the next episode a worker finished, learn from its calls in order, send the
     workers the new weights once random acting is over; returns its log row."""
     ep = workers.next_episode()
-    for transition, atomic in zip(ep.transitions, ep.atomic, strict=True):
+    labels = ep.labels or [None] * len(ep.transitions)
+    for transition, atomic, label in zip(ep.transitions, ep.atomic, labels, strict=True):
+        if label is not None:
+            learning.labels.add(transition[0], *label)
         learning.learn(transition, atomic)
     if learning.counters.atomic >= learning.config.random_steps:
         workers.publish(learning.agent.policy)
@@ -624,13 +666,17 @@ def _episode_source(env: PrimitiveEnv, learning: _Learning
     """A function that runs (in this process) or takes in (from the workers) one training
     episode, learns from it and returns its log row."""
     config, agent = learning.config, learning.agent
+    labelling = learning.labels is not None
     if config.workers == 0:
-        yield lambda: _train_episode(env, learning)
+        oracle = PrimitiveOracle(env, config.demo_stiffness) if labelling else None
+        yield lambda: _train_episode(env, learning, oracle)
         return
     env_kwargs = config.env_kwargs()
     dims = (agent.obs_dim, agent.n, agent.p, agent.config.hidden)
     with RolloutWorkers(config.workers, env_kwargs, dims, config.seed,
-                        learning.counters.episodes) as workers:
+                        learning.counters.episodes,
+                        {"stiffness": config.demo_stiffness} if labelling else None
+                        ) as workers:
         if learning.counters.atomic >= config.random_steps:
             workers.publish(agent.policy)
         yield lambda: _ingest_episode(workers, learning, env.names)
@@ -682,12 +728,14 @@ def train(out: Path | str, config: TrainConfig | None = None, resume: bool = Fal
     torch.set_num_threads(config.threads)
     env, eval_env = env or make_env(**config.env_kwargs()), make_env(**config.env_kwargs())
     agent, buffer, rng = _learner(env, config, state)
+    labels = (LabelBuffer(buffer.capacity, agent.obs_dim, agent.p)
+              if config.oracle_labels > 0 else None)
     counters, rows = Counters(next_ckpt=config.checkpoint_every), {"train": [], "eval": []}
     if state is not None:
-        counters, rows = _restore(state, agent, buffer, rng)
+        counters, rows = _restore(state, agent, buffer, rng, labels)
     logs = _Logs(out, rows, counters.atomic)
     t_start = time.perf_counter() - counters.wall
-    learning = _Learning(agent, buffer, rng, config, counters)
+    learning = _Learning(agent, buffer, rng, config, counters, labels)
     demo_col = TRAIN_COLUMNS.index("demo")
     demos = _demo_episodes(env, learning, sum(r[demo_col] == 1.0 for r in rows["train"]))
     try:
@@ -710,12 +758,12 @@ def train(out: Path | str, config: TrainConfig | None = None, resume: bool = Fal
                 bar.update(job, completed=min(counters.atomic, config.steps),
                            info=f"return {row['return']:7.1f}")
                 if counters.atomic >= counters.next_ckpt:
-                    _checkpoint(out, agent, buffer, rng, counters, rows, t_start)
+                    _checkpoint(out, learning, rows, t_start)
                     counters.next_ckpt += config.checkpoint_every
                     _announce(on_checkpoint, out, counters, rows, False)
         final = _evaluate(eval_env, agent, config.eval_episodes, counters, logs, t_start)
         _keep_best(out, agent, config, rows["eval"])
-        _checkpoint(out, agent, buffer, rng, counters, rows, t_start)
+        _checkpoint(out, learning, rows, t_start)
         save_policy(out / "policy.npz", agent, config)
     finally:
         logs.close()

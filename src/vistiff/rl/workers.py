@@ -20,7 +20,7 @@ import queue
 import traceback
 import warnings
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -29,6 +29,7 @@ import torch
 from vistiff._checks import positive_int
 from vistiff.envs.primitive_env import PrimitiveEnv
 from vistiff.errors import VistiffError
+from vistiff.rl.oracle import PrimitiveOracle
 from vistiff.rl.pamdp import make_env
 from vistiff.rl.sac import HybridPolicy
 
@@ -98,12 +99,16 @@ class WorkerEpisode:
         The episode's return.
     success : bool
         Success at any atomic step.
+    labels : list of tuple
+        The oracle's (k, params (P,)) from each call's state (:mod:`vistiff.rl.labels`);
+        empty when the run asks for none.
     """
 
     transitions: list[tuple]
     atomic: list[int]
     ret: float
     success: bool
+    labels: list[tuple] = field(default_factory=list)
 
 
 def _latest(inbox: Any) -> Any:
@@ -116,22 +121,26 @@ def _latest(inbox: Any) -> Any:
             return msg
 
 
-def _play(env: PrimitiveEnv, policy: HybridPolicy | None,
-          rng: np.random.Generator) -> WorkerEpisode:
-    """One episode with the policy's samples (uniform random actions when None)."""
+def _play(env: PrimitiveEnv, policy: HybridPolicy | None, rng: np.random.Generator,
+          oracle: PrimitiveOracle | None = None) -> WorkerEpisode:
+    """One episode with the policy's samples (uniform random actions when None), with
+    the ``oracle``'s label of every call's state when one is given."""
     n, p = len(env.names), env.max_params
     steps: list[tuple] = []
     atomic: list[int] = []
+    labels: list[tuple] = []
 
     def on_call(transition: tuple, n_atomic: int) -> None:
         steps.append(transition)
         atomic.append(n_atomic)
 
     def choose(obs: np.ndarray) -> tuple[int, np.ndarray]:
+        if oracle is not None:
+            labels.append(oracle(obs))
         return random_action(rng, n, p) if policy is None else policy.act(obs)
 
     ret, success = run_training_episode(env, choose, int(rng.integers(2**31)), on_call)
-    return WorkerEpisode(steps, atomic, ret, success)
+    return WorkerEpisode(steps, atomic, ret, success, labels)
 
 
 def _send(outbox: Any, message: tuple) -> bool:
@@ -148,10 +157,11 @@ def _send(outbox: Any, message: tuple) -> bool:
 
 
 def _worker_main(index: int, env_kwargs: dict, dims: tuple[int, int, int, int], seed: int,
-                 inbox: Any, outbox: Any) -> None:
+                 inbox: Any, outbox: Any, labeller: dict | None) -> None:
     torch.set_num_threads(1)
     try:
         env = make_env(**env_kwargs)
+        oracle = None if labeller is None else PrimitiveOracle(env, **labeller)
         policy, acting = HybridPolicy(*dims), False
         rng = np.random.default_rng(seed)
         torch.manual_seed(seed)
@@ -160,8 +170,8 @@ def _worker_main(index: int, env_kwargs: dict, dims: tuple[int, int, int, int], 
             if weights is not None:
                 policy.load_state_dict({k: torch.from_numpy(v) for k, v in weights.items()})
                 acting = True
-            if not _send(outbox, ("episode", index, _play(env, policy if acting else None,
-                                                          rng))):
+            episode = _play(env, policy if acting else None, rng, oracle)
+            if not _send(outbox, ("episode", index, episode)):
                 return
     except Exception:  # report any failure to the learner instead of dying silently
         _send(outbox, ("error", index, traceback.format_exc()))
@@ -188,16 +198,19 @@ class RolloutWorkers:
         Seed of the run; see :func:`worker_seed`.
     episodes : int
         Episodes the run has done so far (a resumed run starts new random streams).
+    labeller : dict, optional
+        Arguments of :class:`~vistiff.rl.oracle.PrimitiveOracle` (but the environment)
+        for an oracle that labels every call (:attr:`WorkerEpisode.labels`); None: none.
     """
 
     def __init__(self, n: int, env_kwargs: dict, dims: tuple[int, int, int, int], seed: int,
-                 episodes: int = 0) -> None:
+                 episodes: int = 0, labeller: dict | None = None) -> None:
         ctx = mp.get_context("spawn")
         self.outbox = ctx.Queue(maxsize=2 * n)  # bounds how stale a queued episode can be
         self.inboxes = [ctx.Queue() for _ in range(n)]
         self.procs = [ctx.Process(target=_worker_main, daemon=True,
                                   args=(i, env_kwargs, dims, worker_seed(seed, episodes, i),
-                                        self.inboxes[i], self.outbox))
+                                        self.inboxes[i], self.outbox, labeller))
                       for i in range(n)]
         for proc in self.procs:
             proc.start()
