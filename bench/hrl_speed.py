@@ -94,8 +94,10 @@ def env_throughput(task: str, episodes: int) -> dict:
             "bare_atomic_steps_per_s": bare, "ratio": prim / bare}
 
 
-def update_ms(obs_dim: int, n: int, p: int, preset: dict, repeats: int = 10) -> float:
-    """Milliseconds per hybrid-SAC update with ``preset`` (one thread, a synthetic batch)."""
+def update_ms(obs_dim: int, n: int, p: int, preset: dict, repeats: int = 10,
+              labels: int = 0) -> float:
+    """Milliseconds per hybrid-SAC update with ``preset`` (one thread, a synthetic batch,
+    with ``labels`` oracle labels to clone besides, as ``--oracle-labels`` adds)."""
     import torch
 
     from vistiff.rl.sac import HybridSAC, SACConfig
@@ -107,6 +109,10 @@ def update_ms(obs_dim: int, n: int, p: int, preset: dict, repeats: int = 10) -> 
              "params": torch.rand(b, p) * 2 - 1, "reward": torch.randn(b),
              "next_obs": torch.randn(b, obs_dim), "done": torch.zeros(b),
              "kept": torch.arange(b) < b // 4}  # a quarter demonstrations (bc_weight)
+    if labels:
+        batch.update({"label_obs": torch.randn(labels, obs_dim),
+                      "label_k": torch.randint(0, n, (labels,)),
+                      "label_params": torch.rand(labels, p) * 2 - 1})
     agent.update(batch)
     start = time.perf_counter()
     for _ in range(repeats):
@@ -129,6 +135,8 @@ def run_share(run: Path, repeats: int = 30) -> dict:
     from its first update to its end times one update of its own SAC configuration,
     timed here, against the wall-clock of that stretch (the rest is simulation, primitives, buffer
     and evaluations). Meaningful for ``workers: 0`` runs, timed under the same load."""
+    from vistiff.rl.sac import SACConfig
+
     cfg = json.loads((run / "config.json").read_text())
     if cfg.get("workers", 0) != 0:
         raise SystemExit(f"{run}: the share is for one-process runs, it used workers")
@@ -136,8 +144,10 @@ def run_share(run: Path, repeats: int = 30) -> dict:
         rows = [r for r in csv.DictReader(f) if float(r["updates"]) > 0]
     first, last = rows[0], rows[-1]
     e = make_env(cfg["task"])
+    batch = SACConfig.from_dict(cfg["sac"]).batch_size
     ms = update_ms(e.observation_space.shape[0], len(e.names), e.max_params, cfg["sac"],
-                   repeats)
+                   repeats, max(1, round(cfg["oracle_labels"] * batch))
+                   if cfg.get("oracle_labels") else 0)
     updates = float(last["updates"]) - float(first["updates"])
     wall = float(last["wall_s"]) - float(first["wall_s"])
     steps = float(last["atomic_steps"]) - float(first["atomic_steps"])
