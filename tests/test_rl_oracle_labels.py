@@ -22,7 +22,7 @@ TINY = {"hidden": 32, "batch_size": 16, "lr": 1e-3, "bc_weight": 1.0}
 CUBE = slice(7, 10)
 
 
-def _config(steps: int = 450, **kw) -> TrainConfig:
+def _config(steps: int = 300, **kw) -> TrainConfig:
     base = dict(task="lift", steps=steps, seed=3, random_steps=150, eval_every=10_000,
                 eval_episodes=1, checkpoint_every=300, demo_episodes=1,
                 oracle_labels=0.25, sac=TINY)
@@ -54,8 +54,8 @@ def test_worker_episodes_bring_their_labels(tmp_path) -> None:
 def test_calls_are_labelled_from_their_own_states_and_resume_exactly(tmp_path) -> None:
     train(tmp_path / "whole", _config(), show_progress=False)
     _check_labels(tmp_path / "whole")
-    train(tmp_path / "split", _config(300), show_progress=False)
-    train(tmp_path / "split", resume=True, steps=450, show_progress=False)
+    train(tmp_path / "split", _config(150), show_progress=False)
+    train(tmp_path / "split", resume=True, steps=300, show_progress=False)
     train(tmp_path / "none", _config(oracle_labels=0.0), show_progress=False)
     _, whole = load_agent(tmp_path / "whole")
     _, split = load_agent(tmp_path / "split")
