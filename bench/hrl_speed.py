@@ -136,6 +136,7 @@ def run_share(run: Path, repeats: int = 30) -> dict:
     timed here, against the wall-clock of that stretch (the rest is simulation, primitives, buffer
     and evaluations). Meaningful for ``workers: 0`` runs, timed under the same load."""
     from vistiff.rl.sac import SACConfig
+    from vistiff.rl.train import TrainConfig
 
     cfg = json.loads((run / "config.json").read_text())
     if cfg.get("workers", 0) != 0:
@@ -144,10 +145,10 @@ def run_share(run: Path, repeats: int = 30) -> dict:
         rows = [r for r in csv.DictReader(f) if float(r["updates"]) > 0]
     first, last = rows[0], rows[-1]
     e = make_env(cfg["task"])
-    batch = SACConfig.from_dict(cfg["sac"]).batch_size
+    labels = TrainConfig.from_dict(cfg).labels_per_batch(
+        SACConfig.from_dict(cfg["sac"]).batch_size)
     ms = update_ms(e.observation_space.shape[0], len(e.names), e.max_params, cfg["sac"],
-                   repeats, max(1, round(cfg["oracle_labels"] * batch))
-                   if cfg.get("oracle_labels") else 0)
+                   repeats, labels)
     updates = float(last["updates"]) - float(first["updates"])
     wall = float(last["wall_s"]) - float(first["wall_s"])
     steps = float(last["atomic_steps"]) - float(first["atomic_steps"])

@@ -14,6 +14,7 @@ from vistiff._scaling import unit_to_range  # noqa: E402
 from vistiff.errors import InvalidArgumentError  # noqa: E402
 from vistiff.rl.labels import LabelBuffer  # noqa: E402
 from vistiff.rl.pamdp import make_env  # noqa: E402
+from vistiff.rl.replay import ReplayBuffer  # noqa: E402
 from vistiff.rl.sac import HybridSAC, SACConfig  # noqa: E402
 from vistiff.rl.train import TrainConfig, load_agent, load_checkpoint, train  # noqa: E402
 
@@ -31,7 +32,7 @@ def _config(steps: int = 300, **kw) -> TrainConfig:
 
 def _check_labels(run) -> None:
     """Every call after the demonstrations is labelled, at its own state, and each grasp
-    label aims 5 mm below the cube the observation shows, at the cube's yaw."""
+    label aims 5 mm below the cube the observation shows."""
     state = load_checkpoint(run / "checkpoint.pt")
     buf, labels = state["buffer"], state["labels"]
     kept, size = int(buf["kept"]), int(buf["size"])
@@ -75,7 +76,6 @@ def _clone_updates(with_labels: bool) -> tuple[float, float]:
     rng = np.random.default_rng(0)
     agent = HybridSAC(3, 3, 2, SACConfig(hidden=32, batch_size=32, lr=3e-3, bc_weight=5.0),
                       seed=0)
-    from vistiff.rl.replay import ReplayBuffer
     buf, labels = ReplayBuffer(256, 3, 2), LabelBuffer(256, 3, 2)
     for _ in range(256):
         buf.add(rng.normal(size=3), int(rng.integers(3)), rng.uniform(-1, 1, 2),

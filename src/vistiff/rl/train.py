@@ -248,6 +248,11 @@ class TrainConfig:
             raise InvalidArgumentError("bc_stiffness=False only acts on behaviour cloning, "
                                        "which is off: set sac bc_weight > 0 (--bc-weight)")
 
+    def labels_per_batch(self, batch_size: int) -> int:
+        """Oracle labels cloned in each update of ``batch_size`` transitions: round(share ·
+        batch), at least one while ``oracle_labels`` > 0; 0 without labels."""
+        return max(1, round(self.oracle_labels * batch_size)) if self.oracle_labels else 0
+
     def env_kwargs(self) -> dict:
         """Arguments of :func:`vistiff.rl.pamdp.make_env` for this run's environment."""
         return {"task": self.task, "method": self.method, "adaptive": self.adaptive,
@@ -547,8 +552,7 @@ class _Learning:
         size = self.agent.config.batch_size
         batch = self.buffer.sample(size, self.rng, self.config.demo_fraction)
         if self.labels is not None and len(self.labels):
-            n = max(1, round(self.config.oracle_labels * size))
-            batch.update(self.labels.sample(n, self.rng))
+            batch.update(self.labels.sample(self.config.labels_per_batch(size), self.rng))
         return batch
 
     def learn(self, transition: tuple, atomic: int) -> None:
