@@ -101,7 +101,8 @@ def _seeds(row: dict) -> str:
 def claim(imp: dict, maple: dict) -> tuple[str, bool]:
     """The paper's claim for one impedance arm against MAPLE: a sentence, and whether
     it holds."""
-    s_i, s_m = (float(np.mean(values(r, "success"))) for r in (imp, maple))
+    # rounded so that equal rates from different seed lists compare equal
+    s_i, s_m = (round(float(np.mean(values(r, "success"))), 9) for r in (imp, maple))
     f_i, f_m = (float(np.mean(values(r, "mean_force_N"))) for r in (imp, maple))
     success = ("higher" if s_i > s_m else "equal" if s_i == s_m else "lower")
     force = "lower" if f_i < f_m else "not lower"

@@ -1,0 +1,67 @@
+"""scripts/success_table.py: the statistics and the claim test it prints, and the records
+it reads."""
+
+from __future__ import annotations
+
+import importlib.util
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+_spec = importlib.util.spec_from_file_location("success_table",
+                                               ROOT / "scripts" / "success_table.py")
+st = importlib.util.module_from_spec(_spec)
+_spec.loader.exec_module(st)
+
+
+def _row(task, arm, role, successes, forces, learner=""):
+    return {"task": task, "arm": arm, "method": "maple" if role == "maple" else "impedance",
+            "role": role, "pass": "x", "budget": "x", "learner": learner,
+            "seeds": [{"seed": i, "success": s, "mean_force_N": f}
+                      for i, (s, f) in enumerate(zip(successes, forces, strict=True))]}
+
+
+def test_mean_sd_is_the_sample_statistics():
+    xs = [0.8, 0.86, 0.84]
+    m, sd = np.mean(xs) * 100, np.std(xs, ddof=1) * 100
+    assert st.mean_sd(xs, 100, digits=2) == f"{m:.2f} ± {sd:.2f}"
+    assert st.mean_sd([0.9], 100, unit=" %") == "90 %"
+    assert st.mean_sd([]) == ""
+
+
+@pytest.mark.parametrize("imp_force, holds", [(1.0, True), (1.3, False)])
+def test_claim_needs_equal_success_and_lower_force(imp_force, holds):
+    imp = _row("door", "impedance", "main", [0.9, 1.0], [imp_force, imp_force])
+    maple = _row("door", "MAPLE", "maple", [1.0, 0.9], [1.2, 1.2])
+    sentence, got = st.claim(imp, maple)
+    assert got is holds
+    assert "95.0 % against 95.0 % (equal)" in sentence
+
+
+def test_only_like_for_like_pairs_are_counted():
+    rows = [_row("push", "impedance", "main", [0.8], [1.3]),
+            _row("push", "impedance + labels", "variant", [0.96], [1.0], learner="--labels"),
+            _row("push", "MAPLE", "maple", [0.85], [1.2])]
+    text = st.render(rows)
+    assert "not like for like, MAPLE ran without `--labels`" in text
+    # the labelled arm would satisfy the claim, but its MAPLE pair lacks its options
+    assert "Like for like, it holds on 0 of 1 tasks." in text
+    rows.append(_row("push", "MAPLE + labels", "maple", [0.9], [1.1], learner="--labels"))
+    assert "Like for like, it holds on 1 of 1 tasks (push)." in st.render(rows)
+
+
+def test_the_shipped_records_are_well_formed():
+    rows = json.loads((ROOT / "docs" / "data" / "success_table.json").read_text())
+    assert {r["task"] for r in rows} == {"lift", "door", "push", "wipe"}
+    for r in rows:
+        assert r["role"] in ("main", "variant", "ablation", "maple")
+        assert (r["method"] == "maple") == (r["role"] == "maple")
+        seeds = [s["seed"] for s in r["seeds"]]
+        assert len(seeds) == len(set(seeds)) > 0, r["arm"]
+        for s in r["seeds"]:
+            assert 0.0 <= s["success"] <= 1.0 and np.isfinite(s["mean_force_N"]), r["arm"]
+    assert sum(r["role"] == "main" for r in rows) == 4
+    st.render(rows)
