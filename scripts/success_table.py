@@ -7,11 +7,12 @@ The JSON is a list of rows (one per task and arm), each with ``task``, ``arm``,
 and ``seeds``: one record per training seed with its evaluation on the 50 fresh seeds
 (``success``, ``best_policy``, ``mean_force_N``, ``peak_force_N``,
 ``peak_object_force_N``, ``energy_J``, ``first90_steps``, ``first90_s``; null where the
-pass did not record it). The records are
-transcribed from the passes' run folders and tables (the folders are gone with their
-machines). Every figure and every sentence printed is computed from them: "a ± b" is
-the mean and the sample standard deviation (ddof 1) over the seeds that have the field;
-success is in bold where each of at least 3 seeds meets issue 10's target for the task.
+pass did not record it). The records are transcribed from the passes' run folders and
+tables (most folders are gone with their machines). ``main`` marks each task's headline
+impedance arm, ``variant`` the other recipes of the method. Every figure and every
+sentence printed is computed from them: "a ± b" is the mean and the sample standard
+deviation (ddof 1) over the seeds that have the field; success is in bold where each of
+at least 3 seeds meets issue 10's target for the task.
 
 The claim (equal or better success with lower mean contact force) is tested for each
 impedance arm against the task's MAPLE row trained with the same learner options
