@@ -19,7 +19,8 @@ impedance arm against the task's MAPLE row trained with the same learner options
 (``learner``: what the arm adds to the task's recipe, such as ``--actor-ema 0.01``),
 else against the MAPLE row without any, marked as not like for like: it holds when the
 impedance arm's mean success is at least MAPLE's and its mean contact force is below
-MAPLE's. The closing count is over like-for-like pairs only.
+MAPLE's. The force gap is set against the larger seed-to-seed standard deviation of the
+two rows. The closing count is over like-for-like pairs only.
 """
 
 from __future__ import annotations
@@ -99,6 +100,17 @@ def _seeds(row: dict) -> str:
     return f"{n} seed" + ("" if n == 1 else "s")
 
 
+def _spread(imp: dict, maple: dict, gap: float) -> str:
+    """The force gap set against the larger seed-to-seed sd of the two rows, so that a
+    verdict decided by less than the seeds' own scatter reads as such."""
+    sds = [float(np.std(v, ddof=1)) for v in (values(r, "mean_force_N") for r in (imp, maple))
+           if len(v) >= 2]
+    if not sds:
+        return ""
+    where = "inside" if abs(gap) < max(sds) else "outside"
+    return f"; a gap of {gap:+.2f} N, {where} the seeds' sd of {max(sds):.2f} N"
+
+
 def claim(imp: dict, maple: dict) -> tuple[str, bool]:
     """The paper's claim for one impedance arm against MAPLE: a sentence, and whether
     it holds."""
@@ -106,7 +118,7 @@ def claim(imp: dict, maple: dict) -> tuple[str, bool]:
     s_i, s_m = (round(float(np.mean(values(r, "success"))), 9) for r in (imp, maple))
     f_i, f_m = (float(np.mean(values(r, "mean_force_N"))) for r in (imp, maple))
     success = ("higher" if s_i > s_m else "equal" if s_i == s_m else "lower")
-    force = "lower" if f_i < f_m else "not lower"
+    force = ("lower" if f_i < f_m else "not lower") + _spread(imp, maple, f_i - f_m)
     holds = s_i >= s_m and f_i < f_m
     extras = imp.get("learner", "")
     fair = extras == maple.get("learner", "")

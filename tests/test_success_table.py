@@ -41,6 +41,18 @@ def test_claim_needs_equal_success_and_lower_force(imp_force, holds):
     assert "95.0 % against 95.0 % (equal)" in sentence
 
 
+def test_force_gap_is_weighed_against_the_seeds_spread():
+    maple = _row("wipe", "MAPLE", "maple", [1.0, 1.0, 1.0], [5.75, 5.82, 5.94])
+    close = _row("wipe", "impedance", "main", [1.0, 1.0, 1.0], [6.0, 6.0, 5.58])
+    far = _row("wipe", "impedance", "main", [1.0, 1.0, 1.0], [4.0, 4.1, 4.2])
+    sd = np.std([6.0, 6.0, 5.58], ddof=1)
+    assert f"a gap of +0.02 N, inside the seeds' sd of {sd:.2f} N" in st.claim(close, maple)[0]
+    assert "a gap of -1.74 N, outside the seeds' sd of 0.10 N" in st.claim(far, maple)[0]
+    one = _row("wipe", "impedance", "main", [1.0], [6.0])
+    assert "seeds' sd" in st.claim(one, maple)[0]
+    assert "seeds' sd" not in st.claim(one, _row("wipe", "M", "maple", [1.0], [5.0]))[0]
+
+
 def test_only_like_for_like_pairs_are_counted():
     rows = [_row("push", "impedance", "main", [0.8], [1.3]),
             _row("push", "impedance + labels", "variant", [0.96], [1.0], learner="--labels"),
