@@ -103,8 +103,8 @@ def _seeds(row: dict) -> str:
 def _spread(imp: dict, maple: dict, gap: float) -> str:
     """The force gap set against the larger seed-to-seed sd of the two rows, so that a
     verdict decided by less than the seeds' own scatter reads as such."""
-    sds = [float(np.std(v, ddof=1)) for v in (values(r, "mean_force_N") for r in (imp, maple))
-           if len(v) >= 2]
+    forces = (values(r, "mean_force_N") for r in (imp, maple))
+    sds = [float(np.std(v, ddof=1)) for v in forces if len(v) >= 2]
     if not sds:
         return ""
     where = "inside" if abs(gap) < max(sds) else "outside"
