@@ -90,8 +90,7 @@ def table_row(row: dict) -> str:
              mean_sd(best, 100, unit=" %"), row["budget"], _first90(row),
              mean_sd(values(row, "mean_force_N"), digits=2),
              _partial(row, "peak_force_N"),
-             mean_sd(values(row, "peak_object_force_N")),
-             mean_sd(values(row, "energy_J")))
+             _partial(row, "peak_object_force_N"), _partial(row, "energy_J"))
     return "| " + " | ".join(cells) + " |"
 
 

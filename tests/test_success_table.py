@@ -77,3 +77,13 @@ def test_the_shipped_records_are_well_formed():
             assert 0.0 <= s["success"] <= 1.0 and np.isfinite(s["mean_force_N"]), r["arm"]
     assert sum(r["role"] == "main" for r in rows) == 4
     st.render(rows)
+
+
+def test_a_column_some_seeds_lack_says_over_how_many():
+    row = _row("wipe", "impedance", "main", [1.0, 1.0, 1.0], [5.8, 5.9, 6.0])
+    for s, energy in zip(row["seeds"], (122.0, None, 124.0), strict=True):
+        s["energy_J"], s["peak_object_force_N"] = energy, 39.0
+    cells = st.table_row(row).strip("| ").split(" | ")
+    assert cells[-1] == f"{np.mean([122.0, 124.0]):.0f} ± {np.std([122, 124], ddof=1):.0f}" \
+        " (2 of 3)"
+    assert cells[-2] == "39 ± 0"
