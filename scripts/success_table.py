@@ -20,7 +20,8 @@ impedance arm against the task's MAPLE row trained with the same learner options
 else against the MAPLE row without any, marked as not like for like: it holds when the
 impedance arm's mean success is at least MAPLE's and its mean contact force is below
 MAPLE's. The force gap is set against the larger seed-to-seed standard deviation of the
-two rows. The closing count is over like-for-like pairs only.
+two rows. The closing count is over like-for-like pairs of the method's arms only; the
+ablations' sentences follow it, uncounted.
 """
 
 from __future__ import annotations
@@ -157,6 +158,11 @@ def render(rows: list[dict]) -> str:
     tasks_held = [t for t, h in fair.items() if any(h)]
     lines += ["", f"Like for like, it holds on {len(tasks_held)} of {len(fair)} tasks"
               + (f" ({', '.join(tasks_held)})." if tasks_held else ".")]
+    ablations = [claim(r, m)[0] for r in rows if r["role"] == "ablation"
+                 and (m := _maple_for(r, rows)) is not None]
+    if ablations:
+        lines += ["", "The ablations against the same MAPLE rows (the method without one of "
+                  "its parts; not counted above):", "", *ablations]
     return "\n".join(lines)
 
 

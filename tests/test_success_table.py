@@ -87,3 +87,14 @@ def test_a_column_some_seeds_lack_says_over_how_many():
     assert cells[-1] == f"{np.mean([122.0, 124.0]):.0f} ± {np.std([122, 124], ddof=1):.0f}" \
         " (2 of 3)"
     assert cells[-2] == "39 ± 0"
+
+
+def test_ablations_are_weighed_but_not_counted():
+    rows = [_row("wipe", "impedance", "main", [1.0, 1.0], [6.0, 6.0]),
+            _row("wipe", "impedance, uncoupled", "ablation", [1.0, 1.0], [5.0, 5.2]),
+            _row("wipe", "MAPLE", "maple", [1.0, 1.0], [5.8, 5.9])]
+    text = st.render(rows)
+    assert "Like for like, it holds on 0 of 1 tasks." in text
+    tail = text.split("not counted above):")[1]
+    assert "wipe, impedance, uncoupled (2 seeds) against MAPLE" in tail
+    assert "the claim holds" in tail
