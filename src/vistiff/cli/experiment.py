@@ -168,6 +168,7 @@ def _experiment_screw(out: Path, quick: bool, seed: int, video: bool) -> None:
 
 def _experiment_groove(out: Path, quick: bool, seed: int, video: bool) -> None:
     """Run ``vistiff experiment groove`` and print the reproduction and displacement outcomes."""
+    from vistiff.experiments import _groove_report as groove_report
     from vistiff.experiments import groove
 
     metrics = groove.run(out, quick=quick, seed=seed, video=video)
@@ -175,11 +176,13 @@ def _experiment_groove(out: Path, quick: bool, seed: int, video: bool) -> None:
     console.print(f"reproduction at T = 6/10/18 s with a stop: "
                   f"{'[green]success[/green]' if rep['success'] else '[red]failure[/red]'}, "
                   f"path RMSE {1000 * rep['position_rmse_m']:.1f} mm")
-    rows = [("learned", metrics["learned"]), ("variability", metrics["variability"])]
-    rows += [(f"{e['stiffness']:.0f} N/m", e) for e in metrics["constant_sweep"]]
-    for name, e in rows:
-        console.print(f"  displaced base, {name:>11}: success {e['success']:.2f}, "
-                      f"peak force {e['peak_force']:.1f} ± {e['peak_force_std']:.1f} N")
+    names = [a["name"] for a in metrics["axes"]]
+    console.print("  per profile, mean over " f"{metrics['trials']} trials: "
+                  + ", ".join(escape(f"{a['name']} [{a['unit']}]") for a in metrics["axes"]))
+    for name, s in metrics["profiles"].items():
+        console.print(f"  {name:>15}: " + "  ".join(f"{s[n]['mean']:7.3g}" for n in names))
+    for label, d in metrics["paper_baseline"].items():
+        console.print(f"  vs {label}: {groove_report.axes_sentence(d)}")
     console.print(groove.dominance_sentence(metrics))
     console.print(f"report: [bold]{out / 'report.md'}[/bold] (figures and metrics.json beside it)")
 

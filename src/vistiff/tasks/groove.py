@@ -73,6 +73,11 @@ class Groove(Task):
         if self.in_groove() and tip[0] - self.base_pos()[0] < ENTRY:
             self.entered = True  # the bolt went in at the groove's open end
 
+    @property
+    def clearance(self) -> float:
+        """Groove width minus bolt diameter, m."""
+        return self._clearance
+
     def base_pos(self) -> np.ndarray:
         """Position of the base part's origin (groove entrance, floor level), m."""
         return self.data.mocap_pos[self.model.body("base").mocapid[0]].copy()

@@ -11,6 +11,13 @@ from vistiff.teach.devices import (
 from vistiff.teach.emg_teacher import MUSCLES, EMGTeacher, MuscleParams
 from vistiff.teach.force_seeking import ForceSeekingTeacher
 from vistiff.teach.human_model import HUMAN, HumanModelParams, ReactiveTeacher
+from vistiff.teach.instructed import (
+    LEVELS,
+    InstructedTeacher,
+    Instruction,
+    Percept,
+    groove_instructions,
+)
 from vistiff.teach.stiffness_interface import StiffnessInterface, potentiometer_stiffness
 from vistiff.teach.teleop import TeleopLoop
 from vistiff.teach.virtual_tutor import TutorPhase, VirtualTutor, groove_path, groove_strategy
@@ -24,6 +31,10 @@ __all__ = [
     "GamepadDevice",
     "HUMAN",
     "HumanModelParams",
+    "InstructedTeacher",
+    "Instruction",
+    "LEVELS",
+    "Percept",
     "KeyboardDevice",
     "MUSCLES",
     "MuscleParams",
@@ -33,6 +44,7 @@ __all__ = [
     "TeleopLoop",
     "TutorPhase",
     "VirtualTutor",
+    "groove_instructions",
     "groove_path",
     "groove_strategy",
     "potentiometer_stiffness",

@@ -90,6 +90,15 @@ class HumanModelParams:
         rotation error θ is felt as the displacement lever·θ, and a stiffness k
         (N/m) acts about the axis as lever²·k (Nm/rad). 0.1 m is the order of the
         hand's grip about a gimbal handle; chosen once, not fitted to a task.
+    visual_noise : float
+        Standard deviation of where the teacher sees the tool and the parts, m per
+        axis: visual localisation of the hand is precise to a few millimetres (van
+        Beers, Sittig & Denier van der Gon 1999, J. Neurophysiol. 81:1355-1364).
+    visual_noise_time : float
+        Correlation time of that error, s (it drifts, it does not flicker).
+    finger_time : float
+        Time constant of the finger moving the stiffness handle to a new level, s
+        (an instructed change, after the reaction delay).
     """
 
     k0: float = 100.0
@@ -103,6 +112,9 @@ class HumanModelParams:
     tremor_q: float = 5.0
     tempo_cv: float = 0.08
     lever: float = 0.1
+    visual_noise: float = 0.002
+    visual_noise_time: float = 0.5
+    finger_time: float = 0.25
 
     def __post_init__(self) -> None:
         finite_scalar("k0", self.k0, 0.0)
@@ -119,6 +131,9 @@ class HumanModelParams:
         finite_scalar("tremor_q", self.tremor_q, 0.5, np.inf)
         finite_scalar("tempo_cv", self.tempo_cv, 0.0, 0.3)
         finite_scalar("lever", self.lever, 0.0, np.inf, low_open=True)
+        finite_scalar("visual_noise", self.visual_noise, 0.0)
+        finite_scalar("visual_noise_time", self.visual_noise_time, 0.0, np.inf, low_open=True)
+        finite_scalar("finger_time", self.finger_time, 0.0, np.inf, low_open=True)
 
 
 HUMAN = HumanModelParams()

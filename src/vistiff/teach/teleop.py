@@ -48,8 +48,13 @@ class TeleopLoop:
         self.recorder = recorder
         self.record_every = positive_int("record_every", record_every)
 
-    def run(self, seconds: float, on_tick: Callable[[Task], None] | None = None) -> None:
-        """Teleoperate for ``seconds`` s of simulated time, one Command per physics step."""
+    def run(self, seconds: float, on_tick: Callable[[Task], None] | None = None,
+            until: Callable[[float], bool] | None = None) -> None:
+        """Teleoperate for ``seconds`` s of simulated time, one Command per physics step.
+
+        ``until(t)``, if given, is asked after every tick with the teaching time ``t``
+        (s); True ends the demonstration there, as complete.
+        """
         seconds = finite_scalar("seconds", seconds, 0.0)
         task, dev = self.task, self.device
         dt = task.timestep
@@ -89,6 +94,8 @@ class TeleopLoop:
                                cmd_stiffness=k, tcp_pos=tcp_pos, tcp_quat=tcp_quat,
                                tcp_twist=task.robot.tcp_twist(), wrench=task.robot.wrench(),
                                gripper=task.robot.gripper_width())
+                if until is not None and until(task.time - t0):
+                    break
             ok = True
         finally:
             if rec is not None:

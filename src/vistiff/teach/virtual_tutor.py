@@ -191,14 +191,16 @@ class VirtualTutor:
 
 def groove_strategy(task, period: float = 10.0, k_air: float = 2000.0,
                     k_insert: float = 800.0, k_groove: float = 300.0,
-                    side: float = 0.06) -> list[TutorPhase]:
+                    side: float = 0.06, depth: float = 0.004) -> list[TutorPhase]:
     """The *scripted* groove schedule: the paper's strategy (§3.1) with its stiffness
     keyed to the segment, as one cycle of ``period`` s.
 
     From a waiting point ``side`` m to the side, above the entrance stiff
     (``k_air``), down into the entrance less stiff (``k_insert``), along the
     groove to the fixation point and back compliant (``k_groove``), out again
-    at ``k_insert`` and back to the side. Its stiffness is set by the script, not
+    at ``k_insert`` and back to the side. In the groove the hand aims the bolt tip
+    ``depth`` m above the groove's floor (negative: pressed onto it). Its stiffness is
+    set by the script, not
     found by a teacher: :func:`groove_path` with a
     :class:`~vistiff.teach.ReactiveTeacher` is what the experiment uses.
     """
@@ -206,9 +208,10 @@ def groove_strategy(task, period: float = 10.0, k_air: float = 2000.0,
 
     b = task.base_pos()
     end = task.fixation_point()
+    depth = finite_scalar("depth", depth, -0.005, 0.01)
     above = np.array([b[0] + 0.015, b[1], WALL_TOP + 0.04])
-    entrance = np.array([b[0] + 0.015, b[1], FLOOR_TOP + 0.004])
-    fixation = np.array([end[0] + 0.003, b[1], FLOOR_TOP + 0.004])
+    entrance = np.array([b[0] + 0.015, b[1], FLOOR_TOP + depth])
+    fixation = np.array([end[0] + 0.003, b[1], FLOOR_TOP + depth])
     waiting = above + [0.0, side, 0.02]
     T = finite_scalar("period", period, 0.0, np.inf, low_open=True)
     return [

@@ -1,0 +1,195 @@
+"""The instructed teacher: a simulated human who teaches the strategy the paper's tutor was
+instructed with, keyed to what a person perceives.
+
+Peternel et al. (§3.1) designed the groove strategy first and then "instructed [a
+trained tutor] to teach the robot … according to the designed strategy"; the
+tutor saw the scene and felt the robot's force through the haptic device. This
+teacher does the same:
+
+* **What it perceives** (:class:`Percept`): the tool tip as seen, with visual
+  noise (:attr:`HumanModelParams.visual_noise`, an Ornstein-Uhlenbeck error of
+  a few millimetres: the precision of visual hand localisation, van Beers, Sittig
+  & Denier van der Gon 1999, J. Neurophysiol. 81:1355-1364) and the reaction
+  delay (:attr:`HumanModelParams.reaction_delay`); the force fed back to its hand;
+  the scene's parts where they were when it looked (also with visual noise). It
+  never reads friction, material properties or a disturbance still to come.
+* **What it does**: a :data:`Strategy` maps the percept to an
+  :class:`Instruction`, the level its finger sets on the stiffness channel
+  (:data:`LEVELS`: high, medium, low as fractions of the channel's range, one set
+  for every experiment) and whether it expects contact there. The finger moves
+  to the level with the first-order lag :attr:`HumanModelParams.finger_time`.
+* **What stays human**: the arm, tremor, signal-dependent noise, tempo and delay
+  of :class:`~vistiff.teach.ReactiveTeacher`, and its reactive co-contraction,
+  as the involuntary response to *unexpected* error: added on top of the
+  instructed level where the strategy expects no contact, off where it does
+  (there the teacher knows why the robot lags), and off entirely with
+  ``reactive=False``.
+"""
+
+from __future__ import annotations
+
+from collections import deque
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from vistiff.errors import InvalidArgumentError
+from vistiff.teach.human_model import HUMAN, HumanModelParams, ReactiveTeacher
+from vistiff.teach.stiffness_interface import StiffnessInterface
+from vistiff.teach.virtual_tutor import TutorPhase
+
+LEVELS = {"high": 0.9, "medium": 0.4, "low": 0.1}
+"""The instructed levels, fractions of the channel's range (the same in every experiment)."""
+
+
+@dataclass(frozen=True)
+class Percept:
+    """What the teacher perceives, after its reaction delay.
+
+    Attributes
+    ----------
+    time : float
+        Teaching time, s.
+    tip : (3,) array
+        The tool tip as seen, m (world frame, visual noise included).
+    felt : (3,) array
+        The robot force rendered at the teacher's hand, N.
+    """
+
+    time: float
+    tip: np.ndarray
+    felt: np.ndarray
+
+
+@dataclass(frozen=True)
+class Instruction:
+    """What the strategy asks for now: a :data:`LEVELS` key, whether contact is expected
+    here, and the segment's name (for logs and figures)."""
+
+    level: str
+    contact_expected: bool
+    segment: str
+
+    def __post_init__(self) -> None:
+        if self.level not in LEVELS:
+            raise InvalidArgumentError(f"level must be one of {sorted(LEVELS)}, got "
+                                       f"{self.level!r}")
+
+
+Strategy = Callable[[Percept], Instruction]
+
+
+class InstructedTeacher(ReactiveTeacher):
+    """The simulated human teaching an instructed strategy; a :class:`~vistiff.teach.Device`.
+
+    Parameters
+    ----------
+    path : sequence of TutorPhase
+        One cycle of the intended motion; the phases' ``stiffness`` is ignored.
+    interface : StiffnessInterface
+        The stiffness handle.
+    rng : numpy.random.Generator
+        This demonstration's own noise source.
+    strategy : Strategy
+        Percept → instruction (e.g. :func:`groove_instructions`).
+    params : HumanModelParams
+        The human model; default :data:`~vistiff.teach.HUMAN`.
+    reactive : bool
+        Add the reactive co-contraction where no contact is expected.
+    force_feedback : float
+        K_FB, scale of the robot force rendered on the device.
+    channel_axis : int
+        The stiffness axis (0-5) the finger sets.
+
+    Attributes
+    ----------
+    segment : str
+        The segment the teacher believes it is in, at the last read.
+    segment_log : list of (float, str)
+        Time and segment at every change.
+    """
+
+    name = "instructed_teacher"
+
+    def __init__(self, path: list[TutorPhase], interface: StiffnessInterface,
+                 rng: np.random.Generator, strategy: Strategy,
+                 params: HumanModelParams = HUMAN, reactive: bool = True,
+                 force_feedback: float = 0.1, log: bool = False, channel_axis: int = 0) -> None:
+        if not callable(strategy):
+            raise InvalidArgumentError(f"strategy must be callable, got {strategy!r}")
+        super().__init__(path, interface, rng, params, force_feedback, log, channel_axis)
+        self.strategy, self.reactive = strategy, bool(reactive)
+        ax = self.channel_axis
+        self._lo = interface.k_min[ax] + interface.offset[ax]
+        self._span = interface.k_max[ax] - interface.k_min[ax]
+
+    def reset(self, start_pos: np.ndarray) -> None:
+        super().reset(start_pos)
+        self._tips: deque[tuple[float, np.ndarray]] = deque()
+        self._seen_tip = np.asarray(start_pos, dtype=np.float64).copy()
+        self._visual = np.zeros(3)
+        self._k_level = self._lo
+        self.segment, self.segment_log = "", []
+
+    def observe(self, tcp_pos: np.ndarray, target: np.ndarray,
+                tcp_quat: np.ndarray | None = None, target_quat: np.ndarray | None = None) -> None:
+        """See the TCP (with visual noise) and the error, as the reactive teacher does."""
+        super().observe(tcp_pos, target, tcp_quat, target_quat)
+        self._tips.append((self._now, np.asarray(tcp_pos, dtype=np.float64) + self._visual))
+
+    def _percept(self, t: float) -> Percept:
+        while self._tips and self._tips[0][0] <= t - self.params.reaction_delay:
+            self._seen_tip = self._tips.popleft()[1]
+        return Percept(t, self._seen_tip.copy(), self.felt)
+
+    def _adapted_command(self, error: np.ndarray, dt: float) -> float:
+        p = self.params
+        reactive = super()._adapted_command(error, dt)
+        a = np.exp(-dt / p.visual_noise_time)
+        self._visual = a * self._visual + p.visual_noise * np.sqrt(1 - a * a) * \
+            self.rng.standard_normal(3)
+        instr = self.strategy(self._percept(self._now))
+        if instr.segment != self.segment:
+            self.segment = instr.segment
+            self.segment_log.append((self._now, instr.segment))
+        target = self._lo + LEVELS[instr.level] * self._span
+        self._k_level += min(dt / p.finger_time, 1.0) * (target - self._k_level)
+        relaxed = p.k0 if self.channel_axis < 3 else p.lever ** 2 * p.k0
+        extra = (max(reactive - relaxed, 0.0)
+                 if self.reactive and not instr.contact_expected else 0.0)
+        return min(self._k_level + extra, self._lo + self._span)
+
+
+def groove_instructions(task, rng: np.random.Generator,
+                        params: HumanModelParams = HUMAN) -> Strategy:
+    """Peternel's three groove segments (§3.1) as seen by the teacher.
+
+    The teacher looks at the base part once (its position seen with
+    ``params.visual_noise``) and then keys the level to where it sees the tip:
+
+    * **air** (anywhere else): high, "to provide the high tracking precision in
+      case of potential external disturbances"; no contact expected;
+    * **insertion** (within 2 cm horizontally of the entrance, above the walls):
+      medium, "to minimise the impact forces … but … high enough to maintain the
+      tracking precision required for the insertion"; contact expected;
+    * **groove** (over the groove and at or below the walls' top): low, since
+      "the rigid environment itself … provided the necessary stabilisation" and
+      against "unpredictable events" such as a moving base; contact expected.
+    """
+    from vistiff.tasks.groove import LENGTH, PIN_RADIUS, WALL_TOP
+
+    base = task.base_pos() + np.append(params.visual_noise * rng.standard_normal(2), 0.0)
+    entrance = base + [0.015, 0.0, 0.0]
+    half_width = PIN_RADIUS + task.clearance / 2
+
+    def strategy(p: Percept) -> Instruction:
+        rel = p.tip - base
+        over = -0.005 <= rel[0] <= LENGTH and abs(rel[1]) <= half_width + 0.005
+        if over and p.tip[2] < WALL_TOP + 0.005:
+            return Instruction("low", True, "groove")
+        if np.linalg.norm((p.tip - entrance)[:2]) < 0.02 and p.tip[2] < WALL_TOP + 0.06:
+            return Instruction("medium", True, "insertion")
+        return Instruction("high", False, "air")
+
+    return strategy
