@@ -53,7 +53,10 @@ def text(m: dict, dmp) -> str:
         f"{r['cycles_reaching_fixation']}); path RMSE vs demonstration at worst "
         f"{1000 * r['position_rmse_m']:.1f} mm (per period: "
         + ", ".join(f"{k} {1000 * v:.1f} mm" for k, v in r["position_rmse_by_period_m"].items())
-        + f"); TCP drift during the stop {1000 * r['stop_drift_m']:.2f} mm.",
+        + f"); during the stop the target moved {1000 * r['stop_target_drift_m']:.3f} mm and "
+        f"the TCP {1000 * r['stop_tcp_motion_m']:.1f} mm, settling from "
+        f"{1000 * r['stop_error_m'][0]:.1f} to {1000 * r['stop_error_m'][1]:.1f} mm off its "
+        "held target.",
         "",
         "## Protocol",
         "",

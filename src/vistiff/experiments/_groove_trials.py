@@ -241,7 +241,7 @@ def _insert(motion: Motion, stiffness: np.ndarray, seed: int, trial: Trial) -> d
     task.perturb("base", displacement=trial.insert_offset, duration=0.0)
     begin = int(np.searchsorted(motion.phase, AIR_END))
     n = int(round(IMPACT_WINDOW / task.timestep))
-    state = {"onset": None, "peak": 0.0, "inserted": False}
+    state = {"onset": None, "peak": 0.0, "inserted": False, "speed": 0.0}
 
     def on_step(t, i: int) -> None:
         if i < begin:
@@ -249,6 +249,7 @@ def _insert(motion: Motion, stiffness: np.ndarray, seed: int, trial: Trial) -> d
         f = float(np.linalg.norm(t.robot.wrench()[:3]))
         if state["onset"] is None and f > IMPACT_ONSET:
             state["onset"] = i
+            state["speed"] = float(np.linalg.norm(t.robot.tcp_twist()[:3]))
         if state["onset"] is not None and i <= state["onset"] + n:
             state["peak"] = max(state["peak"], f)
         tip = t.data.site_xpos[t.robot.tcp_id]
@@ -256,7 +257,9 @@ def _insert(motion: Motion, stiffness: np.ndarray, seed: int, trial: Trial) -> d
             state["inserted"] = True
 
     _play(task, motion, stiffness, END["insert"], on_step)
-    return {"insert_impact": state["peak"], "insert_success": float(state["inserted"])}
+    # The TCP's speed at contact onset: not an axis, the diagnostic of the impact.
+    return {"insert_impact": state["peak"], "insert_success": float(state["inserted"]),
+            "insert_contact_speed": state["speed"]}
 
 
 def _slide(motion: Motion, stiffness: np.ndarray, seed: int, trial: Trial, film) -> dict:

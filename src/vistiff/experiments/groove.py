@@ -244,14 +244,18 @@ def _reproduction(dmp: PeriodicDMP, demo, seed: int, films: Films) -> tuple[dict
     cycles_ok = _per_cycle_success(rep, task.tolerance)
     rmse = {f"T{p:.0f}s": _phase_rmse(rep, demo, cycle=c)
             for c, p in enumerate((6.0, 10.0, 18.0))}
-    # The robot during the stop, after 1 s to settle onto the held target.
-    stop = (rep["omega"] == 0.0) & (rep["time"] >= rep["time"][rep["omega"] == 0.0][0] + 1.0)
+    # With Ω = 0 the skill holds its target; a compliant bolt that friction held behind
+    # it then settles towards it, never away.
+    stop = rep["omega"] == 0.0
+    error = np.linalg.norm(rep["cmd"][stop] - rep["tcp"][stop], axis=1)
     return rep, {
         "success": bool(all(cycles_ok) and len(cycles_ok) >= 3),
         "cycles_reaching_fixation": cycles_ok,
         "periods_s": [6.0, 10.0, 18.0],
         "stop_phase_rad": STOP_PHASE,
-        "stop_drift_m": float(np.ptp(rep["tcp"][stop], axis=0).max()),
+        "stop_target_drift_m": float(np.ptp(rep["cmd"][stop], axis=0).max()),
+        "stop_tcp_motion_m": float(np.linalg.norm(rep["tcp"][stop][-1] - rep["tcp"][stop][0])),
+        "stop_error_m": [float(error[0]), float(error[-1])],
         "position_rmse_m": max(rmse.values()),
         "position_rmse_by_period_m": rmse,
     }
