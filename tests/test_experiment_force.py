@@ -89,3 +89,47 @@ def test_on_the_plate_the_force_is_the_impedance_law() -> None:
     assert np.corrcoef(law, measured)[0, 1] > 0.9
     assert np.mean(measured) == pytest.approx(np.mean(law), rel=0.05)
     assert np.mean(measured) == pytest.approx(15.0, abs=2.0)
+
+
+def test_every_stiffness_runs_the_same_trials_and_the_verdicts_follow_from_them(result) -> None:
+    """The paired comparison: each stiffness against 100 N/m, trial by trial (the same
+    teacher noise), recomputed here from the cells' trials."""
+    metrics, out, _ = result
+    names = [a["name"] for a in metrics["axes"]]
+    assert names == [a.name for a in force.AXES]
+    by_k = {c["stiffness"]: c["trials"] for c in metrics["cells"]}
+    ref = by_k[force.REFERENCE]
+    for d in metrics["dominance"].values():
+        rows = by_k[d["stiffness"]]
+        for n, p in d["axes"].items():
+            diff = np.array([r[n] - c[n] for r, c in zip(ref, rows, strict=True)])
+            assert p["mean"] == pytest.approx(diff.mean())  # lower is better on every axis
+            assert diff.min() - 1e-9 <= p["low"] <= p["high"] <= diff.max() + 1e-9
+    (claim,) = metrics["paper_baseline"].values()
+    assert claim["profile"] == f"constant_{force.STIFFNESS[-1]:.0f}"
+    assert "A lower stiffness makes the force easier to hold?" in (out / "report.md").read_text()
+
+
+def test_the_teacher_corrects_a_felt_force_with_its_own_time_constant() -> None:
+    """Holding a felt force 2 N above its goal, the hand moves at 2 / (K̂ τ_c) m/s (K̂ the
+    stiffness it perceives), so the force error would decay with τ_c at any stiffness; the
+    fixed-gain option moves it at gain × 2 whatever K."""
+    import vistiff
+    from vistiff.teach import HUMAN, ForceSeekingTeacher, StiffnessInterface, TutorPhase
+
+    for k in (100.0, 1000.0):
+        iface = StiffnessInterface(k_min=(k, k, k, 0, 0, 0), k_max=(k, k, k, 0, 0, 0),
+                                   offset=(0, 0, 0, 200.0, 200.0, 200.0))
+        plate = vistiff.make("press", seed=0).data.mocap_pos[0].copy()
+        for correction, rate in ((None, None), (0.002, 0.002 * 2.0)):
+            teacher = ForceSeekingTeacher([TutorPhase(plate, 1.0, k)], iface,
+                                          np.random.default_rng(0), goal_force=10.0,
+                                          correction=correction)
+            teacher.reset(plate)
+            for i in range(400):
+                teacher.feedback(np.array([0.0, 0.0, -12.0]))  # pressing 12 N
+                teacher.read(i * 0.001, 0.001)
+            expected = rate or 2.0 / (teacher.perceived_factor * k * HUMAN.force_correction_time)
+            # Contact is felt after the feedback delay; from then on the offset grows linearly.
+            moved = teacher.offset / (0.4 - teacher.delay)
+            assert moved == pytest.approx(expected, rel=0.02)

@@ -6,6 +6,8 @@ from pathlib import Path
 
 import numpy as np
 
+from vistiff.experiments import verdicts
+
 
 def _spread(values: list[float]) -> dict[str, float]:
     v = np.asarray(values, dtype=np.float64)
@@ -105,6 +107,24 @@ def _stiffness_sentences(tr: dict, key: str, n: int) -> list[str]:
     return lines
 
 
+def _claim(m: dict) -> list[str]:
+    """The paper's claim, paired trial by trial: each stiffness against 100 N/m."""
+    lines = ["## A lower stiffness makes the force easier to hold?", "",
+             f"Every stiffness held the same {m['trials']} (force, trial) pairs, the same teacher "
+             "noise in each; the reference row `learned` is 100 N/m, the paper's "
+             "recommendation.", "", *verdicts.profile_table(m), "",
+             *verdicts.verdict_table(m, "N/m"), ""]
+    for label, d in m["paper_baseline"].items():
+        wins = ", ".join(d["learned_wins"]) or "none"
+        loses = ", ".join(d["learned_loses"]) or "none"
+        lines.append(f"{label}: 100 N/m is better on {wins}, worse on {loses}, tied on "
+                     f"{', '.join(d['ties']) or 'none'}: the claim "
+                     + ("holds" if d["learned_wins"] and not d["learned_loses"] else
+                        "is refuted" if d["learned_loses"] and not d["learned_wins"] else
+                        "is not decided") + " on these axes.")
+    return lines
+
+
 def report(metrics: dict) -> str:
     """``report.md``: the table (mean ± std over trials) and sentences from the numbers."""
     cells, n = metrics["cells"], metrics["trials_per_cell"]
@@ -117,7 +137,7 @@ def report(metrics: dict) -> str:
     below = sum(abs(c["error_mean_N"]["mean"]) < c["error_std_N"]["mean"] for c in cells)
     lines += ["", f"The mean error (bias) lies between {min(bias):+.3f} and {max(bias):+.3f} "
               f"N; it is smaller than the error std in {below} of {len(cells)} cells.", "",
-              "![force](force.png)"]
+              *_claim(metrics), "", "![force](force.png)"]
     return "\n".join(lines)
 
 

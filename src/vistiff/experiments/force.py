@@ -4,15 +4,18 @@
 A :class:`~vistiff.teach.ForceSeekingTeacher` presses the rigid plate of
 ``press`` through the robot at a fixed commanded stiffness K of 100, 300 or
 1000 N/m, aiming at 10, 15 or 20 N; it feels the robot force through the device
-(K_FB) and corrects its hand slowly, as a person does. Its physiological tremor
-(8-12 Hz) and signal-dependent motor noise are the reactive teacher's model
-(:data:`~vistiff.teach.human_model.HUMAN`), drawn independently for every trial
-of every cell. With the TCP stopped by the plate the robot force is
+(K_FB) and corrects the force it feels with a human time constant, whatever K.
+Its physiological tremor (8-12 Hz) and signal-dependent motor noise are the reactive teacher's model
+(:data:`~vistiff.teach.human_model.HUMAN`), drawn independently for every trial. With the TCP stopped by the plate the robot force is
 K·(x_d − x_a): if the hand's fluctuation were the same at every K, the force
 error would grow in proportion to K (a log-log slope of 1). The experiment
 measures the slope, with its spread over trials, rather than assuming it, both for
-the whole error and for its fluctuation above 0.5 Hz (the teacher's force-seeking
-correction is slow at low stiffness, so the whole error also holds its drift).
+the whole error and for its fluctuation above 0.5 Hz.
+
+Every stiffness runs the same trials (the same teacher noise stream per force and
+trial), so the paper's claim — a lower stiffness makes a force easier to hold — is
+tested with paired intervals (:mod:`vistiff.experiments.verdicts`): each stiffness
+against 100 N/m on the RMS error, the bias and the fluctuation.
 """
 
 from __future__ import annotations
@@ -25,7 +28,7 @@ from rich.progress import Progress
 from scipy import signal
 
 import vistiff
-from vistiff.experiments import _output
+from vistiff.experiments import _output, verdicts
 from vistiff.experiments._films import Films
 from vistiff.experiments._force_report import figure, report, trend
 from vistiff.teach import ForceSeekingTeacher, StiffnessInterface, TeleopLoop, TutorPhase
@@ -37,6 +40,12 @@ TRIALS, QUICK_TRIALS = 6, 5
 #                  approach, press, settle, hold (s)
 TIMING = {False: (1.5, 2.0, 1.0, 6.0), True: (1.0, 1.0, 0.5, 1.5)}
 FLUCTUATION_HZ = 0.5  # high-pass corner separating fluctuation from drift, Hz
+# The axes of the paired comparison; a margin of 0.1 N, 1 % of the smallest goal force.
+AXES = (verdicts.Axis("error_rms_N", "N", "lower", "RMS force error over the hold", 0.1),
+        verdicts.Axis("abs_bias_N", "N", "lower", "magnitude of the mean force error", 0.1),
+        verdicts.Axis("fluctuation_std_N", "N", "lower",
+                      "standard deviation of the force error above 0.5 Hz", 0.1))
+REFERENCE = STIFFNESS[0]  # the paper's recommendation: the lowest stiffness
 
 
 def hold_trial(k: float, f: float, rng: np.random.Generator, quick: bool = False,
@@ -84,7 +93,8 @@ def trial_errors(trace: dict[str, np.ndarray], f: float) -> dict[str, float]:
     err = trace["force"][trace["hold"]] - f
     fs = 1.0 / float(np.median(np.diff(trace["time"])))
     sos = signal.butter(2, FLUCTUATION_HZ, "highpass", fs=fs, output="sos")
-    return {"error_mean_N": float(err.mean()), "error_std_N": float(err.std()),
+    return {"error_mean_N": float(err.mean()), "abs_bias_N": float(abs(err.mean())),
+            "error_std_N": float(err.std()),
             "error_rms_N": float(np.sqrt(np.mean(err ** 2))),
             "fluctuation_std_N": float(signal.sosfiltfilt(sos, err).std())}
 
@@ -98,6 +108,22 @@ def cell_summary(k: float, f: float, trials: list[dict[str, float]]) -> dict:
     return cell
 
 
+def comparison(cells: list[dict], seed: int) -> dict:
+    """The verdict keys: every stiffness on the same (force, trial) pairs, against
+    :data:`REFERENCE` (stored as ``learned``, the paper's recommended profile), with the
+    paper's claim as ``paper_baseline`` (1000 against 100 N/m)."""
+    outcomes = {f"constant_{k:.0f}": [t for c in cells if c["stiffness"] == k
+                                      for t in c["trials"]] for k in STIFFNESS}
+    ref = f"constant_{REFERENCE:.0f}"
+    others = {name: float(k) for name, k in zip(outcomes, STIFFNESS, strict=True)
+              if name != ref}
+    paper = {f"constant {STIFFNESS[-1]:.0f} N/m against {REFERENCE:.0f} N/m":
+             f"constant_{STIFFNESS[-1]:.0f}"}
+    rows = {"learned": outcomes[ref], **{name: outcomes[name] for name in others}}
+    v = verdicts.compare(rows, AXES, others, paper, seed)
+    return {**v, "reference": ref}
+
+
 def run(out: Path | str, quick: bool = False, seed: int = 0, show_progress: bool = True,
         video: bool = False) -> dict:
     """Run the stiffness × force study over independent trials; write ``force.png``,
@@ -108,12 +134,13 @@ def run(out: Path | str, quick: bool = False, seed: int = 0, show_progress: bool
     cells, traces = [], {}
     with Progress(disable=not show_progress, transient=True) as progress:
         bar = progress.add_task("force: holding", total=len(STIFFNESS) * len(forces) * n)
-        for i, k in enumerate(STIFFNESS):
+        for k in STIFFNESS:
             for j, f in enumerate(forces):
                 trials = []
                 for trial in range(n):
-                    # Its own generator per (stiffness, force, trial): independent noise.
-                    rng = np.random.default_rng([seed, i, j, trial])
+                    # One generator per (force, trial), the same at every stiffness: the
+                    # stiffnesses are compared on the same teacher, trial by trial.
+                    rng = np.random.default_rng([seed, j, trial])
                     filmed = trial == 0 and f == forces[len(forces) // 2]
                     film = (lambda task, k=k, f=f: films.film(
                         task, f"hold_{f:.0f}N_{k:.0f}N_per_m",
@@ -125,6 +152,7 @@ def run(out: Path | str, quick: bool = False, seed: int = 0, show_progress: bool
                     progress.advance(bar)
                 cells.append(cell_summary(k, f, trials))
     metrics = {"cells": cells, "trend": trend(cells), "trials_per_cell": n,
-               "hold_s": TIMING[quick][3], "seed": seed, "quick": quick}
+               "hold_s": TIMING[quick][3], "seed": seed, "quick": quick,
+               **comparison(cells, seed)}
     figure(out / "force.png", cells, traces)
     return films.publish(metrics, report(metrics), show_progress)

@@ -3,9 +3,19 @@
 The teacher is :class:`~vistiff.teach.ReactiveTeacher` (tremor, signal-dependent
 motor noise, reaction delay and tempo from :data:`~vistiff.teach.human_model.HUMAN`)
 with one more loop: once it feels contact (the rendered robot force F_r pushes
-its hand up by more than :data:`CONTACT`), it integrates the error between the
+its hand up by more than :data:`CONTACT`), it corrects the error between the
 pressing force it feels, −F_r,z, and its goal, moving its intended hand position
 along z. It reads neither the task phase nor the plate's position.
+
+A person corrects a felt force in force terms: pressing harder on a stiff contact
+takes a smaller hand motion than on a soft one, and the hand adapts to the
+stiffness it feels. So by default the hand moves (F − F_goal)/(K̂·τ_c) per
+second: the force error decays with the time constant
+:attr:`~vistiff.teach.HumanModelParams.force_correction_time` whatever the
+stiffness, with K̂ the commanded stiffness as the teacher perceives it (off by a
+factor drawn once per teacher, :attr:`~vistiff.teach.HumanModelParams.stiffness_perception_cv`).
+A fixed gain in m/(N s) (``correction``) stays as an option: its loop is K times
+faster on a stiff contact than on a soft one.
 """
 
 from __future__ import annotations
@@ -29,22 +39,40 @@ class ForceSeekingTeacher(ReactiveTeacher):
         As in :class:`~vistiff.teach.ReactiveTeacher`.
     goal_force : float
         Pressing force to hold, N (> 0).
-    correction : float
-        Integral gain from felt force error to hand position, m/(N s).
+    correction : float, optional
+        A fixed integral gain from felt force error to hand position, m/(N s); None
+        (default): the force loop of time constant ``params.force_correction_time``
+        on the perceived stiffness.
+
+    Attributes
+    ----------
+    perceived_factor : float
+        K̂ / K, the teacher's misjudgement of the stiffness (drawn once).
     """
 
     name = "force_seeking_teacher"
 
     def __init__(self, path: list[TutorPhase], interface: StiffnessInterface,
-                 rng: np.random.Generator, goal_force: float, correction: float = 0.002,
+                 rng: np.random.Generator, goal_force: float, correction: float | None = None,
                  params: HumanModelParams = HUMAN, force_feedback: float = 0.1) -> None:
         super().__init__(path, interface, rng, params=params, force_feedback=force_feedback)
         self.goal_force = finite_scalar("goal_force", goal_force, 0.0, np.inf, low_open=True)
-        self.correction = finite_scalar("correction", correction, 0.0)
+        self.correction = None if correction is None else finite_scalar("correction",
+                                                                        correction, 0.0)
+        self.perceived_factor = float(np.exp(params.stiffness_perception_cv
+                                             * rng.standard_normal()))
 
     def reset(self, start_pos: np.ndarray) -> None:
         super().reset(start_pos)
         self.offset, self.in_contact = 0.0, False
+        self._channel = self.interface.voltage_for(self.params.k0, self.channel_axis)
+
+    def gain(self) -> float:
+        """The hand's correction per felt force error now, m/(N s)."""
+        if self.correction is not None:
+            return self.correction
+        k = max(float(self.interface(self._channel)[2]), 1e-6)
+        return 1.0 / (self.perceived_factor * k * self.params.force_correction_time)
 
     def intended_state(self, t: float) -> tuple[np.ndarray, float, float]:
         pos, k, yaw = super().intended_state(t)
@@ -54,5 +82,7 @@ class ForceSeekingTeacher(ReactiveTeacher):
         pressing = -float(self.felt[2])  # F_r points down into the surface while pressing
         self.in_contact = self.in_contact or pressing >= CONTACT
         if self.in_contact:
-            self.offset += dt * self.correction * (pressing - self.goal_force)
-        return super().read(t, dt)
+            self.offset += dt * self.gain() * (pressing - self.goal_force)
+        reading = super().read(t, dt)
+        self._channel = reading.channel
+        return reading

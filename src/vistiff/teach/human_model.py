@@ -99,6 +99,14 @@ class HumanModelParams:
     finger_time : float
         Time constant of the finger moving the stiffness handle to a new level, s
         (an instructed change, after the reaction delay).
+    force_correction_time : float
+        Time constant of the teacher's correction of a felt force error, s. An
+        integral loop behind the 0.2 s reaction delay keeps a 70° phase margin at
+        this crossover (1/0.6 rad/s): chosen for stability, not fitted.
+    stiffness_perception_cv : float
+        Relative error of the stiffness the teacher feels (lognormal σ): the
+        just-noticeable difference of stiffness is about 23 % (Jones & Hunter
+        1990, Exp. Brain Res. 79:150-156).
     """
 
     k0: float = 100.0
@@ -115,6 +123,8 @@ class HumanModelParams:
     visual_noise: float = 0.002
     visual_noise_time: float = 0.5
     finger_time: float = 0.25
+    force_correction_time: float = 0.6
+    stiffness_perception_cv: float = 0.2
 
     def __post_init__(self) -> None:
         finite_scalar("k0", self.k0, 0.0)
@@ -134,6 +144,9 @@ class HumanModelParams:
         finite_scalar("visual_noise", self.visual_noise, 0.0)
         finite_scalar("visual_noise_time", self.visual_noise_time, 0.0, np.inf, low_open=True)
         finite_scalar("finger_time", self.finger_time, 0.0, np.inf, low_open=True)
+        finite_scalar("force_correction_time", self.force_correction_time, 0.0, np.inf,
+                      low_open=True)
+        finite_scalar("stiffness_perception_cv", self.stiffness_perception_cv, 0.0, 1.0)
 
 
 HUMAN = HumanModelParams()
