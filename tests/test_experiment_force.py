@@ -133,3 +133,26 @@ def test_the_teacher_corrects_a_felt_force_with_its_own_time_constant() -> None:
             # Contact is felt after the feedback delay; from then on the offset grows linearly.
             moved = teacher.offset / (0.4 - teacher.delay)
             assert moved == pytest.approx(expected, rel=0.02)
+
+
+def test_the_lag_of_a_soft_arm_in_free_air_is_not_taken_for_contact() -> None:
+    """The rendered force K·e of an arm lagging its target is felt in free air too; with
+    the surface it looks at, the teacher seeks its goal only once it also sees the tool
+    there (after its reaction delay)."""
+    from vistiff.teach import HUMAN, ForceSeekingTeacher, StiffnessInterface, TutorPhase
+
+    iface = StiffnessInterface(k_min=(100.0,) * 3 + (0,) * 3, k_max=(100.0,) * 3 + (0,) * 3,
+                               offset=(0, 0, 0, 200.0, 200.0, 200.0))
+    surface = 0.13
+    for height, seeks in ((0.03, False), (0.0, True)):
+        tip = np.array([0.45, 0.0, surface + height])
+        teacher = ForceSeekingTeacher([TutorPhase(tip, 1.0, 100.0)], iface,
+                                      np.random.default_rng(0), goal_force=10.0,
+                                      surface=surface)
+        teacher.reset(tip)
+        for i in range(500):
+            teacher.feedback(np.array([0.0, 0.0, -5.0]))  # 5 N felt, as if pressing
+            teacher.read(i * 0.001, 0.001)
+            teacher.observe(tip, tip)
+        assert teacher.in_contact == seeks and (teacher.offset != 0.0) == seeks
+    assert HUMAN.visual_noise < 0.005  # the seen surface is off by less than NEAR, typically

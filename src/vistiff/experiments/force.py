@@ -5,8 +5,10 @@ A :class:`~vistiff.teach.ForceSeekingTeacher` presses the rigid plate of
 ``press`` through the robot at a fixed commanded stiffness K of 100, 300 or
 1000 N/m, aiming at 10, 15 or 20 N; it feels the robot force through the device
 (K_FB) and corrects the force it feels with a human time constant, whatever K.
-Its physiological tremor (8-12 Hz) and signal-dependent motor noise are the reactive teacher's model
-(:data:`~vistiff.teach.human_model.HUMAN`), drawn independently for every trial. With the TCP stopped by the plate the robot force is
+It starts correcting once it feels the press and sees the tool on the plate.
+Its physiological tremor (8-12 Hz) and signal-dependent motor noise are the
+reactive teacher's model (:data:`~vistiff.teach.human_model.HUMAN`), drawn
+independently for every trial. With the TCP stopped by the plate the robot force is
 K·(x_d − x_a): if the hand's fluctuation were the same at every K, the force
 error would grow in proportion to K (a log-log slope of 1). The experiment
 measures the slope, with its spread over trials, rather than assuming it, both for
@@ -69,7 +71,7 @@ def hold_trial(k: float, f: float, rng: np.random.Generator, quick: bool = False
     path = [TutorPhase(plate + [0.0, 0.0, 0.03], approach, k),
             TutorPhase(plate - [0.0, 0.0, f / k], press, k),
             TutorPhase(plate - [0.0, 0.0, f / k], 2 * (settle + hold), k)]
-    teacher = ForceSeekingTeacher(path, iface, rng, goal_force=f)
+    teacher = ForceSeekingTeacher(path, iface, rng, goal_force=f, surface=float(plate[2]))
     log: dict[str, list] = {"time": [], "force": [], "target": [], "pose_error": []}
 
     def on_tick(t) -> None:
