@@ -42,3 +42,38 @@ def capture_figures() -> Iterator[dict]:
         yield saved
     finally:
         Figure.savefig = original
+
+
+def check_verdicts(m: dict, axes, reference: str = "learned") -> None:
+    """Every verdict of an experiment's ``metrics.json`` follows from its per-trial
+    outcomes: the advantage is the mean paired difference (recomputed here, oriented by
+    the axis), its interval lies within the differences' range, the verdict is what the
+    interval and the margin say, and dominance is what the verdicts say."""
+    import numpy as np
+    import pytest
+
+    by_name = {a.name: a for a in axes}
+    assert [a["name"] for a in m["axes"]] == list(by_name)
+    ref = m["outcomes"][reference]
+    rows = [(f"{d['name']}", m["dominance"][d["name"]]) for d in m["constant_sweep"]]
+    rows += [(d["profile"], d) for d in m["paper_baseline"].values()]
+    for name, d in rows:
+        for n, p in d["axes"].items():
+            diff = np.array([c[n] - r[n] for c, r in zip(m["outcomes"][name], ref,
+                                                         strict=True)])
+            diff = diff if by_name[n].better == "higher" else -diff
+            assert p["mean"] == pytest.approx(diff.mean())
+            assert diff.min() - 1e-9 <= p["low"] <= p["high"] <= diff.max() + 1e-9
+            margin = by_name[n].margin
+            expected = ("constant better" if p["low"] > 0 and p["mean"] >= margin else
+                        "learned better" if p["high"] < 0 and -p["mean"] >= margin else "tie")
+            assert p["verdict"] == expected
+        verdicts = [p["verdict"] for p in d["axes"].values()]
+        assert d["dominates"] == ("learned better" not in verdicts
+                                  and "constant better" in verdicts)
+    for name, rows_ in m["outcomes"].items():
+        for n in by_name:
+            v = np.array([r[n] for r in rows_])
+            s = m["profiles"][name][n]
+            assert s["mean"] == pytest.approx(v.mean())
+            assert v.min() - 1e-9 <= s["low"] <= s["mean"] <= s["high"] <= v.max() + 1e-9

@@ -1,6 +1,7 @@
-"""End to end: the reactive teacher teaches the screw, a DMP learns the ratchet cycle and
-drives the screw alone; the learned rotational stiffness against constant ones on
-misaligned slots, and the seating-stiffness ablation."""
+"""End to end: the instructed teacher teaches the screw, a DMP learns the ratchet cycle and
+drives the screw alone, waiting at each seat; every stage scored for the learned
+rotational stiffness, the paper's schedule and constant ones on misaligned slots, and
+the seating-stiffness ablation."""
 
 from __future__ import annotations
 
@@ -8,9 +9,9 @@ import json
 
 import numpy as np
 import pytest
-from helpers import capture_figures
+from helpers import capture_figures, check_verdicts
 
-from vistiff.data import load_demos
+import vistiff
 from vistiff.experiments import _screw_trials, screw
 
 
@@ -29,13 +30,45 @@ def test_learned_ratchet_drives_the_screw(result) -> None:
     assert metrics["demonstration"]["depth_m"] > 0.001  # the teacher's own cycles drove it
     k = figures["screw.png"].axes[3].lines[0].get_ydata()  # rot. stiffness in the paper's range
     assert np.all((k >= 0) & (k <= 50.0 + 1e-9))
-    # The reactive teacher started relaxed (lever² · k₀ = 1 Nm/rad) and stiffened.
-    demo_k = load_demos(out / "demos.h5")[0]["cmd_stiffness"][:, 5]
-    assert demo_k[0] < 2.0 and demo_k.max() > 20.0
-    ax = figures["tradeoff.png"].axes[0]
-    sweep, learned = metrics["constant_sweep"], metrics["learned"]
-    np.testing.assert_allclose(ax.lines[0].get_xdata(), [e["peak_force"] for e in sweep])
-    np.testing.assert_allclose(ax.lines[1].get_xdata(), [learned["peak_force"]])
+    panels = figures["trials.png"].axes
+    for ax, axis in zip(panels, metrics["axes"], strict=False):
+        np.testing.assert_allclose(ax.lines[0].get_xdata(),
+                                   [e["stiffness"] for e in metrics["constant_sweep"]])
+        np.testing.assert_allclose(np.asarray(ax.lines[0].get_ydata(), float),
+                                   [e[axis["name"]]["mean"] for e in metrics["constant_sweep"]])
+
+
+def test_the_instructed_teacher_demonstrated_low_to_seat_and_high_to_turn(result) -> None:
+    """The learned rotational stiffness over the cycle (the skill file's DMP rolled out):
+    low while seating, high while turning (paper §3.2), against the instructed levels."""
+    from vistiff.skills import load_skill
+    from vistiff.teach import LEVELS
+
+    _, out, _ = result
+    dmp = load_skill(out / "skill.npz")
+    t = np.linspace(0.0, screw.PERIOD, 500, endpoint=False)
+    k = np.clip(dmp.rollout(t)[:, 4], *screw.K_ROT)
+    frac = t / screw.PERIOD
+    seat = k[(frac > 0.05) & (frac < _screw_trials.SEAT_END)].mean()
+    turn = k[(frac > _screw_trials.SEAT_END + 0.1) & (frac < _screw_trials.TURN_END)].mean()
+    assert seat < 2 * LEVELS["low"] * screw.K_ROT[1] < LEVELS["high"] * screw.K_ROT[1] / 2 < turn
+
+
+def test_every_profile_scores_every_axis_and_the_verdicts_follow(result) -> None:
+    m = result[0]
+    check_verdicts(m, _screw_trials.AXES)
+    assert len(m["misalignments"]) == m["trials"] == screw.MODES["quick"]["trials"]
+    assert np.all(np.abs(m["misalignments"]) <= _screw_trials.MISALIGN)
+    names = {"learned", "paper_schedule"} | {e["name"] for e in m["constant_sweep"]}
+    assert set(m["outcomes"]) == names
+    for rows in m["outcomes"].values():
+        assert [r["misalignment"] for r in rows] == m["misalignments"]  # the same slots
+        for r in rows:
+            assert r["success"] == float(r["depth"] >= 1000 * m["reproduction"][
+                "target_depth_m"] - 1e-9)
+            assert 0.0 <= r["seat_time"] <= _screw_trials.SEAT_TIMEOUT
+    assert {d["profile"] for d in m["paper_baseline"].values()} == {"constant_50",
+                                                                     "paper_schedule"}
 
 
 def test_the_sweep_has_six_log_spaced_constants_up_to_the_range(result) -> None:
@@ -45,43 +78,42 @@ def test_the_sweep_has_six_log_spaced_constants_up_to_the_range(result) -> None:
     assert k[-1] == screw.K_ROT[1] and k[0] <= 0.05 * k[-1]
 
 
-def test_every_row_is_recomputed_from_its_trials(result) -> None:
-    m = result[0]
-    target = m["reproduction"]["target_depth_m"]
-    deltas = m["misalignments"]
-    assert len(deltas) == screw.MODES["quick"]["trials"]
-    assert np.all(np.abs(deltas) <= _screw_trials.MISALIGN)
-    for e in [m["learned"], *m["constant_sweep"]]:
-        trials = e["outcomes"]
-        assert [t["misalignment"] for t in trials] == deltas  # the same slots for every row
-        for t in trials:
-            assert t["depth_error"] == pytest.approx(max(target - t["depth"], 0.0))
-            assert t["success"] == (t["depth"] >= target)
-        assert e["success"] == pytest.approx(np.mean([t["success"] for t in trials]))
-        for key in ("depth", "depth_error", "peak_force"):
-            v = [t[key] for t in trials]
-            assert e[key] == pytest.approx(np.mean(v))
-            assert e[f"{key}_std"] == pytest.approx(np.std(v))
-
-
 def test_a_compliant_constant_cannot_turn_the_screw_against_its_driving_torque(result) -> None:
     """At 0.5 Nm/rad the 0.3 Nm driving torque needs a 0.6 rad lag: the stiffest constant
     drives the screw much further."""
     sweep = result[0]["constant_sweep"]
-    assert sweep[0]["depth"] < 0.5 * sweep[-1]["depth"]
+    assert sweep[0]["depth"]["mean"] < 0.5 * sweep[-1]["depth"]["mean"]
 
 
-def test_the_verdict_agrees_with_the_numbers(result) -> None:
-    m, out, _ = result
-    lr = m["learned"]
-    dominating = [e["stiffness"] for e in m["constant_sweep"]
-                  if e["success"] >= lr["success"] and e["peak_force"] <= lr["peak_force"]]
-    assert m["dominated_by"] == dominating
-    report = (out / "report.md").read_text()
-    if dominating:
-        assert "the learned profile is dominated" in report
-    else:
-        assert "the learned profile is not dominated" in report
+def test_the_paper_schedule_is_zero_to_seat_and_withdraw_fifty_to_turn() -> None:
+    f = _screw_trials.paper_schedule
+    assert [f(x) for x in (0.0, 0.2, 0.3, 0.6, 0.65, 0.8, 0.99)] == [0, 0, 50, 50, 0, 50, 50]
+
+
+def test_the_waits_are_cut_from_the_demonstration_on_the_plan_clock() -> None:
+    """Samples inside a wait are dropped; later ones move back by the waits before them."""
+    t = np.arange(0.0, 10.0, 0.5)
+    plan, keep = screw.plan_time(t, [[2.0, 3.0], [6.0, 6.5]])
+    assert not keep[(t >= 2.0) & (t <= 3.0)].any() and not keep[(t >= 6.0) & (t <= 6.5)].any()
+    np.testing.assert_allclose(plan, np.where(t[keep] > 6.5, t[keep] - 1.5,
+                                              np.where(t[keep] > 3.0, t[keep] - 1.0, t[keep])))
+
+
+def test_the_skill_waits_for_the_seat_and_a_stiff_tool_cannot_turn_into_a_far_slot(
+        result) -> None:
+    """The phase stops at the end of the press. With the slot where it was taught the
+    blade drops in at once; turned by 0.3 rad (beyond the blade's ±0.16 rad play) a tool
+    held at 50 Nm/rad cannot follow the chamfers (50 × 0.14 rad ≫ their ≈ 0.06 Nm), never
+    seats and waits the whole timeout."""
+    from vistiff.skills import load_skill
+
+    _, out, _ = result
+    dmp = load_skill(out / "skill.npz")
+    yaw = vistiff.make("screw", seed=0).head_yaw
+    aligned = _screw_trials.run_trial(0, yaw, 0.0, dmp, 1, 50.0)
+    assert aligned["seat_seated"] == 1.0 and aligned["seat_time"] < 0.3
+    far = _screw_trials.run_trial(0, yaw, 0.3, dmp, 1, 50.0)
+    assert far["seat_seated"] == 0.0 and far["seat_time"] == _screw_trials.SEAT_TIMEOUT
 
 
 def test_the_seating_ablation_is_recomputed_from_its_seeds(result) -> None:
@@ -97,6 +129,8 @@ def test_the_seating_ablation_is_recomputed_from_its_seeds(result) -> None:
             (r["seed"], r["misalignment"]) for r in first]
         assert e["success_rate"] == pytest.approx(
             np.mean([r["turned"] >= _screw_trials.DROVE for r in records]))
+        assert all(r["seated"] or r["seat_time"] >= _screw_trials.SEAT_TIMEOUT - 0.011
+                   for r in records)  # pressed until seated or the timeout
         assert e["depth"] == pytest.approx(np.mean([r["depth"] for r in records]))
     lo, hi = rows[0]["success_rate"], rows[-1]["success_rate"]
     se = np.sqrt((lo * (1 - lo) + hi * (1 - hi)) / len(first))
@@ -107,6 +141,8 @@ def test_the_seating_ablation_is_recomputed_from_its_seeds(result) -> None:
     assert verdict in line and f"{lo:.2f}" in line and f"{hi:.2f}" in line
 
 
-def test_a_bad_teacher_is_refused_by_name(tmp_path) -> None:
-    with pytest.raises(ValueError, match="teacher"):
-        screw.run(tmp_path, quick=True, show_progress=False, teacher="puppet")
+@pytest.mark.parametrize("kwargs", [{"teacher": "puppet"}, {"workers": 0}, {"seed": -2}])
+def test_bad_options_are_refused_by_name_before_anything_runs(tmp_path, kwargs) -> None:
+    with pytest.raises(ValueError, match=next(iter(kwargs))):
+        screw.run(tmp_path / "never", quick=True, show_progress=False, **kwargs)
+    assert not (tmp_path / "never").exists()

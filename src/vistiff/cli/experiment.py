@@ -145,25 +145,29 @@ def _experiment_cut(out: Path, quick: bool, seed: int, video: bool) -> None:
 
 
 def _experiment_screw(out: Path, quick: bool, seed: int, video: bool) -> None:
-    """Run ``vistiff experiment screw`` and print the autonomous screwing outcome."""
-    from vistiff.experiments import _dominance, screw
+    """Run ``vistiff experiment screw`` and print the autonomous screwing and every axis."""
+    from vistiff.experiments import _screw_report, screw
+    from vistiff.experiments._groove_report import axes_sentence
 
     metrics = screw.run(out, quick=quick, seed=seed, video=video)
     rep = metrics["reproduction"]
     console.print(f"autonomous screwing: "
                   f"{'[green]success[/green]' if rep['success'] else '[red]failure[/red]'}, "
                   f"depth {1000 * rep['depth_m']:.2f} mm in {rep['time_s']:.1f} s")
-    for e in metrics["constant_sweep"]:
-        console.print(f"  constant k_rz {e['stiffness']:5.3g} Nm/rad: success rate "
-                      f"{e['success']:.2f}, depth {1000 * e['depth']:.2f} ± "
-                      f"{1000 * e['depth_std']:.2f} mm, peak force {e['peak_force']:.1f} N")
-    console.print(_dominance.sentence(metrics["constant_sweep"], metrics["learned"],
-                                      "Nm/rad", "success rate"))
-    for e in metrics["seating_ablation"]:
-        console.print(f"  seating at {e['stiffness']:5.3g} Nm/rad: success rate "
-                      f"{e['success_rate']:.2f}, depth {1000 * e['depth']:.3f} mm")
-    console.print(screw.seating_sentence(metrics["seating_ablation"]))
+    _print_profiles(metrics)
+    for label, d in metrics["paper_baseline"].items():
+        console.print(f"  vs {label}: {axes_sentence(d)}")
+    console.print(_screw_report.seating_sentence(metrics["seating_ablation"]))
     console.print(f"report: [bold]{out / 'report.md'}[/bold]")
+
+
+def _print_profiles(metrics: dict) -> None:
+    """Every profile's mean on every axis, one row each."""
+    names = [a["name"] for a in metrics["axes"]]
+    console.print(f"  per profile, mean over {metrics['trials']} trials: "
+                  + ", ".join(escape(f"{a['name']} [{a['unit']}]") for a in metrics["axes"]))
+    for name, s in metrics["profiles"].items():
+        console.print(f"  {name:>15}: " + "  ".join(f"{s[n]['mean']:7.3g}" for n in names))
 
 
 def _experiment_groove(out: Path, quick: bool, seed: int, video: bool) -> None:
@@ -176,11 +180,7 @@ def _experiment_groove(out: Path, quick: bool, seed: int, video: bool) -> None:
     console.print(f"reproduction at T = 6/10/18 s with a stop: "
                   f"{'[green]success[/green]' if rep['success'] else '[red]failure[/red]'}, "
                   f"path RMSE {1000 * rep['position_rmse_m']:.1f} mm")
-    names = [a["name"] for a in metrics["axes"]]
-    console.print("  per profile, mean over " f"{metrics['trials']} trials: "
-                  + ", ".join(escape(f"{a['name']} [{a['unit']}]") for a in metrics["axes"]))
-    for name, s in metrics["profiles"].items():
-        console.print(f"  {name:>15}: " + "  ".join(f"{s[n]['mean']:7.3g}" for n in names))
+    _print_profiles(metrics)
     for label, d in metrics["paper_baseline"].items():
         console.print(f"  vs {label}: {groove_report.axes_sentence(d)}")
     console.print(groove.dominance_sentence(metrics))

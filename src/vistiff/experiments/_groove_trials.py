@@ -28,6 +28,7 @@ from dataclasses import dataclass
 import numpy as np
 
 import vistiff
+from vistiff.experiments._parallel import run_jobs
 from vistiff.experiments.verdicts import Axis
 from vistiff.frames import TOOL_DOWN
 from vistiff.skills import PeriodicDMP, PeriodicSkillPlayer
@@ -145,31 +146,11 @@ def profile_stiffness(motion: Motion, law) -> np.ndarray:
 def run_all(motion: Motion, profiles: dict[str, np.ndarray], seed: int, draws: list[Trial],
             workers: int = 1, on_done=None) -> dict[str, list[dict]]:
     """Every trial of ``draws`` for every profile (name → (n, 3) stiffness); outcomes by
-    profile, in trial order.
-
-    ``workers`` > 1 runs the trials in that many forked processes (each trial is its
-    own seeded simulation, so the outcomes do not depend on it); ``on_done()`` is
-    called as each trial finishes.
+    profile, in trial order (``workers``: see :func:`vistiff.experiments._parallel.run_jobs`).
     """
-    jobs = [(name, i) for name in profiles for i in range(len(draws))]
-    results: dict[tuple[str, int], dict] = {}
-    if workers <= 1:
-        for name, i in jobs:
-            results[name, i] = run_trial(motion, profiles[name], seed, draws[i])
-            if on_done is not None:
-                on_done()
-    else:
-        import multiprocessing
-        from concurrent.futures import ProcessPoolExecutor, as_completed
-
-        # Forked workers inherit the compiled control loop instead of compiling it again.
-        with ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("fork")) as ex:
-            futures = {ex.submit(run_trial, motion, profiles[name], seed, draws[i]): (name, i)
-                       for name, i in jobs}
-            for f in as_completed(futures):
-                results[futures[f]] = f.result()
-                if on_done is not None:
-                    on_done()
+    jobs = {(name, i): (motion, k, seed, trial)
+            for name, k in profiles.items() for i, trial in enumerate(draws)}
+    results = run_jobs(run_trial, jobs, workers, on_done)
     return {name: [results[name, i] for i in range(len(draws))] for name in profiles}
 
 

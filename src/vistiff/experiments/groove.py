@@ -9,7 +9,6 @@ in :mod:`vistiff.experiments.verdicts`.
 
 from __future__ import annotations
 
-import os
 from contextlib import nullcontext
 from pathlib import Path
 
@@ -22,6 +21,7 @@ from vistiff.errors import InvalidArgumentError
 from vistiff.experiments import _groove_figures, _groove_report, _output, verdicts
 from vistiff.experiments import _groove_trials as trials
 from vistiff.experiments._films import Films
+from vistiff.experiments._parallel import resolve_workers
 from vistiff.frames import TOOL_DOWN
 from vistiff.skills import (
     OnlineCycleLearner,
@@ -346,7 +346,7 @@ def run(out: Path | str, quick: bool = False, seed: int = 0, show_progress: bool
         Processes for the trials (1-64); default: the cores this process may use, at
         most 2. The outcomes do not depend on it.
     """
-    workers = _workers(workers)
+    workers = resolve_workers(workers)
     if learning not in ("rls", "lwr"):
         raise InvalidArgumentError(f"learning must be 'rls' or 'lwr', got {learning!r}")
     if teacher not in TEACHERS:
@@ -381,15 +381,6 @@ def run(out: Path | str, quick: bool = False, seed: int = 0, show_progress: bool
     _groove_figures.write(out, demos[0], rep, metrics, grid, _demo_k(demos[0], grid), k_var)
     _save_skill(out, dmp, seed)
     return films.publish(metrics, _groove_report.text(metrics, dmp), show_progress)
-
-
-def _workers(workers: int | None) -> int:
-    if workers is None:
-        return max(1, min(2, len(os.sched_getaffinity(0))))
-    if isinstance(workers, bool) or not isinstance(workers, (int, np.integer)) \
-            or not 1 <= workers <= 64:
-        raise InvalidArgumentError(f"workers must be an integer in 1..64, got {workers!r}")
-    return int(workers)
 
 
 def _demo_k(demo, grid: np.ndarray) -> np.ndarray:

@@ -1,15 +1,18 @@
 """Experiment ``screw``: teach a self-tapping screw with modulated rotational stiffness, learn
 the ratcheting cycle with a periodic DMP and drive the screw autonomously (teleoperation
-paper §3.2, Figs. 10-11); then compare the learned stiffness with constant ones on
-misaligned slots and ablate the seating stiffness.
+paper §3.2, Figs. 10-11); then score every stage of the cycle on misaligned slots for the
+learned stiffness, the paper's own schedule and constant ones, and ablate the seating
+stiffness.
 
 The teacher's stiffness channel sets the rotational stiffness about the tool axis
-(0-50 Nm/rad). The headline teacher is :class:`~vistiff.teach.ReactiveTeacher`: it
-follows the ratchet path (seat, turn, withdraw, turn back in the air) and chooses the
-stiffness from the rotation error it sees, with the one parameter set
-:data:`~vistiff.teach.HUMAN`. The paper's scripted schedule (0 Nm/rad to seat, 50 to
-turn) stays as ``teacher="scripted"``. A 5-channel periodic DMP learns x, y, z, the
-rotation about z and its stiffness.
+(0-50 Nm/rad). The headline teacher is :class:`~vistiff.teach.InstructedTeacher` with
+:func:`~vistiff.teach.screw_instructions`: the paper's four segments (low to seat,
+high to turn, low to withdraw, and tracking the turn back in the air), waiting at the
+end of the press until it sees the blade seated. Its waits are cut from the
+demonstration before a 5-channel periodic DMP learns x, y, z, the rotation about z and
+its stiffness; the skill then waits the same way by the paper's phase control (Ω = 0
+until its own sensors say seated). The reactive teacher (``teacher="reactive"``) and
+the scripted 0/50 schedule (``"scripted"``) are options.
 """
 
 from __future__ import annotations
@@ -22,9 +25,10 @@ from rich.progress import Progress
 import vistiff
 from vistiff.data import DemoRecorder, load_demos
 from vistiff.errors import InvalidArgumentError
-from vistiff.experiments import _dominance, _output
+from vistiff.experiments import _output, _screw_report, verdicts
 from vistiff.experiments import _screw_trials as trials
 from vistiff.experiments._films import Films
+from vistiff.experiments._parallel import resolve_workers
 from vistiff.experiments._screw_trials import FIXED, K_ROT, PERIOD, PRESS, STROKE, TURN_TIME
 from vistiff.skills import PeriodicDMP, save_skill
 from vistiff.tasks._util import down_yaw
@@ -32,18 +36,21 @@ from vistiff.tasks.expert import move_to
 from vistiff.tasks.screw import nearest_arm
 from vistiff.teach import (
     HUMAN,
+    InstructedTeacher,
     ReactiveTeacher,
     StiffnessInterface,
     TeleopLoop,
     TutorPhase,
     VirtualTutor,
+    screw_instructions,
 )
 
 SWEEP = tuple(float(k) for k in np.geomspace(0.5, K_ROT[1], 6))  # constant k_rz, Nm/rad
 SEATING = (0.0, 0.3, 1.0, 3.0, 10.0, 50.0)  # seating-stage k_rz of the ablation, Nm/rad
-MODES = {"quick": {"trials": 2, "trial_cycles": 8, "seeds": 3},
-         "full": {"trials": 10, "trial_cycles": 10, "seeds": 20}}
+MODES = {"quick": {"trials": 3, "trial_cycles": 8, "seeds": 3},
+         "full": {"trials": 20, "trial_cycles": 10, "seeds": 20}}
 REPRODUCTION_CYCLES = 16
+TEACHERS = ("instructed", "reactive", "scripted")
 
 
 def _interface() -> StiffnessInterface:
@@ -75,13 +82,27 @@ def _slot_arm(task) -> float:
 
 
 def _teacher(task, iface: StiffnessInterface, rng: np.random.Generator, teacher: str):
-    """The demonstrator: the reactive human model on the rotation channel, or the scripted
-    schedule (0 Nm/rad to seat, 50 to turn; an option, not a finding)."""
+    """The demonstrator on the rotation channel: the instructed human, the reactive one, or
+    the scripted schedule (0 Nm/rad to seat, 50 to turn; an option, not a finding)."""
+    if teacher == "instructed":
+        return InstructedTeacher(_cycle(task), iface, rng, screw_instructions(task, rng),
+                                 force_feedback=0.05, channel_axis=5)
     if teacher == "reactive":
         return ReactiveTeacher(_cycle(task), iface, rng, force_feedback=0.05, channel_axis=5)
     return VirtualTutor(_cycle(task, *K_ROT), iface, rng, position_noise=0.0003,
                         channel_noise=0.05, force_feedback=0.05, channel_axis=5,
                         tempo_noise=HUMAN.tempo_cv)
+
+
+def plan_time(time: np.ndarray, holds: list) -> tuple[np.ndarray, np.ndarray]:
+    """The teacher's plan clock at the samples ``time`` (n,) s outside its waits ``holds``
+    ([start, end] s), and the mask (n,) of those samples: the waits cut out."""
+    time = np.asarray(time, dtype=float)
+    plan, keep = time.copy(), np.ones(time.size, dtype=bool)
+    for a, b in holds:
+        keep &= ~((time >= a) & (time <= b))
+        plan -= np.clip(time - a, 0.0, b - a)
+    return plan[keep], keep
 
 
 def _approach(task, pos: np.ndarray, yaw: float) -> None:
@@ -107,29 +128,36 @@ def _teach(out: Path, seed: int, demo_cycles: int, films: Films,
     if path.exists():
         path.unlink()
     with films.film(task, "demonstration", f"demonstration by the {teacher} teacher"):
-        # The longest the cycles can take (each segment at most 1.3 × nominal).
+        # The longest the cycles can take (each segment at most 1.3 × nominal, plus the
+        # waits); the demonstration ends when its plan has completed them.
         TeleopLoop(task, tutor, iface, recorder=DemoRecorder(path)).run(
-            demo_cycles * PERIOD * 1.3)
+            demo_cycles * (PERIOD * 1.3 + trials.SEAT_TIMEOUT),
+            until=lambda t: (len(tutor.cycle_starts) > demo_cycles
+                             and tutor.plan_time >= tutor.cycle_starts[demo_cycles]))
     demo = load_demos(path)[0]
-    t, starts = demo["time"], tutor.cycle_starts
+    holds = getattr(tutor, "holds", [])
+    t, keep = plan_time(demo["time"], holds)
+    starts = tutor.cycle_starts
+    y = np.column_stack([demo["cmd_pos"], _yaw(demo["cmd_quat"]),
+                         demo["cmd_stiffness"][:, 5]])[keep]
     ts, ys = [], []
     for c in range(1, demo_cycles):
         sel = (t >= starts[c]) & (t < starts[c + 1])
         ts.append((c - 1) * PERIOD + (t[sel] - starts[c]) * PERIOD / (starts[c + 1] - starts[c]))
-        ys.append(np.column_stack([demo["cmd_pos"], _yaw(demo["cmd_quat"]),
-                                   demo["cmd_stiffness"][:, 5]])[sel])
+        ys.append(y[sel])
     dmp = PeriodicDMP(5).fit(np.concatenate(ts), np.concatenate(ys), omega=2 * np.pi / PERIOD)
     k = demo["cmd_stiffness"][:, 5]
     return {"depth_m": task.depth, "cycles": demo_cycles, "period_s": PERIOD,
-            "duration_s": float(t[-1]),
+            "duration_s": float(demo["time"][-1]),
+            "waits_s": [float(b - a) for a, b in holds],
             "k_rz_Nm_per_rad": {"min": float(k.min()), "median": float(np.median(k)),
                                 "max": float(k.max())}}, dmp
 
 
 def run(out: Path | str, quick: bool = False, seed: int = 0, show_progress: bool = True,
-        video: bool = False, teacher: str = "reactive") -> dict:
-    """Teach, learn and reproduce the screw, compare stiffness profiles under a misaligned
-    slot and ablate the seating stiffness; write figures, ``metrics.json``, ``report.md``.
+        video: bool = False, teacher: str = "instructed", workers: int | None = None) -> dict:
+    """Teach, learn and reproduce the screw, score every profile on misaligned slots and
+    ablate the seating stiffness; write figures, ``metrics.json``, ``report.md``.
 
     Parameters
     ----------
@@ -141,19 +169,25 @@ def run(out: Path | str, quick: bool = False, seed: int = 0, show_progress: bool
         Seed of the scene, of the teacher's noise and of the misalignments.
     video : bool
         Also write MP4s of the demonstration and the reproduction.
-    teacher : {"reactive", "scripted"}
-        The simulated human (:class:`~vistiff.teach.ReactiveTeacher` on the rotation
-        channel) or the scripted 0/50 Nm/rad schedule (not a finding).
+    teacher : {"instructed", "reactive", "scripted"}
+        The instructed human (the paper's four segments, from what it sees), the
+        reactive one, or the scripted 0/50 Nm/rad schedule (not a finding).
+    workers : int, optional
+        Processes for the trials (1-64); default: the cores this process may use, at
+        most 2. The outcomes do not depend on it.
     """
-    if teacher not in ("reactive", "scripted"):
-        raise InvalidArgumentError(f"teacher must be 'reactive' or 'scripted', got {teacher!r}")
+    workers = resolve_workers(workers)
+    if teacher not in TEACHERS:
+        raise InvalidArgumentError(f"teacher must be one of {TEACHERS}, got {teacher!r}")
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+        raise InvalidArgumentError(f"seed must be an integer ≥ 0, got {seed!r}")
     out = _output.prepare(out)
     films = Films(out, video)
     mode = MODES["quick" if quick else "full"]
     demo_cycles = 4
     with Progress(disable=not show_progress, transient=True) as progress:
         bar = progress.add_task("screw: teaching",
-                                total=2 + (1 + len(SWEEP)) * mode["trials"]
+                                total=2 + (2 + len(SWEEP)) * mode["trials"]
                                 + len(SEATING) * mode["seeds"])
         demo, dmp = _teach(out, seed, demo_cycles, films, teacher)
         progress.advance(bar)
@@ -163,36 +197,31 @@ def run(out: Path | str, quick: bool = False, seed: int = 0, show_progress: bool
             task, "reproduction", "the learned skill screws alone"))
         log = {n: np.asarray(v) for n, v in log.items()}
         progress.advance(bar)
-        comparison = _comparison(dmp, log, seed, rep.head_yaw, mode, progress, bar)
+        comparison = _comparison(dmp, seed, rep.head_yaw, mode, workers, progress, bar)
         ablation = _ablation(seed, mode["seeds"], progress, bar)
     metrics = _metrics(demo, rep, log, comparison, ablation, seed, quick, teacher, mode)
     _figure(out / "screw.png", log)
-    _dominance.tradeoff_figure(out / "tradeoff.png", comparison["constant_sweep"],
-                               comparison["learned"], "depth", "depth reached [mm], mean",
-                               1000.0, "Nm/rad", "Screw: learned vs constant rotational "
-                               "stiffness, misaligned slot")
+    _screw_report.trials_figure(out / "trials.png", metrics)
     _save_skill(out, dmp, seed)
-    return films.publish(metrics, _report(metrics, dmp), show_progress)
+    return films.publish(metrics, _screw_report.text(metrics, dmp), show_progress)
 
 
-def _comparison(dmp: PeriodicDMP, log: dict, seed: int, head_yaw: float, mode: dict,
+def _comparison(dmp: PeriodicDMP, seed: int, head_yaw: float, mode: dict, workers: int,
                 progress, bar) -> dict:
-    """The learned profile and the constant sweep on the same misaligned slots of scene
-    ``seed`` (its slot at ``head_yaw`` rad when taught)."""
+    """Every profile (learned, the paper's schedule, the constant sweep) on the same
+    misaligned slots of scene ``seed`` (its slot at ``head_yaw`` rad when taught)."""
     deltas = trials.misalignments(mode["trials"], np.random.default_rng([seed, 11]))
-    profiles = [("learned", None), *[(f"{k:.3g}", k) for k in SWEEP]]
-    records = {name: [] for name, _ in profiles}
-    for i, delta in enumerate(deltas):
-        task = trials.misaligned_scene(seed, head_yaw, float(delta))
-        for name, k_rot in profiles:  # every profile on this slot, restarting the scene
-            progress.update(bar, description=f"screw: misaligned slot {i + 1}, k_rz {name}")
-            trials.drive(task, dmp, PERIOD, mode["trial_cycles"], k_rot=k_rot)
-            records[name].append(trials.outcome(task, float(delta)))
-            progress.advance(bar)
-    learned = trials.summarise(_profile(log), records.pop("learned"))
-    return {"misalignments": deltas.tolist(), "learned": learned,
-            "constant_sweep": [trials.summarise(float(k), records[name])
-                               for name, k in profiles[1:]]}
+    laws = {"learned": None, "paper_schedule": trials.paper_schedule,
+            **{f"constant_{k:.3g}": k for k in SWEEP}}
+    progress.update(bar, description="screw: misaligned slots, every profile")
+    outcomes = trials.run_all(seed, head_yaw, deltas, dmp, mode["trial_cycles"], laws,
+                              workers, on_done=lambda: progress.advance(bar))
+    constants = {f"constant_{k:.3g}": float(k) for k in SWEEP}
+    paper = {f"constant {K_ROT[1]:.0f} Nm/rad (high rotational stiffness)":
+             f"constant_{K_ROT[1]:.3g}",
+             "the paper's schedule (0 / 50 / 0 Nm/rad)": "paper_schedule"}
+    v = verdicts.compare(outcomes, trials.AXES, constants, paper, seed)
+    return {**v, "misalignments": deltas.tolist(), "outcomes": outcomes}
 
 
 def _ablation(seed: int, n_seeds: int, progress, bar) -> list[dict]:
@@ -210,7 +239,6 @@ def _ablation(seed: int, n_seeds: int, progress, bar) -> list[dict]:
 
 
 def _metrics(demo, rep, log, comparison, ablation, seed, quick, teacher, mode) -> dict:
-    dom = _dominance.dominating(comparison["constant_sweep"], comparison["learned"])
     return {
         "demonstration": demo,
         "reproduction": {"success": bool(rep.success()), "depth_m": rep.depth,
@@ -218,13 +246,14 @@ def _metrics(demo, rep, log, comparison, ablation, seed, quick, teacher, mode) -
                          "time_s": float(log["time"][-1] - log["time"][0]),
                          "screw_turn_rad": rep.turned,
                          "peak_force_N": rep.metrics()["peak_force"]},
+        "learned_stiffness": _profile(log),
         **comparison,
-        "dominated_by": [e["stiffness"] for e in dom],
         "seating_ablation": ablation,
         "thread": {"start_force_N": rep.start_force, "full_force_N": rep.full_force,
                    "jam_angle_rad": rep.jam_angle,
                    "drive_torque_Nm": [rep.torque_start, rep.torque_engaged]},
         "reproduction_cycles": REPRODUCTION_CYCLES, "trial_cycles": mode["trial_cycles"],
+        "seat_timeout_s": trials.SEAT_TIMEOUT,
         "teacher": teacher, "seed": seed, "quick": quick,
     }
 
@@ -233,79 +262,6 @@ def _profile(log: dict) -> dict:
     """The learned rotational stiffness as played: mean, min, max, Nm/rad."""
     k = log["k_rz"]
     return {"mean": float(k.mean()), "min": float(k.min()), "max": float(k.max())}
-
-
-def _report(m: dict, dmp: PeriodicDMP) -> str:
-    """The report (Markdown) from the metrics and the learned DMP."""
-    d, r = m["demonstration"], m["reproduction"]
-    n, cycles = len(m["misalignments"]), m["trial_cycles"]
-    return "\n".join([
-        "# Screw: teaching with modulated rotational stiffness, autonomous driving", "",
-        f"- Teacher: {m['teacher']}. It drove the screw {1000 * d['depth_m']:.2f} mm in "
-        f"{d['duration_s']:.1f} s of teleoperation (ratchet cycles of about {d['period_s']} s; "
-        f"cycles 2-{d['cycles']} learned), commanding {d['k_rz_Nm_per_rad']['min']:.1f}-"
-        f"{d['k_rz_Nm_per_rad']['max']:.1f} Nm/rad about the tool axis (median "
-        f"{d['k_rz_Nm_per_rad']['median']:.1f}); the learned profile plays "
-        f"{_range(m['learned']['stiffness'])} Nm/rad.",
-        f"- Reproduced by the periodic DMP: **{'success' if r['success'] else 'failure'}**, "
-        f"depth {1000 * r['depth_m']:.2f} mm (target {1000 * r['target_depth_m']:.1f} mm) "
-        f"in {r['time_s']:.1f} s.",
-        f"- The slot turned by a random misalignment (uniform in ±{trials.MISALIGN} rad), {n} "
-        f"trials, the same for every row, at most {cycles} cycles each (mean ± sd over "
-        "trials; peak force at the F/T sensor after the approach):", "",
-        "| profile | k_rz (Nm/rad) | success rate | depth (mm) | short of target (mm) "
-        "| peak force (N) |",
-        "|---|---|---|---|---|---|",
-        *[_row(name, e) for name, e in [("learned", m["learned"])]
-          + [("constant", e) for e in m["constant_sweep"]]], "",
-        _dominance.sentence(m["constant_sweep"], m["learned"], "Nm/rad", "success rate"), "",
-        f"- Seating ablation: the blade lands off the slot by a random misalignment (±"
-        f"{trials.MISALIGN} rad) on {m['seating_ablation'][0]['seeds']} scenes, presses "
-        f"{trials.SEAT_TIME} s at the seating stiffness, then turns "
-        f"{np.rad2deg(trials.STROKE):.0f}° at 50 Nm/rad; success: the screw turned at least "
-        f"{np.rad2deg(trials.DROVE):.0f}°.", "",
-        "| seating k_rz (Nm/rad) | success rate | seated before the turn | depth (mm) |",
-        "|---|---|---|---|",
-        *[f"| {e['stiffness']:.3g} | {e['success_rate']:.2f} | {e['seated_rate']:.2f} | "
-          f"{1000 * e['depth']:.3f} ± {1000 * e['depth_std']:.3f} |"
-          for e in m["seating_ablation"]], "",
-        seating_sentence(m["seating_ablation"]), "",
-        f"- The learned skill is in `skill.npz`: a periodic DMP of {dmp.n_kernels} kernels over "
-        f"x, y, z, the rotation about z and its stiffness, Ω = {dmp.omega:.3f} rad/s "
-        "(`vistiff.skills.load_skill` rebuilds it).", "", "![screw](screw.png)", "",
-        "![trade-off](tradeoff.png)"])
-
-
-def seating_sentence(ablation: list[dict]) -> str:
-    """Whether compliance helped seating, from the ablation's success rates: the most
-    compliant against the stiffest setting, with the binomial standard error."""
-    lo, hi = ablation[0], ablation[-1]
-    n = lo["seeds"]
-    se = np.sqrt((lo["success_rate"] * (1 - lo["success_rate"])
-                  + hi["success_rate"] * (1 - hi["success_rate"])) / n)
-    diff = lo["success_rate"] - hi["success_rate"]
-    best = max(ablation, key=lambda e: (e["success_rate"], e["depth"]))
-    verdict = ("compliant seating succeeded more often" if diff > 2 * se else
-               "stiff seating succeeded more often" if diff < -2 * se else
-               "the difference is within two standard errors: no effect shown")
-    return (f"Seating at {lo['stiffness']:.3g} Nm/rad: success rate {lo['success_rate']:.2f}; "
-            f"at {hi['stiffness']:.3g} Nm/rad: {hi['success_rate']:.2f} (difference "
-            f"{diff:+.2f} ± {se:.2f} standard error over {n} seeds): {verdict}. The best "
-            f"setting was {best['stiffness']:.3g} Nm/rad ({best['success_rate']:.2f}, depth "
-            f"{1000 * best['depth']:.3f} mm).")
-
-
-def _range(k: dict) -> str:
-    return f"{k['mean']:.1f} on average (range {k['min']:.1f}-{k['max']:.1f})"
-
-
-def _row(name: str, e: dict) -> str:
-    k = e["stiffness"]
-    k = f"{k:.3g}" if isinstance(k, float) else _range(k)
-    return (f"| {name} | {k} | {e['success']:.2f} | {1000 * e['depth']:.2f} ± "
-            f"{1000 * e['depth_std']:.2f} | {1000 * e['depth_error']:.2f} ± "
-            f"{1000 * e['depth_error_std']:.2f} | {e['peak_force']:.1f} ± "
-            f"{e['peak_force_std']:.1f} |")
 
 
 def _save_skill(out: Path, dmp: PeriodicDMP, seed: int) -> Path:

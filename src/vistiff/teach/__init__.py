@@ -17,6 +17,7 @@ from vistiff.teach.instructed import (
     Instruction,
     Percept,
     groove_instructions,
+    screw_instructions,
 )
 from vistiff.teach.stiffness_interface import StiffnessInterface, potentiometer_stiffness
 from vistiff.teach.teleop import TeleopLoop
@@ -46,6 +47,7 @@ __all__ = [
     "VirtualTutor",
     "groove_instructions",
     "groove_path",
+    "screw_instructions",
     "groove_strategy",
     "potentiometer_stiffness",
 ]

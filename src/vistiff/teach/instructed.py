@@ -18,6 +18,10 @@ teacher does the same:
   (:data:`LEVELS`: high, medium, low as fractions of the channel's range, one set
   for every experiment) and whether it expects contact there. The finger moves
   to the level with the first-order lag :attr:`HumanModelParams.finger_time`.
+* **Its own plan**: the teacher knows which segment of its intended cycle it is
+  in (:attr:`Percept.segment`), and an instruction may ask it to wait there
+  (:attr:`Instruction.hold`: its plan's clock stops, e.g. until it sees the tool
+  seated); the waits are logged (:attr:`InstructedTeacher.holds`).
 * **What stays human**: the arm, tremor, signal-dependent noise, tempo and delay
   of :class:`~vistiff.teach.ReactiveTeacher`, and its reactive co-contraction,
   as the involuntary response to *unexpected* error: added on top of the
@@ -55,21 +59,29 @@ class Percept:
         The tool tip as seen, m (world frame, visual noise included).
     felt : (3,) array
         The robot force rendered at the teacher's hand, N.
+    segment : int
+        Index of the phase of its intended cycle the teacher is executing.
+    waited : float
+        How long it has been waiting at the current hold, s (0 when not waiting).
     """
 
     time: float
     tip: np.ndarray
     felt: np.ndarray
+    segment: int = 0
+    waited: float = 0.0
 
 
 @dataclass(frozen=True)
 class Instruction:
     """What the strategy asks for now: a :data:`LEVELS` key, whether contact is expected
-    here, and the segment's name (for logs and figures)."""
+    here, the segment's name (for logs and figures), and whether to wait where the plan
+    is (``hold``)."""
 
     level: str
     contact_expected: bool
     segment: str
+    hold: bool = False
 
     def __post_init__(self) -> None:
         if self.level not in LEVELS:
@@ -108,6 +120,8 @@ class InstructedTeacher(ReactiveTeacher):
         The segment the teacher believes it is in, at the last read.
     segment_log : list of (float, str)
         Time and segment at every change.
+    holds : list of [float, float]
+        Teaching time (s) at which each wait began and ended.
     """
 
     name = "instructed_teacher"
@@ -131,6 +145,23 @@ class InstructedTeacher(ReactiveTeacher):
         self._visual = np.zeros(3)
         self._k_level = self._lo
         self.segment, self.segment_log = "", []
+        self._plan_t, self._holding, self.holds = 0.0, False, []
+
+    @property
+    def plan_time(self) -> float:
+        """The plan's own clock, s: teaching time less the waits."""
+        return self._plan_t
+
+    def intended_state(self, t: float) -> tuple[np.ndarray, float, float]:
+        """The plan at its own clock, which stops while the teacher waits."""
+        return super().intended_state(self._plan_t)
+
+    def read(self, t: float, dt: float):
+        """As :meth:`ReactiveTeacher.read`; then the plan's clock advances unless waiting."""
+        reading = super().read(t, dt)
+        if not self._holding:
+            self._plan_t += dt
+        return reading
 
     def observe(self, tcp_pos: np.ndarray, target: np.ndarray,
                 tcp_quat: np.ndarray | None = None, target_quat: np.ndarray | None = None) -> None:
@@ -141,7 +172,9 @@ class InstructedTeacher(ReactiveTeacher):
     def _percept(self, t: float) -> Percept:
         while self._tips and self._tips[0][0] <= t - self.params.reaction_delay:
             self._seen_tip = self._tips.popleft()[1]
-        return Percept(t, self._seen_tip.copy(), self.felt)
+        waited = t - self.holds[-1][0] if self._holding else 0.0
+        return Percept(t, self._seen_tip.copy(), self.felt, self.segment_at(self._plan_t),
+                       waited)
 
     def _adapted_command(self, error: np.ndarray, dt: float) -> float:
         p = self.params
@@ -153,6 +186,11 @@ class InstructedTeacher(ReactiveTeacher):
         if instr.segment != self.segment:
             self.segment = instr.segment
             self.segment_log.append((self._now, instr.segment))
+        if instr.hold and not self._holding:
+            self.holds.append([self._now, self._now])
+        if self._holding:
+            self.holds[-1][1] = self._now
+        self._holding = instr.hold
         target = self._lo + LEVELS[instr.level] * self._span
         self._k_level += min(dt / p.finger_time, 1.0) * (target - self._k_level)
         relaxed = p.k0 if self.channel_axis < 3 else p.lever ** 2 * p.k0
@@ -191,5 +229,50 @@ def groove_instructions(task, rng: np.random.Generator,
         if np.linalg.norm((p.tip - entrance)[:2]) < 0.02 and p.tip[2] < WALL_TOP + 0.06:
             return Instruction("medium", True, "insertion")
         return Instruction("high", False, "air")
+
+    return strategy
+
+
+SEAT_TIMEOUT = 3.0
+"""s: the longest the screw teacher waits for the blade to seat before turning anyway."""
+
+
+def screw_instructions(task, rng: np.random.Generator,
+                       params: HumanModelParams = HUMAN) -> Strategy:
+    """Peternel's screw strategy (§3.2) as the teacher perceives it, on the ratchet cycle
+    near → press → turn → withdraw → turn back (phases 0-4 of the screw experiment's cycle).
+
+    * **seating** (near and press): low, "to simplify the insertion … low rotational
+      stiffness allows the screwdriver to align to the current orientation of the
+      bolt head and fit in"; contact expected. At the end of the press the teacher
+      waits until it sees the blade down in the slot (the seen tip more than 4 mm
+      below the head's top, the head seen where it is now, with its visual error) or
+      for :data:`SEAT_TIMEOUT` s;
+    * **turning**: high, "to achieve a good rotational tracking"; contact expected;
+    * **withdrawal**: low, "reduced to simplify the withdrawal of the screwdriver";
+      contact expected;
+    * **turning back** in the air: high, to track the rotation (the paper does not
+      say; a tool with no stiffness does not follow the hand); no contact expected.
+    """
+    head_error = params.visual_noise * float(rng.standard_normal())  # seen height, m
+    # Once per cycle: the wait ends for good when the blade is seen seated or time is up.
+    state = {"segment": -1, "waiting": False}
+
+    def strategy(p: Percept) -> Instruction:
+        if p.segment != state["segment"]:
+            state["segment"], state["waiting"] = p.segment, p.segment == 2
+        if p.segment <= 1:
+            return Instruction("low", True, "seating")
+        if p.segment == 2:
+            if state["waiting"]:
+                seated = p.tip[2] < task.head_top()[2] + head_error - 0.004
+                state["waiting"] = (not seated and p.waited < SEAT_TIMEOUT
+                                    and p.felt[2] < 0.0)
+            wait = state["waiting"]
+            return Instruction("low" if wait else "high", True,
+                               "seating" if wait else "turning", hold=wait)
+        if p.segment == 3:
+            return Instruction("low", True, "withdrawal")
+        return Instruction("high", False, "turning back")
 
     return strategy

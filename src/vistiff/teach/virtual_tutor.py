@@ -149,6 +149,20 @@ class VirtualTutor:
             prev, prev_yaw = p.pos, yaw
         return self.phases[-1].pos.copy(), self.phases[-1].stiffness, prev_yaw
 
+    def segment_at(self, t: float) -> int:
+        """Index of the phase of :attr:`phases` the strategy is in at ``t`` s."""
+        index = 0
+        durations = self._cycle_durations(0)
+        while t >= self.cycle_starts[index + 1]:
+            index += 1
+            durations = self._cycle_durations(index)
+        cycle_t = t - self.cycle_starts[index]
+        for i, duration in enumerate(durations):
+            if cycle_t < duration:
+                return i
+            cycle_t -= duration
+        return len(self.phases) - 1
+
     def _last_yaw(self) -> float:
         yaw = 0.0
         for p in self.phases:
@@ -178,6 +192,11 @@ class VirtualTutor:
         d_yaw, self._yaw = yaw - self._yaw, yaw
         return DeviceReading(delta_pos=step, delta_rot=np.array([0.0, 0.0, d_yaw]),
                              channel=float(np.clip(channel, 0.0, self.interface.v_max)))
+
+    @property
+    def plan_time(self) -> float:
+        """Where the tutor is in its strategy, s (its last read's time)."""
+        return self._now
 
     @property
     def felt(self) -> np.ndarray:
