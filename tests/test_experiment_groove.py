@@ -155,6 +155,18 @@ def test_the_sustained_slide_force_is_at_least_the_spring_force_of_the_offset(re
             assert o["slide_force"] >= 0.7 * spring
 
 
+def test_the_insertion_impact_follows_the_speed_at_contact(result) -> None:
+    """The explanation the docs give for the impact axis: the peak force at insertion grows
+    with the TCP's speed at contact onset (an inertial impact), across every trial of every
+    profile; a stiffer arm follows the path's deceleration and arrives slower."""
+    from scipy.stats import spearmanr
+
+    rows = [r for rows in result[0]["outcomes"].values() for r in rows]
+    rho = spearmanr([r["insert_contact_speed"] for r in rows],
+                    [r["insert_impact"] for r in rows]).statistic
+    assert rho > 0.5
+
+
 def test_a_jammed_trial_is_a_miss_with_the_bolt_left_behind_its_target(result) -> None:
     for rows in result[0]["outcomes"].values():
         for o in rows:

@@ -40,7 +40,7 @@ def test_learned_ratchet_drives_the_screw(result) -> None:
 
 def test_the_instructed_teacher_demonstrated_low_to_seat_and_high_to_turn(result) -> None:
     """The learned rotational stiffness over the cycle (the skill file's DMP rolled out):
-    low while seating, high while turning (paper §3.2), against the instructed levels."""
+    off while seating, high while turning (paper §3.2), against the instructed levels."""
     from vistiff.skills import load_skill
     from vistiff.teach import LEVELS
 
@@ -49,9 +49,11 @@ def test_the_instructed_teacher_demonstrated_low_to_seat_and_high_to_turn(result
     t = np.linspace(0.0, screw.PERIOD, 500, endpoint=False)
     k = np.clip(dmp.rollout(t)[:, 4], *screw.K_ROT)
     frac = t / screw.PERIOD
-    seat = k[(frac > 0.05) & (frac < _screw_trials.SEAT_END)].mean()
+    # Where the skill waits for the seat the finger has long reached the stop (0.25 s lag
+    # from the turn back at 45 Nm/rad); the turn's mean is well above half the high level.
+    seat = k[np.searchsorted(frac, _screw_trials.GATE)]
     turn = k[(frac > _screw_trials.SEAT_END + 0.1) & (frac < _screw_trials.TURN_END)].mean()
-    assert seat < 2 * LEVELS["low"] * screw.K_ROT[1] < LEVELS["high"] * screw.K_ROT[1] / 2 < turn
+    assert seat < LEVELS["low"] * screw.K_ROT[1] < LEVELS["high"] * screw.K_ROT[1] / 2 < turn
 
 
 def test_every_profile_scores_every_axis_and_the_verdicts_follow(result) -> None:

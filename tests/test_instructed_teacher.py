@@ -120,3 +120,34 @@ def test_bad_strategies_and_levels_are_refused() -> None:
         Instruction("very high", False, "air")
     with pytest.raises(ValueError, match="visual_noise"):
         type(HUMAN)(visual_noise=float("nan"))
+
+
+def test_the_screw_teacher_waits_once_per_cycle_for_the_seat_it_sees() -> None:
+    """Peternel's screw segments: off to seat, high to turn (after waiting until the blade is
+    seen seated, or the timeout), off to withdraw, high back in the air; a wait ends for
+    good within its cycle."""
+    from vistiff.teach.instructed import SEAT_TIMEOUT, Percept, screw_instructions
+
+    task = vistiff.make("screw", seed=0)
+    params = type(HUMAN)(visual_noise=0.0)  # the seen head exactly where it is
+    strategy = screw_instructions(task, np.random.default_rng(0), params)
+    top = task.head_top()
+    on_head, in_slot = top + [0, 0, 0.0], top - [0, 0, 0.006]
+    press = np.array([0.0, 0.0, -12.0])
+
+    def at(segment, tip, waited=0.0, felt=press):
+        return strategy(Percept(0.0, tip, felt, segment, waited))
+
+    assert at(0, on_head).level == at(1, on_head).level == "off"
+    first = at(2, on_head)
+    assert first.hold and first.level == "off"
+    assert at(2, on_head, waited=SEAT_TIMEOUT - 0.01).hold
+    late = at(2, on_head, waited=SEAT_TIMEOUT)
+    assert not late.hold and late.level == "high"
+    assert not at(2, on_head).hold  # released for this cycle: no second wait
+    assert at(3, on_head).level == "off" and at(4, on_head + [0, 0, 0.01]).level == "high"
+    assert at(2, on_head).hold  # a new cycle waits again
+    seated = at(2, in_slot)
+    assert not seated.hold and seated.level == "high"
+    assert at(3, in_slot).level == "off"
+    assert not at(2, on_head, felt=np.zeros(3)).hold  # not pressing: nothing to wait for

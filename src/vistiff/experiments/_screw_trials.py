@@ -47,6 +47,10 @@ TURN_TIME = 0.34 * PERIOD  # s, the turn's share of the cycle
 DROVE = np.deg2rad(60.0)  # a seating trial succeeds when the screw turned at least this, rad
 # The cycle's segments (fractions of PERIOD): near, press (seat), turn, withdraw, turn back.
 SEAT_END, TURN_END, WITHDRAW_END = 0.28, 0.62, 0.74
+# The phase stops 12 ms (at 2.5 s a cycle) before the press ends, where the press's
+# min-jerk is within 0.1 mm of its end: while it waits, the skill plays what it plays
+# while pressing, not what it plays once turning.
+GATE = SEAT_END - 0.005
 SEAT_DROP = 0.003  # m below the TCP height at contact onset: the robot senses it is seated
 SEAT_ONSET = 2.0  # N of axial force: the blade touches the head
 PAPER = (0.0, 50.0, 0.0, 50.0)  # the paper's k_rz while seating, turning, withdrawing, back
@@ -95,7 +99,7 @@ class _SeatGate:
     """The phase control at the end of the press, and the scores of the first seating.
 
     Per cycle: the TCP height when the axial force first exceeds :data:`SEAT_ONSET`; once
-    the phase reaches :data:`SEAT_END`, it holds until the TCP is :data:`SEAT_DROP` below
+    the phase reaches :data:`GATE`, it holds until the TCP is :data:`SEAT_DROP` below
     that height (what the robot senses) or :data:`SEAT_TIMEOUT` s have passed.
     """
 
@@ -115,7 +119,7 @@ class _SeatGate:
             self.gate_t, self.released = None, False
         w = t.robot.wrench()
         z = float(t.data.site_xpos[t.robot.tcp_id][2])
-        seating = frac < SEAT_END or not self.released
+        seating = frac < GATE or not self.released
         if seating and self.onset_z is None and w[2] > SEAT_ONSET:
             self.onset_z, self.onset_t = z, t.time
         if seating and cycle == 0 and self.onset_z is not None:
@@ -127,7 +131,7 @@ class _SeatGate:
                 f["seated_at"] = t.time
         if TURN_END <= frac < WITHDRAW_END:
             self.withdraw.append(float(np.linalg.norm(w[:3])))
-        if frac < SEAT_END or self.released:
+        if frac < GATE or self.released:
             return False
         if self.gate_t is None:
             self.gate_t = t.time

@@ -43,8 +43,9 @@ from vistiff.teach.human_model import HUMAN, HumanModelParams, ReactiveTeacher
 from vistiff.teach.stiffness_interface import StiffnessInterface
 from vistiff.teach.virtual_tutor import TutorPhase
 
-LEVELS = {"high": 0.9, "medium": 0.4, "low": 0.1}
-"""The instructed levels, fractions of the channel's range (the same in every experiment)."""
+LEVELS = {"high": 0.9, "medium": 0.4, "low": 0.1, "off": 0.0}
+"""The instructed levels, fractions of the channel's range (the same in every experiment);
+"off" is the handle at its stop, the range's minimum."""
 
 
 @dataclass(frozen=True)
@@ -242,14 +243,14 @@ def screw_instructions(task, rng: np.random.Generator,
     """Peternel's screw strategy (§3.2) as the teacher perceives it, on the ratchet cycle
     near → press → turn → withdraw → turn back (phases 0-4 of the screw experiment's cycle).
 
-    * **seating** (near and press): low, "to simplify the insertion … low rotational
-      stiffness allows the screwdriver to align to the current orientation of the
-      bolt head and fit in"; contact expected. At the end of the press the teacher
-      waits until it sees the blade down in the slot (the seen tip more than 4 mm
-      below the head's top, the head seen where it is now, with its visual error) or
-      for :data:`SEAT_TIMEOUT` s;
+    * **seating** (near and press): off (the range's minimum, 0 Nm/rad in the paper),
+      "to simplify the insertion … low rotational stiffness allows the screwdriver to
+      align to the current orientation of the bolt head and fit in"; contact
+      expected. At the end of the press the teacher waits until it sees the blade
+      down in the slot (the seen tip more than 4 mm below the head's top, the head
+      seen where it is now, with its visual error) or for :data:`SEAT_TIMEOUT` s;
     * **turning**: high, "to achieve a good rotational tracking"; contact expected;
-    * **withdrawal**: low, "reduced to simplify the withdrawal of the screwdriver";
+    * **withdrawal**: off, "reduced to simplify the withdrawal of the screwdriver";
       contact expected;
     * **turning back** in the air: high, to track the rotation (the paper does not
       say; a tool with no stiffness does not follow the hand); no contact expected.
@@ -262,17 +263,17 @@ def screw_instructions(task, rng: np.random.Generator,
         if p.segment != state["segment"]:
             state["segment"], state["waiting"] = p.segment, p.segment == 2
         if p.segment <= 1:
-            return Instruction("low", True, "seating")
+            return Instruction("off", True, "seating")
         if p.segment == 2:
             if state["waiting"]:
                 seated = p.tip[2] < task.head_top()[2] + head_error - 0.004
                 state["waiting"] = (not seated and p.waited < SEAT_TIMEOUT
                                     and p.felt[2] < 0.0)
             wait = state["waiting"]
-            return Instruction("low" if wait else "high", True,
+            return Instruction("off" if wait else "high", True,
                                "seating" if wait else "turning", hold=wait)
         if p.segment == 3:
-            return Instruction("low", True, "withdrawal")
+            return Instruction("off", True, "withdrawal")
         return Instruction("high", False, "turning back")
 
     return strategy
