@@ -156,3 +156,13 @@ def test_the_lag_of_a_soft_arm_in_free_air_is_not_taken_for_contact() -> None:
             teacher.observe(tip, tip)
         assert teacher.in_contact == seeks and (teacher.offset != 0.0) == seeks
     assert HUMAN.visual_noise < 0.005  # the seen surface is off by less than NEAR, typically
+
+
+def test_the_command_line_summary_prints_the_claim(result, monkeypatch) -> None:
+    from vistiff.cli import experiment as cli
+
+    metrics, out, _ = result
+    monkeypatch.setattr(force, "run", lambda *args, **kwargs: metrics)
+    with cli.console.capture() as captured:
+        cli._experiment_force(out, True, 0, False)
+    assert "100 N/m better on" in " ".join(captured.get().split())

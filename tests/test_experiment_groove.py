@@ -306,3 +306,17 @@ def test_a_stiff_bolt_lands_on_the_wall_beyond_half_the_clearance(path_motion) -
         out = _groove_trials._insert(path_motion, stiffness, 0, trial)
         assert out["insert_success"] == inserted
         assert out["insert_impact"] > _groove_trials.IMPACT_ONSET  # it touched something
+
+
+def test_the_command_line_summary_prints_every_profile_and_the_paper_comparisons(
+        result, monkeypatch) -> None:
+    from vistiff.cli import experiment as cli
+
+    m, out, _ = result
+    monkeypatch.setattr(groove, "run", lambda *args, **kwargs: m)
+    with cli.console.capture() as captured:
+        cli._experiment_groove(out, True, 0, False)
+    text = " ".join(captured.get().split())
+    assert "air_deviation [mm]" in text  # units survive rich's markup
+    assert all(name in text for name in m["profiles"])
+    assert all(" ".join(label.split()) in text for label in m["paper_baseline"])

@@ -148,3 +148,15 @@ def test_bad_options_are_refused_by_name_before_anything_runs(tmp_path, kwargs) 
     with pytest.raises(ValueError, match=next(iter(kwargs))):
         screw.run(tmp_path / "never", quick=True, show_progress=False, **kwargs)
     assert not (tmp_path / "never").exists()
+
+
+def test_the_command_line_summary_prints_every_profile(result, monkeypatch) -> None:
+    from vistiff.cli import experiment as cli
+
+    m, out, _ = result
+    monkeypatch.setattr(screw, "run", lambda *args, **kwargs: m)
+    with cli.console.capture() as captured:
+        cli._experiment_screw(out, True, 0, False)
+    text = " ".join(captured.get().split())
+    assert "seat_time [s]" in text and "Seating at" in text
+    assert all(name in text for name in m["profiles"])

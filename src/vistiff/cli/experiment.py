@@ -124,6 +124,9 @@ def _experiment_force(out: Path, quick: bool, seed: int, video: bool) -> None:
         console.print(f"  {c['stiffness']:6.0f} N/m, {c['force']:4.0f} N: error std "
                       f"{e['mean']:.3f} ± {e['std']:.3f} N, fluctuation {v['mean']:.3f} ± "
                       f"{v['std']:.3f} N over {c['n_trials']} trials")
+    for label, d in metrics["paper_baseline"].items():
+        console.print(f"  {label}: 100 N/m better on {', '.join(d['learned_wins']) or 'none'}"
+                      f", worse on {', '.join(d['learned_loses']) or 'none'}")
     console.print(f"report: [bold]{out / 'report.md'}[/bold]")
 
 
