@@ -160,3 +160,17 @@ def test_the_command_line_summary_prints_every_profile(result, monkeypatch) -> N
     text = " ".join(captured.get().split())
     assert "seat_time [s]" in text and "Seating at" in text
     assert all(name in text for name in m["profiles"])
+
+
+def test_dry_wrist_friction_stops_the_chamfers_turning_a_compliant_tool() -> None:
+    """The chamfers turn a 0 Nm/rad tool into a slot 0.3 rad away (beyond the blade's play)
+    with a torque of about 12 N × tan 45° × 5 mm ≈ 0.06 Nm. Dry friction of 0.57 Nm per
+    joint, Gaz et al.'s (2019) identified Coulomb term of the Panda's joint 7 (0.30-0.84 Nm
+    on joints 5-7), is ten times that: uncompensated, the tool never seats."""
+    from vistiff.tasks.mismatch import PlantMismatch
+
+    free = _screw_trials.seating_trial(vistiff.make("screw", seed=0), 0.0, 0.3)
+    stuck = _screw_trials.seating_trial(
+        vistiff.make("screw", seed=0, plant=PlantMismatch(joint_friction_nm=0.57)), 0.0, 0.3)
+    assert free["seated"] and free["seat_time"] < _screw_trials.SEAT_TIMEOUT
+    assert not stuck["seated"] and stuck["seat_time"] >= _screw_trials.SEAT_TIMEOUT - 0.011
