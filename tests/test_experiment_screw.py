@@ -71,6 +71,13 @@ def test_every_profile_scores_every_axis_and_the_verdicts_follow(result) -> None
             assert 0.0 <= r["seat_time"] <= _screw_trials.SEAT_TIMEOUT
     assert {d["profile"] for d in m["paper_baseline"].values()} == {"constant_50",
                                                                      "paper_schedule"}
+    # The paper's claim without the teacher: its schedule against the constant 50 Nm/rad.
+    claim = m["paper_schedule_vs_constant"]
+    for n, p in claim["axes"].items():
+        diff = [c[n] - s[n] for c, s in zip(m["outcomes"]["constant_50"],
+                                            m["outcomes"]["paper_schedule"], strict=True)]
+        better = next(a.better for a in _screw_trials.AXES if a.name == n)
+        assert p["mean"] == pytest.approx(np.mean(diff) * (1 if better == "higher" else -1))
 
 
 def test_the_sweep_has_six_log_spaced_constants_up_to_the_range(result) -> None:

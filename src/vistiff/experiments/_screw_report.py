@@ -38,6 +38,18 @@ def _ablation_rows(m: dict) -> list[str]:
               for e in m["seating_ablation"]]]
 
 
+def _claim_sentence(m: dict) -> str:
+    """The paper's schedule against the constant 50 Nm/rad, and where the learned profile
+    stands at the seat and while withdrawing."""
+    c, k = m["paper_schedule_vs_constant"], m["learned_stiffness"]
+    names = ("learned_wins", "ties", "learned_loses")
+    wins, ties, loses = (", ".join(c[n]) or "none" for n in names)
+    return (f"- The paper's schedule itself against the constant 50 Nm/rad: better on {wins}; "
+            f"tied on {ties}; worse on {loses}. Where the skill waits for the seat the learned "
+            f"profile plays {k['at_seat']:.1f} Nm/rad, and {k['withdrawing']:.1f} Nm/rad on "
+            "average while withdrawing.")
+
+
 def text(m: dict, dmp) -> str:
     """The report (Markdown) from the metrics and the learned DMP."""
     d, r, k = m["demonstration"], m["reproduction"], m["learned_stiffness"]
@@ -74,7 +86,7 @@ def text(m: dict, dmp) -> str:
           for c in m["dominance"].values()], "",
         "## The paper's own comparisons", "",
         *[f"- Against {label}: {axes_sentence(c)}." for label, c in m["paper_baseline"].items()],
-        "",
+        _claim_sentence(m), "",
         "## Seating ablation", "",
         f"The blade lands off the slot by a random misalignment (±{trials.MISALIGN} rad) on "
         f"{m['seating_ablation'][0]['seeds']} scenes and presses at the seating stiffness "

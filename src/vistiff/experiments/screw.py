@@ -199,7 +199,7 @@ def run(out: Path | str, quick: bool = False, seed: int = 0, show_progress: bool
         progress.advance(bar)
         comparison = _comparison(dmp, seed, rep.head_yaw, mode, workers, progress, bar)
         ablation = _ablation(seed, mode["seeds"], progress, bar)
-    metrics = _metrics(demo, rep, log, comparison, ablation, seed, quick, teacher, mode)
+    metrics = _metrics(demo, rep, log, dmp, comparison, ablation, seed, quick, teacher, mode)
     _figure(out / "screw.png", log)
     _screw_report.trials_figure(out / "trials.png", metrics)
     _save_skill(out, dmp, seed)
@@ -221,7 +221,12 @@ def _comparison(dmp: PeriodicDMP, seed: int, head_yaw: float, mode: dict, worker
              f"constant_{K_ROT[1]:.3g}",
              "the paper's schedule (0 / 50 / 0 Nm/rad)": "paper_schedule"}
     v = verdicts.compare(outcomes, trials.AXES, constants, paper, seed)
-    return {**v, "misalignments": deltas.tolist(), "outcomes": outcomes}
+    # The paper's own claim, without the teacher: its schedule against the constant high.
+    claim = verdicts.compare({"learned": outcomes["paper_schedule"],
+                              "constant_50": outcomes[f"constant_{K_ROT[1]:.3g}"]},
+                             trials.AXES, {"constant_50": K_ROT[1]}, {}, seed)
+    return {**v, "misalignments": deltas.tolist(), "outcomes": outcomes,
+            "paper_schedule_vs_constant": claim["dominance"]["constant_50"]}
 
 
 def _ablation(seed: int, n_seeds: int, progress, bar) -> list[dict]:
@@ -238,7 +243,8 @@ def _ablation(seed: int, n_seeds: int, progress, bar) -> list[dict]:
     return [trials.seating_entry(k, records[k]) for k in SEATING]
 
 
-def _metrics(demo, rep, log, comparison, ablation, seed, quick, teacher, mode) -> dict:
+def _metrics(demo, rep, log, dmp, comparison, ablation, seed, quick, teacher,
+             mode) -> dict:
     return {
         "demonstration": demo,
         "reproduction": {"success": bool(rep.success()), "depth_m": rep.depth,
@@ -246,7 +252,7 @@ def _metrics(demo, rep, log, comparison, ablation, seed, quick, teacher, mode) -
                          "time_s": float(log["time"][-1] - log["time"][0]),
                          "screw_turn_rad": rep.turned,
                          "peak_force_N": rep.metrics()["peak_force"]},
-        "learned_stiffness": _profile(log),
+        "learned_stiffness": _profile(log, dmp),
         **comparison,
         "seating_ablation": ablation,
         "thread": {"start_force_N": rep.start_force, "full_force_N": rep.full_force,
@@ -258,10 +264,16 @@ def _metrics(demo, rep, log, comparison, ablation, seed, quick, teacher, mode) -
     }
 
 
-def _profile(log: dict) -> dict:
-    """The learned rotational stiffness as played: mean, min, max, Nm/rad."""
+def _profile(log: dict, dmp: PeriodicDMP) -> dict:
+    """The learned rotational stiffness as played (mean, min, max), and over the learned
+    cycle where the skill waits for the seat and its mean while withdrawing, Nm/rad."""
     k = log["k_rz"]
-    return {"mean": float(k.mean()), "min": float(k.min()), "max": float(k.max())}
+    frac = np.linspace(0.0, 1.0, 1000, endpoint=False)
+    cycle = np.clip(dmp.rollout(frac * PERIOD)[:, 4], *K_ROT)
+    withdraw = (frac >= trials.TURN_END) & (frac < trials.WITHDRAW_END)
+    return {"mean": float(k.mean()), "min": float(k.min()), "max": float(k.max()),
+            "at_seat": float(cycle[np.searchsorted(frac, trials.GATE)]),
+            "withdrawing": float(cycle[withdraw].mean())}
 
 
 def _save_skill(out: Path, dmp: PeriodicDMP, seed: int) -> Path:
