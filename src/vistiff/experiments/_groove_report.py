@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import numpy as np
+
 from vistiff.experiments import _groove_trials as trials
 from vistiff.experiments import verdicts
 
@@ -38,8 +40,6 @@ def segment_table(m: dict) -> list[str]:
 
 def text(m: dict, dmp) -> str:
     """The report as Markdown."""
-    import numpy as np
-
     r = m["reproduction"]
     g = m["stiffness_in_groove_N_per_m"]
     lines = [

@@ -23,6 +23,7 @@ only the stiffness differs. The axes (:data:`AXES`) are fixed here, before any r
 
 from __future__ import annotations
 
+from contextlib import nullcontext
 from dataclasses import dataclass
 
 import numpy as np
@@ -244,8 +245,6 @@ def _insert(motion: Motion, stiffness: np.ndarray, seed: int, trial: Trial) -> d
 
 
 def _slide(motion: Motion, stiffness: np.ndarray, seed: int, trial: Trial, film) -> dict:
-    from contextlib import nullcontext
-
     task = _start(seed, motion)
     at = int(np.searchsorted(motion.phase, DISPLACE_PHASE))
     log = {"force": [], "tip": [], "cmd": [], "ok": False}
