@@ -166,3 +166,10 @@ def test_the_command_line_summary_prints_the_claim(result, monkeypatch) -> None:
     with cli.console.capture() as captured:
         cli._experiment_force(out, True, 0, False)
     assert "100 N/m better on" in " ".join(captured.get().split())
+
+
+@pytest.mark.parametrize("seed", [-1, 1.5, True])
+def test_a_bad_seed_is_refused_by_name_before_anything_runs(tmp_path, seed) -> None:
+    with pytest.raises(ValueError, match="seed"):
+        force.run(tmp_path / "never", quick=True, show_progress=False, seed=seed)
+    assert not (tmp_path / "never").exists()

@@ -30,6 +30,7 @@ from rich.progress import Progress
 from scipy import signal
 
 import vistiff
+from vistiff._checks import positive_int
 from vistiff.experiments import _output, verdicts
 from vistiff.experiments._films import Films
 from vistiff.experiments._force_report import figure, report, trend
@@ -130,6 +131,7 @@ def run(out: Path | str, quick: bool = False, seed: int = 0, show_progress: bool
         video: bool = False) -> dict:
     """Run the stiffness × force study over independent trials; write ``force.png``,
     ``metrics.json`` and ``report.md`` (``video``: an MP4 of one hold at each stiffness)."""
+    positive_int("seed", seed, zero=True)
     out = _output.prepare(out)
     films = Films(out, video)
     forces, n = (QUICK_FORCES, QUICK_TRIALS) if quick else (FORCES, TRIALS)

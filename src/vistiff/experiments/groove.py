@@ -16,6 +16,7 @@ import numpy as np
 from rich.progress import Progress
 
 import vistiff
+from vistiff._checks import positive_int
 from vistiff.data import DemoRecorder, load_demos
 from vistiff.errors import InvalidArgumentError
 from vistiff.experiments import _groove_figures, _groove_report, _output, verdicts
@@ -351,8 +352,7 @@ def run(out: Path | str, quick: bool = False, seed: int = 0, show_progress: bool
         raise InvalidArgumentError(f"learning must be 'rls' or 'lwr', got {learning!r}")
     if teacher not in TEACHERS:
         raise InvalidArgumentError(f"teacher must be one of {TEACHERS}, got {teacher!r}")
-    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
-        raise InvalidArgumentError(f"seed must be an integer ≥ 0, got {seed!r}")
+    positive_int("seed", seed, zero=True)
     out = _output.prepare(out)
     films = Films(out, video)
     n_demos, cycles, n_trials = (3, 3, TRIALS["quick"]) if quick else (15, 3, TRIALS["full"])
