@@ -92,7 +92,7 @@ class SACConfig:
         after every policy step (θ̄ ← (1 − r)·θ̄ + r·θ, over about 1/r updates): the
         deterministic policy (evaluation, ``best_policy.npz``, ``policy.npz``) acts with
         the average, exploration with the current actor. On push, two deterministic
-        policies 91 updates apart scored 96 and 86 % (docs/hrl.md, fifteenth pass). None
+        policies 91 updates apart scored 96 and 86 % (docs/journal/hrl-passes.md, fifteenth pass). None
         (the default, MAPLE's): the current actor acts in both.
     """
 
