@@ -7,7 +7,7 @@ import json
 
 import numpy as np
 import pytest
-from helpers import capture_figures
+from helpers import capture_figures, check_verdicts
 
 import vistiff
 from vistiff.errors import InvalidArgumentError
@@ -72,24 +72,7 @@ def test_every_verdict_follows_from_the_paired_differences(result) -> None:
     oriented by the axis), its interval lies within the differences' range, and the
     verdict is what the interval and the margin say."""
     m = result[0]
-    axes = {a.name: a for a in _groove_trials.AXES}
-    lr = m["outcomes"]["learned"]
-    rows = [*m["dominance"].values(), *m["paper_baseline"].values()]
-    for d in rows:
-        name = d.get("profile") or f"constant_{d['stiffness']:.0f}"
-        for n, p in d["axes"].items():
-            diff = np.array([c[n] - ref[n] for c, ref in zip(m["outcomes"][name], lr,
-                                                             strict=True)])
-            diff = diff if axes[n].better == "higher" else -diff
-            assert p["mean"] == pytest.approx(diff.mean())
-            assert diff.min() - 1e-9 <= p["low"] <= p["high"] <= diff.max() + 1e-9
-            margin = axes[n].margin
-            expected = ("constant better" if p["low"] > 0 and p["mean"] >= margin else
-                        "learned better" if p["high"] < 0 and -p["mean"] >= margin else "tie")
-            assert p["verdict"] == expected
-        verdicts = [p["verdict"] for p in d["axes"].values()]
-        assert d["dominates"] == ("learned better" not in verdicts
-                                  and "constant better" in verdicts)
+    check_verdicts(m, _groove_trials.AXES)
     assert {p["profile"] for p in m["paper_baseline"].values()} == {"constant_2000",
                                                                      "variability"}
 

@@ -32,7 +32,7 @@ def experiment(
     workers: WorkersOption = None,
     recipe: Annotated[str, typer.Option(
         help="hrl: how every run learns: maple (MAPLE's reward and exploration, cpu "
-             "preset) or vistiff (the third pass's settings, docs/hrl.md: lift learned on "
+             "preset) or vistiff (the settings that first learned lift: lift learned on "
              "1 seed of 3, door unstable).")] = "maple",
     ray: Annotated[str | None, typer.Option(
         help="hrl: train the task x method x seed grid as Ray Tune trials: 'local' (Ray on "

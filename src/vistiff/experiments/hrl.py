@@ -47,7 +47,7 @@ def run_name(task: str, label: str, seed: int) -> str:
 
 #: How the experiment trains, over the arm's own settings: "maple", MAPLE's reward and
 #: exploration with the cpu preset (door: 2 of 3 seeds at 100 %), or "vistiff", the
-#: third pass on lift (docs/hrl.md: standardised observations, independent heads, bounded
+#: settings that first learned lift (standardised observations, independent heads, bounded
 #: temperatures, potential-based shaping, termination on success, 20 oracle
 #: demonstrations, lr 1e-4): lift learned on 1 seed of 3, door unstable.
 RECIPES = ("maple", "vistiff")
@@ -264,7 +264,7 @@ def run(out: Path | str, tasks: tuple[str, ...] = TASKS, seeds: int = 3,
         it, the runs train one after another in this process.
     recipe : {"maple", "vistiff"}
         How every arm trains (:data:`RECIPES`): MAPLE's reward and exploration with the
-        "cpu" preset, or the third pass's settings.
+        "cpu" preset, or the settings that first learned lift (:data:`RECIPES`).
 
     Returns
     -------

@@ -2,7 +2,7 @@
 
 Demonstrations show the oracle's states only: a learner that leaves them (a push that
 stops 6 cm short of push's target) meets states no demonstration shows, and on push it
-then spent the episode on atomic calls (docs/journal/hrl-passes.md, thirteenth to sixteenth passes).
+then spent the episode on atomic calls (the push runs in docs/journal/hrl-passes.md).
 DAgger (Ross, Gordon and Bagnell 2011) asks the expert what it would do in the states
 the learner visits and trains on those labels. Here the primitive oracle
 (:mod:`vistiff.rl.oracle`) labels every training call from the scene before the call,

@@ -92,7 +92,7 @@ class SACConfig:
         after every policy step (θ̄ ← (1 − r)·θ̄ + r·θ, over about 1/r updates): the
         deterministic policy (evaluation, ``best_policy.npz``, ``policy.npz``) acts with
         the average, exploration with the current actor. On push, two deterministic
-        policies 91 updates apart scored 96 and 86 % (docs/journal/hrl-passes.md, fifteenth pass). None
+        policies 91 updates apart scored 96 and 86 % (docs/journal/hrl-passes.md). None
         (the default, MAPLE's): the current actor acts in both.
     """
 
@@ -146,8 +146,8 @@ class SACConfig:
 #: machine), "cpu" (what the ``hrl`` experiment and ``vistiff train --preset cpu`` use on
 #: a CPU: 38 ms), "small" (the issue-10 lift runs' hidden 128: 17.5 ms), "vistiff" (small
 #: at lr 1e-4, with standardised observations, independent heads and temperatures bounded
-#: at 1: what learned lift in the third pass, see docs/hrl.md) and "quick" (tiny networks
-#: for pipeline checks).
+#: at 1: the settings that first learned lift, docs/journal/hrl-passes.md) and "quick"
+#: (tiny networks for pipeline checks).
 SAC_PRESETS: dict[str, dict[str, float | int]] = {
     "maple": {},
     "cpu": {"batch_size": 256, "hidden": 256, "lr": 3e-4, "tau": 5e-3},

@@ -132,12 +132,7 @@ class VirtualTutor:
     def intended_state(self, t: float) -> tuple[np.ndarray, float, float]:
         """Intended position (3,) m, stiffness and yaw (rad) at ``t``; what :meth:`read`
         follows, so subclasses adapting the intention override this one."""
-        index = 0
-        durations = self._cycle_durations(0)
-        while t >= self.cycle_starts[index + 1]:
-            index += 1
-            durations = self._cycle_durations(index)
-        cycle_t = t - self.cycle_starts[index]
+        index, durations, cycle_t = self._locate(t)
         prev = self._start if index == 0 else self.phases[-1].pos
         prev_yaw = 0.0 if index == 0 else self._last_yaw()
         for p, duration in zip(self.phases, durations, strict=True):
@@ -149,14 +144,18 @@ class VirtualTutor:
             prev, prev_yaw = p.pos, yaw
         return self.phases[-1].pos.copy(), self.phases[-1].stiffness, prev_yaw
 
-    def segment_at(self, t: float) -> int:
-        """Index of the phase of :attr:`phases` the strategy is in at ``t`` s."""
+    def _locate(self, t: float) -> tuple[int, np.ndarray, float]:
+        """The cycle that ``t`` s falls in, its phases' durations (s) and the time into it."""
         index = 0
         durations = self._cycle_durations(0)
         while t >= self.cycle_starts[index + 1]:
             index += 1
             durations = self._cycle_durations(index)
-        cycle_t = t - self.cycle_starts[index]
+        return index, durations, t - self.cycle_starts[index]
+
+    def segment_at(self, t: float) -> int:
+        """Index of the phase of :attr:`phases` the strategy is in at ``t`` s."""
+        _, durations, cycle_t = self._locate(t)
         for i, duration in enumerate(durations):
             if cycle_t < duration:
                 return i
