@@ -9,7 +9,6 @@ import statistics
 import pytest
 
 from vistiff.experiments._hrl_arms import arms, maple_stiffnesses, pick_maple
-from vistiff.experiments.hrl import _row
 from vistiff.rl.pamdp import make_env
 from vistiff.tasks.registry import task_class
 
@@ -66,6 +65,9 @@ def test_the_vistiff_recipe_keeps_each_arms_own_settings() -> None:
 
 
 def test_the_report_spreads_success_by_the_sample_sd_over_seeds() -> None:
+    pytest.importorskip("torch")  # the hrl experiment's module trains with it
+    from vistiff.experiments.hrl import _row
+
     per_seed = [0.64, 1.0, 1.0]
     r = {"success_rate": sum(per_seed) / 3, "success_rate_per_seed": per_seed,
          "mean_force_N": 1.0, "peak_force_N": 2.0, "peak_object_force_N": 3.0,
