@@ -1,5 +1,6 @@
-"""End to end: the sEMG teacher's demonstrations, the dual-stage GMR, and the learned profile
-against a constant-stiffness sweep on randomised bars (quick mode)."""
+"""End to end: the instructed sEMG teacher's demonstrations, the dual-stage GMR, and the
+learned profile against a constant-stiffness sweep on randomised bars, every axis of the
+paper's claim scored (quick mode)."""
 
 from __future__ import annotations
 
@@ -7,11 +8,14 @@ import json
 
 import numpy as np
 import pytest
-from helpers import capture_figures
+from helpers import capture_figures, check_verdicts
 
 from vistiff.data import load_demos
+from vistiff.errors import InvalidArgumentError
+from vistiff.experiments import _cut_trials as trials
 from vistiff.experiments import cut
-from vistiff.tasks.cut import BOARD_TOP
+from vistiff.skills import load_skill
+from vistiff.tasks.cut import BOARD_TOP, THRESHOLD
 
 
 @pytest.fixture(scope="module")
@@ -23,48 +27,110 @@ def result(tmp_path_factory):
     return metrics, out, figures
 
 
-def test_every_row_runs_on_the_same_randomised_bars(result) -> None:
+def test_every_profile_runs_on_the_same_randomised_bars(result) -> None:
     m, _, _ = result
-    rows = [m["learned"], *m["constant_sweep"]]
-    bars = [[(o["seed"], o["thickness"], o["toughness"]) for o in r["outcomes"]] for r in rows]
+    rows = list(m["outcomes"].values())
+    bars = [[(o["seed"], o["thickness"], o["toughness"]) for o in r] for r in rows]
     assert all(b == bars[0] for b in bars)
-    assert len(bars[0]) == len(m["trial_seeds"]) >= 3
+    assert len(bars[0]) == len(m["trial_seeds"]) == m["trials"] >= 3
     assert len({b[1] for b in bars[0]}) == len(bars[0])  # thickness differs per bar
-    assert len({b[2] for b in bars[0]}) == len(bars[0])  # and toughness
     demo_bars = {o["seed"] for o in m["demo_outcomes"]}
     assert demo_bars.isdisjoint(m["trial_seeds"])  # the trials are bars it never saw
-    for o in rows[0]["outcomes"]:
+    for o in rows[0]:
         assert o["threshold"] == pytest.approx(o["toughness"] * o["thickness"])
+        assert THRESHOLD[0] <= o["threshold"] <= THRESHOLD[1]
     assert cut.COUNTS["full"][1] >= 20
+    assert [e["stiffness"] for e in m["constant_sweep"]] == list(cut.QUICK_SWEEP)
+    assert cut.QUICK_SWEEP[0] == cut.K_MIN == 300.0 and cut.QUICK_SWEEP[-1] == cut.K_MAX
 
 
-def test_demo_cut_through_is_read_from_the_material(result) -> None:
-    """The edge can only go below the board's surface (into the slot) once the bar is
-    severed: a demonstration cut through iff its recorded TCP went below the surface."""
+def test_the_verdicts_follow_from_the_trials(result) -> None:
+    m, out, _ = result
+    check_verdicts(m, trials.AXES)
+    assert {a["name"]: a["better"] for a in m["axes"]} == {a.name: a.better for a in trials.AXES}
+    (label, paper), = m["paper_baseline"].items()
+    assert paper["profile"] == "constant_300" and "300 N/m" in label
+    report = (out / "report.md").read_text()
+    for d in m["dominance"].values():
+        for key in ("learned_wins", "ties", "learned_loses"):
+            assert set(d[key]) <= {a.name for a in trials.AXES}
+    assert ("dominate the learned profile" in report) == any(
+        d["dominates"] for d in m["dominance"].values())
+
+
+def test_success_is_the_materials_depth_and_the_blade_then_rests_on_the_board(result) -> None:
+    """A bar counts as cut through when less than 0.5 mm is left; on the solid board the
+    first bar's plotted edge height stays within 2 mm of the surface after severing, and
+    above what is left of the bar otherwise."""
+    m, _, figures = result
+    for rows in m["outcomes"].values():
+        for o in rows:
+            assert o["cut_success"] == float(o["remaining_depth"] < 0.5)
+    height = figures["cut_reproduction.png"].axes[3]
+    for line in height.lines:
+        name = line.get_label().replace(" N/m", "").replace(" ", "_")
+        o = m["outcomes"][name][0]
+        t, z = line.get_xdata(), line.get_ydata() / 100.0
+        if o["cut_success"]:
+            assert np.all(np.abs(z[t >= o["severed_at"] + 0.2]) < 0.002)
+        else:
+            assert z.min() > o["remaining_depth"] / 1000.0 - 0.002
+
+
+def test_the_forces_recomputed_from_the_plotted_trajectory(result) -> None:
+    """The first bar: the 100 Hz force samples plotted against the 1 kHz axes (terminal
+    mean over the last 0.5 s, the peaks bound the samples); the learned stiffness rises
+    in the material and falls at the end."""
+    m, _, figures = result
+    force, _, stiffness, _ = figures["cut_reproduction.png"].axes
+    for line, k_line in zip(force.lines, stiffness.lines, strict=True):
+        name = line.get_label().replace(" N/m", "").replace(" ", "_")
+        o = m["outcomes"][name][0]
+        t, f = line.get_xdata(), line.get_ydata()
+        assert f[t > t[-1] - trials.TERMINAL_WINDOW].mean() == pytest.approx(
+            o["terminal_force"], rel=0.05, abs=0.2)
+        severed = o["severed_at"] if o["severed_at"] is not None else np.inf
+        assert f[t <= severed].max() <= o["cut_force"] + 1e-9
+        after = (t > severed) & (t <= severed + trials.PLUNGE_WINDOW)
+        assert f[after].max(initial=0.0) <= o["plunge_force"] + 1e-9
+        if name == "learned":
+            k = k_line.get_ydata()
+            assert k.max() == pytest.approx(o["max_stiffness"])
+            assert k.max() > cut.K_MIN + 500  # the sEMG-learned profile stiffens in the bar
+            assert k[-1] < k.max() - 500  # and lets go at the end, as the teacher did
+
+
+def test_the_obstacle_stands_on_the_learned_path_and_every_profile_meets_it(result) -> None:
+    """The saved skill (moved onto the first bar) puts the learned target at the obstacle's
+    centre at the drawn time; the box is touched in every trial of every profile."""
+    m, out, _ = result
+    skill = load_skill(out / "skill.npz")
+    o = m["outcomes"]["learned"][0]
+    s = o["obstacle_time"] / skill.duration
+    np.testing.assert_allclose(skill.motion.predict(np.array([[s]]))[0][0],
+                               o["obstacle_centre"], atol=1e-9)
+    for rows in m["outcomes"].values():
+        assert [r["obstacle_time"] for r in rows] == m["obstacle_times"]
+        assert all(r["obstacle_touched"] for r in rows)
+        assert all(trials.OBSTACLE_TIME[0] <= r["obstacle_time"] <= trials.OBSTACLE_TIME[1]
+                   for r in rows)
+
+
+def test_demonstrations_cut_at_the_papers_force_and_end_on_the_board(result) -> None:
+    """From ``demos.h5``: the median force while the edge was in the bar, per demonstration,
+    recomputed; a demonstration that cut through brought the edge within 2 mm of the board,
+    one that did not stayed above what was left."""
     m, out, _ = result
     demos = load_demos(out / "demos.h5")
-    below = [bool(d["tcp_pos"][:, 2].min() < BOARD_TOP - 0.002) for d in demos]
-    assert m["demo_cut_through"] == below
-    assert any(below)
-
-
-def test_plunge_and_force_recomputed_from_the_plotted_trajectory(result) -> None:
-    """The first bar's plunge (depth of the edge under the bar's bottom after it was
-    severed) and peak force, from the time series the reproduction figure plots."""
-    m, _, figures = result
-    force, _, stiffness, height = figures["cut_reproduction.png"].axes
-    o = m["learned"]["outcomes"][0]
-    t, z = height.lines[0].get_xdata(), height.lines[0].get_ydata() / 100.0
-    if o["success"]:
-        assert o["plunge_after_breakthrough"] == pytest.approx(-z[t >= o["severed_at"]].min())
-        assert z[t < o["severed_at"]].min() > -0.002  # held above the slot until severed
-    else:
-        assert np.isnan(o["plunge_after_breakthrough"])
-    sampled = force.lines[0].get_ydata().max()  # 100 Hz samples of the 1 kHz force
-    assert 0.7 * o["peak_force"] <= sampled <= o["peak_force"] + 1e-9
-    k = stiffness.lines[0].get_ydata()
-    assert k.max() == pytest.approx(o["max_stiffness"])
-    assert k.max() > cut.K_MIN + 500  # the sEMG-learned profile stiffens in the material
+    f = m["demo_cutting_force"]
+    for d, o, med in zip(demos, m["demo_outcomes"], f["median"], strict=True):
+        top = BOARD_TOP + o["thickness"]
+        end = o["severed_at"] if o["cut_through"] else np.inf
+        inside = (d["tcp_pos"][:, 2] < top) & (d["time"] - d["time"][0] < end)
+        assert med == pytest.approx(np.median(np.linalg.norm(d["wrench"][inside, :3], axis=1)))
+        assert (d["tcp_pos"][:, 2].min() - BOARD_TOP < 0.002) == o["cut_through"]
+    assert f["medians_in_paper_range"] == sum(5.0 <= x <= 14.0 for x in f["median"])
+    assert any(o["cut_through"] for o in m["demo_outcomes"])
 
 
 def test_stage_one_follows_the_demonstrations_near_the_material(result) -> None:
@@ -82,49 +148,10 @@ def test_stage_one_follows_the_demonstrations_near_the_material(result) -> None:
     assert np.all((mean.get_ydata()[near] >= lo) & (mean.get_ydata()[near] <= hi))
 
 
-def test_the_sweep_and_its_verdicts_follow_from_the_numbers(result) -> None:
-    m, out, figures = result
-    sweep, lr = m["constant_sweep"], m["learned"]
-    k = np.array([e["stiffness"] for e in sweep])
-    assert len(k) >= 6
-    np.testing.assert_allclose(np.diff(np.log(k)), np.log(k[1] / k[0]), rtol=1e-9)
-    assert (k[0], k[-1]) == (cut.K_MIN, cut.K_MAX)
-    for e in [lr, *sweep]:
-        peaks = [o["peak_force"] for o in e["outcomes"]]
-        assert e["peak_force"] == pytest.approx(np.mean(peaks))
-        assert e["peak_force_std"] == pytest.approx(np.std(peaks))
-        assert e["success"] == pytest.approx(np.mean([o["success"] for o in e["outcomes"]]))
-        for o in e["outcomes"]:
-            assert o["success"] == (o["remaining_depth"] < 5e-4)
-    full = [e["stiffness"] for e in sweep if all(o["success"] for o in e["outcomes"])]
-    assert m["smallest_cutting_constant"] == (min(full) if full else None)
-    assert m["dominated_by"] == [e["stiffness"] for e in sweep if e["success"] >= lr["success"]
-                                 and e["peak_force"] <= lr["peak_force"]]
-    report = (out / "report.md").read_text()
-    assert ("the learned profile is dominated" in report) == bool(m["dominated_by"])
-    ax = figures["cut_tradeoff.png"].axes[0]
-    np.testing.assert_allclose(ax.lines[0].get_xdata(), [e["peak_force"] for e in sweep])
-    np.testing.assert_allclose(ax.lines[1].get_xdata(), [lr["peak_force"]])
-
-
-def test_the_claim_is_recomputed_from_the_bars(result) -> None:
-    """Learned vs the smallest constant that cut every bar: same bars, plunge, peak force."""
-    m, out, _ = result
-    c, report = m["claim"], (out / "report.md").read_text()
-    if m["smallest_cutting_constant"] is None:
-        assert not c["testable"] and "cannot be tested" in report
-        return
-    ref = next(e for e in m["constant_sweep"] if e["stiffness"] == m["smallest_cutting_constant"])
-    learned = m["learned"]["outcomes"]
-    assert c["learned_cuts_same_seeds"] == all(o["success"] for o in learned)
-    held = c["learned_cuts_same_seeds"]
-    for key in ("plunge_after_breakthrough", "peak_force"):
-        a = np.mean([o[key] for o in learned])
-        b = np.mean([o[key] for o in ref["outcomes"]])
-        if held:
-            assert c[key]["learned"][0] == pytest.approx(a)
-        assert c[key]["constant"][0] == pytest.approx(b)
-        held = held and a < b
-    assert c["holds"] == held
-    assert ("The claim holds" in report) == held
-    assert ("The claim does not hold" in report) == (not held)
+@pytest.mark.parametrize(("option", "value"), [("teacher", "scripted"), ("workers", 0),
+                                               ("seed", -1)])
+def test_bad_options_are_refused_by_name_before_anything_runs(tmp_path, option, value) -> None:
+    out = tmp_path / "never"
+    with pytest.raises(InvalidArgumentError, match=option):
+        cut.run(out, quick=True, show_progress=False, **{option: value})
+    assert not out.exists()

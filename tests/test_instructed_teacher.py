@@ -151,3 +151,53 @@ def test_the_screw_teacher_waits_once_per_cycle_for_the_seat_it_sees() -> None:
     assert not seated.hold and seated.level == "high"
     assert at(3, in_slot).level == "off"
     assert not at(2, on_head, felt=np.zeros(3)).hold  # not pressing: nothing to wait for
+
+
+def test_the_cut_teacher_relaxes_in_free_motion_braces_on_the_bar_and_lets_go_once_through():
+    """Xia's cutting: off above the bar (its compliant lag expected), high from the moment
+    the blade is seen on the bar, off once the bar is seen severed (after the reaction
+    delay), and it does not relax while the blade bounces above the bar mid-cut."""
+    from types import SimpleNamespace
+
+    from vistiff.tasks.cut import BOARD_TOP
+    from vistiff.teach import cut_instructions
+    from vistiff.teach.instructed import ON_THE_BAR, Percept
+
+    task = SimpleNamespace(thickness=0.03, severed_at=float("nan"))
+    params = type(HUMAN)(visual_noise=0.0)
+    strategy = cut_instructions(task, np.random.default_rng(0), params)
+    top = BOARD_TOP + 0.03
+
+    def at(t, z):
+        return strategy(Percept(t, np.array([0.5, 0.0, z]), np.zeros(3)))
+
+    free = at(0.0, top + 0.05)
+    assert (free.level, free.contact_expected, free.lag_expected) == ("off", False, True)
+    assert at(0.1, top + ON_THE_BAR + 0.001).level == "off"
+    on = at(0.2, top + ON_THE_BAR - 0.001)
+    assert (on.level, on.contact_expected, on.segment) == ("high", True, "cutting")
+    assert at(0.3, top + 0.02).level == "high"  # bounced up: still cutting
+    task.severed_at = 1.0
+    assert at(1.0 + params.reaction_delay - 0.01, BOARD_TOP).level == "high"
+    through = at(1.0 + params.reaction_delay, BOARD_TOP)
+    assert (through.level, through.segment) == ("off", "through")
+
+
+def test_a_compliance_the_teacher_chose_does_not_make_it_co_contract() -> None:
+    """The same 1 cm lag in free motion: with ``lag_expected`` the command stays at the
+    instructed level; without it the reactive co-contraction stiffens the arm."""
+    from vistiff.teach.instructed import Instruction as Instr
+
+    for expected in (True, False):
+        def strategy(p, expected=expected):
+            return Instr("low", False, "free motion", lag_expected=expected)
+
+        teacher = InstructedTeacher(groove_strategy(vistiff.make("groove", seed=0)),
+                                    StiffnessInterface(), np.random.default_rng(4), strategy)
+        tip = np.array([0.4, 0.0, 0.3])
+        teacher.reset(tip)
+        k = _hold(teacher, tip, 1.5, error=(0.01, 0.0, 0.0))[-500:].mean()
+        if expected:
+            assert k == pytest.approx(LEVELS["low"] * K_MAX, rel=0.1)
+        else:
+            assert k > 2 * LEVELS["low"] * K_MAX

@@ -188,6 +188,49 @@ def test_cut_material_holds_below_threshold_and_yields_viscously_above() -> None
         assert task.depth == pytest.approx(expected, abs=2e-4)
 
 
+def test_the_board_is_solid_the_severed_bar_leaves_the_blade_pressed_on_it() -> None:
+    """The expert presses towards 1.5 cm under the board at 2000 N/m: once through, the
+    blade rests on the board (its edge within 2 mm of the surface) and the F/T sensor
+    reads K times the gap between the edge and the target."""
+    task = vistiff.make("cut", seed=0, thickness=0.02, toughness=5.0 / 0.02)
+    run_policy(task, task.expert(k_press=2000.0), seconds=8.0, stop_on_success=False)
+    z = task.data.site_xpos[task.robot.tcp_id][2]
+    assert np.isfinite(task.severed_at)
+    assert abs(z - BOARD_TOP) < 0.002
+    assert task.robot.wrench()[2] == pytest.approx(2000.0 * (z - (BOARD_TOP - 0.015)), rel=0.05)
+
+
+def test_the_default_bars_cut_at_thresholds_in_the_papers_force_range() -> None:
+    from vistiff.tasks.cut import THRESHOLD, VISCOSITY
+
+    bars = [vistiff.make("cut", seed=s) for s in range(20)]
+    thr = np.array([b.threshold for b in bars])
+    assert np.all((thr >= THRESHOLD[0]) & (thr <= THRESHOLD[1])) and np.ptp(thr) > 3.0
+    np.testing.assert_allclose(thr, [b.toughness * b.thickness for b in bars])
+    assert all(VISCOSITY[0] <= b.viscosity <= VISCOSITY[1] for b in bars)
+
+
+def test_the_obstacle_force_is_what_the_tool_feels_and_it_parks_on_reset() -> None:
+    """Pressed 2 cm into the box at 1000 N/m, the net contact force on the obstacle equals
+    the F/T sensor's force and K times the TCP's shortfall; a reset parks it again."""
+    from vistiff.tasks.cut import OBSTACLE_HALF
+
+    task = vistiff.make("cut", seed=0)
+    p = task.data.site_xpos[task.robot.tcp_id].copy()
+    task.place_obstacle(p - [0.0, 0.0, 0.05 + OBSTACLE_HALF])
+    move_to(task, p - [0.0, 0.0, 0.07], TOOL_DOWN, np.array([1000.0] * 3 + [50.0] * 3), 1.0)
+    task.step(1000)
+    shortfall = task.data.site_xpos[task.robot.tcp_id][2] - (p[2] - 0.07)
+    assert task.obstacle_force() == pytest.approx(np.linalg.norm(task.robot.wrench()[:3]),
+                                                  rel=1e-6)
+    assert task.obstacle_force() == pytest.approx(1000.0 * shortfall, rel=0.05)
+    task.reset()
+    task.step(10)
+    assert task.obstacle_force() == 0.0
+    with pytest.raises(ValueError, match="center"):
+        task.place_obstacle(np.array([0.5, np.nan, 0.2]))
+
+
 _PRESS_K = np.array([2500.0] * 3 + [200.0] * 3)
 
 

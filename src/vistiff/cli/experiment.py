@@ -131,26 +131,21 @@ def _experiment_force(out: Path, quick: bool, seed: int, video: bool) -> None:
 
 
 def _experiment_cut(out: Path, quick: bool, seed: int, video: bool) -> None:
-    """Run ``vistiff experiment cut`` and print the learned row, the sweep and the claim."""
-    from vistiff.experiments import cut
+    """Run ``vistiff experiment cut`` and print every axis and the paper's comparison."""
+    from vistiff.experiments import cut, verdicts
 
-    m = cut.run(out, quick=quick, seed=seed, video=video)
-    for e in (m["learned"], *m["constant_sweep"]):
-        k = e["stiffness"]
-        name = f"{k:6.0f} N/m" if isinstance(k, float) else "   learned"
-        console.print(f"  {name}: success {e['success']:.2f}, peak force {e['peak_force']:.1f} "
-                      f"± {e['peak_force_std']:.1f} N, plunge "
-                      f"{1000 * e['plunge_after_breakthrough']:.1f} mm")
-    c = m["claim"]
-    console.print("  claim: " + ("not testable" if not c["testable"] else
-                                 "holds" if c["holds"] else "does not hold"))
+    metrics = cut.run(out, quick=quick, seed=seed, video=video)
+    _print_profiles(metrics)
+    for label, d in metrics["paper_baseline"].items():
+        console.print(f"  vs {label}: {verdicts.axes_sentence(d)}")
+    console.print(verdicts.dominance_sentence(metrics, "N/m"))
     console.print(f"report: [bold]{out / 'report.md'}[/bold]")
 
 
 def _experiment_screw(out: Path, quick: bool, seed: int, video: bool) -> None:
     """Run ``vistiff experiment screw`` and print the autonomous screwing and every axis."""
     from vistiff.experiments import _screw_report, screw
-    from vistiff.experiments._groove_report import axes_sentence
+    from vistiff.experiments.verdicts import axes_sentence
 
     metrics = screw.run(out, quick=quick, seed=seed, video=video)
     rep = metrics["reproduction"]
@@ -175,8 +170,7 @@ def _print_profiles(metrics: dict) -> None:
 
 def _experiment_groove(out: Path, quick: bool, seed: int, video: bool) -> None:
     """Run ``vistiff experiment groove`` and print the reproduction and displacement outcomes."""
-    from vistiff.experiments import _groove_report as groove_report
-    from vistiff.experiments import groove
+    from vistiff.experiments import groove, verdicts
 
     metrics = groove.run(out, quick=quick, seed=seed, video=video)
     rep = metrics["reproduction"]
@@ -185,7 +179,7 @@ def _experiment_groove(out: Path, quick: bool, seed: int, video: bool) -> None:
                   f"path RMSE {1000 * rep['position_rmse_m']:.1f} mm")
     _print_profiles(metrics)
     for label, d in metrics["paper_baseline"].items():
-        console.print(f"  vs {label}: {groove_report.axes_sentence(d)}")
+        console.print(f"  vs {label}: {verdicts.axes_sentence(d)}")
     console.print(groove.dominance_sentence(metrics))
     console.print(f"report: [bold]{out / 'report.md'}[/bold] (figures and metrics.json beside it)")
 

@@ -1,4 +1,5 @@
-"""Cut: the stage-1 fit check and the figures (stages, sEMG, reproduction, trade-off)."""
+"""Cut: the stage-1 fit check, the demonstrations' cutting force and the figures (stages,
+sEMG, reproduction, every trial axis)."""
 
 from __future__ import annotations
 
@@ -6,8 +7,10 @@ from pathlib import Path
 
 import numpy as np
 
-from vistiff.experiments import _dominance
+from vistiff.experiments._verdict_figures import axis_panel
 from vistiff.tasks.cut import BOARD_TOP
+
+PAPER_CUTTING_FORCE = (5.0, 14.0)  # N: the cutting force of the paper's Fig. 7
 
 
 def _demo_paths(demos, origins, s: np.ndarray) -> np.ndarray:
@@ -40,6 +43,23 @@ def stage1_fit(demos, origins, skill, free_motion: float = 0.05) -> dict:
             "max_demo_spread_m": float(spread.max())}
 
 
+def cutting_force(demos, outcomes: list[dict]) -> dict:
+    """The demonstrations' cutting force, N: per demonstration the median and the peak of
+    the 100 Hz force while the edge was in the bar (below its top, before it was severed),
+    and how many medians lie in the paper's range :data:`PAPER_CUTTING_FORCE`."""
+    medians, peaks = [], []
+    for d, o in zip(demos, outcomes, strict=True):
+        top = BOARD_TOP + o["thickness"]
+        severed = o["severed_at"] if np.isfinite(o["severed_at"]) else np.inf
+        inside = (d["tcp_pos"][:, 2] < top) & (d["time"] - d["time"][0] < severed)
+        f = np.linalg.norm(d["wrench"][inside, :3], axis=1)
+        medians.append(float(np.median(f)) if f.size else float("nan"))
+        peaks.append(float(f.max()) if f.size else float("nan"))
+    lo, hi = PAPER_CUTTING_FORCE
+    return {"median": medians, "peak": peaks, "paper_range": [lo, hi],
+            "medians_in_paper_range": int(sum(lo <= f <= hi for f in medians))}
+
+
 def draw(out: Path, demos, origins, teacher, skill, logs: dict, m: dict, k_min: float,
          k_max: float) -> None:
     """Write every figure of the experiment into ``out``."""
@@ -51,12 +71,9 @@ def draw(out: Path, demos, origins, teacher, skill, logs: dict, m: dict, k_min: 
     _stage_one(out, demos, origins, skill, plt)
     _stage_two(out, demos, origins, skill, k_min, k_max, plt)
     _emg(out, teacher, plt)
-    # The constant shown: the smallest that cut every bar, else the softest.
-    k = m["smallest_cutting_constant"] or m["constant_sweep"][0]["stiffness"]
-    _reproduction(out, {"learned": logs["learned"], f"constant {k:.0f} N/m": logs[k]}, plt)
-    _dominance.tradeoff_figure(out / "cut_tradeoff.png", m["constant_sweep"], m["learned"],
-                               "success", "success rate (bars cut through)", 1.0, "N/m",
-                               f"Cut: learned vs constant stiffness, {len(m['trial_seeds'])} bars")
+    _reproduction(out, {name.replace("_", " ") + ("" if name == "learned" else " N/m"): log
+                        for name, log in logs.items()}, plt)
+    _trials(out, m, plt)
 
 
 def _stage_one(out: Path, demos, origins, skill, plt) -> None:
@@ -138,8 +155,21 @@ def _reproduction(out: Path, logs: dict, plt) -> None:
     ax[2].set_ylabel("stiffness [N/m]")
     ax[3].set_ylabel("edge above board [cm]")
     ax[3].set_xlabel("time [s]")
-    ax[0].legend()
+    ax[0].legend(fontsize=7, ncol=2)
     fig.suptitle("Autonomous cutting of the first trial bar (cf. Figs. 6-7)")
     fig.tight_layout()
     fig.savefig(out / "cut_reproduction.png", dpi=110)
+    plt.close(fig)
+
+
+def _trials(out: Path, m: dict, plt) -> None:
+    """Every scored axis: the constant sweep against the learned profile (cut_trials.png)."""
+    fig, panels = plt.subplots(2, 3, figsize=(13, 7.5))
+    for ax, axis in zip(panels.ravel(), m["axes"], strict=True):
+        axis_panel(ax, m, axis)
+    panels[0, 0].legend(fontsize=8, loc="best")
+    fig.suptitle(f"Cut: {m['trials']} bars per profile, the same for every profile "
+                 "(mean and 95 % bootstrap interval)")
+    fig.tight_layout()
+    fig.savefig(out / "cut_trials.png", dpi=100)
     plt.close(fig)

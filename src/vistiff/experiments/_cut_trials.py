@@ -1,11 +1,28 @@
-"""Cut: the learned profile and the constant sweep on randomised materials (issue 11).
+"""Cut trials: every benefit the sEMG paper names for its profile, scored on every trial bar.
 
-Every trial is one seed of ``cut``: its own bar (thickness, toughness,
-viscosity, position). The learned dual-stage skill lives in the frame of the
-bar's cut point on the board (:func:`origin`), so one skill plays on every
-bar; a constant profile plays the same learned motion with the stiffness
-replaced. Commands are issued at 100 Hz (the impedance controller runs at
-1 kHz and filters target and stiffness).
+Xia et al. give the reasons for their stiffness modulation (§3-4): the profile
+"completes the cutting and avoids generating cutting forces that are too great",
+ends with a low contact force in "terminal positioning" (660 N/m, −2 N), and keeps
+"the same flexibility in the free motion stage" as the compliant constant, where a
+rigid setting risks "excessive contact forces" in "unexpected collisions". A trial
+is one seed of ``cut``, its own bar (thickness, threshold, viscosity, position) on
+a solid board, and every profile plays the learned motion on it twice:
+
+* **cut** — the bar alone: whether it is cut through and the depth left uncut; the
+  peak force while cutting (until the bar is severed); the plunge, the peak force
+  from severing to +:data:`PLUNGE_WINDOW` s, as the blade lands on the board (0 if
+  the bar was never severed); the terminal contact force, averaged over the last
+  :data:`TERMINAL_WINDOW` s;
+* **obstacle** — a rigid box (:meth:`vistiff.tasks.cut.Cut.place_obstacle`) in the
+  free-motion path, centred on the learned target at a random time in
+  :data:`OBSTACLE_TIME`: the peak contact force on it from the first touch to
+  +:data:`OBSTACLE_WINDOW` s.
+
+The learned dual-stage skill lives in the frame of the bar's cut point on the board
+(:func:`origin`), so one skill plays on every bar; a constant profile plays the same
+learned motion with the stiffness replaced. Commands are issued at 100 Hz (the
+impedance controller runs at 1 kHz and filters target and stiffness); forces are
+read at 1 kHz. The axes (:data:`AXES`) are fixed here, before any run.
 """
 
 from __future__ import annotations
@@ -17,12 +34,40 @@ import numpy as np
 import vistiff
 from vistiff._checks import finite_scalar
 from vistiff.command import Command
+from vistiff.experiments._parallel import run_jobs
+from vistiff.experiments.verdicts import Axis
 from vistiff.skills import DualStageSkill
 from vistiff.tasks.cut import BOARD_TOP
 
 K_ROT = 30.0  # constant rotational stiffness, Nm/rad (paper)
 DURATION = 8.0  # s
 EVERY = 10  # physics steps per Command (100 Hz)
+PLUNGE_WINDOW = 0.1  # s after severing
+TERMINAL_WINDOW = 0.5  # s at the end of the trial
+OBSTACLE_TIME = (0.6, 1.4)  # s: when the learned target passes the obstacle's centre
+# s: a person watching reacts in 0.2 s (HUMAN.reaction_delay) and needs about 0.1 s more
+# to stop the robot; the force until then is what the robot's stiffness alone decides.
+OBSTACLE_WINDOW = 0.3
+OBSTACLE_ONSET = 1.0  # N: the first touch
+OBSTACLE_END = 2.5  # s: the obstacle episode ends here (free motion lasts about 3.5 s)
+
+# Margins: half a newton (the F/T noise floor of a Panda is about 0.3 N); half a
+# millimetre of depth (the severing tolerance); any rate difference whose interval
+# excludes 0.
+AXES = (
+    Axis("obstacle_force", "N", "lower",
+         "peak contact force on a rigid box in the free-motion path, first touch to +0.3 s",
+         0.5),
+    Axis("cut_success", "rate", "higher", "the bar is cut through (the material's depth)"),
+    Axis("remaining_depth", "mm", "lower", "depth of the bar left uncut at the end", 0.5),
+    Axis("cut_force", "N", "lower",
+         "peak 1 kHz force at the F/T sensor while cutting (until the bar is severed)", 0.5),
+    Axis("plunge_force", "N", "lower",
+         "peak 1 kHz force from severing to +0.1 s, the blade landing on the board "
+         "(0 if never severed)", 0.5),
+    Axis("terminal_force", "N", "lower",
+         "mean force at the F/T sensor over the last 0.5 s (terminal positioning)", 0.5),
+)
 
 
 def origin(task) -> np.ndarray:
@@ -30,103 +75,109 @@ def origin(task) -> np.ndarray:
     return np.array([*task.cut_xy, BOARD_TOP])
 
 
-def run_trial(skill: DualStageSkill, seed: int, k_const: float | None, film=None) -> dict:
-    """Play the skill on the bar of ``seed``; ``k_const`` (N/m) replaces its stiffness
-    (None: the learned one). ``film`` is None or ``task -> context manager``.
+def draw_obstacles(n: int, rng: np.random.Generator) -> list[float]:
+    """``n`` obstacle times (s), uniform in :data:`OBSTACLE_TIME`."""
+    return [float(t) for t in rng.uniform(*OBSTACLE_TIME, size=n)]
+
+
+def run_all(skill: DualStageSkill, profiles: dict[str, float | None], seeds: list[int],
+            obstacles: list[float], workers: int = 1, on_done=None) -> dict[str, list[dict]]:
+    """Every trial bar for every profile (name → constant N/m, None for the learned one);
+    outcomes by profile, in trial order (``workers``: see
+    :func:`vistiff.experiments._parallel.run_jobs`)."""
+    jobs = {(name, j): (skill, s, k, obstacles[j])
+            for name, k in profiles.items() for j, s in enumerate(seeds)}
+    results = run_jobs(run_trial, jobs, workers, on_done)
+    return {name: [results[name, j] for j in range(len(seeds))] for name in profiles}
+
+
+def run_trial(skill: DualStageSkill, seed: int, k_const: float | None, obstacle_time: float,
+              film=None) -> dict:
+    """Play the skill on the bar of ``seed`` (cut episode) and into the obstacle (obstacle
+    episode); ``k_const`` (N/m) replaces its stiffness (None: the learned one). ``film``
+    is None or ``task -> context manager`` (films the cut episode).
 
     Returns
     -------
     dict
-        ``seed``, the bar's ``thickness`` (m), ``toughness`` (J/m²) and ``threshold``
-        (N); ``success`` (cut through, from the material's depth), ``remaining_depth``
-        (m of the bar left uncut), ``peak_force`` (N, largest 1 kHz force at the F/T
-        sensor), ``plunge_after_breakthrough`` (m: how far the edge went below the
-        bar's bottom after the bar was severed; NaN if it was not), ``severed_at`` (s),
-        ``max_stiffness``/``final_stiffness`` (N/m), ``final_error`` (m), and ``log``
-        (100 Hz ``time``, ``z`` of the edge, ``force``, ``error``, ``k``).
+        Every axis of :data:`AXES`; ``seed``, the bar's ``thickness`` (m), ``toughness``
+        (J/m²), ``threshold`` (N) and ``viscosity`` (N s/m); ``severed_at`` (s, NaN if
+        not); ``max_stiffness``/``final_stiffness`` (N/m); ``obstacle_time`` (s); and
+        ``log`` (100 Hz ``time``, ``z`` of the edge, ``force``, ``error``, ``k`` of the
+        cut episode).
     """
     if k_const is not None:
         k_const = finite_scalar("k_const", k_const, 0.0, np.inf, low_open=True)
-    task = vistiff.make("cut", seed=seed)
+    return {**_cut(skill, seed, k_const, film), **_obstacle(skill, seed, k_const, obstacle_time),
+            "obstacle_time": obstacle_time}
+
+
+def _play(task, skill: DualStageSkill, k_const: float | None, seconds: float, on_step) -> None:
+    """The skill's Command every 10 ms for ``seconds``; ``on_step(task, cmd)`` every 1 ms."""
     o = origin(task)
     skill.reset()
     dt, tcp = task.timestep, task.robot.tcp_id
-    log = {k: [] for k in ("time", "z", "force", "error", "k")}
-    with nullcontext() if film is None else film(task):
-        for i in range(0, int(round(DURATION / dt)), EVERY):
+    for i in range(int(round(seconds / dt))):
+        if i % EVERY == 0:
             pos = task.data.site_xpos[tcp].copy()
-            force = task.robot.wrench()[:3]
-            cmd = skill.command(i * dt, pos - o, force)
+            cmd = skill.command(i * dt, pos - o, task.robot.wrench()[:3])
             k = cmd.stiffness if k_const is None else np.array([k_const] * 3 + [K_ROT] * 3)
-            task.controller.command(Command(position=cmd.position + o,
-                                            orientation=cmd.orientation, stiffness=k))
-            task.step(EVERY)
-            log["time"].append(task.time)
-            log["z"].append(float(task.data.site_xpos[tcp][2]))
-            log["force"].append(float(np.linalg.norm(task.robot.wrench()[:3])))
-            log["error"].append(float(np.linalg.norm(cmd.position + o - task.data.site_xpos[tcp])))
-            log["k"].append(float(k[2]))
-    return _outcome(task, {k: np.asarray(v) for k, v in log.items()})
+            cmd = Command(position=cmd.position + o, orientation=cmd.orientation, stiffness=k)
+            task.controller.command(cmd)
+        task.step(1)
+        on_step(task, cmd)
 
 
-def _outcome(task, log: dict) -> dict:
-    """The trial's numbers from the task's state and the 100 Hz log."""
-    after = log["time"] >= task.severed_at  # all False while not severed (NaN)
-    plunge = float(BOARD_TOP - log["z"][after].min()) if after.any() else float("nan")
+def _cut(skill: DualStageSkill, seed: int, k_const: float | None, film) -> dict:
+    task = vistiff.make("cut", seed=seed)
+    n_plunge = int(round(PLUNGE_WINDOW / task.timestep))
+    n_end = int(round(TERMINAL_WINDOW / task.timestep))
+    forces: list[float] = []
+    log = {k: [] for k in ("time", "z", "force", "error", "k")}
+    tcp = task.robot.tcp_id
+
+    def on_step(t, cmd: Command) -> None:
+        forces.append(float(np.linalg.norm(t.robot.wrench()[:3])))
+        if len(forces) % EVERY == 0:
+            log["time"].append(t.time)
+            log["z"].append(float(t.data.site_xpos[tcp][2]))
+            log["force"].append(forces[-1])
+            log["error"].append(float(np.linalg.norm(cmd.position - t.data.site_xpos[tcp])))
+            log["k"].append(float(cmd.stiffness[2]))
+
+    with nullcontext() if film is None else film(task):
+        _play(task, skill, k_const, DURATION, on_step)
+    f = np.asarray(forces)
+    # Step i ends at time (i + 1)·dt; severing is found at a logic tick (every 10 ms).
+    cut_steps = len(f) if np.isnan(task.severed_at) else int(round(task.severed_at /
+                                                                   task.timestep))
+    plunge = f[cut_steps:cut_steps + n_plunge]
+    log = {k: np.asarray(v) for k, v in log.items()}
     return {"seed": int(task.seed), "thickness": task.thickness, "toughness": task.toughness,
-            "threshold": task.threshold, "success": bool(task.success()),
-            "remaining_depth": float(max(task.thickness - task.depth, 0.0)),
-            "peak_force": float(task.metrics()["peak_force"]),
-            "plunge_after_breakthrough": plunge, "severed_at": float(task.severed_at),
+            "threshold": task.threshold, "viscosity": task.viscosity,
+            "cut_success": float(task.success()),
+            "remaining_depth": 1000.0 * max(task.thickness - task.depth, 0.0),
+            "cut_force": float(f[:cut_steps].max()),
+            "plunge_force": float(plunge.max()) if plunge.size else 0.0,
+            "terminal_force": float(f[-n_end:].mean()), "severed_at": float(task.severed_at),
             "max_stiffness": float(log["k"].max()), "final_stiffness": float(log["k"][-1]),
-            "final_error": float(log["error"][-1]), "log": log}
+            "log": log}
 
 
-def _stats(values) -> tuple[float, float]:
-    v = np.asarray([x for x in values if np.isfinite(x)], dtype=float)
-    return (float(v.mean()), float(v.std())) if v.size else (float("nan"), float("nan"))
+def _obstacle(skill: DualStageSkill, seed: int, k_const: float | None, when: float) -> dict:
+    task = vistiff.make("cut", seed=seed)
+    s = min(when / skill.duration, 1.0)
+    centre = skill.motion.predict(np.array([[s]]))[0][0] + origin(task)
+    task.place_obstacle(centre)
+    n = int(round(OBSTACLE_WINDOW / task.timestep))
+    force: list[float] = []
 
+    def on_step(t, cmd: Command) -> None:
+        force.append(t.obstacle_force())
 
-def summarise(stiffness, outcomes: list[dict]) -> dict:
-    """One row: success rate; remaining depth, peak force and plunge as mean and sd over the
-    trials (plunge over the trials that cut through); the trials without their logs."""
-    row = {"stiffness": stiffness, "trials": len(outcomes),
-           "success": float(np.mean([o["success"] for o in outcomes]))}
-    for key in ("remaining_depth", "peak_force", "plunge_after_breakthrough"):
-        row[key], row[f"{key}_std"] = _stats(o[key] for o in outcomes)
-    row["outcomes"] = [{k: v for k, v in o.items() if k != "log"} for o in outcomes]
-    return row
-
-
-def smallest_cutting_constant(sweep: list[dict]) -> dict | None:
-    """The sweep row of the smallest constant stiffness that cut through on every trial."""
-    full = [e for e in sweep if e["success"] == 1.0]
-    return min(full, key=lambda e: e["stiffness"]) if full else None
-
-
-def claim(sweep: list[dict], learned: dict) -> dict:
-    """The paper's claim against the smallest constant that cuts every bar: the learned
-    profile cuts the same bars, with less plunge after breakthrough and a lower peak force
-    (means over those bars; the paired per-bar differences are given too)."""
-    ref = smallest_cutting_constant(sweep)
-    if ref is None:
-        return {"constant": None, "testable": False}
-    seeds = [o["seed"] for o in ref["outcomes"]]
-    learned_by_seed = {o["seed"]: o for o in learned["outcomes"]}
-    lo = [learned_by_seed[s] for s in seeds]
-    same = all(o["success"] for o in lo)
-    out = {"constant": ref["stiffness"], "testable": True, "seeds": seeds,
-           "learned_cuts_same_seeds": bool(same)}
-    for key in ("plunge_after_breakthrough", "peak_force"):
-        a = np.array([o[key] for o in lo])
-        b = np.array([o[key] for o in ref["outcomes"]])
-        diff = a - b
-        ok = np.isfinite(diff)
-        out[key] = {"learned": _stats(a), "constant": _stats(b),
-                    "paired_difference": _stats(diff[ok]),
-                    "learned_lower_on": int(np.sum(diff[ok] < 0)), "compared": int(ok.sum())}
-    p, f = out["plunge_after_breakthrough"], out["peak_force"]
-    out["less_plunge"] = bool(p["learned"][0] < p["constant"][0])
-    out["lower_peak_force"] = bool(f["learned"][0] < f["constant"][0])
-    out["holds"] = bool(same and out["less_plunge"] and out["lower_peak_force"])
-    return out
+    _play(task, skill, k_const, OBSTACLE_END, on_step)
+    f = np.asarray(force)
+    touched = np.flatnonzero(f > OBSTACLE_ONSET)
+    peak = float(f[touched[0]:touched[0] + n].max()) if touched.size else 0.0
+    return {"obstacle_force": peak, "obstacle_touched": bool(touched.size),
+            "obstacle_centre": centre.tolist()}

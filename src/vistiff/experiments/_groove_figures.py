@@ -7,6 +7,7 @@ from pathlib import Path
 import numpy as np
 
 from vistiff.experiments import _groove_trials as trials
+from vistiff.experiments._verdict_figures import axis_panel
 
 
 def write(out: Path, demo, rep: dict, m: dict, grid, demo_k, k_var) -> None:
@@ -58,31 +59,13 @@ def _reproduction(out: Path, rep: dict, plt) -> None:
     plt.close(fig)
 
 
-def _axis_panel(ax, m: dict, axis: dict) -> None:
-    """One axis: the constant sweep (mean, 95 % interval) against the learned profile's band."""
-    name = axis["name"]
-    sweep = m["constant_sweep"]
-    k = np.array([e["stiffness"] for e in sweep])
-    mean = np.array([e[name]["mean"] for e in sweep])
-    err = np.array([[e[name]["mean"] - e[name]["low"], e[name]["high"] - e[name]["mean"]]
-                    for e in sweep]).T
-    ax.errorbar(k, mean, yerr=err, fmt="o-", color="tab:blue", capsize=3, label="constant")
-    for prof, colour, style in (("learned", "tab:red", "-"), ("variability", "tab:green", "--")):
-        s = m["profiles"][prof][name]
-        ax.axhline(s["mean"], color=colour, ls=style, label=prof)
-        ax.axhspan(s["low"], s["high"], color=colour, alpha=0.15)
-    ax.set_xscale("log")
-    ax.set_xlabel("constant stiffness [N/m]")
-    unit = "" if axis["unit"] == "rate" else f" [{axis['unit']}]"
-    ax.set_title(f"{name}{unit}, {axis['better']} is better", fontsize=9)
-
-
 def _trials(out: Path, m: dict, grid, demo_k, k_var, plt) -> None:
     axes = m["axes"]
     fig, panels = plt.subplots(2, 4, figsize=(17, 7.5))
     flat = panels.ravel()
     for ax, axis in zip(flat, axes, strict=False):
-        _axis_panel(ax, m, axis)
+        axis_panel(ax, m, axis, (("learned", "tab:red", "-"),
+                                 ("variability", "tab:green", "--")))
     flat[0].legend(fontsize=8, loc="best")
     c = flat[len(axes)]
     c.plot(grid / (2 * np.pi), demo_k, label="demonstrated (cycle 2)")

@@ -6,27 +6,7 @@ import numpy as np
 
 from vistiff.experiments import _groove_trials as trials
 from vistiff.experiments import verdicts
-
-
-def axes_sentence(d: dict) -> str:
-    """Where the learned profile wins, ties and loses against one constant (or baseline)."""
-    def names(key: str) -> str:
-        return ", ".join(d[key]) if d[key] else "none"
-
-    return (f"the learned profile wins on {names('learned_wins')}; ties on {names('ties')}; "
-            f"loses on {names('learned_loses')}")
-
-
-def paper_sentences(m: dict) -> list[str]:
-    """The paper's own comparisons, one sentence each."""
-    return [f"- Against {label}: {axes_sentence(d)}."
-            for label, d in m["paper_baseline"].items()]
-
-
-def sweep_sentences(m: dict) -> list[str]:
-    """Per constant of the sweep: where the learned profile wins, ties and loses."""
-    return [f"- Against constant {d['stiffness']:.0f} N/m: {axes_sentence(d)}."
-            for d in m["dominance"].values()]
+from vistiff.experiments.verdicts import paper_sentences
 
 
 def segment_table(m: dict) -> list[str]:
@@ -84,7 +64,7 @@ def text(m: dict, dmp) -> str:
         "",
         verdicts.dominance_sentence(m, "N/m"),
         "",
-        *sweep_sentences(m),
+        *verdicts.sweep_sentences(m, "N/m"),
         "",
         "## The paper's own comparisons",
         "",

@@ -8,7 +8,7 @@ import numpy as np
 
 from vistiff.experiments import _screw_trials as trials
 from vistiff.experiments import verdicts
-from vistiff.experiments._groove_report import axes_sentence
+from vistiff.experiments.verdicts import axes_sentence
 
 
 def seating_sentence(ablation: list[dict]) -> str:

@@ -1,14 +1,19 @@
-"""Experiment ``cut``: sEMG-guided stiffness (Xia et al. 2025, §2-3).
+"""Experiment ``cut``: sEMG-guided stiffness (Xia et al. 2025, §2-4).
 
-A reactive teacher wearing two antagonist sEMG electrodes
-(:class:`~vistiff.teach.EMGTeacher`) teleoperates cutting demonstrations on
-randomised bars: its co-contraction follows the resistance it senses, its
-muscles' activation becomes raw sEMG, and the real conditioning chain turns
-that into the robot's stiffness (k = 300 + a·(2500 − 300) N/m). The dual-stage
-model learns time → motion (GMR, 5 Gaussians) and normalised remaining
-distance → activation (GMR, 10 Gaussians) in the frame of the cut. The robot
-then cuts on its own, on bars it has not seen, with the learned stiffness and
-with a sweep of constant stiffnesses (:mod:`vistiff.experiments._cut_trials`).
+A teacher wearing two antagonist sEMG electrodes teleoperates cutting
+demonstrations on randomised bars lying on a solid board: by default the
+instructed teacher (:class:`~vistiff.teach.InstructedEMGTeacher` with
+:func:`~vistiff.teach.cut_instructions`: relaxed in free motion, co-contracted
+while it sees the blade cutting, relaxed once it sees the bar in two pieces),
+or the reactive one (:class:`~vistiff.teach.EMGTeacher`). Its muscles'
+activation becomes raw sEMG, and the real conditioning chain turns that into the
+robot's stiffness (k = 300 + a·(2500 − 300) N/m). The dual-stage model learns
+time → motion (GMR, 5 Gaussians) and normalised remaining distance → activation
+(GMR, 10 Gaussians) in the frame of the cut, its goal the board's surface (the
+paper's terminal positioning). The robot then cuts on its own, on bars it has
+not seen, with the learned stiffness and with a sweep of constant stiffnesses,
+scored on every benefit the paper names (:mod:`vistiff.experiments._cut_trials`;
+verdicts from :mod:`vistiff.experiments.verdicts`).
 """
 
 from __future__ import annotations
@@ -21,22 +26,37 @@ import numpy as np
 from rich.progress import Progress
 
 import vistiff
+from vistiff._checks import positive_int
 from vistiff.data import DemoRecorder, load_demos
-from vistiff.experiments import _cut_figures, _dominance, _output
+from vistiff.errors import InvalidArgumentError
+from vistiff.experiments import _cut_figures, _output, verdicts
 from vistiff.experiments import _cut_trials as trials
 from vistiff.experiments._cut_report import report
 from vistiff.experiments._films import Films
+from vistiff.experiments._parallel import resolve_workers
 from vistiff.skills import DualStageSkill, save_skill
 from vistiff.tasks.cut import BOARD_TOP
-from vistiff.teach import EMGTeacher, StiffnessInterface, TeleopLoop, TutorPhase
+from vistiff.teach import (
+    EMGTeacher,
+    InstructedEMGTeacher,
+    StiffnessInterface,
+    TeleopLoop,
+    TutorPhase,
+    cut_instructions,
+)
 
 K_MIN, K_MAX = 300.0, 2500.0  # the paper's stiffness range, N/m
 K_ROT = trials.K_ROT
 DURATION = trials.DURATION
-PUSH_THROUGH = 0.015  # the teacher aims this far under the board's surface, m
-GOAL = np.array([0.0, 0.0, -PUSH_THROUGH])  # end of the cutting stroke, frame of the cut
+# m: the teacher's hand aims this far under the board's surface it sees, as a knife is
+# pressed onto a chopping board; the skill's goal is the surface itself.
+PUSH_THROUGH = 0.01
+GOAL = np.zeros(3)  # the board's surface at the cut point, frame of the cut
 SWEEP = tuple(float(k) for k in np.geomspace(K_MIN, K_MAX, 6))  # constant stiffnesses, N/m
+QUICK_SWEEP = (SWEEP[0], SWEEP[3], SWEEP[5])  # the paper's 300 N/m, a middle one, 2500 N/m
 COUNTS = {"quick": (3, 3), "full": (6, 20)}  # (demonstrations, trial bars)
+TEACHERS = ("instructed", "reactive")
+PAPER = "constant 300 N/m (the paper's constant impedance)"
 
 
 def _interface() -> StiffnessInterface:
@@ -50,8 +70,8 @@ def cut_path(task) -> list[TutorPhase]:
     """The teacher's intended path over the bar it sees at the start (stiffness unused).
 
     Above the cut point, turning the blade into the cut line (the Panda's home holds
-    it at 45°), down to 2 mm over the bar, through it to :data:`PUSH_THROUGH` under
-    the board's surface, and a hold there.
+    it at 45°), down to 2 mm over the bar, through it towards :data:`PUSH_THROUGH`
+    under the board's surface, and a hold there.
     """
     x, y = task.cut_xy
     top = BOARD_TOP + task.thickness
@@ -71,7 +91,15 @@ def trial_seed(seed: int, j: int) -> int:
     return 1000 * seed + 500 + j
 
 
-def _demonstrate(out: Path, n: int, seed: int, progress, bar, films: Films) -> tuple:
+def _teacher(task, rng: np.random.Generator, teacher: str):
+    if teacher == "instructed":
+        return InstructedEMGTeacher(cut_path(task), _interface(), rng,
+                                    cut_instructions(task, rng))
+    return EMGTeacher(cut_path(task), _interface(), rng)
+
+
+def _demonstrate(out: Path, n: int, seed: int, progress, bar, films: Films,
+                 teacher: str) -> tuple:
     """``n`` demonstrations; the demos, their bars' origins, the teachers and the outcomes."""
     path = out / "demos.h5"
     if path.exists():
@@ -80,16 +108,18 @@ def _demonstrate(out: Path, n: int, seed: int, progress, bar, films: Films) -> t
     origins, teachers, outcomes = [], [], []
     for i in range(n):
         task = vistiff.make("cut", seed=demo_seed(seed, i))
-        teacher = EMGTeacher(cut_path(task), _interface(), np.random.default_rng([seed, i]))
+        tutor = _teacher(task, np.random.default_rng([seed, i]), teacher)
         with (films.film(task, "demonstration", "demonstration by the sEMG teacher") if i == 0
               else nullcontext()):
-            TeleopLoop(task, teacher, _interface(), recorder=rec, record_every=10).run(DURATION)
+            TeleopLoop(task, tutor, _interface(), recorder=rec, record_every=10).run(DURATION)
         origins.append(trials.origin(task))
-        teachers.append(teacher)
+        teachers.append(tutor)
         # Cut through = the bar was severed (the material's state), whatever was commanded.
         outcomes.append({"seed": demo_seed(seed, i), "cut_through": bool(task.success()),
                          "severed_at": float(task.severed_at), "thickness": task.thickness,
-                         "threshold": task.threshold})
+                         "threshold": task.threshold, "viscosity": task.viscosity,
+                         "segments": [[float(t), name] for t, name in
+                                      getattr(tutor, "segment_log", [])]})
         progress.advance(bar)
     return load_demos(path), origins, teachers, outcomes
 
@@ -112,28 +142,32 @@ def in_world(skill: DualStageSkill, o: np.ndarray) -> DualStageSkill:
     return moved
 
 
-def _evaluate(skill: DualStageSkill, seeds: list[int], films: Films, progress,
-              bar) -> tuple[dict, dict]:
-    """The learned profile and every constant on every trial bar; the rows, and the logs
-    of the first bar per profile."""
-    rows, logs = {}, {}
-    for k in (None, *SWEEP):
-        name, label = ("learned", "learned") if k is None else (k, f"constant {k:.0f} N/m")
-        progress.update(bar, description=f"cut: {label}")
-        filmed = (k in (None, SWEEP[0]) and
-                  (lambda task, n=label: films.film(task, "reproduction_" + n.split()[0],
-                                                    f"reproduction, {n}")))
-        outcomes = []
-        for j, s in enumerate(seeds):
-            outcomes.append(trials.run_trial(skill, s, k, filmed if j == 0 and filmed else None))
-            progress.advance(bar)
-        logs[name] = outcomes[0]["log"]
-        rows[name] = trials.summarise(k, outcomes)
-    return rows, logs
+def _evaluate(skill: DualStageSkill, seeds: list[int], sweep: tuple[float, ...], seed: int,
+              films: Films, progress, bar, workers: int) -> tuple[dict, dict]:
+    """The learned profile and every constant on every trial bar: the verdict keys, the
+    trials' outcomes and the first bar's logs per profile."""
+    profiles = {"learned": None, **{f"constant_{k:.0f}": k for k in sweep}}
+    obstacles = trials.draw_obstacles(len(seeds), np.random.default_rng([seed, 13]))
+    progress.update(bar, description="cut: trials (cut, obstacle in free motion)")
+    outcomes = trials.run_all(skill, profiles, seeds, obstacles, workers,
+                              on_done=lambda: progress.advance(bar))
+    logs = {name: rows[0].pop("log") for name, rows in outcomes.items()}
+    for rows in outcomes.values():
+        for o in rows[1:]:
+            o.pop("log")
+    if films.enabled:  # filmed again, alone: the rollouts are deterministic
+        for name in ("learned", f"constant_{sweep[0]:.0f}"):
+            trials.run_trial(skill, seeds[0], profiles[name], obstacles[0],
+                             lambda task, n=name: films.film(task, f"reproduction_{n}",
+                                                             f"reproduction, {n}"))
+    constants = {f"constant_{k:.0f}": k for k in sweep}
+    v = verdicts.compare(outcomes, trials.AXES, constants, {PAPER: f"constant_{K_MIN:.0f}"},
+                         seed)
+    return {**v, "outcomes": outcomes, "obstacle_times": obstacles}, logs
 
 
 def run(out: Path | str, quick: bool = False, seed: int = 0, show_progress: bool = True,
-        video: bool = False) -> dict:
+        video: bool = False, teacher: str = "instructed", workers: int | None = None) -> dict:
     """Demonstrate, learn the dual-stage model, cut unseen bars with it and with the sweep.
 
     Parameters
@@ -141,33 +175,41 @@ def run(out: Path | str, quick: bool = False, seed: int = 0, show_progress: bool
     out : path
         Output folder (``metrics.json``, ``report.md``, figures, ``skill.npz``, ``demos.h5``).
     quick : bool
-        3 demonstrations and 3 trial bars (not 6 and 20); the same keys.
+        3 demonstrations, 3 trial bars and 3 constants (not 6, 20 and 6); the same keys.
     seed : int
-        Seed of the demonstration and trial bars and of the teacher's noise.
+        Seed of the demonstration and trial bars, of the teacher's noise and of the
+        obstacles.
     video : bool
         Also film the first demonstration and the first trial (learned, 300 N/m).
+    teacher : {"instructed", "reactive"}
+        The instructed sEMG teacher (:func:`~vistiff.teach.cut_instructions`) or the
+        reactive one (:class:`~vistiff.teach.EMGTeacher`).
+    workers : int, optional
+        Processes for the trials (1-64); default: the cores this process may use, at
+        most 2. The outcomes do not depend on it.
     """
+    workers = resolve_workers(workers)
+    if teacher not in TEACHERS:
+        raise InvalidArgumentError(f"teacher must be one of {TEACHERS}, got {teacher!r}")
+    positive_int("seed", seed, zero=True)
     out = _output.prepare(out)
     films = Films(out, video)
     n_demos, n_trials = COUNTS["quick" if quick else "full"]
+    sweep = QUICK_SWEEP if quick else SWEEP
     seeds = [trial_seed(seed, j) for j in range(n_trials)]
     with Progress(disable=not show_progress, transient=True) as progress:
-        bar = progress.add_task("cut: demonstrations", total=n_demos + n_trials * (1 + len(SWEEP)))
+        bar = progress.add_task("cut: demonstrations", total=n_demos + n_trials * (1 + len(sweep)))
         demos, origins, teachers, demo_outcomes = _demonstrate(out, n_demos, seed, progress, bar,
-                                                               films)
+                                                               films, teacher)
         skill = _learn(demos, origins)
-        rows, logs = _evaluate(skill, seeds, films, progress, bar)
-    learned, sweep = rows.pop("learned"), [rows[k] for k in SWEEP]
-    learned["stiffness"] = {key: float(np.mean([o[f"{key}_stiffness"]
-                                                for o in learned["outcomes"]]))
-                            for key in ("max", "final")}
-    ref = trials.smallest_cutting_constant(sweep)
-    metrics = {"constant_sweep": sweep, "learned": learned,
-               "dominated_by": [e["stiffness"] for e in _dominance.dominating(sweep, learned)],
-               "smallest_cutting_constant": None if ref is None else ref["stiffness"],
-               "claim": trials.claim(sweep, learned),
-               "demonstrations": n_demos, "demo_outcomes": demo_outcomes,
+        verdict, logs = _evaluate(skill, seeds, sweep, seed, films, progress, bar, workers)
+    learned = verdict["outcomes"]["learned"]
+    metrics = {**verdict,
+               "learned_stiffness": {key: float(np.mean([o[f"{key}_stiffness"] for o in learned]))
+                                     for key in ("max", "final")},
+               "demonstrations": n_demos, "teacher": teacher, "demo_outcomes": demo_outcomes,
                "demo_cut_through": [o["cut_through"] for o in demo_outcomes],
+               "demo_cutting_force": _cut_figures.cutting_force(demos, demo_outcomes),
                "stage1": _cut_figures.stage1_fit(demos, origins, skill),
                "trial_seeds": seeds, "seed": seed, "quick": quick}
     _cut_figures.draw(out, demos, origins, teachers[0], skill, logs, metrics, K_MIN, K_MAX)

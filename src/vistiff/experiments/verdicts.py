@@ -226,3 +226,25 @@ def profile_table(v: dict) -> list[str]:
                  f"{s[a['name']]['high']:.3g}]" for a in axes]
         rows.append(f"| {name} | " + " | ".join(cells) + " |")
     return head + rows
+
+
+def axes_sentence(d: dict) -> str:
+    """Where the learned profile wins, ties and loses against one profile of ``dominance``
+    or ``paper_baseline``."""
+    def names(key: str) -> str:
+        return ", ".join(d[key]) if d[key] else "none"
+
+    return (f"the learned profile wins on {names('learned_wins')}; ties on {names('ties')}; "
+            f"loses on {names('learned_loses')}")
+
+
+def paper_sentences(v: dict) -> list[str]:
+    """The paper's own comparisons, one Markdown bullet each."""
+    return [f"- Against {label}: {axes_sentence(d)}." for label, d in v["paper_baseline"].items()]
+
+
+def sweep_sentences(v: dict, unit: str) -> list[str]:
+    """Per constant of the sweep, one Markdown bullet: where the learned profile wins, ties
+    and loses (stiffness in ``unit``)."""
+    return [f"- Against constant {d['stiffness']:.0f} {unit}: {axes_sentence(d)}."
+            for d in v["dominance"].values()]

@@ -1,4 +1,4 @@
-"""``cut``: cut through a soft object with a knife (sEMG paper's cutting task).
+"""``cut``: cut through a soft object with a knife on a board (sEMG paper's cutting task).
 
 Material model. Only the knife's edge cuts: a blade advances through a soft
 solid when the force on its edge exceeds the fracture toughness G_c times the
@@ -8,16 +8,20 @@ here a viscous term). Under a blunt indenter (a pad, the flat of the blade, a
 finger) the same solid must be crushed over the whole contact area, which
 needs far more force than the arm applies here, so it is treated as rigid.
 
-The proxy: a square-section bar of side ``thickness`` lying across a slot in
-the board (a cutting guide, so the blade can travel on after it breaks
-through). The uncut bar is rigid stock with a kerf as wide as
-:data:`KERF` along the cut plane; in the kerf sits the cutting front, on a
-vertical slide joint whose friction loss is the threshold G_c·thickness (the
-edge advances only when it presses harder) and whose damping is the viscous
-resistance. The front collides with the edge's collision bit only
-(:data:`vistiff.robot.panda.EDGE_CONAFFINITY`); the stock with every other
-robot geom. When the front reaches the bottom the bar is severed: the front
-stops colliding and the blade drops into the slot.
+The proxy: a square-section bar of side ``thickness`` lying on a solid board
+(a chopping board: once through, the blade lands on it). The uncut bar is
+rigid stock with a kerf as wide as :data:`KERF` along the cut plane; in the
+kerf sits the cutting front, on a vertical slide joint whose friction loss is
+the threshold G_c·thickness (the edge advances only when it presses harder)
+and whose damping is the viscous resistance. The front collides with the
+edge's collision bit only (:data:`vistiff.robot.panda.EDGE_CONAFFINITY`); the
+stock with every other robot geom. When the front reaches the bottom the bar
+is severed: the front stops colliding and the blade rests on the board.
+
+By default the threshold is drawn in :data:`THRESHOLD` (N): the cutting force
+the sEMG paper measured was 5-14 N (Xia et al. 2025, Fig. 7), threshold plus
+the viscous part. A rigid :meth:`Cut.place_obstacle` box, parked out of the
+scene until placed, is the unexpected collision of the paper's §4.
 """
 
 from __future__ import annotations
@@ -25,7 +29,7 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
-from vistiff._checks import finite_scalar
+from vistiff._checks import finite_array, finite_scalar
 from vistiff.frames import TOOL_DOWN
 from vistiff.robot.panda import EDGE_CONAFFINITY, TOOL_ONLY_CONAFFINITY
 from vistiff.tasks._util import option, stiffness
@@ -38,6 +42,10 @@ BOARD_TOP = 0.02  # board surface, m (the table top is at 0: the slot is 2 cm de
 KERF = 0.01  # width of the kerf in the stock and of the slot in the board, m
 STOCK_LENGTH = 0.05  # length of the bar on each side of the cut, m
 MAX_THICKNESS = 0.06  # m
+THRESHOLD = (4.0, 10.0)  # default range of the cutting threshold G_c·w, N
+VISCOSITY = (100.0, 300.0)  # default range of the viscous resistance, N s/m
+OBSTACLE_HALF = 0.02  # half-side of the obstacle box, m
+PARKED = np.array([0.0, 2.0, -1.0])  # where the obstacle waits, out of the scene, m
 _BOX = mujoco.mjtGeom.mjGEOM_BOX
 
 
@@ -50,7 +58,7 @@ def _resize_box(m: mujoco.MjModel, gid: int, half: np.ndarray) -> None:
 
 @register("cut")
 class Cut(Task):
-    """A bar of soft material across a slot in a board; the knife's edge must cut through it.
+    """A bar of soft material on a solid board; the knife's edge must cut through it.
 
     Options
     -------
@@ -58,11 +66,12 @@ class Cut(Task):
         Side of the bar's square section, m, in [0.005, 0.06]; default uniform in
         [0.02, 0.04].
     toughness : float, optional
-        Fracture toughness G_c, J/m² (N/m of edge), in [50, 5000]; default uniform in
-        [400, 700]. The edge advances above the threshold force G_c·thickness.
+        Fracture toughness G_c, J/m² (N/m of edge), in [50, 5000]; default: the
+        threshold force G_c·thickness uniform in :data:`THRESHOLD`. The edge advances
+        above the threshold.
     viscosity : float, optional
         Viscous resistance of the material, N s/m, in [0, 5000]; default uniform in
-        [200, 400].
+        :data:`VISCOSITY`.
     """
 
     description = "cut through a bar of soft material with a knife's edge (sEMG paper)"
@@ -87,11 +96,12 @@ class Cut(Task):
         env = {"contype": ENV_CONTYPE, "conaffinity": ENV_CONAFFINITY}
         # The board and the bar follow the cut point (set per episode in randomize()).
         board = spec.worldbody.add_body(name="board", pos=[0.5, 0.0, 0.0])
-        half_y = 0.06
+        board.add_geom(name="board", type=_BOX, size=[0.15, 0.12, 0.01],
+                       pos=[0, 0, BOARD_TOP - 0.01], rgba=[0.75, 0.6, 0.4, 1], **env)
+        obstacle = spec.worldbody.add_body(name="obstacle", pos=PARKED)
+        obstacle.add_geom(name="obstacle", type=_BOX, size=[OBSTACLE_HALF] * 3,
+                          rgba=[0.8, 0.2, 0.2, 1], **env)
         for side in (-1, 1):
-            board.add_geom(name=f"board_{side:+d}", type=_BOX, size=[0.15, half_y, 0.01],
-                           pos=[0, side * (KERF / 2 + half_y), BOARD_TOP - 0.01],
-                           rgba=[0.75, 0.6, 0.4, 1], **env)
             # The stock is rigid for everything but the edge. Resized per episode, it and
             # the front are compiled at their largest: MuJoCo's collision tests keep the
             # compiled bounding volumes, which must contain the geom.
@@ -118,13 +128,15 @@ class Cut(Task):
         self._stock = [m.geom(f"stock_{s:+d}").id for s in (-1, 1)]
         self._front = m.geom("cut_front").id
         self._jnt = m.joint("cut_depth").id
+        self._obstacle = m.geom("obstacle").id
 
     def randomize(self, rng: np.random.Generator) -> None:
         o = self._opts
         self.thickness = option("thickness", o["thickness"], 0.005, MAX_THICKNESS, rng,
                                 (0.02, 0.04))
-        self.toughness = option("toughness", o["toughness"], 50.0, 5000.0, rng, (400.0, 700.0))
-        self.viscosity = option("viscosity", o["viscosity"], 0.0, 5000.0, rng, (200.0, 400.0))
+        self.toughness = (float(rng.uniform(*THRESHOLD)) / self.thickness
+                          if o["toughness"] is None else o["toughness"])
+        self.viscosity = option("viscosity", o["viscosity"], 0.0, 5000.0, rng, VISCOSITY)
         self.threshold = self.toughness * self.thickness  # F = G_c·w (Atkins)
         x, y = rng.uniform([0.45, -0.05], [0.55, 0.05])
         m, h = self.model, self.thickness
@@ -143,6 +155,27 @@ class Cut(Task):
         self.data.qpos[m.jnt_qposadr[self._jnt]] = 0.0
         self.cut_xy = np.array([x, y])
         self.severed_at = float("nan")
+        self.place_obstacle(None)
+
+    def place_obstacle(self, center: np.ndarray | None) -> None:
+        """Put the rigid obstacle box (side 2·:data:`OBSTACLE_HALF`) with its centre at
+        ``center`` (3,), m, world frame; None parks it out of the scene (every reset does)."""
+        pos = PARKED if center is None else finite_array("center", center, ((3,),))
+        self.model.body_pos[self.model.geom_bodyid[self._obstacle]] = pos
+
+    def obstacle_force(self) -> float:
+        """Magnitude of the net contact force on the obstacle, N (what a force sensor under
+        it would read; only the robot reaches it, static geoms are never tested against
+        each other)."""
+        m, d, f, net = self.model, self.data, np.zeros(6), np.zeros(3)
+        for i in range(d.ncon):
+            c = d.contact[i]
+            if self._obstacle in (c.geom1, c.geom2):
+                mujoco.mj_contactForce(m, d, i, f)
+                # The contact force acts on geom2; rows of the frame are the contact axes.
+                sign = 1.0 if c.geom2 == self._obstacle else -1.0
+                net += sign * c.frame.reshape(3, 3).T @ f[:3]
+        return float(np.linalg.norm(net))
 
     def on_logic_tick(self) -> None:
         # Through the bottom the bar is in two pieces: nothing is left under the edge.
@@ -171,7 +204,8 @@ class Cut(Task):
         return float(np.clip(self.depth / self.thickness, 0.0, 1.0))
 
     def expert(self, k_press: float = 2000.0) -> ScriptedExpert:
-        """Approach stiff, then press the edge towards a point 1.5 cm under the board with K_z.
+        """Approach stiff, then press the edge towards a point 1.5 cm under the board's
+        surface with K_z (it ends pressed onto the board).
 
         The force K_z·Δz must exceed the material's threshold for the edge to
         advance: high stiffness cuts, low stiffness stalls on the surface.

@@ -8,7 +8,7 @@ from vistiff.teach.devices import (
     KeyboardDevice,
     SpaceMouseDevice,
 )
-from vistiff.teach.emg_teacher import MUSCLES, EMGTeacher, MuscleParams
+from vistiff.teach.emg_teacher import MUSCLES, EMGTeacher, InstructedEMGTeacher, MuscleParams
 from vistiff.teach.force_seeking import ForceSeekingTeacher
 from vistiff.teach.human_model import HUMAN, HumanModelParams, ReactiveTeacher
 from vistiff.teach.instructed import (
@@ -16,6 +16,7 @@ from vistiff.teach.instructed import (
     InstructedTeacher,
     Instruction,
     Percept,
+    cut_instructions,
     groove_instructions,
     screw_instructions,
 )
@@ -32,6 +33,7 @@ __all__ = [
     "GamepadDevice",
     "HUMAN",
     "HumanModelParams",
+    "InstructedEMGTeacher",
     "InstructedTeacher",
     "Instruction",
     "LEVELS",
@@ -45,6 +47,7 @@ __all__ = [
     "TeleopLoop",
     "TutorPhase",
     "VirtualTutor",
+    "cut_instructions",
     "groove_instructions",
     "groove_path",
     "screw_instructions",

@@ -1,19 +1,22 @@
-"""A reactive teacher whose stiffness channel is its own sEMG (sEMG paper §2.1).
+"""Simulated teachers whose stiffness channel is their own sEMG (sEMG paper §2.1).
 
-The teacher is :class:`~vistiff.teach.ReactiveTeacher` (arm, tremor, noise,
-reaction delay and the co-contraction adaptation of
-:data:`~vistiff.teach.HUMAN`). Its muscles and electrodes are modelled as
-follows, and the robot's stiffness comes out of the real sEMG chain:
+Two teachers wear the electrodes: :class:`EMGTeacher`, the reactive teacher of
+:class:`~vistiff.teach.ReactiveTeacher`, and :class:`InstructedEMGTeacher`, the
+instructed one of :class:`~vistiff.teach.InstructedTeacher` (e.g. with
+:func:`~vistiff.teach.cut_instructions`). Both have the arm, tremor, noise and
+reaction delay of :data:`~vistiff.teach.HUMAN`; what differs is where their
+co-contraction comes from. Their muscles and electrodes are modelled as follows,
+and the robot's stiffness comes out of the real sEMG chain:
 
-* **Co-contraction follows the resistance it senses.** The reactive teacher's
-  stiffness intention k obeys k̇ = α|e(t − τ)| − γ(k − k₀) (Franklin et al.
-  2008), e the tracking error it senses (the robot force it feels is F_r = K e,
-  paper eq. 17): k rises while the material holds the blade back and decays
-  once the blade breaks through. Endpoint stiffness rises linearly with
-  co-contraction (Osu & Gomi 1999, "Multijoint muscle regulation mechanisms
-  examined by measured human arm stiffness and EMG signals", J. Neurophysiol.
-  81:1458-1468), so the co-contraction is c = (k − k_lo)/(k_hi − k_lo),
-  clipped to [0, 1], over the range of the handle the teacher has learnt.
+* **Co-contraction.** The reactive teacher's stiffness intention k obeys
+  k̇ = α|e(t − τ)| − γ(k − k₀) (Franklin et al. 2008), e the tracking error it
+  senses (the robot force it feels is F_r = K e, paper eq. 17): k rises while
+  the material holds the blade back and decays once the blade breaks through.
+  The instructed teacher's k is the level its strategy asks for. Endpoint
+  stiffness rises linearly with co-contraction (Osu & Gomi 1999, "Multijoint
+  muscle regulation mechanisms examined by measured human arm stiffness and EMG
+  signals", J. Neurophysiol. 81:1458-1468), so the co-contraction is
+  c = (k − k_lo)/(k_hi − k_lo), clipped to [0, 1], over the range of the handle.
 * **Effort.** The arm's net force u_z (N) against the resistance is made by
   the agonist: pressing down adds |u_z|/F_MVC to the flexor, pulling up to the
   extensor (reciprocal activation on top of co-contraction).
@@ -42,6 +45,7 @@ from vistiff._checks import finite_array, finite_scalar
 from vistiff.signals import EMGStream, SyntheticEMGStream, antagonist_activation, emg_activation
 from vistiff.teach.devices import DeviceReading
 from vistiff.teach.human_model import HUMAN, HumanModelParams, ReactiveTeacher
+from vistiff.teach.instructed import InstructedTeacher, Strategy
 from vistiff.teach.stiffness_interface import StiffnessInterface
 from vistiff.teach.virtual_tutor import TutorPhase
 
@@ -117,17 +121,10 @@ def activation_step(a: np.ndarray, u: np.ndarray, dt: float,
     return a + (u - a) * (1.0 - np.exp(-dt / tau))
 
 
-class EMGTeacher(ReactiveTeacher):
-    """The reactive teacher wearing two antagonist sEMG electrodes; a
-    :class:`~vistiff.teach.Device`. Its channel is the calibrated activation in [0, 1].
-
-    Parameters
-    ----------
-    path, interface, rng, params, force_feedback
-        As in :class:`~vistiff.teach.ReactiveTeacher`; ``interface`` should map
-        the channel linearly (v_max 1) onto the robot's stiffness range.
-    muscles : MuscleParams
-        The muscle and electrode model; default :data:`MUSCLES`.
+class _Electrodes:
+    """The sEMG half of a teacher (a mixin before a :class:`ReactiveTeacher` subclass): its
+    muscles' activation from the co-contraction the arm chose and its effort, the raw
+    sEMG, the live chain and the calibrated channel.
 
     Attributes
     ----------
@@ -142,14 +139,9 @@ class EMGTeacher(ReactiveTeacher):
         The MVC RMS per channel and the resting baseline aᵢ(0) (MVC units).
     """
 
-    name = "emg_teacher"
-
-    def __init__(self, path: list[TutorPhase], interface: StiffnessInterface,
-                 rng: np.random.Generator, params: HumanModelParams = HUMAN,
-                 force_feedback: float = 0.1, muscles: MuscleParams = MUSCLES) -> None:
-        super().__init__(path, interface, rng, params=params, force_feedback=force_feedback)
+    def _wear(self, muscles: MuscleParams) -> None:
         self.muscles = muscles
-        self.electrodes = SyntheticEMGStream(2, rng, muscles.fs,
+        self.electrodes = SyntheticEMGStream(2, self.rng, muscles.fs,
                                              mains_amplitude=muscles.mains_amplitude,
                                              baseline_noise=muscles.baseline_noise)
         self.mvc = self._record_mvc()
@@ -205,3 +197,51 @@ class EMGTeacher(ReactiveTeacher):
                            ("activation", self.channel),
                            ("sensed_error", float(np.linalg.norm(self.sensed_error(t)[:3])))):
             self.log[key].append(value)
+
+
+class EMGTeacher(_Electrodes, ReactiveTeacher):
+    """The reactive teacher wearing two antagonist sEMG electrodes; a
+    :class:`~vistiff.teach.Device`. Its channel is the calibrated activation in [0, 1];
+    its logs are those of the electrodes (``log``, ``raw``, ``mvc``, ``baseline``).
+
+    Parameters
+    ----------
+    path, interface, rng, params, force_feedback
+        As in :class:`~vistiff.teach.ReactiveTeacher`; ``interface`` should map
+        the channel linearly (v_max 1) onto the robot's stiffness range.
+    muscles : MuscleParams
+        The muscle and electrode model; default :data:`MUSCLES`.
+    """
+
+    name = "emg_teacher"
+
+    def __init__(self, path: list[TutorPhase], interface: StiffnessInterface,
+                 rng: np.random.Generator, params: HumanModelParams = HUMAN,
+                 force_feedback: float = 0.1, muscles: MuscleParams = MUSCLES) -> None:
+        super().__init__(path, interface, rng, params=params, force_feedback=force_feedback)
+        self._wear(muscles)
+
+
+class InstructedEMGTeacher(_Electrodes, InstructedTeacher):
+    """The instructed teacher (:class:`~vistiff.teach.InstructedTeacher`) wearing the same
+    electrodes: the strategy sets its co-contraction, and the robot's stiffness comes out
+    of the sEMG chain as for :class:`EMGTeacher`.
+
+    Parameters
+    ----------
+    path, interface, rng, strategy, params, reactive, force_feedback
+        As in :class:`~vistiff.teach.InstructedTeacher`; ``interface`` should map the
+        channel linearly (v_max 1) onto the robot's stiffness range.
+    muscles : MuscleParams
+        The muscle and electrode model; default :data:`MUSCLES`.
+    """
+
+    name = "instructed_emg_teacher"
+
+    def __init__(self, path: list[TutorPhase], interface: StiffnessInterface,
+                 rng: np.random.Generator, strategy: Strategy, params: HumanModelParams = HUMAN,
+                 reactive: bool = True, force_feedback: float = 0.1,
+                 muscles: MuscleParams = MUSCLES) -> None:
+        super().__init__(path, interface, rng, strategy, params=params, reactive=reactive,
+                         force_feedback=force_feedback)
+        self._wear(muscles)

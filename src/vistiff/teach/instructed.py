@@ -26,7 +26,8 @@ teacher does the same:
   of :class:`~vistiff.teach.ReactiveTeacher`, and its reactive co-contraction,
   as the involuntary response to *unexpected* error: added on top of the
   instructed level where the strategy expects no contact, off where it does
-  (there the teacher knows why the robot lags), and off entirely with
+  (there the teacher knows why the robot lags) or where it expects the lag of a
+  compliance it chose (:attr:`Instruction.lag_expected`), and off entirely with
   ``reactive=False``.
 """
 
@@ -76,13 +77,16 @@ class Percept:
 @dataclass(frozen=True)
 class Instruction:
     """What the strategy asks for now: a :data:`LEVELS` key, whether contact is expected
-    here, the segment's name (for logs and figures), and whether to wait where the plan
-    is (``hold``)."""
+    here, the segment's name (for logs and figures), whether to wait where the plan is
+    (``hold``), and whether the teacher expects the robot to lag its hand here
+    (``lag_expected``: it chose a compliant level while moving the robot through free
+    space, so the tracking error is its own choice's, not a surprise)."""
 
     level: str
     contact_expected: bool
     segment: str
     hold: bool = False
+    lag_expected: bool = False
 
     def __post_init__(self) -> None:
         if self.level not in LEVELS:
@@ -195,8 +199,8 @@ class InstructedTeacher(ReactiveTeacher):
         target = self._lo + LEVELS[instr.level] * self._span
         self._k_level += min(dt / p.finger_time, 1.0) * (target - self._k_level)
         relaxed = p.k0 if self.channel_axis < 3 else p.lever ** 2 * p.k0
-        extra = (max(reactive - relaxed, 0.0)
-                 if self.reactive and not instr.contact_expected else 0.0)
+        surprised = not (instr.contact_expected or instr.lag_expected)
+        extra = max(reactive - relaxed, 0.0) if self.reactive and surprised else 0.0
         return min(self._k_level + extra, self._lo + self._span)
 
 
@@ -275,5 +279,45 @@ def screw_instructions(task, rng: np.random.Generator,
         if p.segment == 3:
             return Instruction("off", True, "withdrawal")
         return Instruction("high", False, "turning back")
+
+    return strategy
+
+
+ON_THE_BAR = 0.003
+"""m: the cut teacher takes the blade for on the bar when it sees it this close above the
+bar's top (or lower)."""
+
+
+def cut_instructions(task, rng: np.random.Generator, params: HumanModelParams = HUMAN) -> Strategy:
+    """Xia's cutting (sEMG paper §3) as the teacher perceives it.
+
+    The teacher looks at the bar once (its top seen with ``params.visual_noise``) and
+    keys its co-contraction to where it sees the blade and to whether it sees the bar
+    in two pieces (the severing, seen after ``params.reaction_delay``):
+
+    * **free motion** (the blade seen above the bar): off, relaxed, as the paper's
+      "relatively low constant stiffness for better compliance" in free motion; no
+      contact expected, and the lag of the compliant robot behind the hand is expected
+      (no reactive co-contraction on it);
+    * **cutting** (from the moment the blade is seen within :data:`ON_THE_BAR` of the
+      bar's top until the bar is seen severed): high, the demonstrators' activation
+      "exhibited a progressive augmentation during the cutting process" and stayed
+      high "throughout the penetration phase"; contact expected;
+    * **through** (the bar seen in two pieces, the blade on the board): off, the
+      activation's "abrupt decline to baseline levels … near task termination";
+      contact expected.
+    """
+    from vistiff.tasks.cut import BOARD_TOP
+
+    top = BOARD_TOP + task.thickness + params.visual_noise * float(rng.standard_normal())
+    state = {"cutting": False}
+
+    def strategy(p: Percept) -> Instruction:
+        if task.severed_at <= p.time - params.reaction_delay:  # NaN (not severed): False
+            return Instruction("off", True, "through")
+        state["cutting"] = state["cutting"] or p.tip[2] <= top + ON_THE_BAR
+        if state["cutting"]:
+            return Instruction("high", True, "cutting")
+        return Instruction("off", False, "free motion", lag_expected=True)
 
     return strategy
