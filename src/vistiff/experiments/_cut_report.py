@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+from scipy.stats import spearmanr
 
 from vistiff.experiments import _cut_trials as trials
 from vistiff.experiments import verdicts
@@ -31,6 +32,48 @@ def stage1_sentence(m: dict) -> str:
             f"{100 * s['max_deviation_free_motion_m']:.1f} cm off in free motion and "
             f"{100 * s['max_deviation_near_material_m']:.1f} cm near the material (the "
             f"demonstrations themselves spread over up to {100 * s['max_demo_spread_m']:.1f} cm).")
+
+
+def _rho(x: list[float], y: list[float]) -> float:
+    """Spearman's ρ over the finite pairs (NaN with fewer than 3 or a constant side)."""
+    x, y = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
+    ok = np.isfinite(x) & np.isfinite(y)
+    if ok.sum() < 3 or np.ptp(x[ok]) == 0 or np.ptp(y[ok]) == 0:
+        return float("nan")
+    return float(spearmanr(x[ok], y[ok]).statistic)
+
+
+def _follows(what: str, on: str, rho: float, n: int) -> str:
+    verb = "follows" if rho >= 0.5 else "does not follow"  # NaN: not shown to follow
+    return f"{what} {verb} {on} (Spearman ρ = {rho:.2f} over {n} trials)"
+
+
+def why_sentences(m: dict) -> list[str]:
+    """What the forces follow, over every trial of every profile (Spearman ρ), and the
+    learned profile's stiffness where it matters."""
+    rows = [o for r in m["outcomes"].values() for o in r]
+    cut = [o for o in rows if o["cut_success"]]
+    learned = [o for o in m["outcomes"]["learned"] if o["cut_success"]]
+    k_sever = np.mean([o["severing_stiffness"] for o in learned]) if learned else np.nan
+    speed = {name: float(np.nanmean([o["obstacle_speed"] for o in r]))
+             for name, r in m["outcomes"].items()}
+    rho_p = _rho([o["severing_stiffness"] for o in cut], [o["plunge_force"] for o in cut])
+    rho_o = _rho([o["obstacle_speed"] for o in rows], [o["obstacle_force"] for o in rows])
+    pairs = [(d["stiffness"], o["obstacle_force"]) for d in m["constant_sweep"]
+             for o in m["outcomes"][d["name"]]]
+    rho_k = _rho(*zip(*pairs, strict=True))
+    return [
+        "- " + _follows("The plunge", "the stiffness at the moment of severing", rho_p,
+                        len(cut)) + "; the learned profile severed its bars at "
+        f"{k_sever:.0f} N/m on average.",
+        "- " + _follows("The force on the obstacle", "the speed the tool meets it with",
+                        rho_o, len(rows)) + "; at the first touch the tool moved at "
+        + ", ".join(f"{v:.2f}" for v in speed.values()) + " m/s (" + ", ".join(speed) + ").",
+        "- " + _follows("Among the constants, the force on the obstacle", "the stiffness",
+                        rho_k, len(pairs)) + ": "
+        + ", ".join(f"{d['obstacle_force']['mean']:.0f} N at {d['stiffness']:.0f} N/m"
+                    for d in m["constant_sweep"]) + ".",
+    ]
 
 
 def report(m: dict, skill) -> str:
@@ -62,6 +105,8 @@ def report(m: dict, skill) -> str:
         *verdicts.sweep_sentences(m, "N/m"), "",
         "## The paper's own comparison", "",
         *verdicts.paper_sentences(m), "",
+        "## What the forces follow", "",
+        *why_sentences(m), "",
         f"The learned dual-stage skill ({skill.motion.priors_.size} Gaussians for time → "
         f"motion, {skill.activation.priors_.size} for distance → activation), moved onto the "
         "first trial bar, is in `skill.npz` (`vistiff.skills.load_skill` rebuilds it).", "",

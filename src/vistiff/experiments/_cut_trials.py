@@ -102,7 +102,8 @@ def run_trial(skill: DualStageSkill, seed: int, k_const: float | None, obstacle_
     dict
         Every axis of :data:`AXES`; ``seed``, the bar's ``thickness`` (m), ``toughness``
         (J/m²), ``threshold`` (N) and ``viscosity`` (N s/m); ``severed_at`` (s, NaN if
-        not); ``max_stiffness``/``final_stiffness`` (N/m); ``obstacle_time`` (s); and
+        not); ``severing_stiffness``, ``max_stiffness``, ``final_stiffness`` (N/m);
+        ``obstacle_time`` (s); ``obstacle_speed`` (m/s, the TCP at the first touch); and
         ``log`` (100 Hz ``time``, ``z`` of the edge, ``force``, ``error``, ``k`` of the
         cut episode).
     """
@@ -153,6 +154,9 @@ def _cut(skill: DualStageSkill, seed: int, k_const: float | None, film) -> dict:
                                                                    task.timestep))
     plunge = f[cut_steps:cut_steps + n_plunge]
     log = {k: np.asarray(v) for k, v in log.items()}
+    # Not an axis: the diagnostic of the plunge (the force the stiffness held in the lag).
+    k_sever = (float(np.interp(task.severed_at, log["time"], log["k"]))
+               if np.isfinite(task.severed_at) else float("nan"))
     return {"seed": int(task.seed), "thickness": task.thickness, "toughness": task.toughness,
             "threshold": task.threshold, "viscosity": task.viscosity,
             "cut_success": float(task.success()),
@@ -160,6 +164,7 @@ def _cut(skill: DualStageSkill, seed: int, k_const: float | None, film) -> dict:
             "cut_force": float(f[:cut_steps].max()),
             "plunge_force": float(plunge.max()) if plunge.size else 0.0,
             "terminal_force": float(f[-n_end:].mean()), "severed_at": float(task.severed_at),
+            "severing_stiffness": k_sever,
             "max_stiffness": float(log["k"].max()), "final_stiffness": float(log["k"][-1]),
             "log": log}
 
@@ -171,13 +176,17 @@ def _obstacle(skill: DualStageSkill, seed: int, k_const: float | None, when: flo
     task.place_obstacle(centre)
     n = int(round(OBSTACLE_WINDOW / task.timestep))
     force: list[float] = []
+    speed: list[float] = []
 
     def on_step(t, cmd: Command) -> None:
         force.append(t.obstacle_force())
+        speed.append(float(np.linalg.norm(t.robot.tcp_twist()[:3])))
 
     _play(task, skill, k_const, OBSTACLE_END, on_step)
     f = np.asarray(force)
     touched = np.flatnonzero(f > OBSTACLE_ONSET)
     peak = float(f[touched[0]:touched[0] + n].max()) if touched.size else 0.0
+    # Not an axis: the diagnostic of the impact (the speed the arm brings into the box).
+    at_touch = speed[touched[0] - 1] if touched.size else float("nan")
     return {"obstacle_force": peak, "obstacle_touched": bool(touched.size),
-            "obstacle_centre": centre.tolist()}
+            "obstacle_speed": at_touch, "obstacle_centre": centre.tolist()}
