@@ -11,6 +11,10 @@ from vistiff.experiments.stiffness_id import measure_deflection
 from vistiff.tasks import Task
 from vistiff.tasks.perturb import push_tcp
 
+#: The tiny hybrid-SAC settings every training test uses (a few seconds per run);
+#: tests derive their variants from it, e.g. ``{**TINY, "bc_weight": 1.0}``.
+TINY = {"hidden": 32, "batch_size": 16, "lr": 1e-3}
+
 #: Controller options for identification tests: no filtering, so the commanded
 #: stiffness acts from the first tick.
 UNFILTERED = {"stiffness_filter": 1.0, "target_filter": 1.0}

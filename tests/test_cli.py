@@ -28,6 +28,7 @@ def test_help_explains_the_commands() -> None:
         assert word in result.output
 
 
+@pytest.mark.slow
 def test_demo_writes_figure_metrics_and_report(tmp_path) -> None:
     out = tmp_path / "demo"
     with capture_figures() as figures:
@@ -116,6 +117,7 @@ def test_unknown_experiment() -> None:
     assert result.exit_code == 2 and "groove" in result.output
 
 
+@pytest.mark.slow
 def test_train_eval_and_hrl_experiment(tmp_path) -> None:
     pytest.importorskip("torch")
     out = tmp_path / "run"

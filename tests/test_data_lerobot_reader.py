@@ -23,9 +23,9 @@ from vistiff.data.lerobot import export_lerobot
 
 ROOT = Path(__file__).resolve().parents[1]
 READER = ROOT / ".ci-lerobot-venv" / "bin" / "python"
-pytestmark = pytest.mark.skipif(
+pytestmark = [pytest.mark.slow, pytest.mark.skipif(
     not READER.exists(), reason=f"no LeRobot reader venv at {READER.parent.parent} (.ci/run "
-                                "builds it: torch, torchvision and lerobot-dataset)")
+                                "builds it: torch, torchvision and lerobot-dataset)")]
 
 #: Each feature's source fields, in order (docs/data.md).
 SOURCE = {"observation.state": ("tcp_pos", "tcp_quat", "tcp_twist"),

@@ -17,6 +17,8 @@ from vistiff.experiments import cut
 from vistiff.skills import load_skill
 from vistiff.tasks.cut import BOARD_TOP, THRESHOLD
 
+pytestmark = pytest.mark.slow
+
 
 @pytest.fixture(scope="module")
 def result(tmp_path_factory):

@@ -8,6 +8,8 @@ from helpers import capture_figures
 
 from vistiff.experiments import force
 
+pytestmark = pytest.mark.slow
+
 
 @pytest.fixture(scope="module")
 def result(tmp_path_factory):

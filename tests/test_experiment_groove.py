@@ -14,6 +14,8 @@ from vistiff.errors import InvalidArgumentError
 from vistiff.experiments import _groove_trials, groove
 from vistiff.tasks.groove import Groove
 
+pytestmark = pytest.mark.slow
+
 
 @pytest.fixture(scope="module")
 def result(tmp_path_factory) -> tuple[dict, object]:

@@ -14,6 +14,8 @@ from helpers import capture_figures, check_verdicts
 import vistiff
 from vistiff.experiments import _screw_trials, screw
 
+pytestmark = pytest.mark.slow
+
 
 @pytest.fixture(scope="module")
 def result(tmp_path_factory):

@@ -41,6 +41,8 @@ from vistiff.errors import UnsupportedCommandError  # noqa: E402
 from vistiff.experiments.groove import _player as groove_player  # noqa: E402
 from vistiff.skills import PeriodicDMP, load_skill, save_skill  # noqa: E402
 
+pytestmark = pytest.mark.slow
+
 SERVER = Path(__file__).parent / "franky_sim_server.py"
 #: m: distance of the settled TCP from the target after a 6.2 cm move at 2000 N/m. The
 #: franky-sim arm's MuJoCo model (joint friction 1.1 Nm, its own masses) is not

@@ -7,6 +7,7 @@ import json
 
 import numpy as np
 import pytest
+from helpers import TINY
 from typer.testing import CliRunner
 
 from vistiff.backends import SafetyLayer, SafetyLimits, SimBackend
@@ -21,7 +22,6 @@ torch = pytest.importorskip("torch")
 
 from vistiff.rl.train import TrainConfig, load_agent, train  # noqa: E402
 
-TINY = {"hidden": 32, "batch_size": 16, "lr": 1e-3}
 runner = CliRunner()
 
 

@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from helpers import TINY
 
 torch = pytest.importorskip("torch")
 
@@ -16,7 +17,7 @@ from vistiff.rl.replay import ReplayBuffer  # noqa: E402
 from vistiff.rl.sac import HybridSAC, SACConfig  # noqa: E402
 from vistiff.rl.train import TrainConfig, load_agent, train  # noqa: E402
 
-TINY = {"hidden": 32, "batch_size": 16, "lr": 1e-2}
+EMA_TINY = {**TINY, "lr": 1e-2}  # a faster learner: the average must visibly lag it
 
 
 def _weights(net: torch.nn.Module) -> list[np.ndarray]:
@@ -33,7 +34,7 @@ def _random_buffer(rng: np.random.Generator) -> ReplayBuffer:
 
 def _trained(rate: float | None, updates: int, seed: int = 0) -> HybridSAC:
     rng = np.random.default_rng(seed)
-    agent = HybridSAC(3, 2, 2, SACConfig(**TINY, actor_ema=rate), seed=seed)
+    agent = HybridSAC(3, 2, 2, SACConfig(**EMA_TINY, actor_ema=rate), seed=seed)
     buf = _random_buffer(rng)
     agent.fit_obs_normalization(buf.obs)
     for _ in range(updates):
@@ -44,7 +45,7 @@ def _trained(rate: float | None, updates: int, seed: int = 0) -> HybridSAC:
 def test_the_average_is_the_ema_of_the_actor_after_each_update() -> None:
     rate = 0.3
     rng = np.random.default_rng(1)
-    agent = HybridSAC(3, 2, 2, SACConfig(**TINY, actor_ema=rate), seed=1)
+    agent = HybridSAC(3, 2, 2, SACConfig(**EMA_TINY, actor_ema=rate), seed=1)
     buf = _random_buffer(rng)
     expected = _weights(agent.policy)
     for _ in range(4):
@@ -89,7 +90,7 @@ def test_without_a_rate_the_actor_acts_and_checkpoints_are_unchanged() -> None:
 
 def test_checkpoint_and_policy_file_keep_the_average() -> None:
     a = _trained(0.05, 10, seed=3)
-    b = HybridSAC(3, 2, 2, SACConfig(**TINY, actor_ema=0.05), seed=4)
+    b = HybridSAC(3, 2, 2, SACConfig(**EMA_TINY, actor_ema=0.05), seed=4)
     b.load_state_dict(a.state_dict())
     for wa, wb in zip(_weights(a.policy_average), _weights(b.policy_average), strict=True):
         np.testing.assert_array_equal(wa, wb)
@@ -109,9 +110,10 @@ def test_bad_rates_are_refused_by_name(rate) -> None:
 def _run_config(steps: int, rate: float | None) -> TrainConfig:
     return TrainConfig(task="lift", steps=steps, seed=3, random_steps=300, eval_every=10_000,
                        eval_episodes=1, checkpoint_every=300,
-                       sac={**TINY, "lr": 1e-3, "actor_ema": rate})
+                       sac={**EMA_TINY, "lr": 1e-3, "actor_ema": rate})
 
 
+@pytest.mark.slow
 def test_the_average_leaves_learning_alone_and_resumes_exactly(tmp_path) -> None:
     train(tmp_path / "plain", _run_config(600, None), show_progress=False)
     train(tmp_path / "ema", _run_config(600, 0.1), show_progress=False)

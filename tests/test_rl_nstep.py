@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from helpers import TINY
 
 torch = pytest.importorskip("torch")
 
@@ -13,7 +14,7 @@ from vistiff.rl.replay import ReplayBuffer  # noqa: E402
 from vistiff.rl.sac import HybridSAC, SACConfig  # noqa: E402
 from vistiff.rl.train import TRAIN_COLUMNS, TrainConfig, load_checkpoint, train  # noqa: E402
 
-TINY = {"batch_size": 16, "hidden": 16, "lr": 1e-3}
+NSTEP_TINY = {**TINY, "hidden": 16}
 
 
 def _episode(nstep: NStep, rewards: list[float], terminal: bool) -> list[tuple]:
@@ -63,7 +64,7 @@ def test_the_target_bootstraps_with_gamma_to_the_horizon() -> None:
              "next_obs": torch.randn(16, 5), "done": torch.zeros(16)}
     figures = []
     for gamma, horizon in ((0.9, 2.0), (0.81, None)):
-        agent = HybridSAC(5, 3, 4, SACConfig(**TINY, gamma=gamma), seed=1)
+        agent = HybridSAC(5, 3, 4, SACConfig(**NSTEP_TINY, gamma=gamma), seed=1)
         torch.manual_seed(0)  # the same sampled next actions in both
         extra = {} if horizon is None else {"horizon": torch.full((16,), horizon)}
         figures.append(agent.update({**batch, **extra}))
@@ -83,10 +84,11 @@ def test_a_buffer_state_from_before_horizons_loads_as_one_step() -> None:
     assert again.horizon[0] == 1.0
 
 
+@pytest.mark.slow
 def test_a_run_with_n_step_returns_stores_every_call_once(tmp_path) -> None:
     config = TrainConfig(task="lift", steps=400, seed=3, random_steps=400,
                          eval_every=10_000, eval_episodes=1, checkpoint_every=400,
-                         sac=TINY, n_step=3, demo_episodes=2)
+                         sac=NSTEP_TINY, n_step=3, demo_episodes=2)
     train(tmp_path / "run", config, show_progress=False)
     state = load_checkpoint(tmp_path / "run" / "checkpoint.pt")
     buf = state["buffer"]

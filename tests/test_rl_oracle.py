@@ -113,6 +113,7 @@ def test_demonstration_noise_must_be_a_finite_non_negative_number() -> None:
             PrimitiveOracle(env, noise=bad)
 
 
+@pytest.mark.slow
 def test_a_run_stores_the_noisy_demonstration_calls(tmp_path) -> None:
     """Same seed with and without demo_noise: the first demonstration call (same scene,
     same stiffness draw) differs in its motion parameters only."""

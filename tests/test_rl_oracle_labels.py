@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from helpers import TINY
 
 torch = pytest.importorskip("torch")
 
@@ -18,7 +19,7 @@ from vistiff.rl.replay import ReplayBuffer  # noqa: E402
 from vistiff.rl.sac import HybridSAC, SACConfig  # noqa: E402
 from vistiff.rl.train import TrainConfig, load_agent, load_checkpoint, train  # noqa: E402
 
-TINY = {"hidden": 32, "batch_size": 16, "lr": 1e-3, "bc_weight": 1.0}
+LABEL_TINY = {**TINY, "bc_weight": 1.0}
 #: Observation layout of lift: TCP (3), gripper width (1), wrench force (3), cube (3), ...
 CUBE = slice(7, 10)
 
@@ -26,7 +27,7 @@ CUBE = slice(7, 10)
 def _config(steps: int = 300, **kw) -> TrainConfig:
     base = dict(task="lift", steps=steps, seed=3, random_steps=150, eval_every=10_000,
                 eval_episodes=1, checkpoint_every=300, demo_episodes=1,
-                oracle_labels=0.25, sac=TINY)
+                oracle_labels=0.25, sac=LABEL_TINY)
     return TrainConfig(**{**base, **kw})
 
 
@@ -47,11 +48,13 @@ def _check_labels(run) -> None:
     np.testing.assert_allclose(target, obs[grasps][:, CUBE] + [0.0, 0.0, -0.005], atol=1e-5)
 
 
+@pytest.mark.slow
 def test_worker_episodes_bring_their_labels(tmp_path) -> None:
     train(tmp_path / "run", _config(workers=1), show_progress=False)
     _check_labels(tmp_path / "run")
 
 
+@pytest.mark.slow
 def test_calls_are_labelled_from_their_own_states_and_resume_exactly(tmp_path) -> None:
     train(tmp_path / "whole", _config(), show_progress=False)
     _check_labels(tmp_path / "whole")
@@ -124,4 +127,4 @@ def test_bad_shares_are_refused_by_name(share) -> None:
 
 def test_labels_need_behaviour_cloning() -> None:
     with pytest.raises(InvalidArgumentError, match="oracle_labels=0.25 needs sac bc_weight"):
-        _config(sac={**TINY, "bc_weight": 0.0})
+        _config(sac={**LABEL_TINY, "bc_weight": 0.0})

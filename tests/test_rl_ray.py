@@ -8,6 +8,7 @@ import sys
 import time
 
 import pytest
+from helpers import TINY
 from typer.testing import CliRunner
 
 pytest.importorskip("torch")
@@ -15,7 +16,8 @@ pytest.importorskip("torch")
 from vistiff.cli import app  # noqa: E402
 from vistiff.rl.train import TrainConfig, load_checkpoint  # noqa: E402
 
-TINY = {"hidden": 32, "batch_size": 16, "lr": 1e-3}
+pytestmark = pytest.mark.slow
+
 
 
 def _episodes(path) -> list[float]:

@@ -7,6 +7,7 @@ import json
 
 import numpy as np
 import pytest
+from helpers import TINY
 
 torch = pytest.importorskip("torch")
 
@@ -24,8 +25,6 @@ from vistiff.rl.train import (  # noqa: E402
     train,
 )
 
-TINY = {"hidden": 32, "batch_size": 16, "lr": 1e-3}
-
 
 def _toy_reward(c: float, k: int, a: np.ndarray) -> float:
     """Primitive 1 is right for c > 0, primitive 2 for c < 0; its parameter should be c/2."""
@@ -33,6 +32,7 @@ def _toy_reward(c: float, k: int, a: np.ndarray) -> float:
     return float(k == good) * (1.0 - (a[0] - c / 2.0) ** 2)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("independent_heads", [False, True])
 def test_hybrid_sac_finds_the_right_primitive_and_parameter(independent_heads) -> None:
     torch.set_num_threads(1)
@@ -81,6 +81,7 @@ def _as_old_checkpoint(path) -> None:
     torch.save(state, path)
 
 
+@pytest.mark.slow
 def test_resumed_run_ends_with_the_same_parameters(tmp_path) -> None:
     train(tmp_path / "whole", _config(), show_progress=False)
     train(tmp_path / "split", _config(steps=300), show_progress=False)
@@ -96,6 +97,7 @@ def test_resumed_run_ends_with_the_same_parameters(tmp_path) -> None:
     assert metrics["atomic_steps"] == 600 and 0.0 <= metrics["success_rate"] <= 1.0
 
 
+@pytest.mark.slow
 def test_a_version_1_checkpoint_resumes_with_the_new_columns_empty(tmp_path) -> None:
     run = tmp_path / "run"
     train(run, _config(steps=300), show_progress=False)
@@ -122,6 +124,7 @@ def test_env_options_shape_the_training_environment(tmp_path) -> None:
         _config(env_options={"aff_penalti": 1.0})
 
 
+@pytest.mark.slow
 def test_short_lift_run_beats_the_random_policy(tmp_path) -> None:
     """Successes take far longer (see docs/results.md); 1500 atomic steps already learn to
     stop paying the affordance penalty that a random policy pays on most calls."""
@@ -148,6 +151,7 @@ def test_wall_clock_limit_stops_at_an_episode_end(tmp_path) -> None:
     assert 150 <= res["atomic_steps"] < 100_000 and res["atomic_steps"] % 150 == 0
 
 
+@pytest.mark.slow
 def test_a_run_stopped_by_its_clock_resumes_under_a_longer_limit(tmp_path) -> None:
     """Stopped by max_wall_s, a run resumed with a new limit ends where an uninterrupted
     run of the same steps ends, parameters and all."""
@@ -226,6 +230,7 @@ def test_bad_training_options_are_rejected(kwargs, match) -> None:
         _config(**kwargs)
 
 
+@pytest.mark.slow
 def test_demonstrations_are_the_oracle_episodes_and_count_as_experience(tmp_path) -> None:
     """The first rows are oracle episodes: their returns equal the oracle's own, replayed
     independently at the documented seeds and stiffness draws."""
@@ -246,6 +251,7 @@ def test_demonstrations_are_the_oracle_episodes_and_count_as_experience(tmp_path
         _config(demo_episodes=-1)
 
 
+@pytest.mark.slow
 def test_observations_are_standardised_by_the_data_before_the_first_update(tmp_path) -> None:
     run = tmp_path / "run"
     train(run, _config(sac={**TINY, "normalize_obs": True}), show_progress=False)
@@ -303,6 +309,7 @@ def test_temperatures_stay_under_their_bound() -> None:
             SACConfig(max_alpha=bad)
 
 
+@pytest.mark.slow
 def test_demonstrations_stay_in_the_buffer_and_fill_their_share_of_batches(tmp_path) -> None:
     run = tmp_path / "run"
     train(run, _config(steps=450, demo_episodes=2, demo_fraction=0.5), show_progress=False)
@@ -359,6 +366,7 @@ def _demo_share(demo_reward: float, bc_weight: float, bc_filter: bool = True
     return float(torch.softmax(logits, -1)[0, 2]), torch.tanh(mean[0, 2]).numpy()
 
 
+@pytest.mark.slow
 def test_behaviour_cloning_follows_demonstrations_the_critic_does_not_rate_lower() -> None:
     """Paid like any action, the demonstrated primitive and parameters are learnt (a
     flat critic alone leaves them at chance); paid less, the Q-filter drops them and the
@@ -377,6 +385,7 @@ def test_behaviour_cloning_follows_demonstrations_the_critic_does_not_rate_lower
             SACConfig(bc_weight=bad)
 
 
+@pytest.mark.slow
 def test_behaviour_cloning_without_the_q_filter_clones_demonstrations_paid_less() -> None:
     """Without the filter the demonstrations are cloned whatever the critic says: paid
     less than the other actions, the demonstrated primitive still gains over no cloning."""
@@ -414,6 +423,7 @@ def test_the_best_policy_is_the_latest_one_that_scored_the_best_evaluation(tmp_p
     assert kept[4][0] == expected[0] and np.allclose(kept[4][1], expected[1])
 
 
+@pytest.mark.slow
 def test_a_run_drawing_from_its_demonstrations_resumes_exactly(tmp_path) -> None:
     """Split after the demonstrations, the resumed run keeps them and their batch share:
     it ends with the parameters of the uninterrupted run."""

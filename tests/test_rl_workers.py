@@ -11,6 +11,7 @@ import time
 
 import numpy as np
 import pytest
+from helpers import TINY
 
 torch = pytest.importorskip("torch")
 
@@ -24,7 +25,8 @@ from vistiff.rl.workers import (  # noqa: E402
     worker_seed,
 )
 
-TINY = {"hidden": 32, "batch_size": 16, "lr": 1e-3}
+pytestmark = pytest.mark.slow
+
 
 
 def _config(**kw) -> TrainConfig:

@@ -25,9 +25,9 @@ from vistiff.data import load_demos
 from vistiff.teach import KeyboardDevice, StiffnessInterface
 
 MISSING = [tool for tool in ("Xvfb", "xdotool") if shutil.which(tool) is None]
-pytestmark = pytest.mark.skipif(
+pytestmark = [pytest.mark.slow, pytest.mark.skipif(
     bool(MISSING), reason=f"{' and '.join(MISSING)} not installed (apt-get install xvfb "
-                          "xdotool): no X display to test the viewer on")
+                          "xdotool): no X display to test the viewer on")]
 WAIT_S = 90.0  # starting vistiff compiles its kernels: generous under load
 
 
