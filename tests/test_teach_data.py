@@ -15,6 +15,7 @@ import pytest
 
 import vistiff
 from vistiff.data import FIELDS, DemoRecorder, load_demos
+from vistiff.errors import LeftOpenWarning
 from vistiff.teach import (
     DeviceUnavailableError,
     GamepadDevice,
@@ -123,12 +124,14 @@ def test_recording_killed_mid_demo_keeps_all_flushed_data(tmp_path) -> None:
     finally:
         os.kill(child.pid, signal.SIGKILL)
         child.wait()
-    demos = load_demos(path)
+    with pytest.warns(LeftOpenWarning, match="left open by its writer"):
+        demos = load_demos(path)  # its superblock still says "open for writing"
     assert len(demos) == 1 and not demos[0].attrs["complete"]
     n = len(demos[0])
     assert n > 500  # most of the samples written before the kill survived
     np.testing.assert_allclose(demos[0]["time"], np.arange(n) * 0.001)
-    with pytest.raises(ValueError, match="not recorded to its end"):
+    with pytest.raises(ValueError, match="not recorded to its end"), \
+            pytest.warns(LeftOpenWarning):
         load_demos(path, allow_incomplete=False)
 
 

@@ -44,6 +44,36 @@ class DropoutWarning(UserWarning):
     """Short NaN gaps (sensor dropouts) in a recording were bridged by interpolation."""
 
 
+class DamagedFileError(InvalidArgumentError):
+    """Recorded data failed its checksum or could not be read back: the file is damaged.
+
+    Attributes
+    ----------
+    path : str
+        The file.
+    episode, field : str or None
+        Where the damage was found (None where it is in the file's structure).
+    """
+
+    def __init__(self, message: str, path: str, episode: str | None = None,
+                 field: str | None = None) -> None:
+        super().__init__(message)
+        self.path, self.episode, self.field = path, episode, field
+
+
+class DamagedDataWarning(UserWarning):
+    """Reading with ``salvage``: a damaged episode was left out (named in the message)."""
+
+
+class UncheckedDataWarning(UserWarning):
+    """A file was written without checksums (an older vistiff): damage in it goes unseen."""
+
+
+class LeftOpenWarning(UserWarning):
+    """A file's writer left it open (killed mid-recording, or still writing): it is read as
+    of its last flush."""
+
+
 class SkillFileError(VistiffError, ValueError):
     """A skill file is missing, corrupted, foreign, or of an unknown version or kind."""
 

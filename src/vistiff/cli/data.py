@@ -3,6 +3,9 @@
 from __future__ import annotations
 
 import json
+import warnings
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Annotated
 
@@ -14,6 +17,19 @@ from vistiff.cli._app import console, data_app
 FORMATS = ("lerobot", "robomimic")
 
 
+@contextmanager
+def _warnings_shown() -> Iterator[None]:
+    """Print each warning raised inside the block as one plain line (what was left out,
+    unchecked or left open), not as Python's source-line report."""
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        try:
+            yield
+        finally:
+            for w in caught:
+                console.print(f"[yellow]warning:[/yellow] {escape(str(w.message))}")
+
+
 @data_app.command("export")
 def data_export(
     demos: Annotated[Path, typer.Argument(help="A vistiff demo file (HDF5).")],
@@ -21,6 +37,9 @@ def data_export(
     format_: Annotated[str, typer.Option("--format", help="lerobot (v3.0) or robomimic.")]
     = "lerobot",
     force: Annotated[bool, typer.Option(help="Replace an existing OUT.")] = False,
+    salvage: Annotated[bool, typer.Option(help="Export the undamaged demonstrations of a "
+                                               "damaged file, naming those left out.")]
+    = False,
 ) -> None:
     """Export demonstrations, stiffness as its own feature (action.stiffness; robomimic:
     action_dict/stiffness). Written beside OUT and renamed when complete."""
@@ -34,16 +53,16 @@ def data_export(
         raise typer.Exit(2)
     start = time.perf_counter()
     try:
-        with console.status(f"exporting {demos} as {format_}"):
+        with _warnings_shown(), console.status(f"exporting {demos} as {format_}"):
             if format_ == "lerobot":
                 from vistiff.data.lerobot import export_lerobot
 
-                res = export_lerobot(demos, out, force=force)
+                res = export_lerobot(demos, out, force=force, salvage=salvage)
                 n, frames = res["total_episodes"], res["total_frames"]
             else:
                 from vistiff.data.robomimic import export_robomimic
 
-                res = export_robomimic(demos, out, force=force)
+                res = export_robomimic(demos, out, force=force, salvage=salvage)
                 n, frames = res["demos"], res["frames"]
     except (VistiffError, ValueError, ImportError) as exc:
         console.print(f"[red]error:[/red] {escape(str(exc))}")
@@ -84,13 +103,16 @@ def data_import(
 def data_info(
     path: Annotated[Path, typer.Argument(help="Demo file, robomimic file or LeRobot folder.")],
     json_out: Annotated[bool, typer.Option("--json", help="Print JSON.")] = False,
+    salvage: Annotated[bool, typer.Option(help="Summarise the undamaged demonstrations of "
+                                               "a damaged demo file.")] = False,
 ) -> None:
     """Episodes, duration, rates, features with units, stiffness range, completeness."""
     from vistiff.data.info import info
     from vistiff.errors import VistiffError
 
     try:
-        res = info(path)
+        with _warnings_shown():
+            res = info(path, salvage=salvage)
     except (VistiffError, ValueError, ImportError) as exc:
         console.print(f"[red]error:[/red] {escape(str(exc))}")
         raise typer.Exit(2) from None

@@ -68,7 +68,7 @@ def _superblock(path: Path) -> bytes | None:
     with open(path, "rb") as fh:
         head = fh.read(_SUPERBLOCK)
     if not head.startswith(SIGNATURE):
-        raise InvalidArgumentError(f"{path} is not an HDF5 file (no HDF5 signature)")
+        raise InvalidArgumentError(f"{path} is not a readable HDF5 file (no HDF5 signature)")
     if len(head) < _SUPERBLOCK or head[8] not in (2, 3) or head[9:11] != b"\x08\x08":
         return None
     if lookup3(head[:44]) != struct.unpack_from("<I", head, 44)[0]:

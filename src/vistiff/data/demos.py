@@ -30,11 +30,18 @@ file holding everything up to the last flush. A one-element dataset
 ``complete`` (written in SWMR mode, so no structural change is needed at the
 end) turns 1 only when the demonstration ended normally. Only creating a new
 demonstration group happens outside SWMR mode.
+
+Every dataset carries HDF5's Fletcher-32 checksum per chunk, and the reader
+verifies it: damaged data is refused with its demonstration and field named
+(:class:`~vistiff.errors.DamagedFileError`), or left out with ``salvage=True``.
+Files are read without SWMR and in bounded time (:mod:`vistiff.data._hdf5`): a
+truncated or damaged file raises at once instead of waiting for a writer.
 """
 
 from __future__ import annotations
 
 import time as _time
+import warnings
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -43,7 +50,14 @@ import h5py
 import numpy as np
 
 from vistiff._checks import positive_int
-from vistiff.errors import InvalidArgumentError
+from vistiff.data._hdf5 import open_for_reading
+from vistiff.errors import (
+    DamagedDataWarning,
+    DamagedFileError,
+    InvalidArgumentError,
+    LeftOpenWarning,
+    UncheckedDataWarning,
+)
 
 FORMAT = "vistiff-demos-1"
 
@@ -148,7 +162,8 @@ class DemoRecorder:
                             "record_hz": float(record_hz)})
             self._sets = {
                 key: g.create_dataset(key, shape=(0, *shape), maxshape=(None, *shape),
-                                      chunks=(self.chunk, *shape), dtype="f8")
+                                      chunks=(self.chunk, *shape), dtype="f8",
+                                      fletcher32=True)
                 for key, shape in FIELDS.items()
             }
             self._complete = g.create_dataset("complete", data=np.zeros(1, dtype="i1"))
@@ -308,9 +323,9 @@ def write_demo(path: str | Path, attrs: dict[str, Any], fields: dict[str, np.nda
         g = f["data"].create_group(name)
         g.attrs.update(attrs)
         for key, value in arrays.items():
-            g.create_dataset(key, data=value)
+            g.create_dataset(key, data=value, fletcher32=True)
         for key, value in (calls or {}).items():
-            g.create_dataset(f"calls/{key}", data=value)
+            g.create_dataset(f"calls/{key}", data=value, fletcher32=True)
         # Last: a write cut short leaves a demo marked incomplete.
         g.create_dataset("complete", data=np.full(1, int(complete), dtype="i1"))
     return name
@@ -333,7 +348,8 @@ def _check_block(where: str, arrays: dict[str, np.ndarray]) -> None:
         raise InvalidArgumentError(f"{where}: 'cmd_stiffness' must be non-negative")
 
 
-def load_demos(path: str | Path, allow_incomplete: bool = True) -> list[Demo]:
+def load_demos(path: str | Path, allow_incomplete: bool = True,
+               salvage: bool = False) -> list[Demo]:
     """Load and validate every demonstration in ``path``.
 
     Parameters
@@ -343,52 +359,104 @@ def load_demos(path: str | Path, allow_incomplete: bool = True) -> list[Demo]:
     allow_incomplete : bool
         Accept demonstrations whose recording was interrupted (kept up to the
         last flush); otherwise they raise.
+    salvage : bool
+        Leave out damaged demonstrations (a :class:`~vistiff.errors.DamagedDataWarning`
+        names each) instead of refusing the file.
 
     Raises
     ------
     ValueError
-        On a missing or unreadable file, a wrong format, missing fields or
-        attributes, fields of unequal length, wrong shapes or non-finite data.
+        On a missing, truncated or unreadable file, a wrong format, missing fields or
+        attributes, fields of unequal length, wrong shapes or non-finite data;
+        :class:`~vistiff.errors.DamagedFileError` (a ``ValueError``) on data that fails
+        its checksum, naming the demonstration and the field.
     """
     path = Path(path)
     if not path.is_file():
         raise InvalidArgumentError(f"no demonstration file at {path}")
-    try:
-        f = h5py.File(path, "r", libver="latest", swmr=True)
-    except (OSError, RuntimeError) as exc:  # a truncated superblock raises RuntimeError
-        raise InvalidArgumentError(f"{path} is not a readable HDF5 file: {exc}") from exc
-    demos = []
+    f, left_open = open_for_reading(path)
+    if left_open:
+        warnings.warn(f"{path} was left open by its writer (killed mid-recording, or still "
+                      "writing): read as of its last flush", LeftOpenWarning, stacklevel=2)
+    demos, unchecked = [], []
     with f:
-        data = f.get("data")
-        if data is None or data.attrs.get("format") != FORMAT:
-            raise InvalidArgumentError(f"{path} is not a vistiff demonstration file "
-                                       f"(expected /data with format {FORMAT!r})")
+        data = _data_group(f, path)
         for name in sorted((n for n in data if _is_demo(n)), key=lambda n: int(n[5:])):
-            g, where = data[name], f"{path}:{name}"
-            missing = [a for a in REQUIRED_ATTRS if a not in g.attrs]
-            if missing:
-                raise InvalidArgumentError(f"{where} lacks attributes {missing}")
-            complete = "complete" in g and bool(g["complete"][0])
-            if not complete and not allow_incomplete:
-                raise InvalidArgumentError(f"{where} was not recorded to its end")
-            fields = _read_fields(where, g)
-            if len(fields["time"]) == 0:
-                if complete:
-                    raise InvalidArgumentError(f"{where} holds no samples")
-                continue  # interrupted before its first flush: nothing to keep
-            calls = _read_calls(where, g, fields)
-            demos.append(Demo(name, fields, {**dict(g.attrs), "complete": complete}, calls))
+            try:
+                demo = _read_demo(data, name, path, allow_incomplete, unchecked)
+            except DamagedFileError as exc:
+                if not salvage:
+                    raise
+                warnings.warn(f"left out: {exc}", DamagedDataWarning, stacklevel=2)
+                continue
+            if demo is not None:
+                demos.append(demo)
+    if unchecked:
+        warnings.warn(f"{path} was written without checksums ({', '.join(unchecked[:3])}"
+                      f"{' …' if len(unchecked) > 3 else ''}): damage to its data cannot be "
+                      "detected", UncheckedDataWarning, stacklevel=2)
     return demos
 
 
-def _read_fields(where: str, g: h5py.Group) -> dict[str, np.ndarray]:
+def _data_group(f: h5py.File, path: Path) -> h5py.Group:
+    try:
+        data = f.get("data")
+        ok = data is not None and data.attrs.get("format") == FORMAT
+    except (OSError, RuntimeError, KeyError) as exc:
+        raise DamagedFileError(f"{path}: its /data group cannot be read ({exc})",
+                               str(path)) from exc
+    if not ok:
+        raise InvalidArgumentError(f"{path} is not a vistiff demonstration file "
+                                   f"(expected /data with format {FORMAT!r})")
+    return data
+
+
+def _read_demo(data: h5py.Group, name: str, path: Path, allow_incomplete: bool,
+               unchecked: list[str]) -> Demo | None:
+    """One demonstration group, validated; None if it was interrupted before its first
+    flush. Structure that HDF5 cannot read is damage, as is data failing its checksum."""
+    where = f"{path}:{name}"
+    try:
+        g = data[name]
+        attrs = dict(g.attrs)
+        complete = "complete" in g and bool(g["complete"][0])
+    except (OSError, RuntimeError, KeyError) as exc:
+        raise DamagedFileError(f"{where} cannot be read ({exc})", str(path), name) from exc
+    missing = [a for a in REQUIRED_ATTRS if a not in attrs]
+    if missing:
+        raise InvalidArgumentError(f"{where} lacks attributes {missing}")
+    if not complete and not allow_incomplete:
+        raise InvalidArgumentError(f"{where} was not recorded to its end")
+    fields = _read_fields(where, g, unchecked)
+    if len(fields["time"]) == 0:
+        if complete:
+            raise InvalidArgumentError(f"{where} holds no samples")
+        return None  # interrupted before its first flush: nothing to keep
+    calls = _read_calls(where, g, fields, unchecked)
+    return Demo(name, fields, {**attrs, "complete": complete}, calls)
+
+
+def _read_dataset(where: str, g: h5py.Group, key: str, unchecked: list[str]) -> np.ndarray:
+    """``g[key]`` read whole; a checksum failure or unreadable chunk is damage."""
+    try:
+        ds = g[key]
+        if not ds.fletcher32 and not unchecked:
+            unchecked.append(f"{where}/{key}")
+        return ds[()]
+    except (OSError, RuntimeError) as exc:
+        path, _, episode = where.rpartition(":")
+        raise DamagedFileError(f"{where}/{key} is damaged: it fails its checksum or cannot "
+                               f"be read ({exc})", path, episode, key) from exc
+
+
+def _read_fields(where: str, g: h5py.Group, unchecked: list[str]) -> dict[str, np.ndarray]:
     """The required and the optional per-sample fields of one demo group, validated."""
     shapes = {**FIELDS, **{k: s for k, (s, _) in OPTIONAL_FIELDS.items() if k in g}}
     fields = {}
     for key, shape in shapes.items():
         if key not in g:
             raise InvalidArgumentError(f"{where} lacks the field {key!r}")
-        arr = g[key][()]
+        arr = _read_dataset(where, g, key, unchecked)
         if arr.shape[1:] != shape:
             raise InvalidArgumentError(
                 f"{where}/{key} has samples of shape {arr.shape[1:]}, expected {shape}")
@@ -403,15 +471,15 @@ def _read_fields(where: str, g: h5py.Group) -> dict[str, np.ndarray]:
     return fields
 
 
-def _read_calls(where: str, g: h5py.Group,
-                fields: dict[str, np.ndarray]) -> dict[str, np.ndarray] | None:
+def _read_calls(where: str, g: h5py.Group, fields: dict[str, np.ndarray],
+                unchecked: list[str]) -> dict[str, np.ndarray] | None:
     """The per-call table ``calls/`` of one demo group, validated; None if it has none."""
     if "calls" not in g:
         return None
     missing = [k for k in CALL_FIELDS if k not in g["calls"]]
     if missing:
         raise InvalidArgumentError(f"{where}/calls lacks the columns {missing}")
-    calls = {k: g["calls"][k][()] for k in CALL_FIELDS}
+    calls = {k: _read_dataset(f"{where}/calls", g["calls"], k, unchecked) for k in CALL_FIELDS}
     _check_calls(where, calls, fields)
     return calls
 

@@ -5,12 +5,12 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-import h5py
 import numpy as np
 
+from vistiff.data._hdf5 import open_for_reading
 from vistiff.data.demos import FORMAT, load_demos
 from vistiff.data.features import EPISODE_FEATURES, FEATURES, primitive_names
-from vistiff.errors import InvalidArgumentError
+from vistiff.errors import DamagedFileError, InvalidArgumentError
 
 
 def _policy(names: list[str], calls: list[np.ndarray], rewards: list[np.ndarray]) -> dict:
@@ -40,13 +40,17 @@ def _summary(kind: str, lengths: list[int], rate: float, k: np.ndarray,
             "all_complete": bool(all(complete)), **(policy or {})}
 
 
-def info(path: str | Path) -> dict:
+def info(path: str | Path, salvage: bool = False) -> dict:
     """Episodes, frames, rate, duration, features with units, stiffness range, completeness.
+
+    ``salvage``: for a vistiff demo file, summarise the undamaged demonstrations and leave
+    out the damaged ones (see :func:`vistiff.data.load_demos`).
 
     Raises
     ------
     InvalidArgumentError
-        When ``path`` is none of the three kinds.
+        When ``path`` is none of the three kinds, or is truncated or damaged
+        (:class:`~vistiff.errors.DamagedFileError`).
     """
     path = Path(path)
     if path.is_dir():
@@ -66,15 +70,18 @@ def info(path: str | Path) -> dict:
                              [e["next.reward"] for e in eps])
         return _summary("lerobot v3", [len(e["timestamp"]) for e in eps], float(meta["fps"]),
                         k, [True] * len(eps), policy)
+    f, _ = open_for_reading(path)
     try:
-        with h5py.File(path, "r") as f:
+        with f:
             kind = f["data"].attrs.get("format") if "data" in f else None
             robomimic = "env_args" in f["data"].attrs if "data" in f else False
-    except (OSError, RuntimeError) as exc:
-        raise InvalidArgumentError(f"{path} is no readable HDF5 file or dataset folder: "
-                                   f"{exc}") from exc
+    except (OSError, RuntimeError, KeyError) as exc:
+        raise DamagedFileError(f"{path}: its /data group cannot be read ({exc})",
+                               str(path)) from exc
     if kind == FORMAT:
-        demos = load_demos(path)
+        demos = load_demos(path, salvage=salvage)
+        if not demos:
+            raise InvalidArgumentError(f"{path} holds no demonstration to summarise")
         k = np.concatenate([d["cmd_stiffness"] for d in demos])
         names = primitive_names(demos)
         policy = None if names is None else _policy(
@@ -83,7 +90,16 @@ def info(path: str | Path) -> dict:
                         float(demos[0].attrs["record_hz"]), k,
                         [bool(d.attrs["complete"]) for d in demos], policy)
     if robomimic:
-        with h5py.File(path, "r") as f:
+        return _robomimic(path)
+    raise InvalidArgumentError(f"{path} is neither a vistiff demo file, a robomimic file "
+                               "nor a LeRobot dataset folder")
+
+
+def _robomimic(path: Path) -> dict:
+    """The summary of a robomimic file; anything unreadable or missing in it is damage."""
+    f, _ = open_for_reading(path)
+    try:
+        with f:
             env = json.loads(f["data"].attrs["env_args"])
             groups = [f["data"][n] for n in f["data"]]
             k = np.concatenate([g["action_dict/stiffness"][()] for g in groups])
@@ -94,5 +110,6 @@ def info(path: str | Path) -> dict:
             return _summary("robomimic", [int(g.attrs["num_samples"]) for g in groups],
                             float(env["env_kwargs"]["record_hz"]), k,
                             [bool(g.attrs.get("complete", True)) for g in groups], policy)
-    raise InvalidArgumentError(f"{path} is neither a vistiff demo file, a robomimic file "
-                               "nor a LeRobot dataset folder")
+    except (OSError, RuntimeError, KeyError, TypeError, ValueError) as exc:
+        raise DamagedFileError(f"{path}: a robomimic file, but {type(exc).__name__}: {exc}",
+                               str(path)) from exc

@@ -169,7 +169,7 @@ def _write_calls(root: Path, demos: list[Demo], starts: list[int]) -> None:
 
 
 def export_lerobot(source: str | Path, out: str | Path, force: bool = False,
-                   robot_type: str = "franka_panda") -> dict:
+                   robot_type: str = "franka_panda", salvage: bool = False) -> dict:
     """Write the demonstrations in ``source`` (a vistiff demo file) as a LeRobot v3.0 dataset.
 
     Parameters
@@ -180,6 +180,8 @@ def export_lerobot(source: str | Path, out: str | Path, force: bool = False,
         Dataset folder to create; built beside it and renamed when complete.
     force : bool
         Replace an existing ``out``.
+    salvage : bool
+        Export the undamaged demonstrations, leaving out (and warning about) damaged ones.
 
     Returns
     -------
@@ -188,7 +190,7 @@ def export_lerobot(source: str | Path, out: str | Path, force: bool = False,
     """
     import datasets
 
-    demos = load_demos(source)
+    demos = load_demos(source, salvage=salvage)
     if not demos:
         raise InvalidArgumentError(f"source={str(source)!r} holds no demonstration")
     fps = _fps(demos)

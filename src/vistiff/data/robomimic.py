@@ -70,15 +70,17 @@ def _write_demo(g: h5py.Group, demo: Demo) -> None:
                         "vistiff_success": bool(demo.attrs.get("success", False))})
 
 
-def export_robomimic(source: str | Path, out: str | Path, force: bool = False) -> dict:
-    """Write the demonstrations in ``source`` as a robomimic HDF5 file ``out``.
+def export_robomimic(source: str | Path, out: str | Path, force: bool = False,
+                     salvage: bool = False) -> dict:
+    """Write the demonstrations in ``source`` as a robomimic HDF5 file ``out``
+    (``salvage``: the undamaged ones, warning about each damaged one left out).
 
     Returns
     -------
     dict
         ``demos``, ``frames`` and ``env_args``.
     """
-    demos = load_demos(source)
+    demos = load_demos(source, salvage=salvage)
     if not demos:
         raise InvalidArgumentError(f"source={str(source)!r} holds no demonstration")
     env_args = _env_args(demos)

@@ -1,0 +1,216 @@
+"""Demo files you can trust: bounded-time reads of damaged files, checksums that catch
+damaged data, salvage of the rest, and a fuzzed matrix of damaged files (a fixed sample in
+the default run, 240 cases in the slow set)."""
+
+from __future__ import annotations
+
+import faulthandler
+import os
+import struct
+import subprocess
+import sys
+import time
+import warnings
+from pathlib import Path
+
+import h5py
+import numpy as np
+import pytest
+
+from vistiff.data import DemoRecorder, load_demos
+from vistiff.data._hdf5 import lookup3
+from vistiff.errors import (
+    DamagedDataWarning,
+    DamagedFileError,
+    UncheckedDataWarning,
+    VistiffError,
+)
+
+DEMOS, SAMPLES = 3, 3000
+
+
+def _sample(i: int, rng: np.random.Generator) -> dict:
+    return {"time": i * 0.01, "cmd_pos": rng.random(3), "cmd_quat": np.array([1.0, 0, 0, 0]),
+            "cmd_stiffness": np.full(6, 300.0), "tcp_pos": rng.random(3),
+            "tcp_quat": np.array([1.0, 0, 0, 0]), "tcp_twist": rng.random(6),
+            "wrench": rng.random(6), "gripper": 0.04}
+
+
+@pytest.fixture(scope="module")
+def recorded(tmp_path_factory) -> Path:
+    """Three demonstrations of 3000 samples, recorded as the teaching loop records them."""
+    path = tmp_path_factory.mktemp("files") / "demos.h5"
+    rng = np.random.default_rng(0)
+    rec = DemoRecorder(path, chunk=500)
+    for _ in range(DEMOS):
+        rec.start("cut", 0, "virtual", 1000.0, 100.0)
+        for i in range(SAMPLES):
+            rec.append(**_sample(i, rng))
+        rec.stop()
+    return path
+
+
+def _same(a, b) -> bool:
+    return [d.name for d in a] == [d.name for d in b] and all(
+        all(np.array_equal(x[k], y[k]) for k in x.fields) for x, y in zip(a, b, strict=True))
+
+
+def test_lookup3_reproduces_the_checksums_hdf5_stores_in_its_superblocks(recorded,
+                                                                         tmp_path) -> None:
+    other = tmp_path / "other.h5"
+    with h5py.File(other, "w", libver="latest") as f:
+        f.create_dataset("x", data=np.arange(10))
+    for path in (recorded, other):
+        head = path.read_bytes()[:48]
+        assert lookup3(head[:44]) == struct.unpack_from("<I", head, 44)[0]
+    # Bob Jenkins' published test value: hashlittle("Four score and seven years ago", 30, 0).
+    assert lookup3(b"Four score and seven years ago") == 0x17770551
+
+
+def test_a_truncated_file_is_refused_at_once_and_export_does_not_hang(recorded,
+                                                                      tmp_path) -> None:
+    data = recorded.read_bytes()
+    for cut in (len(data) // 4, len(data) // 2, len(data) - 1000):
+        trunc = tmp_path / f"trunc_{cut}.h5"
+        trunc.write_bytes(data[:cut])
+        with pytest.raises(VistiffError, match=f"truncated: {cut} of the {len(data)} bytes"):
+            load_demos(trunc)
+    # What hung before (h5py's SWMR reader waiting on the missing metadata): the CLI.
+    start = time.perf_counter()
+    cli = "from vistiff.cli import app; app()"
+    res = subprocess.run([sys.executable, "-c", cli, "data", "export", str(trunc),
+                          "--format", "robomimic", "--out", str(tmp_path / "x.hdf5")],
+                         capture_output=True, text=True, timeout=120)
+    assert res.returncode == 2 and "truncated" in res.stdout, res.stdout + res.stderr
+    assert not (tmp_path / "x.hdf5").exists()
+    print(f"CLI on a truncated file: {time.perf_counter() - start:.1f} s")
+
+
+def test_zeroed_data_is_refused_naming_its_demo_and_field_and_salvage_keeps_the_rest(
+        recorded, tmp_path) -> None:
+    """50 kB zeroed in the middle of the file, as in the report: refused by checksum; with
+    salvage, the other demonstrations read back equal to the original."""
+    data = bytearray(recorded.read_bytes())
+    mid = len(data) // 2
+    data[mid:mid + 50_000] = bytes(50_000)
+    bad = tmp_path / "zeroed.h5"
+    bad.write_bytes(bytes(data))
+    with pytest.raises(DamagedFileError) as err:
+        load_demos(bad)
+    assert err.value.path == str(bad) and err.value.episode.startswith("demo_")
+    assert err.value.field in err.value.args[0] and "checksum" in err.value.args[0]
+    with pytest.warns(DamagedDataWarning, match=err.value.episode):
+        kept = load_demos(bad, salvage=True)
+    original = {d.name: d for d in load_demos(recorded)}
+    assert 0 < len(kept) < DEMOS and err.value.episode not in {d.name for d in kept}
+    assert _same(kept, [original[d.name] for d in kept])
+
+
+def test_a_file_written_without_checksums_loads_with_a_warning(recorded, tmp_path) -> None:
+    old = tmp_path / "old.h5"
+    with h5py.File(recorded, "r") as src, h5py.File(old, "w", libver="latest") as dst:
+        dst.create_group("data").attrs.update(src["data"].attrs)
+        for name, g in src["data"].items():
+            out = dst["data"].create_group(name)
+            out.attrs.update(g.attrs)
+            for key, ds in g.items():
+                out.create_dataset(key, data=ds[()])  # no fletcher32: an older vistiff
+    with pytest.warns(UncheckedDataWarning, match="without checksums"):
+        assert _same(load_demos(old), load_demos(recorded))
+
+
+def _damage(data: bytes, kind: str, rng: np.random.Generator) -> bytes:
+    """One damaged variant of ``data`` (``kind``: see :data:`KINDS`)."""
+    b, n = bytearray(data), len(data)
+    if kind == "truncate":
+        return bytes(b[:int(rng.integers(0, n))])
+    if kind in ("zero", "random"):
+        start, size = int(rng.integers(0, n)), int(rng.integers(1, 60_000))
+        end = min(n, start + size)
+        b[start:end] = bytes(end - start) if kind == "zero" else rng.bytes(end - start)
+        return bytes(b)
+    if kind == "bitflip":
+        for pos in rng.integers(0, n, size=int(rng.integers(1, 9))):
+            b[int(pos)] ^= 1 << int(rng.integers(0, 8))
+        return bytes(b)
+    if kind == "huge":  # the superblock's end of file, or any 8 bytes, set enormous
+        pos = 28 if rng.random() < 0.5 else int(rng.integers(0, n - 8))
+        struct.pack_into("<Q", b, pos, 2 ** 62)
+        return bytes(b)
+    raise ValueError(kind)
+
+
+KINDS = ("truncate", "zero", "random", "bitflip", "huge")
+
+
+def _salvaged(path: Path, original: list) -> str:
+    """A refused file read again with salvage: refused, or the demos it keeps are equal to
+    the original's of the same name."""
+    by_name = {d.name: d for d in original}
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            kept = load_demos(path, salvage=True)
+    except VistiffError as exc:
+        assert str(path) in str(exc), exc
+        return "refused"
+    assert _same(kept, [by_name[d.name] for d in kept]), "salvaged data differs"
+    return f"salvaged {len(kept)} of {len(original)}"
+
+
+def _outcomes(recorded: Path, tmp: Path, n_per_kind: int, seed: int) -> dict:
+    """Every damaged variant's outcome: refused (a vistiff error naming the file), salvaged
+    or loaded equal to the original; anything else fails here. A hang dumps the stacks and
+    ends the run (faulthandler) instead of waiting."""
+    original = load_demos(recorded)
+    data = recorded.read_bytes()
+    rng = np.random.default_rng(seed)
+    counts, longest = {}, 0.0
+    for kind in KINDS:
+        for i in range(n_per_kind):
+            path = tmp / f"{kind}_{i}.h5"
+            path.write_bytes(_damage(data, kind, rng))
+            start = time.perf_counter()
+            faulthandler.dump_traceback_later(60, exit=True)
+            try:
+                with warnings.catch_warnings():
+                    warnings.simplefilter("ignore")
+                    got = load_demos(path)
+                outcome = "equal" if _same(got, original) else "DIFFERENT"
+            except VistiffError as exc:
+                assert str(path) in str(exc), exc
+                outcome = _salvaged(path, original)
+            finally:
+                faulthandler.cancel_dump_traceback_later()
+            longest = max(longest, time.perf_counter() - start)
+            assert outcome != "DIFFERENT", f"{kind} #{i}: loaded data differs"
+            counts[kind, outcome] = counts.get((kind, outcome), 0) + 1
+            path.unlink()
+    return {"counts": counts, "longest_s": longest}
+
+
+def test_odd_files_are_refused_by_name(recorded, tmp_path) -> None:
+    empty = tmp_path / "empty.h5"
+    empty.write_bytes(b"")
+    npz = tmp_path / "skill.h5"
+    np.savez(tmp_path / "skill.npz", x=np.zeros(3))
+    npz.write_bytes((tmp_path / "skill.npz").read_bytes())
+    loop = tmp_path / "loop.h5"
+    os.symlink(loop, loop)
+    for path in (empty, npz, tmp_path, loop):
+        with pytest.raises(VistiffError, match=str(path.name)):
+            load_demos(path)
+
+
+def test_a_sample_of_damaged_files_is_refused_or_read_whole(recorded, tmp_path) -> None:
+    res = _outcomes(recorded, tmp_path, n_per_kind=6, seed=1)
+    assert sum(res["counts"].values()) == 6 * len(KINDS)
+    print(res)
+
+
+@pytest.mark.slow
+def test_the_damaged_file_matrix(recorded, tmp_path) -> None:
+    """48 variants per damage kind, 240 in all."""
+    res = _outcomes(recorded, tmp_path, n_per_kind=48, seed=2)
+    assert sum(res["counts"].values()) == 48 * len(KINDS)
+    print(res)
