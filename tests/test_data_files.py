@@ -214,3 +214,71 @@ def test_the_damaged_file_matrix(recorded, tmp_path) -> None:
     res = _outcomes(recorded, tmp_path, n_per_kind=48, seed=2)
     assert sum(res["counts"].values()) == 48 * len(KINDS)
     print(res)
+
+
+_CHILD = """
+import sys, time, numpy as np
+from vistiff.data import DemoRecorder, FIELDS, write_demo
+path, writer, n = sys.argv[1], sys.argv[2], 300
+q = np.array([1.0, 0.0, 0.0, 0.0])
+
+def sample(d, i):
+    s = {k: np.full(sh, d * 1e6 + i) for k, sh in FIELDS.items()}
+    s["time"], s["cmd_quat"], s["tcp_quat"] = d * 1e3 + i * 0.001, q, q
+    return s
+
+rec = DemoRecorder(path, flush_every=0.02) if writer == "recorder" else None
+for d in range(10 ** 6):
+    if rec is not None:
+        rec.start("cut", 0, "virtual", 1000, 1000)
+        for i in range(n):
+            rec.append(**sample(d, i))
+            if i % 50 == 0:
+                time.sleep(0.002)
+        rec.stop()
+    else:
+        s = [sample(d, i) for i in range(n)]
+        write_demo(path, {"task": "cut", "seed": 0, "device": "policy", "control_hz": 20.0,
+                          "record_hz": 20.0}, {k: np.array([x[k] for x in s]) for k in FIELDS})
+    if d == 1:
+        print("recording", flush=True)
+"""
+
+
+def _kill_and_read(path: Path, writer: str, rng: np.random.Generator) -> dict:
+    """Start a writer, SIGKILL it at a random moment, read the file back: every complete
+    demonstration whole, the interrupted one (if any) a prefix marked incomplete."""
+    import signal
+
+    child = subprocess.Popen([sys.executable, "-c", _CHILD, str(path), writer],
+                             stdout=subprocess.PIPE, text=True)
+    try:
+        assert child.stdout.readline().strip() == "recording"
+        time.sleep(float(rng.uniform(0.0, 0.5)))
+    finally:
+        os.kill(child.pid, signal.SIGKILL)
+        child.wait()
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        demos = load_demos(path)
+    for d in demos:
+        k = int(d.name[5:])
+        n = len(d)
+        assert n == 300 or not d.attrs["complete"], (d.name, n)
+        np.testing.assert_array_equal(d["cmd_pos"][:, 0], k * 1e6 + np.arange(n))
+    assert [int(d.name[5:]) for d in demos][:2] == [0, 1]
+    return {"demos": len(demos), "partial": sum(not d.attrs["complete"] for d in demos)}
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("writer", ["recorder", "write_demo"])
+def test_recordings_killed_at_random_moments_read_back(tmp_path, writer) -> None:
+    """20 writers killed with SIGKILL at random moments (the teaching recorder in SWMR
+    mode; write_demo, which eval --record and the experiments' episodes use): each file
+    reads back, complete demonstrations whole, an interrupted one marked partial."""
+    rng = np.random.default_rng(3)
+    results = [_kill_and_read(tmp_path / f"{writer}_{i}.h5", writer, rng) for i in range(20)]
+    print(writer, f"{len(results)} of 20 readable;",
+          f"{sum(r['partial'] for r in results)} with a partial demonstration;",
+          f"demonstrations per file {min(r['demos'] for r in results)}-"
+          f"{max(r['demos'] for r in results)}")

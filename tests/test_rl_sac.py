@@ -11,6 +11,7 @@ from helpers import TINY
 
 torch = pytest.importorskip("torch")
 
+from vistiff.errors import UncheckedDataWarning  # noqa: E402
 from vistiff.rl.evaluate import evaluate, random_policy  # noqa: E402
 from vistiff.rl.pamdp import make_env  # noqa: E402
 from vistiff.rl.replay import ReplayBuffer  # noqa: E402
@@ -104,8 +105,10 @@ def test_a_version_1_checkpoint_resumes_with_the_new_columns_empty(tmp_path) -> 
     state = torch.load(run / "checkpoint.pt", weights_only=True)
     state["version"] = 1
     state["rows"]["train"] = state["rows"]["train"][:, :10]  # version 1's ten columns
+    del state["digest"]  # version 1 had none
     torch.save(state, run / "checkpoint.pt")
-    train(run, resume=True, steps=600, show_progress=False)
+    with pytest.warns(UncheckedDataWarning, match="without a digest"):
+        train(run, resume=True, steps=600, show_progress=False)
     with open(run / "train.csv") as f:
         rows = list(csv.DictReader(f))
     assert len(rows) == 4
@@ -483,3 +486,27 @@ def test_a_run_without_stiffness_cloning_masks_each_primitives_stiffness() -> No
         used = np.arange(env.max_params) < env.param_dims[i]
         left_out = used & (agent._clone[i].numpy() == 0)
         np.testing.assert_array_equal(left_out, soft != stiff, err_msg=name)
+
+
+def test_a_damaged_checkpoint_is_refused_by_its_digest(tmp_path) -> None:
+    """torch.load reads a checkpoint with zeroed tensor bytes without complaint; the
+    digest refuses it, and an intact one round-trips its tensors."""
+    from vistiff.rl.train import save_checkpoint
+
+    agent = HybridSAC(5, 3, 4, SACConfig(**TINY), seed=1)
+    buffer = ReplayBuffer(2000, 5, 4)
+    rng = np.random.default_rng(0)
+    for _ in range(2000):
+        buffer.add(rng.random(5), 1, rng.random(4), 0.5, rng.random(5), False)
+    path = tmp_path / "checkpoint.pt"
+    save_checkpoint(path, agent, buffer, np.random.default_rng(0), Counters(),
+                    {"train": [], "eval": []})
+    state = load_checkpoint(path)
+    assert np.array_equal(state["buffer"]["obs"], buffer.obs)
+    data = bytearray(path.read_bytes())
+    mid = len(data) // 2
+    data[mid:mid + 4000] = bytes(4000)
+    path.write_bytes(bytes(data))
+    assert isinstance(torch.load(path, weights_only=True), dict)  # torch itself sees nothing
+    with pytest.raises(CheckpointError, match="does not match its SHA-256 digest"):
+        load_checkpoint(path)

@@ -67,7 +67,8 @@ def test_periodic_player_round_trip_gives_the_same_commands(tmp_path: Path) -> N
     assert meta["stiffness_channels"] == [3, 4, 5] and meta["units"][3] == "N/m"
     assert meta["stiffness_range"] == [100.0, 1500.0] and meta["task"] == "test"
     assert meta["omega_rad_per_s"] == 2 * np.pi / PERIOD
-    assert header["entries"]["weights"] == {"shape": [20, 6], "dtype": "float64"}
+    assert header["entries"]["weights"] == {"shape": [20, 6], "dtype": "float64",
+                                            "sha256": _sha256(_entries(path)[1]["weights"])}
     assert header["vistiff_version"] and header["created"]
 
 
@@ -150,7 +151,9 @@ def test_hrl_policy_round_trip_gives_the_same_actions(tmp_path: Path) -> None:
     path = save_skill(tmp_path / "policy.npz", agent, task="lift")
     header = read_header(path)
     assert header["kind"] == "hrl-policy" and header["params"]["dims"] == [5, 3, 4]
-    assert header["entries"]["actor.task.0.weight"] == {"shape": [16, 5], "dtype": "float32"}
+    spec = header["entries"]["actor.task.0.weight"]
+    assert (spec["shape"], spec["dtype"]) == ([16, 5], "float32")
+    assert spec["sha256"] == _sha256(_entries(path)[1]["actor.task.0.weight"])
     rng_state = torch.get_rng_state()
     loaded = load_skill(path)
     assert torch.equal(torch.get_rng_state(), rng_state)  # loading leaves torch's RNG alone
@@ -211,6 +214,14 @@ def _rewrite(path: Path, header: dict, arrays: dict) -> None:
     np.savez(path, header=np.array(json.dumps(header)), **arrays)
 
 
+def _sha256(a: np.ndarray) -> str:
+    """The digest a skill file stores per entry, computed here from its definition: SHA-256
+    of the dtype string and shape, then the C-ordered bytes."""
+    import hashlib
+
+    return hashlib.sha256(f"{a.dtype.str}{a.shape}".encode() + a.tobytes(order="C")).hexdigest()
+
+
 def _version(h: dict, a: dict) -> None:
     h["version"] = 2
 
@@ -245,7 +256,18 @@ def _bad_param(h: dict, a: dict) -> None:
 
 def _bad_shape(h: dict, a: dict) -> None:
     a["weights"] = a["weights"][:5]
-    h["entries"]["weights"]["shape"] = [5, 6]
+    h["entries"]["weights"].update(shape=[5, 6], sha256=_sha256(a["weights"]))
+
+
+def _edited_values(h: dict, a: dict) -> None:
+    a["weights"] = a["weights"] + 1e-9  # a consistent header, but not these numbers
+
+
+def _no_digests(path: Path) -> None:
+    header, arrays = _entries(path)
+    for spec in header["entries"].values():
+        spec.pop("sha256")
+    _rewrite(path, header, arrays)
 
 
 @pytest.mark.parametrize(("edit", "match"), [
@@ -258,6 +280,7 @@ def _bad_shape(h: dict, a: dict) -> None:
     (_missing_param, "lacks the parameter 'alpha'"),
     (_bad_param, "omega"),
     (_bad_shape, "'weights' must be float64 of shape"),
+    (_edited_values, "'weights' does not match its SHA-256 digest"),
 ])
 def test_edited_files_are_refused_clearly(tmp_path: Path, edit, match) -> None:
     path = save_skill(tmp_path / "skill.npz", PeriodicSkillPlayer(_dmp(), TOOL_DOWN))
@@ -300,3 +323,15 @@ def test_damaged_and_foreign_files_are_refused_clearly(tmp_path: Path, spoil, ma
         load_skill(path)
     assert str(path) in str(info.value)
     assert isinstance(info.value, ValueError) and isinstance(info.value, VistiffError)
+
+
+def test_a_file_without_digests_loads_with_a_warning(tmp_path: Path) -> None:
+    """Skill files written before the digests still load, with the same commands."""
+    from vistiff.errors import UncheckedDataWarning
+
+    player = PeriodicSkillPlayer(_dmp(), TOOL_DOWN)
+    path = save_skill(tmp_path / "old.npz", player)
+    _no_digests(path)
+    with pytest.warns(UncheckedDataWarning, match="without digests"):
+        loaded = load_skill(path)
+    _same_commands(player, loaded)

@@ -427,6 +427,8 @@ def _read_demo(data: h5py.Group, name: str, path: Path, allow_incomplete: bool,
         raise InvalidArgumentError(f"{where} lacks attributes {missing}")
     if not complete and not allow_incomplete:
         raise InvalidArgumentError(f"{where} was not recorded to its end")
+    if not complete and any(key not in g for key in FIELDS):
+        return None  # write_demo interrupted before its last field: nothing to keep
     fields = _read_fields(where, g, unchecked)
     if len(fields["time"]) == 0:
         if complete:

@@ -19,6 +19,7 @@ import math
 import os
 import shutil
 import time
+import warnings
 from collections import Counter
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
@@ -31,7 +32,8 @@ from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 
 from vistiff._checks import finite_scalar, known_keys, positive_int
 from vistiff.envs.primitive_env import PrimitiveEnv
-from vistiff.errors import InvalidArgumentError, VistiffError
+from vistiff.errors import InvalidArgumentError, UncheckedDataWarning, VistiffError
+from vistiff.rl._digest import state_digest
 from vistiff.rl.evaluate import EVAL_SEED, evaluate
 from vistiff.rl.labels import LabelBuffer
 from vistiff.rl.nstep import NStep
@@ -265,7 +267,9 @@ class TrainConfig:
 
 
 def load_checkpoint(path: Path | str) -> dict:
-    """Read a checkpoint safely (``weights_only``) and check that it is ours."""
+    """Read a checkpoint safely (``weights_only``), check that it is ours and that its
+    contents match their digest (a checkpoint without one loads with an
+    :class:`~vistiff.errors.UncheckedDataWarning`)."""
     path = Path(path)
     if not path.is_file():
         raise CheckpointError(f"no checkpoint at {path}")
@@ -280,6 +284,13 @@ def load_checkpoint(path: Path | str) -> dict:
     if state.get("version") not in READABLE_VERSIONS:
         raise CheckpointError(f"{path} has checkpoint version {state.get('version')!r}; this "
                               f"vistiff reads versions {list(READABLE_VERSIONS)}")
+    stored = state.pop("digest", None)
+    if stored is None:
+        warnings.warn(f"{path} was written without a digest (an older vistiff): damage to "
+                      "its tensors cannot be detected", UncheckedDataWarning, stacklevel=2)
+    elif stored != state_digest(state):
+        raise CheckpointError(f"{path} does not match its SHA-256 digest: the checkpoint is "
+                              "damaged")
     return state
 
 
@@ -458,7 +469,8 @@ def save_checkpoint(path: Path, agent: HybridSAC, buffer: ReplayBuffer,
                     rng: np.random.Generator, counters: Counters,
                     rows: dict[str, list[list[float]]],
                     labels: LabelBuffer | None = None) -> None:
-    """Write a checkpoint atomically (through ``<path>.tmp``).
+    """Write a checkpoint atomically (through ``<path>.tmp``), with the SHA-256 digest of
+    its contents (:func:`load_checkpoint` checks it).
 
     Parameters
     ----------
@@ -483,6 +495,7 @@ def save_checkpoint(path: Path, agent: HybridSAC, buffer: ReplayBuffer,
                                              strict=True)}}
     if labels is not None:
         ckpt["labels"] = labels.state_dict()
+    ckpt["digest"] = state_digest(ckpt)
     tmp = path.with_name(path.name + ".tmp")
     torch.save(ckpt, tmp)
     os.replace(tmp, path)

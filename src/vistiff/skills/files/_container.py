@@ -2,13 +2,18 @@
 
 Writing is atomic (a temporary file in the same folder, then a rename); reading
 never unpickles (``allow_pickle=False``), reads every entry before anything is
-built, and checks the header, its manifest of entries and their dtypes.
+built, and checks the header, its manifest of entries, their dtypes and each
+entry's SHA-256 digest (the zip's CRC-32 catches most damage; the digest also
+an edited entry). Files written before the digests load with a
+:class:`~vistiff.errors.UncheckedDataWarning`.
 """
 
 from __future__ import annotations
 
+import hashlib
 import json
 import os
+import warnings
 import zipfile
 import zlib
 from dataclasses import dataclass, field
@@ -18,7 +23,7 @@ from typing import Any
 
 import numpy as np
 
-from vistiff.errors import InvalidArgumentError, SkillFileError
+from vistiff.errors import InvalidArgumentError, SkillFileError, UncheckedDataWarning
 
 #: The ``format`` every vistiff skill file declares in its header.
 SKILL_FORMAT = "vistiff-skill"
@@ -103,6 +108,13 @@ def plain_json(what: str, value: Any) -> Any:
                                    f"float, bool, None, lists and dicts): {exc}") from None
 
 
+def digest(a: np.ndarray) -> str:
+    """SHA-256 of an array's C-ordered bytes, dtype and shape (hex)."""
+    h = hashlib.sha256(f"{a.dtype.str}{a.shape}".encode())
+    h.update(np.ascontiguousarray(a).tobytes())
+    return h.hexdigest()
+
+
 def _header(data: SkillData) -> str:
     """The JSON header of ``data``: format, version, kind, params, metadata, the manifest of
     entries and provenance."""
@@ -114,7 +126,7 @@ def _header(data: SkillData) -> str:
             raise InvalidArgumentError(
                 f"entry {name!r} ({a.dtype}) cannot be saved: an entry needs a name other "
                 f"than {HEADER_ENTRY!r} and one of the dtypes {sorted(ENTRY_DTYPES)}")
-        entries[name] = {"shape": list(a.shape), "dtype": a.dtype.name}
+        entries[name] = {"shape": list(a.shape), "dtype": a.dtype.name, "sha256": digest(a)}
     header = {"format": SKILL_FORMAT, "version": SKILL_VERSION, "kind": data.kind,
               "params": data.params, "metadata": data.metadata, "entries": entries,
               "vistiff_version": __version__, "numpy_version": np.__version__,
@@ -203,12 +215,21 @@ def _check_manifest(path: Path, header: dict, entries: dict[str, np.ndarray]) ->
         listed = set(manifest) if isinstance(manifest, dict) else set()
         raise SkillFileError(f"{path}: entries do not match the header: missing "
                              f"{sorted(listed - names)}, unlisted {sorted(names - listed)}")
+    unchecked = []
     for name in sorted(names):
         a, spec = entries[name], manifest[name]
         if (a.dtype.name not in ENTRY_DTYPES or not isinstance(spec, dict)
                 or spec.get("dtype") != a.dtype.name or spec.get("shape") != list(a.shape)):
             raise SkillFileError(f"{path}: entry {name!r} is {a.dtype} {a.shape}; the header "
                                  f"lists {spec}")
+        if "sha256" not in spec:
+            unchecked.append(name)
+        elif spec["sha256"] != digest(a):
+            raise SkillFileError(f"{path}: entry {name!r} does not match its SHA-256 digest "
+                                 "(damaged or edited)")
+    if unchecked:
+        warnings.warn(f"{path} was written without digests (an older vistiff): its entries "
+                      "are checked by the zip's CRC only", UncheckedDataWarning, stacklevel=3)
 
 
 def read(path: Path | str) -> tuple[dict[str, Any], SkillData]:
