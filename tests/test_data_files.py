@@ -282,3 +282,131 @@ def test_recordings_killed_at_random_moments_read_back(tmp_path, writer) -> None
           f"{sum(r['partial'] for r in results)} with a partial demonstration;",
           f"demonstrations per file {min(r['demos'] for r in results)}-"
           f"{max(r['demos'] for r in results)}")
+
+
+def _matrix(source: Path, load, same, tmp: Path, n_per_kind: int, seed: int,
+            errors=(VistiffError,), checked: bool = True) -> dict:
+    """The damaged-file matrix for any single-file format: each variant of ``source`` is
+    refused by ``load`` with an error naming the file, or loads ``same`` as the original.
+    A format without a checksum (``checked`` False) may also read damage as data: counted
+    as "read, different", not failed."""
+    original = load(source)
+    data = source.read_bytes()
+    rng = np.random.default_rng(seed)
+    counts, longest = {}, 0.0
+    for kind in KINDS:
+        for i in range(n_per_kind):
+            path = tmp / f"{kind}_{i}{source.suffix}"
+            path.write_bytes(_damage(data, kind, rng))
+            start = time.perf_counter()
+            faulthandler.dump_traceback_later(60, exit=True)
+            try:
+                with warnings.catch_warnings():
+                    warnings.simplefilter("ignore")
+                    got = load(path)
+                if same(got, original):
+                    outcome = "equal"
+                else:
+                    assert not checked, f"{kind} #{i}: loaded data differs"
+                    outcome = "read, different"
+            except errors as exc:
+                assert str(path) in str(exc), exc
+                outcome = "refused"
+            finally:
+                faulthandler.cancel_dump_traceback_later()
+            longest = max(longest, time.perf_counter() - start)
+            counts[kind, outcome] = counts.get((kind, outcome), 0) + 1
+            path.unlink()
+    return {"counts": counts, "longest_s": longest}
+
+
+def _skill_file(tmp: Path) -> Path:
+    from vistiff.frames import TOOL_DOWN
+    from vistiff.skills import PeriodicDMP, PeriodicSkillPlayer, save_skill
+
+    t = np.linspace(0.0, 8.0, 400)
+    w = 2 * np.pi * t / 4.0
+    y = np.column_stack([0.5 + 0.05 * np.sin(w), 0.1 * np.cos(w), 0.3 + 0 * w,
+                         900 + 800 * np.sin(w), 600 + 0 * w, 1200 + 900 * np.cos(2 * w)])
+    dmp = PeriodicDMP(6, n_kernels=20).fit(t, y, omega=2 * np.pi / 4.0)
+    return save_skill(tmp / "skill.npz", PeriodicSkillPlayer(dmp, TOOL_DOWN))
+
+
+def _same_skill(a, b) -> bool:
+    return all(np.array_equal(getattr(a.dmp, k), getattr(b.dmp, k))
+               for k in ("weights", "centers", "a", "b")) and a.dmp.omega == b.dmp.omega
+
+
+def _checkpoint_file(tmp: Path) -> Path:
+    pytest.importorskip("torch")
+    from helpers import TINY
+
+    from vistiff.rl.replay import ReplayBuffer
+    from vistiff.rl.sac import HybridSAC, SACConfig
+    from vistiff.rl.train import Counters, save_checkpoint
+
+    rng = np.random.default_rng(0)
+    buffer = ReplayBuffer(500, 5, 4)
+    for _ in range(500):
+        buffer.add(rng.random(5), 1, rng.random(4), 0.5, rng.random(5), False)
+    path = tmp / "checkpoint.pt"
+    save_checkpoint(path, HybridSAC(5, 3, 4, SACConfig(**TINY), seed=1), buffer, rng,
+                    Counters(), {"train": [], "eval": []})
+    return path
+
+
+def _load_checkpoint(path: Path) -> dict:
+    from vistiff.rl.train import load_checkpoint
+
+    return load_checkpoint(path)
+
+
+def _same_state(a: dict, b: dict) -> bool:
+    from vistiff.rl._digest import state_digest
+
+    return state_digest(a) == state_digest(b)
+
+
+def _csv_file(tmp: Path) -> Path:
+    rng = np.random.default_rng(0)
+    path = tmp / "emg.csv"
+    rows = ["time,flexor,extensor"] + [f"{i / 2000:.6f},{a:.6f},{b:.6f}"
+                                       for i, (a, b) in enumerate(rng.normal(size=(4000, 2)))]
+    path.write_text("\n".join(rows) + "\n")
+    return path
+
+
+def _read_emg(path: Path):
+    from vistiff.signals.readers import read_csv
+
+    return read_csv(path, {"flexor": "flexor", "extensor": "extensor"}, time_column="time")
+
+
+@pytest.mark.parametrize("fmt", ["skill", "checkpoint", "csv"])
+def test_a_sample_of_damaged_skill_checkpoint_and_semg_files(tmp_path, fmt) -> None:
+    res = _formats(fmt, tmp_path, 4, seed=5)
+    assert sum(res["counts"].values()) == 4 * len(KINDS)
+
+
+def _formats(fmt: str, tmp: Path, n: int, seed: int) -> dict:
+    from vistiff.skills import load_skill
+
+    if fmt == "skill":
+        return _matrix(_skill_file(tmp), load_skill, _same_skill, tmp, n, seed)
+    if fmt == "checkpoint":
+        return _matrix(_checkpoint_file(tmp), _load_checkpoint, _same_state, tmp, n, seed)
+    if fmt == "csv":
+        # A CSV has no checksum: a cut at a line end, or a digit flipped into another digit,
+        # still reads as numbers. Counted, not failed; no hang or stray exception allowed.
+        return _matrix(_csv_file(tmp), _read_emg,
+                       lambda a, b: a[1] == b[1] and np.array_equal(a[0], b[0]), tmp, n, seed,
+                       checked=False)
+    raise ValueError(fmt)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("fmt", ["skill", "checkpoint", "csv"])
+def test_the_damaged_file_matrix_of_skill_checkpoint_and_semg_files(tmp_path, fmt) -> None:
+    res = _formats(fmt, tmp_path, 48, seed=6)
+    assert sum(res["counts"].values()) == 48 * len(KINDS)
+    print(fmt, res)

@@ -35,8 +35,11 @@ def read_csv(path: str | Path, columns: Mapping[str, str], time_column: str | No
     path = Path(path)
     if not path.is_file():
         raise InvalidArgumentError(f"no file at {path}")
-    with path.open(newline="") as f:
-        rows = list(csv.reader(f, delimiter=delimiter))
+    try:
+        with path.open(newline="", encoding="utf-8") as f:
+            rows = list(csv.reader(f, delimiter=delimiter))
+    except (UnicodeDecodeError, csv.Error) as exc:  # binary damage, NUL bytes
+        raise InvalidArgumentError(f"{path} is not a readable CSV text file: {exc}") from exc
     if len(rows) < 3:
         raise InvalidArgumentError(f"{path} has fewer than 2 data rows")
     header = [h.strip() for h in rows[0]]
@@ -46,8 +49,10 @@ def read_csv(path: str | Path, columns: Mapping[str, str], time_column: str | No
         raise InvalidArgumentError(f"{path} lacks the columns {missing}; it has {header}")
     try:
         body = np.array([[float(v) for v in r] for r in rows[1:] if r], dtype=np.float64)
-    except ValueError as exc:
-        raise InvalidArgumentError(f"{path} holds non-numeric data: {exc}") from exc
+    except ValueError as exc:  # a word, or rows of unequal length
+        raise InvalidArgumentError(f"{path} holds non-numeric or ragged data: {exc}") from exc
+    if not np.all(np.isfinite(body)):
+        raise InvalidArgumentError(f"{path} holds NaN or inf")
     data = body[:, [header.index(c) for c in columns.values()]]
     if fs is None:
         if time_column is None:

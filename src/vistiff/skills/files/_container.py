@@ -13,6 +13,7 @@ from __future__ import annotations
 import hashlib
 import json
 import os
+import struct
 import warnings
 import zipfile
 import zlib
@@ -151,7 +152,11 @@ def write(path: Path | str, data: SkillData) -> Path:
     return path
 
 
-_UNREADABLE = (OSError, ValueError, EOFError, KeyError, zipfile.BadZipFile, zlib.error)
+# What zipfile and numpy raise on damaged archives: a damaged version field gives
+# NotImplementedError, a set encryption bit RuntimeError, a huge declared size
+# MemoryError or OverflowError.
+_UNREADABLE = (OSError, ValueError, EOFError, KeyError, zipfile.BadZipFile, zlib.error,
+               NotImplementedError, RuntimeError, struct.error, OverflowError, MemoryError)
 
 
 def _entries(path: Path) -> dict[str, np.ndarray]:
