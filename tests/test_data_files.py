@@ -410,3 +410,54 @@ def test_the_damaged_file_matrix_of_skill_checkpoint_and_semg_files(tmp_path, fm
     res = _formats(fmt, tmp_path, 48, seed=6)
     assert sum(res["counts"].values()) == 48 * len(KINDS)
     print(fmt, res)
+
+
+def _lerobot_outcomes(recorded: Path, tmp: Path, n_per_kind: int, seed: int) -> dict:
+    """The matrix for an exported LeRobot dataset: its data parquet (page CRCs written and
+    verified) or its meta/info.json damaged; refused naming the dataset, or read equal."""
+    import shutil
+
+    from vistiff.data.lerobot import export_lerobot, read_lerobot
+
+    source = tmp / "ds"
+    export_lerobot(recorded, source)
+    original = read_lerobot(source)
+    targets = {"data": next((source / "data").glob("*/*.parquet")).relative_to(source),
+               "info": Path("meta/info.json")}
+    rng = np.random.default_rng(seed)
+    counts = {}
+    for kind in KINDS:
+        for i in range(n_per_kind):
+            which = "data" if i % 4 else "info"
+            root = tmp / f"v_{kind}_{i}"
+            shutil.copytree(source, root)
+            path = root / targets[which]
+            path.write_bytes(_damage(path.read_bytes(), kind, rng))
+            faulthandler.dump_traceback_later(60, exit=True)
+            try:
+                info, eps = read_lerobot(root)
+                same = info == original[0] and len(eps) == len(original[1]) and all(
+                    a.keys() == b.keys() and all(np.array_equal(a[k], b[k]) for k in a)
+                    for a, b in zip(eps, original[1], strict=True))
+                assert same, f"{which} {kind} #{i}: read different data"
+                outcome = "equal"
+            except VistiffError as exc:
+                assert str(root) in str(exc), exc
+                outcome = "refused"
+            finally:
+                faulthandler.cancel_dump_traceback_later()
+            counts[which, kind, outcome] = counts.get((which, kind, outcome), 0) + 1
+            shutil.rmtree(root)
+    return counts
+
+
+def test_a_sample_of_damaged_lerobot_datasets(recorded, tmp_path) -> None:
+    counts = _lerobot_outcomes(recorded, tmp_path, 4, seed=7)
+    assert sum(counts.values()) == 4 * len(KINDS)
+
+
+@pytest.mark.slow
+def test_the_damaged_lerobot_dataset_matrix(recorded, tmp_path) -> None:
+    counts = _lerobot_outcomes(recorded, tmp_path, 48, seed=8)
+    assert sum(counts.values()) == 48 * len(KINDS)
+    print(counts)

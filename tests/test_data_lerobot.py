@@ -139,6 +139,7 @@ def test_a_dataset_without_stiffness_gets_one_from_variability(exported, tmp_pat
     root = tmp_path / "foreign"
     shutil.copytree(exported / "ds", root)
     info = json.loads((root / "meta" / "info.json").read_text())
+    del info["vistiff"]["info_sha256"]  # a foreign dataset: no vistiff digest
     keep = {"action.pose", "timestamp", "frame_index", "episode_index", "index", "task_index"}
     info["features"] = {k: v for k, v in info["features"].items() if k in keep}
     (root / "meta" / "info.json").write_text(json.dumps(info))
@@ -160,6 +161,7 @@ def test_a_dataset_without_a_tcp_pose_is_refused_by_name(exported, tmp_path) -> 
     root = tmp_path / "joints"
     shutil.copytree(exported / "ds", root)
     info = json.loads((root / "meta" / "info.json").read_text())
+    del info["vistiff"]["info_sha256"]  # a foreign dataset: no vistiff digest
     joints = ["shoulder_pan.pos", "shoulder_lift.pos", "elbow_flex.pos", "gripper.pos"]
     info["features"] = {"action": {"dtype": "float32", "shape": [4], "names": joints},
                         **{k: v for k, v in info["features"].items() if k in lerobot._INDEX}}

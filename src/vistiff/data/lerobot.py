@@ -31,7 +31,7 @@ from vistiff.data.features import (
     feature_arrays,
     primitive_names,
 )
-from vistiff.errors import InvalidArgumentError
+from vistiff.errors import DamagedFileError, InvalidArgumentError
 
 CODEBASE_VERSION = "v3.0"
 DATA_PATH = "data/chunk-{chunk_index:03d}/file-{file_index:03d}.parquet"
@@ -215,15 +215,19 @@ def export_lerobot(source: str | Path, out: str | Path, force: bool = False,
                 **{k: units for k, (units, _) in EPISODE_FEATURES.items() if k in features}}}}
     if names is not None:
         info["vistiff"]["primitive_names"] = names
+    info["vistiff"]["info_sha256"] = _info_digest(info)
     datasets.disable_progress_bars()  # the export shows its own progress
     with staged(Path(out), force) as root:
         (root / "meta" / "episodes" / "chunk-000").mkdir(parents=True)
         (root / "data" / "chunk-000").mkdir(parents=True)
         data = datasets.Dataset.from_dict({k: table[k] for k in features},
                                           features=hf_features(features), split="train")
-        data.to_parquet(str(root / DATA_PATH.format(chunk_index=0, file_index=0)))
+        # Page CRCs (parquet's own checksum), verified by read_lerobot.
+        data.to_parquet(str(root / DATA_PATH.format(chunk_index=0, file_index=0)),
+                        write_page_checksum=True)
         datasets.Dataset.from_list(episodes).to_parquet(
-            str(root / EPISODES_PATH.format(chunk_index=0, file_index=0)))
+            str(root / EPISODES_PATH.format(chunk_index=0, file_index=0)),
+            write_page_checksum=True)
         _write_tasks(root, tasks)
         if names is not None:
             _write_calls(root, demos, [e["dataset_from_index"] for e in episodes])
@@ -231,6 +235,16 @@ def export_lerobot(source: str | Path, out: str | Path, force: bool = False,
             _stats({k: table[k] for k in features}), indent=2))
         (root / "meta" / "info.json").write_text(json.dumps(info, indent=2))  # last: complete
     return info
+
+
+def _info_digest(info: dict) -> str:
+    """SHA-256 of ``info.json``'s content without its own digest: JSON carries no checksum,
+    and a flipped digit in it would read as another rate or shape."""
+    import hashlib
+
+    body = {**info, "vistiff": {k: v for k, v in info.get("vistiff", {}).items()
+                                if k != "info_sha256"}}
+    return hashlib.sha256(json.dumps(body, sort_keys=True).encode()).hexdigest()
 
 
 def _write_tasks(root: Path, tasks: list[str]) -> None:
@@ -263,19 +277,34 @@ def read_lerobot(root: str | Path) -> tuple[dict, list[dict[str, np.ndarray]]]:
     if not info_path.is_file():
         raise InvalidArgumentError(f"root={str(root)!r} is no LeRobot dataset: "
                                    "meta/info.json is missing")
-    info = json.loads(info_path.read_text())
-    if not str(info.get("codebase_version", "")).startswith("v3"):
-        raise InvalidArgumentError(f"{info_path} has codebase_version "
-                                   f"{info.get('codebase_version')!r}; only v3.x is read")
+    try:
+        info = json.loads(info_path.read_text())
+    except (UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise DamagedFileError(f"{info_path} is not readable JSON: {exc}",
+                               str(info_path)) from exc
+    if not isinstance(info, dict) or not str(info.get("codebase_version", "")).startswith("v3"):
+        version = info.get("codebase_version") if isinstance(info, dict) else None
+        raise InvalidArgumentError(f"{info_path} has codebase_version {version!r}; only v3.x "
+                                   "is read")
+    stored = info.get("vistiff", {}).get("info_sha256") if isinstance(
+        info.get("vistiff"), dict) else None
+    if stored is not None and stored != _info_digest(info):
+        raise DamagedFileError(f"{info_path} does not match its SHA-256 digest: it is damaged",
+                               str(info_path))
     paths = sorted((root / "data").glob("*/*.parquet"))
     if not paths:
         raise InvalidArgumentError(f"{root}/data holds no parquet file")
-    table = pq.ParquetDataset(paths).read().sort_by([("episode_index", "ascending"),
-                                                     ("frame_index", "ascending")])
-    columns = {k: np.asarray(table.column(k).to_pylist(), dtype=np.float64)
-               for k in info["features"] if k in table.column_names
-               and info["features"][k]["dtype"] not in ("video", "image", "string")}
-    ep = columns["episode_index"].astype(int)
+    try:
+        table = pq.ParquetDataset(paths, page_checksum_verification=True).read().sort_by(
+            [("episode_index", "ascending"), ("frame_index", "ascending")])
+        columns = {k: np.asarray(table.column(k).to_pylist(), dtype=np.float64)
+                   for k in info["features"] if k in table.column_names
+                   and info["features"][k]["dtype"] not in ("video", "image", "string")}
+        ep = columns["episode_index"].astype(int)
+    except Exception as exc:  # pyarrow raises its own types (ArrowInvalid, OSError, …)
+        raise DamagedFileError(f"{root}: its data files are damaged or do not match "
+                               f"meta/info.json ({type(exc).__name__}: {exc})",
+                               str(root)) from exc
     return info, [{k: v[ep == e] for k, v in columns.items()} for e in np.unique(ep)]
 
 
