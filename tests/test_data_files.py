@@ -461,3 +461,113 @@ def test_the_damaged_lerobot_dataset_matrix(recorded, tmp_path) -> None:
     counts = _lerobot_outcomes(recorded, tmp_path, 48, seed=8)
     assert sum(counts.values()) == 48 * len(KINDS)
     print(counts)
+
+
+def _robomimic_file(recorded: Path, tmp: Path) -> Path:
+    from vistiff.data.robomimic import export_robomimic
+
+    export_robomimic(recorded, tmp / "robomimic.hdf5")
+    return tmp / "robomimic.hdf5"
+
+
+def _robomimic_info(path: Path) -> dict:
+    from vistiff.data.info import info
+
+    return info(path)
+
+
+def test_a_sample_of_damaged_robomimic_files(recorded, tmp_path) -> None:
+    res = _matrix(_robomimic_file(recorded, tmp_path), _robomimic_info, dict.__eq__,
+                  tmp_path, 4, seed=9)
+    assert sum(res["counts"].values()) == 4 * len(KINDS)
+
+
+@pytest.mark.slow
+def test_the_damaged_robomimic_file_matrix(recorded, tmp_path) -> None:
+    """What ``vistiff data info`` reads of a robomimic export (attributes, the stiffness
+    actions), under the same 240 kinds of damage."""
+    res = _matrix(_robomimic_file(recorded, tmp_path), _robomimic_info, dict.__eq__,
+                  tmp_path, 48, seed=10)
+    assert sum(res["counts"].values()) == 48 * len(KINDS)
+    print(res)
+
+
+def _edit_demo(path: Path, edit: str) -> None:
+    """One structural edit of demo_1 in place (h5py, the file stays valid HDF5)."""
+    with h5py.File(path, "a") as f:
+        g = f["data/demo_1"]
+        n = g["time"].shape[0]
+        if edit == "int dtype":
+            del g["wrench"]
+            g["wrench"] = np.zeros((n, 6), dtype="i8")
+        elif edit == "string dtype":
+            del g["gripper"]
+            g["gripper"] = np.array([b"open"] * n)
+        elif edit == "wrong shape":
+            del g["tcp_pos"]
+            g["tcp_pos"] = np.zeros((n, 2))
+        elif edit == "missing field":
+            del g["cmd_stiffness"]
+        elif edit == "extra field":
+            g["my_notes"] = np.zeros(n)
+        elif edit in ("nan", "inf"):
+            w = g["wrench"][()]
+            w[n // 2, 2] = np.nan if edit == "nan" else np.inf
+            g["wrench"][...] = w
+        elif edit == "huge declared size":
+            del g["gripper"]
+            g.create_dataset("gripper", shape=(2 ** 40,), chunks=(1024,), dtype="f8",
+                             fletcher32=True)
+        elif edit == "missing attribute":
+            del g.attrs["record_hz"]
+        elif edit == "group as field":
+            del g["time"]
+            g.create_group("time")
+        else:
+            raise ValueError(edit)
+
+
+EDITS = ("int dtype", "string dtype", "wrong shape", "missing field", "extra field", "nan",
+         "inf", "huge declared size", "missing attribute", "group as field")
+
+
+@pytest.mark.parametrize("edit", EDITS)
+def test_structural_damage_is_refused_by_name(recorded, tmp_path, edit) -> None:
+    """Wrong dtypes and shapes, missing and extra fields, NaN and inf, a huge declared
+    size: refused naming the file and the demonstration, except an extra field, which is
+    ignored (the rest loads equal)."""
+    import shutil
+
+    path = tmp_path / "edited.h5"
+    shutil.copy(recorded, path)
+    _edit_demo(path, edit)
+    faulthandler.dump_traceback_later(60, exit=True)
+    try:
+        if edit == "extra field":
+            assert _same(load_demos(path), load_demos(recorded))
+            return
+        with pytest.raises(VistiffError) as err:
+            load_demos(path)
+    finally:
+        faulthandler.cancel_dump_traceback_later()
+    assert f"{path}:demo_1" in str(err.value)
+
+
+def test_a_demo_killed_mid_flush_keeps_the_samples_every_field_holds(recorded,
+                                                                   tmp_path) -> None:
+    """The recorder resizes field after field when it flushes: killed in between, the
+    interrupted demonstration keeps the rows all fields have (a complete one that differs
+    in length is refused)."""
+    import shutil
+
+    path = tmp_path / "mid_flush.h5"
+    shutil.copy(recorded, path)
+    with h5py.File(path, "a") as f:
+        g = f["data/demo_2"]
+        g["complete"][0] = 0
+        for key in ("tcp_pos", "wrench"):
+            g[key].resize(SAMPLES - 500, axis=0)
+    demos = load_demos(path)
+    full = load_demos(recorded)[2]
+    assert len(demos[2]) == SAMPLES - 500 and not demos[2].attrs["complete"]
+    assert all(np.array_equal(demos[2][k], full[k][:SAMPLES - 500]) for k in full.fields)

@@ -429,7 +429,7 @@ def _read_demo(data: h5py.Group, name: str, path: Path, allow_incomplete: bool,
         raise InvalidArgumentError(f"{where} was not recorded to its end")
     if not complete and any(key not in g for key in FIELDS):
         return None  # write_demo interrupted before its last field: nothing to keep
-    fields = _read_fields(where, g, unchecked)
+    fields = _read_fields(where, g, unchecked, complete)
     if len(fields["time"]) == 0:
         if complete:
             raise InvalidArgumentError(f"{where} holds no samples")
@@ -438,37 +438,64 @@ def _read_demo(data: h5py.Group, name: str, path: Path, allow_incomplete: bool,
     return Demo(name, fields, {**attrs, "complete": complete}, calls)
 
 
-def _read_dataset(where: str, g: h5py.Group, key: str, unchecked: list[str]) -> np.ndarray:
-    """``g[key]`` read whole; a checksum failure or unreadable chunk is damage."""
+def _dataset(where: str, g: h5py.Group, key: str) -> h5py.Dataset:
+    """``g[key]``, which must be a dataset."""
     try:
         ds = g[key]
-        if not ds.fletcher32 and not unchecked:
-            unchecked.append(f"{where}/{key}")
-        return ds[()]
-    except (OSError, RuntimeError) as exc:
+    except (OSError, RuntimeError, KeyError) as exc:
+        path, _, episode = where.rpartition(":")
+        raise DamagedFileError(f"{where}/{key} cannot be read ({exc})", path, episode,
+                               key) from exc
+    if not isinstance(ds, h5py.Dataset):
+        raise InvalidArgumentError(f"{where}/{key} is a {type(ds).__name__}, not a dataset")
+    return ds
+
+
+def _read_dataset(where: str, ds: h5py.Dataset, key: str, dtype: str,
+                  unchecked: list[str], rows: int | None = None) -> np.ndarray:
+    """``ds`` read whole (or its first ``rows``) once its dtype is of ``dtype``'s kind
+    (float or integer); a checksum failure or unreadable chunk is damage."""
+    want = np.dtype(dtype).kind
+    if ds.dtype.kind != want and not (want == "i" and ds.dtype.kind == "u"):
+        raise InvalidArgumentError(f"{where}/{key} has dtype {ds.dtype}, expected {dtype}")
+    if not ds.fletcher32 and not unchecked:
+        unchecked.append(f"{where}/{key}")
+    try:
+        return ds[()] if rows is None else ds[:rows]
+    except (OSError, RuntimeError, MemoryError) as exc:
         path, _, episode = where.rpartition(":")
         raise DamagedFileError(f"{where}/{key} is damaged: it fails its checksum or cannot "
-                               f"be read ({exc})", path, episode, key) from exc
+                               f"be read ({type(exc).__name__}: {exc})", path, episode,
+                               key) from exc
 
 
-def _read_fields(where: str, g: h5py.Group, unchecked: list[str]) -> dict[str, np.ndarray]:
-    """The required and the optional per-sample fields of one demo group, validated."""
-    shapes = {**FIELDS, **{k: s for k, (s, _) in OPTIONAL_FIELDS.items() if k in g}}
-    fields = {}
-    for key, shape in shapes.items():
+def _read_fields(where: str, g: h5py.Group, unchecked: list[str],
+                 complete: bool = True) -> dict[str, np.ndarray]:
+    """The required and the optional per-sample fields of one demo group, validated: shapes,
+    dtypes and lengths from the metadata first (nothing huge is read), then the data."""
+    specs = {**{k: (s, "f8") for k, s in FIELDS.items()},
+             **{k: sd for k, sd in OPTIONAL_FIELDS.items() if k in g}}
+    sets = {}
+    for key, (shape, _) in specs.items():
         if key not in g:
             raise InvalidArgumentError(f"{where} lacks the field {key!r}")
-        arr = _read_dataset(where, g, key, unchecked)
-        if arr.shape[1:] != shape:
+        ds = sets[key] = _dataset(where, g, key)
+        if ds.ndim == 0 or ds.shape[1:] != shape:
             raise InvalidArgumentError(
-                f"{where}/{key} has samples of shape {arr.shape[1:]}, expected {shape}")
+                f"{where}/{key} has samples of shape {ds.shape[1:]}, expected {shape}")
+    lengths = {k: ds.shape[0] for k, ds in sets.items()}
+    n = min(lengths.values())
+    # A recorder killed mid-flush leaves some fields resized and not others: an
+    # interrupted demonstration keeps the samples every field holds.
+    if len(set(lengths.values())) != 1 and complete:
+        raise InvalidArgumentError(f"{where} fields differ in length: {lengths}")
+    fields = {}
+    for key, (_, dtype) in specs.items():
+        arr = _read_dataset(where, sets[key], key, dtype, unchecked, n)
         if not np.all(np.isfinite(arr)):
             raise InvalidArgumentError(f"{where}/{key} holds NaN or inf")
         fields[key] = arr
-    lengths = {k: v.shape[0] for k, v in fields.items()}
-    if len(set(lengths.values())) != 1:
-        raise InvalidArgumentError(f"{where} fields differ in length: {lengths}")
-    if lengths["time"] and np.any(np.diff(fields["time"]) <= 0):
+    if n and np.any(np.diff(fields["time"]) <= 0):
         raise InvalidArgumentError(f"{where}/time is not strictly increasing")
     return fields
 
@@ -481,7 +508,9 @@ def _read_calls(where: str, g: h5py.Group, fields: dict[str, np.ndarray],
     missing = [k for k in CALL_FIELDS if k not in g["calls"]]
     if missing:
         raise InvalidArgumentError(f"{where}/calls lacks the columns {missing}")
-    calls = {k: _read_dataset(f"{where}/calls", g["calls"], k, unchecked) for k in CALL_FIELDS}
+    where_calls = f"{where}/calls"
+    calls = {k: _read_dataset(where_calls, _dataset(where_calls, g["calls"], k), k, dtype,
+                              unchecked) for k, dtype in CALL_FIELDS.items()}
     _check_calls(where, calls, fields)
     return calls
 

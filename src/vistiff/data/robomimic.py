@@ -41,31 +41,36 @@ def _env_args(demos: list[Demo]) -> dict:
                            "record_hz": float(demos[0].attrs["record_hz"])}}
 
 
+def _put(g: h5py.Group, name: str, data: np.ndarray) -> None:
+    """A dataset with HDF5's Fletcher-32 checksum (robomimic's h5py reads it as any other)."""
+    g.create_dataset(name, data=data, fletcher32=True)
+
+
 def _write_demo(g: h5py.Group, demo: Demo) -> None:
     f = feature_arrays(demo)
     n = len(demo)
     g.attrs.update({"num_samples": n, "vistiff_task": str(demo.attrs["task"]),
                     "vistiff_seed": int(demo.attrs["seed"]),
                     "complete": bool(demo.attrs["complete"])})
-    g.create_dataset("actions", data=f["action"])
+    _put(g, "actions", data=f["action"])
     for key in ("pose", "stiffness", "gripper"):
-        g.create_dataset(f"action_dict/{key}", data=f[f"action.{key}"])
-    g.create_dataset("obs/robot0_eef_pos", data=demo["tcp_pos"])
-    g.create_dataset("obs/robot0_eef_quat", data=demo["tcp_quat"][:, [1, 2, 3, 0]])
-    g.create_dataset("obs/robot0_eef_twist", data=demo["tcp_twist"])
-    g.create_dataset("obs/ft_wrench", data=demo["wrench"])
-    g.create_dataset("states", data=f["observation.state"])
+        _put(g, f"action_dict/{key}", data=f[f"action.{key}"])
+    _put(g, "obs/robot0_eef_pos", data=demo["tcp_pos"])
+    _put(g, "obs/robot0_eef_quat", data=demo["tcp_quat"][:, [1, 2, 3, 0]])
+    _put(g, "obs/robot0_eef_twist", data=demo["tcp_twist"])
+    _put(g, "obs/ft_wrench", data=demo["wrench"])
+    _put(g, "states", data=f["observation.state"])
     dones = np.zeros(n)
     dones[-1] = 1.0
-    g.create_dataset("dones", data=dones)
+    _put(g, "dones", data=dones)
     extra = episode_arrays(demo)
-    g.create_dataset("rewards", data=extra["next.reward"][:, 0] if extra else np.zeros(n))
+    _put(g, "rewards", data=extra["next.reward"][:, 0] if extra else np.zeros(n))
     if extra:  # a recorded policy episode: what ran when, and the call table
-        g.create_dataset("obs/gripper_width", data=extra["observation.gripper"])
+        _put(g, "obs/gripper_width", data=extra["observation.gripper"])
         for key in ("primitive", "primitive_call", "primitive_params"):
-            g.create_dataset(f"action_dict/{key}", data=extra[f"action.{key}"])
+            _put(g, f"action_dict/{key}", data=extra[f"action.{key}"])
         for key, value in demo.calls.items():
-            g.create_dataset(f"calls/{key}", data=value)
+            _put(g, f"calls/{key}", data=value)
         g.attrs.update({"vistiff_return": float(demo.attrs.get("return", np.nan)),
                         "vistiff_success": bool(demo.attrs.get("success", False))})
 
