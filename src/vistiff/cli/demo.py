@@ -6,6 +6,7 @@ from pathlib import Path
 from typing import Annotated
 
 import typer
+from rich.markup import escape
 from rich.table import Table
 
 from vistiff.cli._app import app, console
@@ -18,6 +19,9 @@ def demo(
     quick: Annotated[bool, typer.Option(help="Fewer stiffness values, one episode per task.")]
     = False,
     seed: Annotated[int, typer.Option(min=0, help="Random seed.")] = 0,
+    force: Annotated[bool, typer.Option("--force", help="Replace an existing OUT (written "
+                                                     "beside it, renamed when done).")]
+    = False,
 ) -> None:
     """Stiffness identification and the task suite's scripted experts, with figures.
 
@@ -27,13 +31,22 @@ def demo(
     2. Every task's scripted expert runs on randomised episodes: success,
        time and contact force.
     """
+    from vistiff._staging import staged
+    from vistiff.errors import VistiffError
     from vistiff.experiments import _output, stiffness_id, suite
 
-    ident = stiffness_id.run(out, quick=quick, seed=seed, write_summary=False)
-    tasks_ = suite.run(out, episodes=1 if quick else 3, seed=seed, write_summary=False)
-    reports = [ident.pop("report"), tasks_.pop("report")]
-    _output.write_metrics(out, {"stiffness_identification": ident, "task_suite": tasks_})
-    _output.write_report(out, "\n\n".join(reports))
+    try:
+        with staged(out, force) as tmp:
+            ident = stiffness_id.run(tmp, quick=quick, seed=seed, write_summary=False)
+            tasks_ = suite.run(tmp, episodes=1 if quick else 3, seed=seed,
+                               write_summary=False)
+            reports = [ident.pop("report"), tasks_.pop("report")]
+            _output.write_metrics(tmp, {"stiffness_identification": ident,
+                                        "task_suite": tasks_})
+            _output.write_report(tmp, "\n\n".join(reports))
+    except VistiffError as exc:
+        console.print(f"[red]error:[/red] {escape(str(exc))}")
+        raise typer.Exit(2) from None
 
     table = Table(title="stiffness identification (commanded → measured x / y / z)")
     table.add_column("kind")

@@ -10,6 +10,7 @@ import typer
 from rich.markup import escape
 
 from vistiff.cli._app import WorkersOption, _check_workers, _ray_or_exit, _rl_or_exit, app, console
+from vistiff.errors import VistiffError
 
 EXPERIMENTS = ("groove", "screw", "force", "cut", "hrl")
 
@@ -43,29 +44,35 @@ def experiment(
         "--video", help="Also write MP4s of the key rollouts (demonstration, reproduction, "
         "perturbation trials; hrl: an evaluation episode per task and method) next to the "
         "figures, linked from report.md (needs vistiff\\[video]).")] = False,
+    force: Annotated[bool, typer.Option(
+        "--force", help="Replace an existing OUT (groove, screw, force, cut: each run writes "
+        "into a staging folder beside OUT and renames it when done).")] = False,
 ) -> None:
     """Run one of the papers' experiments end to end.
 
-    groove: a reactive simulated teacher (co-contraction adapting to its tracking
-    error) teaches slide-in-the-groove by teleoperation with a stiffness channel;
-    periodic DMPs learn motion and stiffness online (RLS); the robot reproduces it
-    at periods 6/10/18 s with a stop; the base part is displaced at random while
-    the bolt slides, for the learned, the variability-based and a sweep of constant
+    groove: a simulated teacher following the paper's instructed strategy (from
+    what it sees and feels) teaches slide-in-the-groove by teleoperation with a
+    stiffness channel; periodic DMPs learn motion and stiffness online (RLS); the
+    robot reproduces it at periods 6/10/18 s with a stop; a push in the air, a
+    displaced insertion and a displaced base while sliding score the paper's three
+    reasons, for the learned, the variability-based and a sweep of constant
     stiffnesses.
 
-    screw: the reactive teacher drives a self-tapping screw, its stiffness
+    screw: the instructed teacher drives a self-tapping screw, its stiffness
     channel setting the rotational stiffness about the tool axis; a periodic DMP
     learns the ratchet cycle and drives the screw alone (paper Figs. 10-11); the
-    learned stiffness against constant ones on misaligned slots, and an ablation
-    of the seating stiffness.
+    learned stiffness, the paper's schedule and constant ones on misaligned slots
+    (seating, depth, withdrawal), and an ablation of the seating stiffness.
 
     force: the reactive teacher (tremor, signal-dependent noise) holds 10/15/20 N on a
     rigid plate at 100/300/1000 N/m with force feedback, over independent trials; the
     report gives the measured trend of the force error with stiffness (paper Fig. 3).
 
-    cut: sEMG paper: a tutor wearing synthetic sEMG sensors teaches cutting, its
-    co-contraction setting the stiffness; the dual-stage GMM/GMR model cuts alone
-    with variable stiffness, compared with a constant 300 N/m.
+    cut: sEMG paper: an instructed tutor wearing synthetic sEMG sensors teaches
+    cutting on a board, its co-contraction setting the stiffness; the dual-stage
+    GMM/GMR model cuts unseen bars alone, scored on an obstacle in free motion, the
+    cut, its forces and the plunge against a sweep of constant stiffnesses and the
+    paper's 300 N/m.
 
     hrl: HRL paper: hybrid SAC over impedance primitives (stiffness in the action,
     coupled affordance, adaptive stiffness) against MAPLE's static-stiffness
@@ -80,7 +87,11 @@ def experiment(
         _experiment_hrl(out, quick, seed, tasks, seeds, steps, minutes, video, workers, ray,
                         recipe)
     else:
-        _EXPERIMENT_SUMMARIES[name](out, quick, seed, video)
+        try:
+            _EXPERIMENT_SUMMARIES[name](out, quick, seed, video, force)
+        except VistiffError as exc:
+            console.print(f"[red]error:[/red] {escape(str(exc))}")
+            raise typer.Exit(2) from None
     if video:
         metrics = json.loads((out / "metrics.json").read_text())
         for key, v in metrics.get("videos", {}).items():
@@ -114,11 +125,12 @@ def _experiment_hrl(out: Path, quick: bool, seed: int, tasks: str, seeds: int,
     console.print(f"report: [bold]{out / 'report.md'}[/bold]")
 
 
-def _experiment_force(out: Path, quick: bool, seed: int, video: bool) -> None:
+def _experiment_force(out: Path, quick: bool, seed: int, video: bool,
+                      force: bool = False) -> None:
     """Run ``vistiff experiment force`` and print the force error per stiffness and force."""
     from vistiff.experiments import force
 
-    metrics = force.run(out, quick=quick, seed=seed, video=video)
+    metrics = force.run(out, quick=quick, seed=seed, video=video, force=force)
     for c in metrics["cells"]:
         e, v = c["error_std_N"], c["fluctuation_std_N"]
         console.print(f"  {c['stiffness']:6.0f} N/m, {c['force']:4.0f} N: error std "
@@ -130,11 +142,12 @@ def _experiment_force(out: Path, quick: bool, seed: int, video: bool) -> None:
     console.print(f"report: [bold]{out / 'report.md'}[/bold]")
 
 
-def _experiment_cut(out: Path, quick: bool, seed: int, video: bool) -> None:
+def _experiment_cut(out: Path, quick: bool, seed: int, video: bool,
+                    force: bool = False) -> None:
     """Run ``vistiff experiment cut`` and print every axis and the paper's comparison."""
     from vistiff.experiments import cut, verdicts
 
-    metrics = cut.run(out, quick=quick, seed=seed, video=video)
+    metrics = cut.run(out, quick=quick, seed=seed, video=video, force=force)
     _print_profiles(metrics)
     for label, d in metrics["paper_baseline"].items():
         console.print(f"  vs {label}: {verdicts.axes_sentence(d)}")
@@ -142,12 +155,13 @@ def _experiment_cut(out: Path, quick: bool, seed: int, video: bool) -> None:
     console.print(f"report: [bold]{out / 'report.md'}[/bold]")
 
 
-def _experiment_screw(out: Path, quick: bool, seed: int, video: bool) -> None:
+def _experiment_screw(out: Path, quick: bool, seed: int, video: bool,
+                      force: bool = False) -> None:
     """Run ``vistiff experiment screw`` and print the autonomous screwing and every axis."""
     from vistiff.experiments import _screw_report, screw
     from vistiff.experiments.verdicts import axes_sentence
 
-    metrics = screw.run(out, quick=quick, seed=seed, video=video)
+    metrics = screw.run(out, quick=quick, seed=seed, video=video, force=force)
     rep = metrics["reproduction"]
     console.print(f"autonomous screwing: "
                   f"{'[green]success[/green]' if rep['success'] else '[red]failure[/red]'}, "
@@ -168,11 +182,12 @@ def _print_profiles(metrics: dict) -> None:
         console.print(f"  {name:>15}: " + "  ".join(f"{s[n]['mean']:7.3g}" for n in names))
 
 
-def _experiment_groove(out: Path, quick: bool, seed: int, video: bool) -> None:
+def _experiment_groove(out: Path, quick: bool, seed: int, video: bool,
+                       force: bool = False) -> None:
     """Run ``vistiff experiment groove`` and print the reproduction and displacement outcomes."""
     from vistiff.experiments import groove, verdicts
 
-    metrics = groove.run(out, quick=quick, seed=seed, video=video)
+    metrics = groove.run(out, quick=quick, seed=seed, video=video, force=force)
     rep = metrics["reproduction"]
     console.print(f"reproduction at T = 6/10/18 s with a stop: "
                   f"{'[green]success[/green]' if rep['success'] else '[red]failure[/red]'}, "

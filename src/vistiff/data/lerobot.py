@@ -20,7 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
-from vistiff.data._staging import staged
+from vistiff._staging import staged
 from vistiff.data.demos import Demo, load_demos
 from vistiff.data.features import (
     EPISODE_FEATURES,

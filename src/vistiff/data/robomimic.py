@@ -27,7 +27,7 @@ from pathlib import Path
 import h5py
 import numpy as np
 
-from vistiff.data._staging import staged
+from vistiff._staging import staged
 from vistiff.data.demos import Demo, load_demos
 from vistiff.data.features import episode_arrays, feature_arrays, primitive_names
 from vistiff.errors import InvalidArgumentError

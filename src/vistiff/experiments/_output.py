@@ -1,11 +1,37 @@
-"""Writing an experiment's output folder: metrics.json, figures, report.md."""
+"""Writing an experiment's output folder: metrics.json, figures, report.md.
+
+An experiment writes everything into a staging folder beside ``out`` and renames it
+to ``out`` when it has finished (:func:`staged_output`): an interrupted run leaves no
+half-written folder under the final name, and an existing ``out`` is replaced only
+with ``force=True`` (``--force``).
+"""
 
 from __future__ import annotations
 
+import functools
 import json
 import math
+from collections.abc import Callable
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeVar
+
+from vistiff._staging import staged
+
+F = TypeVar("F", bound=Callable[..., Any])
+
+
+def staged_output(run: F) -> F:
+    """Decorate an experiment's ``run(out, …)``: it runs on a fresh staging folder beside
+    ``out``, renamed to ``out`` when it returns; it takes ``force`` (bool, default False:
+    an existing ``out`` is refused before anything runs)."""
+
+    @functools.wraps(run)
+    def wrapper(out: Path | str, *args: Any, force: bool = False, **kwargs: Any) -> Any:
+        with staged(Path(out), force) as tmp:
+            tmp.mkdir()
+            return run(tmp, *args, **kwargs)
+
+    return wrapper  # type: ignore[return-value]
 
 
 def prepare(out: Path | str) -> Path:

@@ -166,6 +166,7 @@ def _evaluate(skill: DualStageSkill, seeds: list[int], sweep: tuple[float, ...],
     return {**v, "outcomes": outcomes, "obstacle_times": obstacles}, logs
 
 
+@_output.staged_output
 def run(out: Path | str, quick: bool = False, seed: int = 0, show_progress: bool = True,
         video: bool = False, teacher: str = "instructed", workers: int | None = None) -> dict:
     """Demonstrate, learn the dual-stage model, cut unseen bars with it and with the sweep.
@@ -174,6 +175,9 @@ def run(out: Path | str, quick: bool = False, seed: int = 0, show_progress: bool
     ----------
     out : path
         Output folder (``metrics.json``, ``report.md``, figures, ``skill.npz``, ``demos.h5``).
+    force : bool
+        Replace an existing ``out`` (keyword only; the run writes into a staging folder
+        beside it and renames it when done).
     quick : bool
         3 demonstrations, 3 trial bars and 3 constants (not 6, 20 and 6); the same keys.
     seed : int
@@ -192,7 +196,6 @@ def run(out: Path | str, quick: bool = False, seed: int = 0, show_progress: bool
     if teacher not in TEACHERS:
         raise InvalidArgumentError(f"teacher must be one of {TEACHERS}, got {teacher!r}")
     positive_int("seed", seed, zero=True)
-    out = _output.prepare(out)
     films = Films(out, video)
     n_demos, n_trials = COUNTS["quick" if quick else "full"]
     sweep = QUICK_SWEEP if quick else SWEEP

@@ -127,12 +127,13 @@ def comparison(cells: list[dict], seed: int) -> dict:
     return {**v, "reference": ref}
 
 
+@_output.staged_output
 def run(out: Path | str, quick: bool = False, seed: int = 0, show_progress: bool = True,
         video: bool = False) -> dict:
     """Run the stiffness × force study over independent trials; write ``force.png``,
-    ``metrics.json`` and ``report.md`` (``video``: an MP4 of one hold at each stiffness)."""
+    ``metrics.json`` and ``report.md`` (``video``: an MP4 of one hold at each stiffness)
+    to ``out``, staged and renamed when done (``force=True`` replaces an existing one)."""
     positive_int("seed", seed, zero=True)
-    out = _output.prepare(out)
     films = Films(out, video)
     forces, n = (QUICK_FORCES, QUICK_TRIALS) if quick else (FORCES, TRIALS)
     cells, traces = [], {}

@@ -319,6 +319,7 @@ def _by_segment(motion, laws: dict) -> dict:
     return out
 
 
+@_output.staged_output
 def run(out: Path | str, quick: bool = False, seed: int = 0, show_progress: bool = True,
         video: bool = False, teacher: str = "instructed", learning: str = "rls",
         workers: int | None = None) -> dict:
@@ -328,6 +329,9 @@ def run(out: Path | str, quick: bool = False, seed: int = 0, show_progress: bool
     ----------
     out : path
         Output folder.
+    force : bool
+        Replace an existing ``out`` (keyword only; the run writes into a staging folder beside it
+        and renames it when done).
     quick : bool
         3 demonstrations (not 15), 3 trials per profile (not 20) and three constant
         stiffnesses (not six).
@@ -353,7 +357,6 @@ def run(out: Path | str, quick: bool = False, seed: int = 0, show_progress: bool
     if teacher not in TEACHERS:
         raise InvalidArgumentError(f"teacher must be one of {TEACHERS}, got {teacher!r}")
     positive_int("seed", seed, zero=True)
-    out = _output.prepare(out)
     films = Films(out, video)
     n_demos, cycles, n_trials = (3, 3, TRIALS["quick"]) if quick else (15, 3, TRIALS["full"])
     sweep_k = sweep_for(quick)

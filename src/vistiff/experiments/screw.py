@@ -155,6 +155,7 @@ def _teach(out: Path, seed: int, demo_cycles: int, films: Films,
                                 "max": float(k.max())}}, dmp
 
 
+@_output.staged_output
 def run(out: Path | str, quick: bool = False, seed: int = 0, show_progress: bool = True,
         video: bool = False, teacher: str = "instructed", workers: int | None = None) -> dict:
     """Teach, learn and reproduce the screw, score every profile on misaligned slots and
@@ -164,6 +165,9 @@ def run(out: Path | str, quick: bool = False, seed: int = 0, show_progress: bool
     ----------
     out : path
         Output folder.
+    force : bool
+        Replace an existing ``out`` (keyword only; the run writes into a staging folder beside it
+        and renames it when done).
     quick : bool
         Fewer misaligned trials, shorter ones and fewer ablation seeds (:data:`MODES`).
     seed : int
@@ -181,7 +185,6 @@ def run(out: Path | str, quick: bool = False, seed: int = 0, show_progress: bool
     if teacher not in TEACHERS:
         raise InvalidArgumentError(f"teacher must be one of {TEACHERS}, got {teacher!r}")
     positive_int("seed", seed, zero=True)
-    out = _output.prepare(out)
     films = Films(out, video)
     mode = MODES["quick" if quick else "full"]
     demo_cycles = 4

@@ -15,7 +15,7 @@ from typing import Any
 
 import numpy as np
 
-from vistiff.data._staging import staged
+from vistiff._staging import staged
 from vistiff.data.demos import write_demo
 from vistiff.envs.primitive_env import AtomicStep, PrimitiveEnv
 from vistiff.rl.evaluate import Policy, evaluate
