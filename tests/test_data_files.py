@@ -376,13 +376,44 @@ def _csv_file(tmp: Path) -> Path:
     return path
 
 
+def _edf_file(tmp: Path) -> Path:
+    pyedflib = pytest.importorskip("pyedflib", reason="pyedflib is not installed (the EDF "
+                                   "reader's optional package)")
+    path = tmp / "emg.edf"
+    signals = np.random.default_rng(0).normal(size=(2, 4000)) * 100
+    with pyedflib.EdfWriter(str(path), 2, file_type=pyedflib.FILETYPE_EDFPLUS) as w:
+        w.setSignalHeaders([{"label": n, "dimension": "uV", "sample_frequency": 2000,
+                             "physical_max": 1000, "physical_min": -1000,
+                             "digital_max": 32767, "digital_min": -32768, "transducer": "",
+                             "prefilter": ""} for n in ("flexor", "extensor")])
+        w.writeSamples(list(signals))
+    return path
+
+
+def _c3d_file(tmp: Path) -> Path:
+    ezc3d = pytest.importorskip("ezc3d", reason="ezc3d is not installed (the C3D reader's "
+                                "optional package)")
+    c = ezc3d.c3d()
+    c["parameters"]["ANALOG"]["RATE"]["value"] = [2000.0]
+    c["parameters"]["ANALOG"]["LABELS"]["value"] = ("flexor", "extensor")
+    c["parameters"]["POINT"]["RATE"]["value"] = [100.0]
+    c["parameters"]["POINT"]["LABELS"]["value"] = ("marker",)
+    points = np.zeros((4, 1, 200))
+    points[3] = 1.0
+    c["data"]["points"] = points
+    c["data"]["analogs"] = np.random.default_rng(0).normal(size=(1, 2, 4000))
+    path = tmp / "emg.c3d"
+    c.write(str(path))
+    return path
+
+
 def _read_emg(path: Path):
     from vistiff.signals.readers import read_csv
 
     return read_csv(path, {"flexor": "flexor", "extensor": "extensor"}, time_column="time")
 
 
-@pytest.mark.parametrize("fmt", ["skill", "checkpoint", "csv"])
+@pytest.mark.parametrize("fmt", ["skill", "checkpoint", "csv", "edf", "c3d"])
 def test_a_sample_of_damaged_skill_checkpoint_and_semg_files(tmp_path, fmt) -> None:
     res = _formats(fmt, tmp_path, 4, seed=5)
     assert sum(res["counts"].values()) == 4 * len(KINDS)
@@ -395,6 +426,14 @@ def _formats(fmt: str, tmp: Path, n: int, seed: int) -> dict:
         return _matrix(_skill_file(tmp), load_skill, _same_skill, tmp, n, seed)
     if fmt == "checkpoint":
         return _matrix(_checkpoint_file(tmp), _load_checkpoint, _same_state, tmp, n, seed)
+    if fmt in ("edf", "c3d"):
+        # Neither format has a checksum either: counted as for the CSV.
+        from vistiff.signals.readers import read_c3d, read_edf
+
+        source = _edf_file(tmp) if fmt == "edf" else _c3d_file(tmp)
+        return _matrix(source, read_edf if fmt == "edf" else read_c3d,
+                       lambda a, b: a[1] == b[1] and np.array_equal(a[0], b[0]), tmp, n, seed,
+                       checked=False)
     if fmt == "csv":
         # A CSV has no checksum: a cut at a line end, or a digit flipped into another digit,
         # still reads as numbers. Counted, not failed; no hang or stray exception allowed.
@@ -405,7 +444,7 @@ def _formats(fmt: str, tmp: Path, n: int, seed: int) -> dict:
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("fmt", ["skill", "checkpoint", "csv"])
+@pytest.mark.parametrize("fmt", ["skill", "checkpoint", "csv", "edf", "c3d"])
 def test_the_damaged_file_matrix_of_skill_checkpoint_and_semg_files(tmp_path, fmt) -> None:
     res = _formats(fmt, tmp_path, 48, seed=6)
     assert sum(res["counts"].values()) == 48 * len(KINDS)

@@ -14,6 +14,7 @@ import hashlib
 import json
 import os
 import struct
+import tokenize
 import warnings
 import zipfile
 import zlib
@@ -154,9 +155,11 @@ def write(path: Path | str, data: SkillData) -> Path:
 
 # What zipfile and numpy raise on damaged archives: a damaged version field gives
 # NotImplementedError, a set encryption bit RuntimeError, a huge declared size
-# MemoryError or OverflowError.
+# MemoryError or OverflowError, a damaged .npy header SyntaxError or TokenError (numpy
+# parses it as a Python literal).
 _UNREADABLE = (OSError, ValueError, EOFError, KeyError, zipfile.BadZipFile, zlib.error,
-               NotImplementedError, RuntimeError, struct.error, OverflowError, MemoryError)
+               NotImplementedError, RuntimeError, struct.error, OverflowError, MemoryError,
+               SyntaxError, tokenize.TokenError)
 
 
 def _entries(path: Path) -> dict[str, np.ndarray]:
