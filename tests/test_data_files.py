@@ -245,19 +245,28 @@ for d in range(10 ** 6):
 """
 
 
-def _kill_and_read(path: Path, writer: str, rng: np.random.Generator) -> dict:
-    """Start a writer, SIGKILL it at a random moment, read the file back: every complete
+def _kill_and_read(paths: list[Path], writer: str, rng: np.random.Generator) -> list[dict]:
+    """Start one writer per path (together: their start-up is most of the cost), SIGKILL
+    each at a random moment once it is writing, read every file back: each complete
     demonstration whole, the interrupted one (if any) a prefix marked incomplete."""
     import signal
 
-    child = subprocess.Popen([sys.executable, "-c", _CHILD, str(path), writer],
-                             stdout=subprocess.PIPE, text=True)
+    children = [subprocess.Popen([sys.executable, "-c", _CHILD, str(path), writer],
+                                 stdout=subprocess.PIPE, text=True) for path in paths]
     try:
-        assert child.stdout.readline().strip() == "recording"
-        time.sleep(float(rng.uniform(0.0, 0.5)))
+        for child in children:
+            assert child.stdout.readline().strip() == "recording"
+            time.sleep(float(rng.uniform(0.0, 0.5)))
+            os.kill(child.pid, signal.SIGKILL)
     finally:
-        os.kill(child.pid, signal.SIGKILL)
-        child.wait()
+        for child in children:
+            if child.poll() is None:
+                child.kill()
+            child.wait()
+    return [_read_killed(path) for path in paths]
+
+
+def _read_killed(path: Path) -> dict:
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         demos = load_demos(path)
@@ -277,7 +286,8 @@ def test_recordings_killed_at_random_moments_read_back(tmp_path, writer) -> None
     mode; write_demo, which eval --record and the experiments' episodes use): each file
     reads back, complete demonstrations whole, an interrupted one marked partial."""
     rng = np.random.default_rng(3)
-    results = [_kill_and_read(tmp_path / f"{writer}_{i}.h5", writer, rng) for i in range(20)]
+    results = [r for batch in range(5) for r in _kill_and_read(
+        [tmp_path / f"{writer}_{batch}_{i}.h5" for i in range(4)], writer, rng)]
     print(writer, f"{len(results)} of 20 readable;",
           f"{sum(r['partial'] for r in results)} with a partial demonstration;",
           f"demonstrations per file {min(r['demos'] for r in results)}-"
