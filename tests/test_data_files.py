@@ -159,34 +159,10 @@ def _salvaged(path: Path, original: list) -> str:
 
 
 def _outcomes(recorded: Path, tmp: Path, n_per_kind: int, seed: int) -> dict:
-    """Every damaged variant's outcome: refused (a vistiff error naming the file), salvaged
-    or loaded equal to the original; anything else fails here. A hang dumps the stacks and
-    ends the run (faulthandler) instead of waiting."""
+    """The matrix for demo files: a refused variant is read again with salvage."""
     original = load_demos(recorded)
-    data = recorded.read_bytes()
-    rng = np.random.default_rng(seed)
-    counts, longest = {}, 0.0
-    for kind in KINDS:
-        for i in range(n_per_kind):
-            path = tmp / f"{kind}_{i}.h5"
-            path.write_bytes(_damage(data, kind, rng))
-            start = time.perf_counter()
-            faulthandler.dump_traceback_later(60, exit=True)
-            try:
-                with warnings.catch_warnings():
-                    warnings.simplefilter("ignore")
-                    got = load_demos(path)
-                outcome = "equal" if _same(got, original) else "DIFFERENT"
-            except VistiffError as exc:
-                assert str(path) in str(exc), exc
-                outcome = _salvaged(path, original)
-            finally:
-                faulthandler.cancel_dump_traceback_later()
-            longest = max(longest, time.perf_counter() - start)
-            assert outcome != "DIFFERENT", f"{kind} #{i}: loaded data differs"
-            counts[kind, outcome] = counts.get((kind, outcome), 0) + 1
-            path.unlink()
-    return {"counts": counts, "longest_s": longest}
+    return _matrix(recorded, load_demos, _same, tmp, n_per_kind, seed,
+                   on_refused=lambda path: _salvaged(path, original))
 
 
 def test_odd_files_are_refused_by_name(recorded, tmp_path) -> None:
@@ -295,11 +271,12 @@ def test_recordings_killed_at_random_moments_read_back(tmp_path, writer) -> None
 
 
 def _matrix(source: Path, load, same, tmp: Path, n_per_kind: int, seed: int,
-            errors=(VistiffError,), checked: bool = True) -> dict:
+            errors=(VistiffError,), checked: bool = True, on_refused=None) -> dict:
     """The damaged-file matrix for any single-file format: each variant of ``source`` is
-    refused by ``load`` with an error naming the file, or loads ``same`` as the original.
-    A format without a checksum (``checked`` False) may also read damage as data: counted
-    as "read, different", not failed."""
+    refused by ``load`` with an error naming the file (then ``on_refused(path)`` gives the
+    outcome, if given), or loads ``same`` as the original. A format without a checksum
+    (``checked`` False) may also read damage as data: counted as "read, different", not
+    failed. A hang dumps the stacks and ends the run (faulthandler) instead of waiting."""
     original = load(source)
     data = source.read_bytes()
     rng = np.random.default_rng(seed)
@@ -321,7 +298,7 @@ def _matrix(source: Path, load, same, tmp: Path, n_per_kind: int, seed: int,
                     outcome = "read, different"
             except errors as exc:
                 assert str(path) in str(exc), exc
-                outcome = "refused"
+                outcome = "refused" if on_refused is None else on_refused(path)
             finally:
                 faulthandler.cancel_dump_traceback_later()
             longest = max(longest, time.perf_counter() - start)
