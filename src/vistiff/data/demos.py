@@ -381,7 +381,12 @@ def load_demos(path: str | Path, allow_incomplete: bool = True,
     demos, unchecked = [], []
     with f:
         data = _data_group(f, path)
-        for name in sorted((n for n in data if _is_demo(n)), key=lambda n: int(n[5:])):
+        try:
+            names = sorted((n for n in data if _is_demo(n)), key=lambda n: int(n[5:]))
+        except (OSError, RuntimeError) as exc:
+            raise DamagedFileError(f"{path}: its list of demonstrations cannot be read "
+                                   f"({exc})", str(path)) from exc
+        for name in names:
             try:
                 demo = _read_demo(data, name, path, allow_incomplete, unchecked)
             except DamagedFileError as exc:
@@ -420,7 +425,7 @@ def _read_demo(data: h5py.Group, name: str, path: Path, allow_incomplete: bool,
         g = data[name]
         attrs = dict(g.attrs)
         complete = "complete" in g and bool(g["complete"][0])
-    except (OSError, RuntimeError, KeyError) as exc:
+    except (OSError, RuntimeError, KeyError, IndexError, ValueError, TypeError) as exc:
         raise DamagedFileError(f"{where} cannot be read ({exc})", str(path), name) from exc
     missing = [a for a in REQUIRED_ATTRS if a not in attrs]
     if missing:
