@@ -121,3 +121,13 @@ def test_a_skill_file_is_not_a_policy(tmp_path) -> None:
     path = save_skill(tmp_path / "dmp.npz", dmp)
     with pytest.raises(SkillFileError, match="not an hrl-policy"):
         load_policy(path)
+
+
+def test_eval_of_a_missing_run_says_what_it_wanted(tmp_path) -> None:
+    from typer.testing import CliRunner
+
+    from vistiff.cli import app
+
+    res = CliRunner().invoke(app, ["eval", str(tmp_path / "no-run")])
+    assert res.exit_code == 2
+    assert "no such run folder or policy file" in " ".join(res.output.split())

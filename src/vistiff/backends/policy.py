@@ -115,6 +115,9 @@ def load_policy(source: Path | str) -> tuple[dict, Any]:
     from vistiff.skills import load_skill, read_header
 
     source = Path(source)
+    if not source.exists():
+        raise SkillFileError(f"{source}: no such run folder or policy file (give a folder "
+                             "written by `vistiff train`, or its policy.npz)")
     if source.is_dir():
         from vistiff.rl.train import load_agent
 
