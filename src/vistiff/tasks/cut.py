@@ -38,8 +38,8 @@ from vistiff.tasks.expert import ScriptedExpert, Segment
 from vistiff.tasks.registry import register
 from vistiff.tasks.scene import ENV_CONAFFINITY, ENV_CONTYPE
 
-BOARD_TOP = 0.02  # board surface, m (the table top is at 0: the slot is 2 cm deep)
-KERF = 0.01  # width of the kerf in the stock and of the slot in the board, m
+BOARD_TOP = 0.02  # board surface, m (the table top is at 0; the board is 2 cm thick)
+KERF = 0.01  # width of the kerf in the stock, m
 STOCK_LENGTH = 0.05  # length of the bar on each side of the cut, m
 MAX_THICKNESS = 0.06  # m
 THRESHOLD = (4.0, 10.0)  # default range of the cutting threshold G_c·w, N
