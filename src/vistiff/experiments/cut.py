@@ -23,10 +23,10 @@ from contextlib import nullcontext
 from pathlib import Path
 
 import numpy as np
-from rich.progress import Progress
 
 import vistiff
 from vistiff._checks import positive_int
+from vistiff._progress import progress as progress_bar
 from vistiff.data import DemoRecorder, load_demos
 from vistiff.errors import InvalidArgumentError
 from vistiff.experiments import _cut_figures, _output, verdicts
@@ -200,7 +200,7 @@ def run(out: Path | str, quick: bool = False, seed: int = 0, show_progress: bool
     n_demos, n_trials = COUNTS["quick" if quick else "full"]
     sweep = QUICK_SWEEP if quick else SWEEP
     seeds = [trial_seed(seed, j) for j in range(n_trials)]
-    with Progress(disable=not show_progress, transient=True) as progress:
+    with progress_bar(show_progress) as progress:
         bar = progress.add_task("cut: demonstrations", total=n_demos + n_trials * (1 + len(sweep)))
         demos, origins, teachers, demo_outcomes = _demonstrate(out, n_demos, seed, progress, bar,
                                                                films, teacher)

@@ -26,11 +26,11 @@ from contextlib import nullcontext
 from pathlib import Path
 
 import numpy as np
-from rich.progress import Progress
 from scipy import signal
 
 import vistiff
 from vistiff._checks import positive_int
+from vistiff._progress import progress as progress_bar
 from vistiff.experiments import _output, verdicts
 from vistiff.experiments._films import Films
 from vistiff.experiments._force_report import figure, report, trend
@@ -137,7 +137,7 @@ def run(out: Path | str, quick: bool = False, seed: int = 0, show_progress: bool
     films = Films(out, video)
     forces, n = (QUICK_FORCES, QUICK_TRIALS) if quick else (FORCES, TRIALS)
     cells, traces = [], {}
-    with Progress(disable=not show_progress, transient=True) as progress:
+    with progress_bar(show_progress) as progress:
         bar = progress.add_task("force: holding", total=len(STIFFNESS) * len(forces) * n)
         for k in STIFFNESS:
             for j, f in enumerate(forces):

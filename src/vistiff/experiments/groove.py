@@ -13,10 +13,10 @@ from contextlib import nullcontext
 from pathlib import Path
 
 import numpy as np
-from rich.progress import Progress
 
 import vistiff
 from vistiff._checks import positive_int
+from vistiff._progress import progress as progress_bar
 from vistiff.data import DemoRecorder, load_demos
 from vistiff.errors import InvalidArgumentError
 from vistiff.experiments import _groove_figures, _groove_report, _output, verdicts
@@ -361,7 +361,7 @@ def run(out: Path | str, quick: bool = False, seed: int = 0, show_progress: bool
     n_demos, cycles, n_trials = (3, 3, TRIALS["quick"]) if quick else (15, 3, TRIALS["full"])
     sweep_k = sweep_for(quick)
     grid = np.linspace(0, 2 * np.pi, 400, endpoint=False)
-    with Progress(disable=not show_progress, transient=True) as progress:
+    with progress_bar(show_progress) as progress:
         total = n_demos + 1 + n_trials * (2 + len(sweep_k))
         bar = progress.add_task("groove: teaching", total=total)
         demos, dmp = _teach(out, n_demos, cycles, seed, progress, bar, films, teacher)

@@ -20,10 +20,10 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
-from rich.progress import Progress
 
 import vistiff
 from vistiff._checks import positive_int
+from vistiff._progress import progress as progress_bar
 from vistiff.data import DemoRecorder, load_demos
 from vistiff.errors import InvalidArgumentError
 from vistiff.experiments import _output, _screw_report, verdicts
@@ -188,7 +188,7 @@ def run(out: Path | str, quick: bool = False, seed: int = 0, show_progress: bool
     films = Films(out, video)
     mode = MODES["quick" if quick else "full"]
     demo_cycles = 4
-    with Progress(disable=not show_progress, transient=True) as progress:
+    with progress_bar(show_progress) as progress:
         bar = progress.add_task("screw: teaching",
                                 total=2 + (2 + len(SWEEP)) * mode["trials"]
                                 + len(SEATING) * mode["seeds"])

@@ -13,9 +13,9 @@ from pathlib import Path
 
 import mujoco
 import numpy as np
-from rich.progress import Progress
 
 import vistiff
+from vistiff._progress import progress as progress_bar
 from vistiff.experiments import _output
 from vistiff.tasks import Task
 from vistiff.tasks.mismatch import DEFAULT, PlantMismatch
@@ -177,7 +177,7 @@ def run(out: Path | str = "vistiff-demo", quick: bool = False, seed: int = 0,
     trans = Sweep(k_trans, {a: [] for a in AXES})
     rot = Sweep(k_rot, {a: [] for a in AXES})
     total = 3 * (len(k_trans) + len(k_rot))
-    with Progress(disable=not show_progress, transient=True) as progress:
+    with progress_bar(show_progress) as progress:
         bar = progress.add_task("identifying stiffness", total=total)
         for sweep, rotational in ((trans, False), (rot, True)):
             for k in sweep.commanded:

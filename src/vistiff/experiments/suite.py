@@ -5,9 +5,9 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
-from rich.progress import Progress
 
 import vistiff
+from vistiff._progress import progress as progress_bar
 from vistiff.experiments import _output
 from vistiff.tasks.expert import evaluate
 
@@ -25,7 +25,7 @@ def run(out: Path | str, episodes: int = 3, seed: int = 0, show_progress: bool =
     out = _output.prepare(out)
     tasks = [n for n in vistiff.tasks.names() if n != "empty"]
     results: dict = {}
-    with Progress(disable=not show_progress, transient=True) as progress:
+    with progress_bar(show_progress) as progress:
         bar = progress.add_task("scripted experts", total=len(tasks) * episodes)
         for name in tasks:
             r = evaluate(name, episodes, seed, on_episode=lambda i, m: progress.advance(bar))
