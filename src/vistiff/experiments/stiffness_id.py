@@ -222,8 +222,8 @@ def _plot(path: Path, trans: Sweep, rot: Sweep) -> None:
     import matplotlib.pyplot as plt
 
     fig, axes = plt.subplots(1, 2, figsize=(10, 4.4))
-    for ax, sweep, unit, title in ((axes[0], trans, "N/m", "translational"),
-                                   (axes[1], rot, "Nm/rad", "rotational")):
+    for ax, sweep, unit, title, law in ((axes[0], trans, "N/m", "translational", "F/Δx"),
+                                        (axes[1], rot, "Nm/rad", "rotational", "τ/Δθ")):
         k = np.asarray(sweep.commanded)
         ax.plot(k, k, color="0.6", lw=1, label="commanded = measured")
         ax.fill_between(k, 0.95 * k, 1.05 * k, color="0.85", label="±5 %")
@@ -231,8 +231,13 @@ def _plot(path: Path, trans: Sweep, rot: Sweep) -> None:
             ax.plot(k, sweep.measured[name], marker, ms=7, mfc="none", label=f"axis {name}")
         ax.set_xscale("log")
         ax.set_yscale("log")
+        # Log axes over one decade label every minor tick and the labels collide: label
+        # the commanded values only.
+        ax.set_xticks(k, [f"{v:g}" for v in k], minor=False)
+        ax.set_yticks(k, [f"{v:g}" for v in k], minor=False)
+        ax.minorticks_off()
         ax.set_xlabel(f"commanded stiffness [{unit}]")
-        ax.set_ylabel(f"measured stiffness F/Δx [{unit}]")
+        ax.set_ylabel(f"measured stiffness {law} [{unit}]")
         ax.set_title(f"{title}: worst error {100 * sweep.relative_errors().max():.2f} %")
         ax.grid(True, which="both", alpha=0.3)
         ax.legend(fontsize=8)
