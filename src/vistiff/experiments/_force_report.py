@@ -152,7 +152,16 @@ def figure(path: Path, cells: list[dict], traces: dict) -> None:
     fig, (a, b) = plt.subplots(1, 2, figsize=(11, 4))
     for k, tr in traces.items():
         a.plot(tr["time"], tr["force"], label=f"{k:.0f} N/m")
-    a.set(xlabel="time [s]", ylabel="normal force [N]", title="one hold per stiffness")
+    # The contact's impact peaks dwarf the hold: scale to the second half of each trace.
+    held = np.concatenate([np.asarray(tr["force"])[len(tr["force"]) // 2:]
+                           for tr in traces.values()])
+    pad = 0.2 * float(np.ptp(held)) + 0.5
+    a.set_ylim(float(held.min()) - pad, float(held.max()) + pad)
+    peak = max(float(np.max(tr["force"])) for tr in traces.values())
+    title = "one hold per stiffness"
+    if peak > held.max() + pad:
+        title += f" (contact peaks up to {peak:.0f} N off the scale)"
+    a.set(xlabel="time [s]", ylabel="normal force [N]", title=title)
     a.legend()
     for f in sorted({c["force"] for c in cells}):
         row = sorted((c for c in cells if c["force"] == f), key=lambda c: c["stiffness"])
