@@ -33,7 +33,7 @@ def run(out: Path | str, episodes: int = 3, seed: int = 0, show_progress: bool =
             results[name] = {"success_rate": r["success_rate"], "peak_force_N": m["peak_force"],
                              "mean_force_N": m["mean_force"],
                              "time_to_success_s": m["time_to_success"]}
-    _plot(out / "suite.png", results)
+    _plot(out / "suite.png", results, episodes)
     lines = ["# Task suite: scripted experts", "",
              f"{episodes} randomised episode(s) per task from seed {seed}.", "",
              "| task | success | time to success (s) | peak force (N) | mean force (N) |",
@@ -50,7 +50,7 @@ def run(out: Path | str, episodes: int = 3, seed: int = 0, show_progress: bool =
     return {**results, "report": report}
 
 
-def _plot(path: Path, results: dict) -> None:
+def _plot(path: Path, results: dict, episodes: int) -> None:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -69,7 +69,9 @@ def _plot(path: Path, results: dict) -> None:
     for ax in (a, b):
         ax.set_xticks(x, names, rotation=30)
         ax.grid(True, axis="y", alpha=0.3)
-    fig.suptitle("vistiff task suite: scripted experts through the 1 kHz impedance controller")
+    fig.suptitle("vistiff task suite: scripted experts through the 1 kHz impedance controller "
+                 f"({episodes} episode{'s' if episodes > 1 else ''} per task"
+                 f"{', means' if episodes > 1 else ''})")
     fig.tight_layout()
     fig.savefig(path, dpi=120)
     plt.close(fig)
