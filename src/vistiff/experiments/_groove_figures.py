@@ -76,7 +76,7 @@ def _trials(out: Path, m: dict, grid, demo_k, k_var, plt) -> None:
         c.axvspan(lo, hi, color=colour)
     c.set_xlabel("phase [cycles] (shaded: air, insertion, groove)")
     c.set_ylabel("stiffness [N/m]")
-    c.legend(fontsize=8, loc="upper right")
+    c.legend(fontsize=8, loc="center")  # between the curves: 200 N/m below, 2000 above
     c.set_title("Stiffness along the cycle", fontsize=9)
     for ax in flat[len(axes) + 1:]:
         ax.set_visible(False)
