@@ -6,7 +6,12 @@ import numpy as np
 
 from vistiff.experiments import _groove_trials as trials
 from vistiff.experiments import verdicts
-from vistiff.experiments.verdicts import paper_sentences
+
+# axes_sentence and sweep_sentences lived here; they moved to verdicts and stay
+# importable from this module.
+from vistiff.experiments.verdicts import axes_sentence, paper_sentences, sweep_sentences
+
+__all__ = ["axes_sentence", "paper_sentences", "segment_table", "sweep_sentences", "text"]
 
 
 def segment_table(m: dict) -> list[str]:

@@ -243,7 +243,7 @@ def paper_sentences(v: dict) -> list[str]:
     return [f"- Against {label}: {axes_sentence(d)}." for label, d in v["paper_baseline"].items()]
 
 
-def sweep_sentences(v: dict, unit: str) -> list[str]:
+def sweep_sentences(v: dict, unit: str = "N/m") -> list[str]:
     """Per constant of the sweep, one Markdown bullet: where the learned profile wins, ties
     and loses (stiffness in ``unit``)."""
     return [f"- Against constant {d['stiffness']:.0f} {unit}: {axes_sentence(d)}."
