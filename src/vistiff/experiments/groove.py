@@ -15,14 +15,13 @@ from pathlib import Path
 import numpy as np
 
 import vistiff
-from vistiff._checks import positive_int
 from vistiff._progress import progress as progress_bar
 from vistiff.data import DemoRecorder, load_demos
 from vistiff.errors import InvalidArgumentError
 from vistiff.experiments import _groove_figures, _groove_report, _output, verdicts
 from vistiff.experiments import _groove_trials as trials
 from vistiff.experiments._films import Films
-from vistiff.experiments._parallel import resolve_workers
+from vistiff.experiments._options import check_options
 from vistiff.frames import TOOL_DOWN
 from vistiff.skills import (
     OnlineCycleLearner,
@@ -351,12 +350,9 @@ def run(out: Path | str, quick: bool = False, seed: int = 0, show_progress: bool
         Processes for the trials (1-64); default: the cores this process may use, at
         most 2. The outcomes do not depend on it.
     """
-    workers = resolve_workers(workers)
+    workers = check_options(workers, teacher, TEACHERS, seed)
     if learning not in ("rls", "lwr"):
         raise InvalidArgumentError(f"learning must be 'rls' or 'lwr', got {learning!r}")
-    if teacher not in TEACHERS:
-        raise InvalidArgumentError(f"teacher must be one of {TEACHERS}, got {teacher!r}")
-    positive_int("seed", seed, zero=True)
     films = Films(out, video)
     n_demos, cycles, n_trials = (3, 3, TRIALS["quick"]) if quick else (15, 3, TRIALS["full"])
     sweep_k = sweep_for(quick)

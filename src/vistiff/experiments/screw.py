@@ -22,14 +22,12 @@ from pathlib import Path
 import numpy as np
 
 import vistiff
-from vistiff._checks import positive_int
 from vistiff._progress import progress as progress_bar
 from vistiff.data import DemoRecorder, load_demos
-from vistiff.errors import InvalidArgumentError
 from vistiff.experiments import _output, _screw_report, verdicts
 from vistiff.experiments import _screw_trials as trials
 from vistiff.experiments._films import Films
-from vistiff.experiments._parallel import resolve_workers
+from vistiff.experiments._options import check_options
 from vistiff.experiments._screw_trials import FIXED, K_ROT, PERIOD, PRESS, STROKE, TURN_TIME
 from vistiff.skills import PeriodicDMP, save_skill
 from vistiff.tasks._util import down_yaw
@@ -181,10 +179,7 @@ def run(out: Path | str, quick: bool = False, seed: int = 0, show_progress: bool
         Processes for the trials (1-64); default: the cores this process may use, at
         most 2. The outcomes do not depend on it.
     """
-    workers = resolve_workers(workers)
-    if teacher not in TEACHERS:
-        raise InvalidArgumentError(f"teacher must be one of {TEACHERS}, got {teacher!r}")
-    positive_int("seed", seed, zero=True)
+    workers = check_options(workers, teacher, TEACHERS, seed)
     films = Films(out, video)
     mode = MODES["quick" if quick else "full"]
     demo_cycles = 4
