@@ -15,7 +15,7 @@ from typer.testing import CliRunner
 
 from vistiff.cli import app
 from vistiff.errors import InvalidArgumentError
-from vistiff.experiments._output import staged_output
+from vistiff.experiments.output import staged_output
 
 
 @staged_output

@@ -5,6 +5,8 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
+from vistiff.frames import TOOL_DOWN
+
 
 def about(axis: str | np.ndarray, angle: float) -> np.ndarray:
     """Rotation by ``angle`` rad about ``axis`` ("x", "y", "z" or a (3,) vector), (4,)."""
@@ -28,3 +30,9 @@ def mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     q = np.empty(4)
     mujoco.mju_mulQuat(q, np.asarray(a, dtype=np.float64), np.asarray(b, dtype=np.float64))
     return q
+
+
+def down_yaw(yaw: float) -> np.ndarray:
+    """TCP pointing down (:data:`vistiff.frames.TOOL_DOWN`), turned by ``yaw`` (rad) about
+    the world z axis: a (4,) w-x-y-z quaternion."""
+    return mul(about("z", yaw), TOOL_DOWN)

@@ -33,7 +33,7 @@ def demo(
     """
     from vistiff._staging import staged
     from vistiff.errors import VistiffError
-    from vistiff.experiments import _output, stiffness_id, suite
+    from vistiff.experiments import output, stiffness_id, suite
 
     try:
         with staged(out, force) as tmp:
@@ -41,9 +41,9 @@ def demo(
             tasks_ = suite.run(tmp, episodes=1 if quick else 3, seed=seed,
                                write_summary=False)
             reports = [ident.pop("report"), tasks_.pop("report")]
-            _output.write_metrics(tmp, {"stiffness_identification": ident,
+            output.write_metrics(tmp, {"stiffness_identification": ident,
                                         "task_suite": tasks_})
-            _output.write_report(tmp, "\n\n".join(reports))
+            output.write_report(tmp, "\n\n".join(reports))
     except VistiffError as exc:
         console.print(f"[red]error:[/red] {escape(str(exc))}")
         raise typer.Exit(2) from None

@@ -7,7 +7,7 @@ from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
 
-from vistiff.experiments import _output
+from vistiff.experiments import output
 from vistiff.video.recorder import VideoInfo, VideoRecorder
 
 
@@ -77,6 +77,6 @@ class Films:
         """
         if self.write(show_progress):
             metrics["videos"] = self.metrics()
-        _output.write_metrics(self.out, metrics)
-        _output.write_report(self.out, report + self.report())
+        output.write_metrics(self.out, metrics)
+        output.write_report(self.out, report + self.report())
         return metrics

@@ -24,11 +24,11 @@ from contextlib import nullcontext
 import numpy as np
 
 import vistiff
+from vistiff._quat import down_yaw
 from vistiff.command import Command
 from vistiff.experiments._parallel import run_jobs
 from vistiff.experiments.verdicts import Axis
 from vistiff.skills import PeriodicDMP
-from vistiff.tasks._util import down_yaw
 from vistiff.tasks.expert import min_jerk, move_to
 from vistiff.tasks.screw import SLOT_DEPTH, ScrewExpert, nearest_arm
 from vistiff.teach.instructed import SEAT_TIMEOUT

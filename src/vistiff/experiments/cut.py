@@ -27,7 +27,7 @@ import numpy as np
 import vistiff
 from vistiff._progress import progress as progress_bar
 from vistiff.data import DemoRecorder, load_demos
-from vistiff.experiments import _cut_figures, _output, verdicts
+from vistiff.experiments import _cut_figures, output, verdicts
 from vistiff.experiments import _cut_trials as trials
 from vistiff.experiments._cut_report import report
 from vistiff.experiments._films import Films
@@ -164,7 +164,7 @@ def _evaluate(skill: DualStageSkill, seeds: list[int], sweep: tuple[float, ...],
     return {**v, "outcomes": outcomes, "obstacle_times": obstacles}, logs
 
 
-@_output.staged_output
+@output.staged_output
 def run(out: Path | str, quick: bool = False, seed: int = 0, show_progress: bool = True,
         video: bool = False, teacher: str = "instructed", workers: int | None = None) -> dict:
     """Demonstrate, learn the dual-stage model, cut unseen bars with it and with the sweep.

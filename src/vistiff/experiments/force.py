@@ -31,7 +31,7 @@ from scipy import signal
 import vistiff
 from vistiff._checks import positive_int
 from vistiff._progress import progress as progress_bar
-from vistiff.experiments import _output, verdicts
+from vistiff.experiments import output, verdicts
 from vistiff.experiments._films import Films
 from vistiff.experiments._force_report import figure, report, trend
 from vistiff.teach import ForceSeekingTeacher, StiffnessInterface, TeleopLoop, TutorPhase
@@ -127,7 +127,7 @@ def comparison(cells: list[dict], seed: int) -> dict:
     return {**v, "reference": ref}
 
 
-@_output.staged_output
+@output.staged_output
 def run(out: Path | str, quick: bool = False, seed: int = 0, show_progress: bool = True,
         video: bool = False) -> dict:
     """Run the stiffness × force study over independent trials; write ``force.png``,

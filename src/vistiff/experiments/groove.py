@@ -18,7 +18,7 @@ import vistiff
 from vistiff._progress import progress as progress_bar
 from vistiff.data import DemoRecorder, load_demos
 from vistiff.errors import InvalidArgumentError
-from vistiff.experiments import _groove_figures, _groove_report, _output, verdicts
+from vistiff.experiments import _groove_figures, _groove_report, output, verdicts
 from vistiff.experiments import _groove_trials as trials
 from vistiff.experiments._films import Films
 from vistiff.experiments._options import check_options
@@ -318,7 +318,7 @@ def _by_segment(motion, laws: dict) -> dict:
     return out
 
 
-@_output.staged_output
+@output.staged_output
 def run(out: Path | str, quick: bool = False, seed: int = 0, show_progress: bool = True,
         video: bool = False, teacher: str = "instructed", learning: str = "rls",
         workers: int | None = None) -> dict:

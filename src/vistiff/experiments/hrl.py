@@ -24,7 +24,7 @@ from pathlib import Path
 import numpy as np
 
 from vistiff._checks import positive_int
-from vistiff.experiments import _output
+from vistiff.experiments import output
 from vistiff.experiments._films import Films
 from vistiff.experiments._hrl_arms import Arm, arms, pick_maple
 from vistiff.rl.evaluate import EVAL_SEED, evaluate, run_episode
@@ -281,7 +281,7 @@ def run(out: Path | str, tasks: tuple[str, ...] = TASKS, seeds: int = 3,
     seeds = positive_int("seeds", seeds)
     if recipe not in RECIPES:
         raise ValueError(f"recipe must be one of {list(RECIPES)}, got {recipe!r}")
-    out = _output.prepare(out)
+    out = output.prepare(out)
     steps = steps or (QUICK_STEPS if quick else STEPS)
     n_eval = eval_episodes or (2 if quick else 20)
     metrics: dict = {"config": {"tasks": list(tasks), "seeds": seeds, "steps": steps,

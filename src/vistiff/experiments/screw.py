@@ -23,14 +23,15 @@ import numpy as np
 
 import vistiff
 from vistiff._progress import progress as progress_bar
+from vistiff._quat import down_yaw
 from vistiff.data import DemoRecorder, load_demos
-from vistiff.experiments import _output, _screw_report, verdicts
+from vistiff.experiments import _screw_report, output, verdicts
 from vistiff.experiments import _screw_trials as trials
 from vistiff.experiments._films import Films
 from vistiff.experiments._options import check_options
+from vistiff.experiments._screw_report import seating_sentence as seating_sentence  # public
 from vistiff.experiments._screw_trials import FIXED, K_ROT, PERIOD, PRESS, STROKE, TURN_TIME
 from vistiff.skills import PeriodicDMP, save_skill
-from vistiff.tasks._util import down_yaw
 from vistiff.tasks.expert import move_to
 from vistiff.tasks.screw import nearest_arm
 from vistiff.teach import (
@@ -153,7 +154,7 @@ def _teach(out: Path, seed: int, demo_cycles: int, films: Films,
                                 "max": float(k.max())}}, dmp
 
 
-@_output.staged_output
+@output.staged_output
 def run(out: Path | str, quick: bool = False, seed: int = 0, show_progress: bool = True,
         video: bool = False, teacher: str = "instructed", workers: int | None = None) -> dict:
     """Teach, learn and reproduce the screw, score every profile on misaligned slots and

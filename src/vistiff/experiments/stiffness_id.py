@@ -16,7 +16,7 @@ import numpy as np
 
 import vistiff
 from vistiff._progress import progress as progress_bar
-from vistiff.experiments import _output
+from vistiff.experiments import output
 from vistiff.tasks import Task
 from vistiff.tasks.mismatch import DEFAULT, PlantMismatch
 from vistiff.tasks.perturb import push_tcp, release
@@ -168,7 +168,7 @@ def run(out: Path | str = "vistiff-demo", quick: bool = False, seed: int = 0,
     dict
         The metrics; ``metrics["report"]`` holds the Markdown section.
     """
-    out = _output.prepare(out)
+    out = output.prepare(out)
     k_trans = [200.0, 1000.0, 3000.0] if quick else [100.0, 250.0, 500.0, 1000.0, 2000.0, 3000.0]
     k_rot = [20.0, 100.0] if quick else [10.0, 25.0, 50.0, 100.0, 200.0]
     seconds = 3.0  # the slowest (200 N/m) axis needs ~2.5 s to settle within 1 %
@@ -210,8 +210,8 @@ def run(out: Path | str = "vistiff-demo", quick: bool = False, seed: int = 0,
     _plot(out / "stiffness_id.png", trans, rot)
     report = _report(metrics, trans, rot)
     if write_summary:
-        _output.write_metrics(out, metrics)
-        _output.write_report(out, report)
+        output.write_metrics(out, metrics)
+        output.write_report(out, report)
     return {**metrics, "report": report}
 
 

@@ -8,7 +8,7 @@ import numpy as np
 
 import vistiff
 from vistiff._progress import progress as progress_bar
-from vistiff.experiments import _output
+from vistiff.experiments import output
 from vistiff.tasks.expert import evaluate
 
 
@@ -22,7 +22,7 @@ def run(out: Path | str, episodes: int = 3, seed: int = 0, show_progress: bool =
         ``{task: {"success_rate", "peak_force_N", "mean_force_N", "time_to_success_s"}}``
         plus ``"report"`` (Markdown).
     """
-    out = _output.prepare(out)
+    out = output.prepare(out)
     tasks = [n for n in vistiff.tasks.names() if n != "empty"]
     results: dict = {}
     with progress_bar(show_progress) as progress:
@@ -45,8 +45,8 @@ def run(out: Path | str, episodes: int = 3, seed: int = 0, show_progress: bool =
     lines += ["", "![suite](suite.png)"]
     report = "\n".join(lines)
     if write_summary:
-        _output.write_metrics(out, results)
-        _output.write_report(out, report)
+        output.write_metrics(out, results)
+        output.write_report(out, report)
     return {**results, "report": report}
 
 

@@ -5,13 +5,6 @@ from __future__ import annotations
 import numpy as np
 
 from vistiff._checks import finite_scalar
-from vistiff._quat import about, mul
-from vistiff.frames import TOOL_DOWN
-
-
-def down_yaw(yaw: float) -> np.ndarray:
-    """TCP pointing down, turned by ``yaw`` (rad) about the world z axis."""
-    return mul(about("z", yaw), TOOL_DOWN)
 
 
 def option(name: str, value: float | None, low: float, high: float,

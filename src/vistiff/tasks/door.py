@@ -6,7 +6,8 @@ import mujoco
 import numpy as np
 
 from vistiff._checks import finite_scalar
-from vistiff.tasks._util import down_yaw, option, stiffness
+from vistiff._quat import down_yaw
+from vistiff.tasks._util import option, stiffness
 from vistiff.tasks.base import Task
 from vistiff.tasks.expert import ScriptedExpert, Segment
 from vistiff.tasks.registry import register

@@ -5,7 +5,8 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
-from vistiff.tasks._util import down_yaw, stiffness
+from vistiff._quat import down_yaw
+from vistiff.tasks._util import stiffness
 from vistiff.tasks.base import Task
 from vistiff.tasks.expert import ScriptedExpert, Segment
 from vistiff.tasks.registry import register

@@ -6,10 +6,9 @@ import mujoco
 import numpy as np
 
 from vistiff._checks import finite_scalar
-from vistiff._quat import about, mul
+from vistiff._quat import about, down_yaw, mul
 from vistiff.command import Command
 from vistiff.errors import InvalidArgumentError
-from vistiff.tasks._util import down_yaw
 from vistiff.tasks.base import Task
 from vistiff.tasks.registry import register
 from vistiff.tasks.scene import ENV_CONAFFINITY, ENV_CONTYPE

@@ -158,5 +158,5 @@ def load_skill(path: Path | str) -> Any:
         raise data.fail(f"invalid {data.kind} skill: {exc}") from None
 
 
-__all__ = ["SKILL_FORMAT", "SKILL_VERSION", "kinds", "load_skill", "read_header",
-           "register_kind", "save_skill"]
+__all__ = ["SKILL_FORMAT", "SKILL_VERSION", "SkillData", "kinds", "load_skill",
+           "read_header", "register_kind", "save_skill"]
