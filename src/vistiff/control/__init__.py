@@ -1,17 +1,14 @@
 """Control: the Cartesian impedance controller and its damping designs."""
 
-# Before any compiled function of the package is defined: see _cache.py.
-from vistiff.control import _cache
-
-_cache.install()
-
-from vistiff.control._kernel import KernelArgs, impedance_tick  # noqa: E402
-from vistiff.control.damping import (  # noqa: E402
+# The compiled modules import _cache (numba's disk cache, see there) before they
+# define anything.
+from vistiff.control._kernel import KernelArgs, impedance_tick
+from vistiff.control.damping import (
     double_diagonalization_damping,
     sqrtm_spd,
     unit_mass_damping,
 )
-from vistiff.control.impedance import (  # noqa: E402
+from vistiff.control.impedance import (
     DEFAULT_MAX_STIFFNESS,
     DEFAULT_STIFFNESS,
     CartesianImpedance,

@@ -7,11 +7,17 @@ computing with the old law or the old layout. The locators below stamp every com
 function of this package with all of the package's files (and ``vistiff._layout``),
 so that any edit recompiles them. They wrap numba's own locators, keep their cache
 folders, and touch no function outside ``vistiff.control``.
+
+numba keeps its list of locators private (``CacheImpl._locator_classes``). Where that
+list is missing or no longer a list of locator classes, :data:`CACHE` is False and the
+package compiles without a disk cache (slower first use, never a stale tick): the
+compiled modules pass it as ``njit(cache=CACHE)``.
 """
 
 from __future__ import annotations
 
 import os
+import warnings
 from pathlib import Path
 from typing import Any
 
@@ -41,10 +47,35 @@ def _package_aware(base: type) -> type:
     return Locator
 
 
-def install() -> None:
-    """Put a package-aware locator before each of numba's own (idempotent)."""
-    classes = caching.CacheImpl._locator_classes
-    if any(k.__name__.startswith("Control") for k in classes):
-        return
-    for base in list(classes):
-        classes.insert(classes.index(base), _package_aware(base))
+def _known_shape(classes: Any) -> bool:
+    """Whether ``classes`` is numba's locator list as this module knows it: a list of
+    classes with ``from_function`` and ``get_source_stamp``."""
+    return isinstance(classes, list) and all(
+        isinstance(k, type) and callable(getattr(k, "from_function", None))
+        and callable(getattr(k, "get_source_stamp", None)) for k in classes)
+
+
+def install() -> bool:
+    """Put a package-aware locator before each of numba's own (idempotent).
+
+    Returns
+    -------
+    bool
+        Whether the package's compiled functions may use the disk cache: False (with a
+        ``RuntimeWarning``) when numba's private locator list is missing or has changed
+        shape; nothing is changed then.
+    """
+    classes = getattr(getattr(caching, "CacheImpl", None), "_locator_classes", None)
+    if not _known_shape(classes):
+        warnings.warn("numba's cache locators are not the list vistiff.control knows: the "
+                      "controller compiles without a disk cache", RuntimeWarning, stacklevel=2)
+        return False
+    if not any(k.__name__.startswith("Control") for k in classes):
+        for base in list(classes):
+            classes.insert(classes.index(base), _package_aware(base))
+    return True
+
+
+#: Whether the compiled functions of :mod:`vistiff.control` use numba's disk cache: the
+#: locators are installed on import, before any of those functions is defined.
+CACHE = install()

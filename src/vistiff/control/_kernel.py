@@ -19,6 +19,7 @@ from numba import njit
 
 from vistiff._layout import field
 from vistiff.control._arrays import MAT, PRM, ST, STS, TMP
+from vistiff.control._cache import CACHE
 from vistiff.control._stages import (
     design_damping,
     filter_stiffness,
@@ -80,7 +81,7 @@ class KernelArgs(NamedTuple):
     inertial: bool
 
 
-@njit(cache=True)
+@njit(cache=CACHE)
 def impedance_tick(a: KernelArgs) -> None:
     """τ = Jᵀ(−K e − D ė + F_ff) + c + g + N τ₀, filtered, passive and saturated, into ``tau``."""
     (tcp_pos, tcp_rot, jac, jminv, d0, q, qdot, bias, tau, tau_max, s, prm, mats, tmp, _site,
@@ -120,7 +121,7 @@ def impedance_tick(a: KernelArgs) -> None:
         tau_prev[c] = tau[c]
 
 
-@njit(cache=True, inline="always")
+@njit(cache=CACHE, inline="always")
 def _passivity(s: np.ndarray, prm: np.ndarray, k: np.ndarray, k_base: np.ndarray,
                damping: np.ndarray, e: np.ndarray, e_dot: np.ndarray, f: np.ndarray,
                f_var: np.ndarray) -> None:

@@ -10,8 +10,10 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from vistiff.control._cache import CACHE
 
-@njit(cache=True, inline="always")
+
+@njit(cache=CACHE, inline="always")
 def mat2quat(r: np.ndarray, q: np.ndarray) -> None:
     """Rotation matrix (9,) row-major -> unit quaternion (4,) w-x-y-z (Shepperd)."""
     tr = r[0] + r[4] + r[8]
@@ -41,7 +43,7 @@ def mat2quat(r: np.ndarray, q: np.ndarray) -> None:
         q[3] = 0.25 * t
 
 
-@njit(cache=True, inline="always")
+@njit(cache=CACHE, inline="always")
 def rotation_error(q: np.ndarray, qd: np.ndarray, out: np.ndarray, o: int) -> None:
     """Rotation vector (world frame, rad) taking orientation ``qd`` to ``q``, into out[o:o+3].
 
@@ -59,7 +61,7 @@ def rotation_error(q: np.ndarray, qd: np.ndarray, out: np.ndarray, o: int) -> No
     out[o], out[o + 1], out[o + 2] = scale * x, scale * y, scale * z
 
 
-@njit(cache=True)
+@njit(cache=CACHE)
 def sqrtm_spd(a: np.ndarray, out: np.ndarray) -> None:
     """Principal square root of a symmetric PSD (6, 6) matrix; diagonal fast path."""
     diagonal = True
@@ -81,7 +83,7 @@ def sqrtm_spd(a: np.ndarray, out: np.ndarray) -> None:
             out[i, j] = acc
 
 
-@njit(cache=True)
+@njit(cache=CACHE)
 def double_diagonalization(lam_inv: np.ndarray, k: np.ndarray, zeta: float,
                            out: np.ndarray) -> None:
     """Inertia-aware damping (Albu-Schäffer et al. 2003), written into ``out`` (6, 6).
@@ -103,7 +105,7 @@ def double_diagonalization(lam_inv: np.ndarray, k: np.ndarray, zeta: float,
             out[i, j] = acc
 
 
-@njit(cache=True, inline="always")
+@njit(cache=CACHE, inline="always")
 def cholesky_solve(a: np.ndarray, b: np.ndarray, x: np.ndarray) -> None:
     """Solve a x = b for SPD a (6, 6), overwriting a with its Cholesky factor."""
     n = 6

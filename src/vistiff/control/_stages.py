@@ -20,6 +20,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from vistiff.control._cache import CACHE
 from vistiff.control._linalg import (
     cholesky_solve,
     double_diagonalization,
@@ -35,7 +36,7 @@ SINGULAR_EPS = 1e-6
 SNAP_TOLERANCE = 1e-9
 
 
-@njit(cache=True, inline="always")
+@njit(cache=CACHE, inline="always")
 def filter_targets(alpha: float, x_cmd: np.ndarray, q_cmd: np.ndarray, x_d: np.ndarray,
                    q_d: np.ndarray) -> None:
     """x_d ← x_d + α(x_cmd − x_d); q_d ← normalised lerp towards q_cmd on the short arc."""
@@ -54,7 +55,7 @@ def filter_targets(alpha: float, x_cmd: np.ndarray, q_cmd: np.ndarray, x_d: np.n
         q_d[i] /= norm
 
 
-@njit(cache=True, inline="always")
+@njit(cache=CACHE, inline="always")
 def filter_stiffness(alpha: float, max_step: float, k_cmd: np.ndarray, k: np.ndarray) -> bool:
     """Move the active stiffness ``k`` (6, 6) towards ``k_cmd``; True if it changed.
 
@@ -80,7 +81,7 @@ def filter_stiffness(alpha: float, max_step: float, k_cmd: np.ndarray, k: np.nda
     return gap > 0.0
 
 
-@njit(cache=True)
+@njit(cache=CACHE)
 def task_inertia(jac: np.ndarray, jminv: np.ndarray, d0: int, lam_inv: np.ndarray,
                  lam: np.ndarray) -> None:
     """Λ⁻¹ = J M⁻¹ Jᵀ (regularised, symmetrised) into ``lam_inv`` and Λ into ``lam``."""
@@ -89,7 +90,7 @@ def task_inertia(jac: np.ndarray, jminv: np.ndarray, d0: int, lam_inv: np.ndarra
     lam[:, :] = np.linalg.inv(lam_inv)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=CACHE, inline="always")
 def design_damping(k: np.ndarray, lam_inv: np.ndarray, zeta: float, inertia_aware: bool,
                    k_changed: bool, k_sqrt: np.ndarray, damping: np.ndarray) -> None:
     """Damping D (6, 6) for stiffness K and ratio ζ.
@@ -106,7 +107,7 @@ def design_damping(k: np.ndarray, lam_inv: np.ndarray, zeta: float, inertia_awar
                 damping[i, j] = 2.0 * zeta * k_sqrt[i, j]
 
 
-@njit(cache=True, inline="always")
+@njit(cache=CACHE, inline="always")
 def pose_error(p: np.ndarray, rmat: np.ndarray, x_d: np.ndarray, q_d: np.ndarray,
                jac: np.ndarray, qdot: np.ndarray, d0: int, v_d: np.ndarray,
                q_tcp: np.ndarray, e: np.ndarray, e_dot: np.ndarray) -> None:
@@ -126,7 +127,7 @@ def pose_error(p: np.ndarray, rmat: np.ndarray, x_d: np.ndarray, q_d: np.ndarray
         e_dot[i] = acc - v_d[i]
 
 
-@njit(cache=True, inline="always")
+@njit(cache=CACHE, inline="always")
 def impedance_wrench(k: np.ndarray, damping: np.ndarray, e: np.ndarray, e_dot: np.ndarray,
                      w_ff: np.ndarray, shaping: bool, lam: np.ndarray, a_d: np.ndarray,
                      f: np.ndarray) -> None:
@@ -141,7 +142,7 @@ def impedance_wrench(k: np.ndarray, damping: np.ndarray, e: np.ndarray, e_dot: n
         f[i] = acc
 
 
-@njit(cache=True, inline="always")
+@njit(cache=CACHE, inline="always")
 def variable_spring_power(k: np.ndarray, k_base: np.ndarray, damping: np.ndarray,
                           e: np.ndarray, e_dot: np.ndarray,
                           f_var: np.ndarray) -> tuple[float, float]:
@@ -164,7 +165,7 @@ def variable_spring_power(k: np.ndarray, k_base: np.ndarray, damping: np.ndarray
     return p_var, p_dis
 
 
-@njit(cache=True, inline="always")
+@njit(cache=CACHE, inline="always")
 def tank_step(level: float, p_var: float, p_dis: float, dt: float, capacity: float,
               threshold: float) -> tuple[float, bool, float, float]:
     """One tick of the energy tank (Ferraguti et al. 2013).
@@ -195,7 +196,7 @@ def tank_step(level: float, p_var: float, p_dis: float, dt: float, capacity: flo
     return level, spring_on, injected, recovered
 
 
-@njit(cache=True, inline="always")
+@njit(cache=CACHE, inline="always")
 def arm_product(m: np.ndarray, d0: int, v: np.ndarray, out: np.ndarray) -> None:
     """out (6,) = m[:, d0:d0 + 7] @ v (7,): a (6, nv) Jacobian-like matrix on the arm's joints."""
     for i in range(6):
@@ -205,7 +206,7 @@ def arm_product(m: np.ndarray, d0: int, v: np.ndarray, out: np.ndarray) -> None:
         out[i] = acc
 
 
-@njit(cache=True, inline="always")
+@njit(cache=CACHE, inline="always")
 def arm_gram(a: np.ndarray, b: np.ndarray, d0: int, out: np.ndarray) -> None:
     """out (6, 6) = a[:, arm] b[:, arm]ᵀ + ε I: J M⁻¹ Jᵀ or J Jᵀ, regularised near
     singularities (``a``, ``b`` (6, nv), the arm's 7 columns from ``d0``)."""
@@ -217,7 +218,7 @@ def arm_gram(a: np.ndarray, b: np.ndarray, d0: int, out: np.ndarray) -> None:
             out[i, j] = acc + (SINGULAR_EPS if i == j else 0.0)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=CACHE, inline="always")
 def nullspace_torque(k_ns: float, d_ns: float, q_ns: np.ndarray, q: np.ndarray,
                      qdot: np.ndarray, jac: np.ndarray, jminv: np.ndarray, d0: int,
                      dynamic: bool, lam: np.ndarray, jjt: np.ndarray, jt: np.ndarray,
@@ -243,7 +244,7 @@ def nullspace_torque(k_ns: float, d_ns: float, q_ns: np.ndarray, q: np.ndarray,
         cholesky_solve(jjt, jt, y)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=CACHE, inline="always")
 def joint_torque(bias: np.ndarray, tau_ns: np.ndarray, jac: np.ndarray, d0: int,
                  f: np.ndarray, y: np.ndarray, tau: np.ndarray) -> None:
     """τ = c(q, q̇) + g(q) + τ₀ + Jᵀ(F − y): the law before any limit, (7,) Nm."""
@@ -254,7 +255,7 @@ def joint_torque(bias: np.ndarray, tau_ns: np.ndarray, jac: np.ndarray, d0: int,
         tau[c] = acc
 
 
-@njit(cache=True, inline="always")
+@njit(cache=CACHE, inline="always")
 def saturate_torque_rate(tau: np.ndarray, tau_prev: np.ndarray, max_step: float) -> None:
     """Clip every τᵢ to within ``max_step`` Nm of the last tick's value.
 
@@ -264,7 +265,7 @@ def saturate_torque_rate(tau: np.ndarray, tau_prev: np.ndarray, max_step: float)
         tau[c] = min(max(tau[c], tau_prev[c] - max_step), tau_prev[c] + max_step)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=CACHE, inline="always")
 def limit_torque(tau: np.ndarray, tau_max: np.ndarray) -> None:
     """Clip every τᵢ to ±``tau_max[i]`` Nm, the motors' limits."""
     for c in range(tau.shape[0]):
