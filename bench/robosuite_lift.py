@@ -1,9 +1,11 @@
-"""Reference benchmark: robosuite ``Lift`` (Panda, OSC_POSE, ``variable_kp``).
+"""Reference benchmark: robosuite ``Lift`` against vistiff ``Lift``, env step for env step.
 
 Measures how fast robosuite 1.5.2 simulates its ``Lift`` task with a Panda arm
-driven by the OSC_POSE controller in ``variable_kp`` impedance mode, so that
-vistiff's own variable-impedance loop can be compared against a well-known
-baseline.
+driven by the OSC_POSE controller in ``variable_kp`` impedance mode, and how fast
+vistiff's ``vistiff/Lift-v0`` environment runs with random actions at the same
+20 Hz policy rate, so that the two variable-impedance loops are compared on the
+same work: one env step of each is a policy step of the same task with the
+controller in the loop, observations and reward included.
 
 Why a separate virtual environment?  robosuite 1.5.2 requires MuJoCo 3.3.x,
 whereas vistiff targets MuJoCo 4.0.x.  The two cannot share one interpreter,
@@ -35,9 +37,17 @@ Real-time factor = simulated seconds / wall seconds, where simulated seconds
 model/data is measured for reference (physics only, no controller, no
 observation processing).
 
+The vistiff side runs in this interpreter: ``gymnasium.make("vistiff/Lift-v0")``
+at each ``--timesteps`` physics step (default 2 ms, robosuite's, and 1 ms,
+vistiff's own; the impedance controller runs at every physics step), uniform
+random actions in ``[-1, 1]`` (the env maps the stiffness part into the task's
+range), reset on ``terminated`` or ``truncated`` with the reset time excluded,
+as on the robosuite side.  ``--vistiff-only`` skips robosuite (no venv is made).
+
 Usage::
 
     python bench/robosuite_lift.py --steps 500 --json /tmp/robosuite_lift.json
+    python bench/robosuite_lift.py --vistiff-only --steps 200
 """
 
 from __future__ import annotations
@@ -47,6 +57,7 @@ import json
 import subprocess
 import sys
 import tempfile
+import time
 from pathlib import Path
 from typing import Any
 
@@ -274,10 +285,88 @@ def measure(py: Path, steps: int, warmup: int, raw_steps: int, seed: int) -> dic
     raise SystemExit(f"measurement failed (exit code {res.returncode})")
 
 
+def measure_vistiff(steps: int, warmup: int, seed: int, timestep: float,
+                    control_freq: int = 20) -> dict[str, Any]:
+    """Time ``vistiff/Lift-v0`` with uniform random actions, as the robosuite side is timed.
+
+    Parameters
+    ----------
+    steps, warmup : int
+        Timed and untimed env (policy) steps.
+    seed : int
+        Seed of the env's first reset and of the actions.
+    timestep : float
+        Physics step, s; the impedance controller runs at every one.
+    control_freq : int
+        Policy rate, Hz.
+
+    Returns
+    -------
+    dict
+        The keys :func:`print_table` reads, as the robosuite side reports them.
+    """
+    import gymnasium as gym
+    import mujoco
+    import numpy as np
+
+    import vistiff
+
+    env = gym.make("vistiff/Lift-v0", control_hz=float(control_freq),
+                   task_options={"timestep": timestep})
+    rng = np.random.default_rng(seed)
+    env.reset(seed=seed)
+    resets, reset_wall = 0, 0.0
+
+    def run(n: int, timed: bool) -> float:
+        nonlocal resets, reset_wall
+        step_wall = 0.0
+        for _ in range(n):
+            action = rng.uniform(-1.0, 1.0, size=env.action_space.shape)
+            t0 = time.perf_counter()
+            _, _, terminated, truncated, _ = env.step(action)
+            step_wall += time.perf_counter() - t0
+            if terminated or truncated:
+                t0 = time.perf_counter()
+                env.reset()
+                if timed:
+                    reset_wall += time.perf_counter() - t0
+                    resets += 1
+        return step_wall
+
+    run(warmup, timed=False)  # compiles the controller loop outside the timing
+    wall = run(steps, timed=True)
+    physics_per_env_step = int(env.unwrapped.steps_per_action)
+    env.close()
+    sim_s = steps / control_freq
+    return {
+        "vistiff_version": vistiff.__version__,
+        "mujoco_version": mujoco.__version__,
+        "env": "vistiff/Lift-v0",
+        "robot": "Panda",
+        "controller": "CartesianImpedance",
+        "impedance_mode": "per-axis stiffness action",
+        "timestep_s": timestep,
+        "control_freq_hz": control_freq,
+        "physics_steps_per_env_step": physics_per_env_step,
+        "controller_rate_hz": 1.0 / timestep,
+        "warmup_env_steps": warmup,
+        "env_steps": steps,
+        "resets": resets,
+        "reset_wall_s": reset_wall,
+        "wall_s": wall,
+        "sim_s": sim_s,
+        "real_time_factor": sim_s / wall,
+        "env_steps_per_s": steps / wall,
+        "physics_steps_per_s": steps * physics_per_env_step / wall,
+    }
+
+
 def print_table(r: dict[str, Any]) -> None:
     """Print the results as a small two-column table."""
+    version = ("robosuite", r["robosuite_version"]) if "robosuite_version" in r else (
+        "vistiff", r["vistiff_version"])
     rows = [
-        ("robosuite", r["robosuite_version"]),
+        version,
         ("mujoco", r["mujoco_version"]),
         (
             "task",
@@ -300,29 +389,56 @@ def print_table(r: dict[str, Any]) -> None:
         ("real-time factor", f"{r['real_time_factor']:.2f}x"),
         ("env steps/s", f"{r['env_steps_per_s']:.1f}"),
         ("physics steps/s", f"{r['physics_steps_per_s']:.0f}"),
-        (
-            "raw mj_step/s",
-            f"{r['raw_mj_step_per_s']:.0f} (RTF {r['raw_real_time_factor']:.1f}x)",
-        ),
     ]
+    if "raw_mj_step_per_s" in r:
+        rows.append(("raw mj_step/s",
+                     f"{r['raw_mj_step_per_s']:.0f} (RTF {r['raw_real_time_factor']:.1f}x)"))
     width = max(len(k) for k, _ in rows)
     for key, value in rows:
         print(f"{key:<{width}}  {value}")
 
 
-def main(argv: list[str] | None = None) -> int:
+def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
+    """The bench's command line (``--help`` lists it)."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--venv", type=Path, default=DEFAULT_VENV, help="robosuite venv path")
     parser.add_argument("--steps", type=int, default=500, help="timed env steps")
     parser.add_argument("--warmup", type=int, default=50, help="untimed warm-up env steps")
     parser.add_argument("--raw-steps", type=int, default=20000, help="raw mj_step calls")
     parser.add_argument("--seed", type=int, default=0, help="random action seed")
+    parser.add_argument("--timesteps", type=float, nargs="+", default=[0.002, 0.001],
+                        help="vistiff physics steps, s (default: robosuite's 2 ms and 1 ms)")
+    parser.add_argument("--vistiff-only", action="store_true",
+                        help="measure vistiff Lift only (no robosuite venv)")
     parser.add_argument("--json", type=Path, default=None, help="write results to this JSON file")
-    args = parser.parse_args(argv)
+    return parser.parse_args(argv)
 
-    py = ensure_venv(args.venv.expanduser())
-    result = measure(py, args.steps, args.warmup, args.raw_steps, args.seed)
-    print_table(result)
+
+def compare(robosuite: dict[str, Any] | None,
+            vistiff: list[dict[str, Any]]) -> dict[str, Any]:
+    """Both sides, with each vistiff real-time factor over robosuite's (same run)."""
+    out: dict[str, Any] = {"robosuite": robosuite, "vistiff": vistiff}
+    if robosuite is not None:
+        out["real_time_factor_vs_robosuite"] = {
+            f"{1000 * v['timestep_s']:g} ms": v["real_time_factor"] / robosuite["real_time_factor"]
+            for v in vistiff}
+    return out
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = parse_args(argv)
+    robosuite = None
+    if not args.vistiff_only:
+        py = ensure_venv(args.venv.expanduser())
+        robosuite = measure(py, args.steps, args.warmup, args.raw_steps, args.seed)
+        print_table(robosuite)
+    vistiff = [measure_vistiff(args.steps, args.warmup, args.seed, dt) for dt in args.timesteps]
+    for v in vistiff:
+        print()
+        print_table(v)
+    result = compare(robosuite, vistiff)
+    for rate, ratio in result.get("real_time_factor_vs_robosuite", {}).items():
+        print(f"vistiff Lift at {rate} / robosuite Lift at 2 ms: {ratio:.1f}x real-time factor")
     if args.json is not None:
         args.json.parent.mkdir(parents=True, exist_ok=True)
         args.json.write_text(json.dumps(result, indent=2) + "\n")

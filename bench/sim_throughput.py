@@ -7,9 +7,12 @@ with the Cartesian impedance controller evaluated at every physics step, and
 (c) their ratio; then the robosuite-comparable setting (2 ms physics step,
 controller at 500 Hz, a new random Command at 20 Hz) and its real-time factor.
 
-With ``--robosuite`` it also runs ``bench/robosuite_lift.py`` (robosuite 1.5.2
-in its own virtual environment) right after, so both real-time factors come
-from the same machine and the same minute.
+With ``--robosuite`` it also runs ``bench/robosuite_lift.py`` right after:
+robosuite 1.5.2's ``Lift`` (in its own virtual environment) against vistiff's
+``vistiff/Lift-v0``, both through env steps with random actions, so the two
+real-time factors compare the same work on the same machine in the same minute.
+The ``empty`` scene's rows here time ``task.step`` alone, below the Gymnasium
+level: they are no comparison with robosuite.
 
 Usage::
 
@@ -40,9 +43,9 @@ def main(argv: list[str] | None = None) -> int:
     results: dict = {"vistiff": []}
     for name in throughput.bench_tasks():
         results["vistiff"].append(throughput.measure(name, args.steps, repeats=args.repeats))
-    lift_like = throughput.measure("empty", args.steps, timestep=0.002, policy_hz=20.0,
-                                   repeats=args.repeats)
-    results["vistiff"].append(lift_like)
+    random_commands = throughput.measure("empty", args.steps, timestep=0.002, policy_hz=20.0,
+                                         repeats=args.repeats)
+    results["vistiff"].append(random_commands)
     for r in results["vistiff"]:
         policy = "held" if r["policy_hz"] is None else f"{r['policy_hz']:.0f} Hz policy"
         print(f"{r['task']:>8} dt={1000 * r['timestep_s']:.0f} ms {policy:>14}: "
@@ -52,16 +55,10 @@ def main(argv: list[str] | None = None) -> int:
 
     if args.robosuite:
         with tempfile.TemporaryDirectory() as tmp:
-            out = Path(tmp) / "robosuite.json"
+            out = Path(tmp) / "lift.json"
             script = Path(__file__).with_name("robosuite_lift.py")
             subprocess.run([sys.executable, str(script), "--json", str(out)], check=True)
-            rs = json.loads(out.read_text())
-        results["robosuite"] = rs
-        speedup = lift_like["controlled_real_time_factor"] / rs["real_time_factor"]
-        results["real_time_factor_vs_robosuite"] = speedup
-        print("robosuite Lift (OSC variable_kp, 2 ms, 20 Hz): "
-              f"real-time x{rs['real_time_factor']:.1f} -> vistiff is {speedup:.1f}x faster "
-              "at the same rates")
+            results["lift"] = json.loads(out.read_text())
     if args.json:
         args.json.write_text(json.dumps(results, indent=2) + "\n")
     return 0
