@@ -1,20 +1,20 @@
-"""scripts/success_table.py: the statistics and the claim test it prints, and the records
-it reads."""
+"""vistiff.analysis.success_table (`vistiff runs success-table`): the statistics and the
+claim test it prints, and the records it reads."""
 
 from __future__ import annotations
 
-import importlib.util
 import json
 from pathlib import Path
 
 import numpy as np
 import pytest
+from typer.testing import CliRunner
+
+from vistiff.analysis import success_table as st
+from vistiff.cli import app
 
 ROOT = Path(__file__).resolve().parents[1]
-_spec = importlib.util.spec_from_file_location("success_table",
-                                               ROOT / "scripts" / "success_table.py")
-st = importlib.util.module_from_spec(_spec)
-_spec.loader.exec_module(st)
+RECORDS = ROOT / "docs" / "data" / "success_table.json"
 
 
 def _row(task, arm, role, successes, forces, learner=""):
@@ -66,7 +66,7 @@ def test_only_like_for_like_pairs_are_counted():
 
 
 def test_the_shipped_records_are_well_formed():
-    rows = json.loads((ROOT / "docs" / "data" / "success_table.json").read_text())
+    rows = json.loads(RECORDS.read_text())
     assert {r["task"] for r in rows} == {"lift", "door", "push", "wipe"}
     for r in rows:
         assert r["role"] in ("main", "variant", "ablation", "maple")
@@ -98,3 +98,24 @@ def test_ablations_are_weighed_but_not_counted():
     tail = text.split("not counted above):")[1]
     assert "wipe, impedance, uncoupled (2 seeds) against MAPLE" in tail
     assert "the claim holds" in tail
+
+
+def test_the_command_prints_the_rendered_table_and_its_verdict():
+    result = CliRunner().invoke(app, ["runs", "success-table", str(RECORDS)])
+    assert result.exit_code == 0, result.output
+    rows = st.read_records(RECORDS)
+    assert result.output == st.render(rows) + "\n"
+    verdict = st.verdict(rows)
+    assert verdict.startswith("Like for like, it holds on ")
+    assert verdict in result.output.splitlines()
+
+
+def test_records_that_are_not_a_list_are_refused(tmp_path):
+    (tmp_path / "r.json").write_text("{}")
+    with pytest.raises(ValueError, match="must hold a list of rows, got a dict"):
+        st.read_records(tmp_path / "r.json")
+
+
+def test_the_results_page_names_the_command_that_builds_the_table():
+    assert "vistiff runs success-table docs/data/success_table.json" in \
+        (ROOT / "docs" / "results.md").read_text()

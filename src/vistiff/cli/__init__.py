@@ -8,7 +8,7 @@ them.
 # isort: off
 from vistiff.cli._app import app
 from vistiff.cli import demo, teach, experiment, play, expert, view, train  # noqa: F401
-from vistiff.cli import robot, data  # noqa: F401
+from vistiff.cli import robot, data, runs  # noqa: F401
 # isort: on
 
 __all__ = ["app"]

@@ -23,6 +23,10 @@ app.add_typer(robot_app, name="robot")
 data_app = typer.Typer(help="Demonstration datasets: export to LeRobot / robomimic, import, "
                             "summarise (docs/data.md).", no_args_is_help=True)
 app.add_typer(data_app, name="data")
+runs_app = typer.Typer(help="Training runs and results records: tables, learning curves, the "
+                            "success table, failed episodes, shipping a policy.",
+                       no_args_is_help=True)
+app.add_typer(runs_app, name="runs")
 console = Console()
 
 

@@ -15,6 +15,7 @@ Policy = Callable[[np.ndarray], tuple[int, np.ndarray]]
 #: Seed of the first evaluation episode (training episodes draw theirs from the run's
 #: own random stream).
 EVAL_SEED = 10_000
+FRESH_SEED = 50_000  #: First seed of the 50-episode fresh evaluations no run trains on.
 
 
 def random_policy(env: PrimitiveEnv, seed: int = 0) -> Policy:

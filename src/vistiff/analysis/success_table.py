@@ -1,6 +1,6 @@
 """Issue 10's success table, and the paper's claim tested on it, from per-seed records.
 
-    python scripts/success_table.py docs/data/success_table.json > table.md
+    vistiff runs success-table docs/data/success_table.json > table.md
 
 The JSON is a list of rows (one per task and arm), each with ``task``, ``arm``,
 ``method``, ``role`` ("main", "variant", "ablation" or "maple"), ``pass``, ``budget``
@@ -26,11 +26,12 @@ ablations' sentences follow it, uncounted.
 
 from __future__ import annotations
 
-import argparse
 import json
 from pathlib import Path
 
 import numpy as np
+
+from vistiff.errors import InvalidArgumentError
 
 #: Issue 10's success targets per seed, at the end of the episode on 50 fresh seeds.
 TARGETS = {"lift": 0.95, "door": 0.95, "push": 0.90, "wipe": 0.85}
@@ -140,24 +141,38 @@ def _maple_for(imp: dict, rows: list[dict]) -> dict | None:
     return None
 
 
-def render(rows: list[dict]) -> str:
-    """The table, then the claim per task and impedance arm."""
-    lines = ["| " + " | ".join(COLUMNS) + " |", "|" + "---|" * len(COLUMNS)]
-    lines += [table_row(r) for r in rows]
-    lines += ["", "The paper's claim, equal or better success with lower mean contact force,"
-              " per impedance arm against MAPLE's best constant stiffness:", ""]
+def _claims(rows: list[dict]) -> tuple[list[str], dict[str, list[bool]]]:
+    """The claim's sentence for each arm of the method that has a MAPLE row, and per
+    task whether it holds for each like-for-like pair (tasks in the rows' order)."""
+    sentences: list[str] = []
     fair: dict[str, list[bool]] = {}
     for imp in (r for r in rows if r["role"] in ("main", "variant")):
         maple = _maple_for(imp, rows)
         if maple is None:
             continue
         sentence, holds = claim(imp, maple)
-        lines.append(sentence)
+        sentences.append(sentence)
         if imp.get("learner", "") == maple.get("learner", ""):
             fair.setdefault(imp["task"], []).append(holds)
+    return sentences, fair
+
+
+def verdict(rows: list[dict]) -> str:
+    """The closing count: "Like for like, it holds on N of M tasks (...)."."""
+    fair = _claims(rows)[1]
     tasks_held = [t for t, h in fair.items() if any(h)]
-    lines += ["", f"Like for like, it holds on {len(tasks_held)} of {len(fair)} tasks"
-              + (f" ({', '.join(tasks_held)})." if tasks_held else ".")]
+    return (f"Like for like, it holds on {len(tasks_held)} of {len(fair)} tasks"
+            + (f" ({', '.join(tasks_held)})." if tasks_held else "."))
+
+
+def render(rows: list[dict]) -> str:
+    """The table, then the claim per task and impedance arm."""
+    lines = ["| " + " | ".join(COLUMNS) + " |", "|" + "---|" * len(COLUMNS)]
+    lines += [table_row(r) for r in rows]
+    lines += ["", "The paper's claim, equal or better success with lower mean contact force,"
+              " per impedance arm against MAPLE's best constant stiffness:", ""]
+    lines += _claims(rows)[0]
+    lines += ["", verdict(rows)]
     ablations = [claim(r, m)[0] for r in rows if r["role"] == "ablation"
                  and (m := _maple_for(r, rows)) is not None]
     if ablations:
@@ -166,12 +181,10 @@ def render(rows: list[dict]) -> str:
     return "\n".join(lines)
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("records", type=Path, help="the per-seed records (JSON)")
-    args = parser.parse_args()
-    print(render(json.loads(args.records.read_text())))
-
-
-if __name__ == "__main__":
-    main()
+def read_records(path: Path) -> list[dict]:
+    """The per-seed records (``docs/data/success_table.json``): a list of rows."""
+    rows = json.loads(path.read_text())
+    if not isinstance(rows, list):
+        raise InvalidArgumentError(f"records {path} must hold a list of rows, got a "
+                                   f"{type(rows).__name__}")
+    return rows

@@ -1,0 +1,105 @@
+"""A run folder's logs, read in one place: ``eval.csv``, ``train.csv``, groups of runs.
+
+``vistiff train`` writes in its run folder ``train.csv`` (one row per episode, the
+columns of :data:`vistiff.rl.train.TRAIN_COLUMNS`) and ``eval.csv`` (one row per
+in-training evaluation of the deterministic policy on 10 seeds from
+:data:`vistiff.rl.evaluate.EVAL_SEED`, the columns of
+:data:`vistiff.rl.train.EVAL_COLUMNS`), each headed by its column names. The readers take
+the names from that header, so reading a run needs no PyTorch.
+"""
+
+from __future__ import annotations
+
+import csv
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+
+from vistiff.errors import InvalidArgumentError
+
+#: A log: column name → its values, one per row (float64; NaN where a row has none).
+Log = dict[str, np.ndarray]
+
+
+def read_log(path: Path, columns: Sequence[str] = ()) -> Log:
+    """Read one CSV log of a run.
+
+    Parameters
+    ----------
+    path : Path
+        ``RUN/eval.csv`` or ``RUN/train.csv``.
+    columns : sequence of str
+        Columns the caller needs; a log without one of them is refused.
+
+    Returns
+    -------
+    Log
+        Every column of the file, as a (rows,) float64 array.
+
+    Raises
+    ------
+    InvalidArgumentError
+        If ``path`` is not a file, has no header, or lacks one of ``columns``.
+    """
+    if not path.is_file():
+        raise InvalidArgumentError(f"no log {path}: a run folder written by `vistiff train` "
+                                   "holds eval.csv and train.csv")
+    with open(path, newline="") as f:
+        reader = csv.reader(f)
+        header = next(reader, None)
+        rows = [[float(v) for v in row] for row in reader if row]
+    if not header:
+        raise InvalidArgumentError(f"log {path} is empty: it has no header of column names")
+    missing = [c for c in columns if c not in header]
+    if missing:
+        raise InvalidArgumentError(f"log {path} has no column {missing[0]!r}; it has: "
+                                   + ", ".join(header))
+    table = np.array(rows, dtype=float).reshape(len(rows), len(header))
+    return {name: table[:, i] for i, name in enumerate(header)}
+
+
+def read_eval_csv(run: Path) -> Log:
+    """``run/eval.csv``: one row per in-training evaluation (atomic steps, wall-clock in
+    s, success rate in [0, 1], ...)."""
+    return read_log(run / "eval.csv", ("atomic_steps", "wall_s", "success_rate"))
+
+
+def read_train_csv(run: Path, demos: bool = True) -> Log:
+    """``run/train.csv``: one row per training episode; ``demos=False`` leaves out the
+    demonstration episodes (``demo`` = 1; a log without that column has none)."""
+    log = read_log(run / "train.csv", ("atomic_steps", "wall_s", "success"))
+    if demos or "demo" not in log:
+        return log
+    keep = log["demo"] != 1.0
+    return {name: values[keep] for name, values in log.items()}
+
+
+def first_at_least(run: Path, level: float = 0.9) -> tuple[float, float] | None:
+    """Atomic steps and wall-clock (s) at the run's first in-training evaluation whose
+    success rate is at least ``level`` (in [0, 1]); None if none was."""
+    log = read_eval_csv(run)
+    reached = np.flatnonzero(log["success_rate"] >= level)
+    if not reached.size:
+        return None
+    return float(log["atomic_steps"][reached[0]]), float(log["wall_s"][reached[0]])
+
+
+def parse_group(spec: str) -> tuple[str, list[Path]]:
+    """``"LABEL=RUN,RUN,..."`` → the label and its run folders."""
+    label, sep, runs = spec.partition("=")
+    paths = [Path(r) for r in runs.split(",") if r]
+    if not (sep and label and paths):
+        raise InvalidArgumentError(f"--group must be LABEL=RUN[,RUN...], got {spec!r}")
+    return label, paths
+
+
+def collect_groups(runs: Sequence[Path], groups: Sequence[str]) -> list[tuple[str, list[Path]]]:
+    """The groups of a command line: ``runs`` outside any group first (as "runs"), then
+    each ``--group`` spec (:func:`parse_group`) in order."""
+    out = [parse_group(g) for g in groups]
+    if runs:
+        out.insert(0, ("runs", list(runs)))
+    if not out:
+        raise InvalidArgumentError("give at least one RUN or --group LABEL=RUN[,RUN...]")
+    return out

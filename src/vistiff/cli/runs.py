@@ -1,0 +1,194 @@
+"""`vistiff runs table|curves|success-table|failures|calls|ship` (:mod:`vistiff.analysis`)."""
+
+from __future__ import annotations
+
+import inspect
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
+from pathlib import Path
+from typing import Annotated
+
+import typer
+from rich.markup import escape
+
+from vistiff.cli._app import _rl_or_exit, console, runs_app
+from vistiff.rl.evaluate import FRESH_SEED
+
+RunsArgument = Annotated[list[Path] | None, typer.Argument(
+    help="Run folders outside any group (listed first, as the group \"runs\").",
+    show_default=False)]
+GroupOption = Annotated[list[str] | None, typer.Option(
+    "--group", metavar="LABEL=RUN,RUN", show_default=False,
+    help="A label and its run folders, comma-separated; repeat for each group.")]
+PolicyArgument = Annotated[Path, typer.Argument(
+    help="A run folder written by `vistiff train`, or an hrl-policy file.")]
+EpisodesOption = Annotated[int, typer.Option(min=1, help="Episodes, one per seed.")]
+SeedOption = Annotated[int, typer.Option(
+    min=0, help="Seed of the first episode (default: the fresh seeds).")]
+
+
+@contextmanager
+def _errors_exit() -> Iterator[None]:
+    """Print a bad argument or an unreadable file as one error line and exit 2."""
+    from vistiff.errors import VistiffError
+
+    try:
+        yield
+    except (VistiffError, ValueError, KeyError, OSError) as exc:
+        console.print(f"[red]error:[/red] {escape(str(exc))}")
+        raise typer.Exit(2) from None
+
+
+def _command(name: str) -> Callable[[Callable], Callable]:
+    """Register a command on ``runs_app``, its docstring's paragraphs unwrapped: Typer
+    keeps the line breaks of every paragraph but the first, which then read broken
+    mid-sentence once rewrapped to the terminal."""
+    def register(f: Callable) -> Callable:
+        paragraphs = inspect.cleandoc(f.__doc__ or "").split("\n\n")
+        return runs_app.command(name, help="\n\n".join(" ".join(p.splitlines())
+                                                        for p in paragraphs))(f)
+    return register
+
+
+@_command("table")
+def runs_table(
+    runs: RunsArgument = None,
+    group: GroupOption = None,
+    eval_suffix: Annotated[str, typer.Option(
+        help="A run's fresh-seed figures are in RUN + this (`vistiff eval RUN --episodes 50 "
+             "--seed 50000 --json > RUN-eval50.json`).")] = "-eval50.json",
+) -> None:
+    """Markdown tables of training runs: one row per run, then one per group.
+
+    Training figures come from each run folder (metrics.json or, for a run stopped
+    early, its checkpoint; eval.csv); fresh-seed figures from the evaluation JSON beside
+    it. A group's row is over its evaluated runs: success as mean ± sd (ddof 1), the
+    other figures' means, and steps and seconds to the first evaluation ≥ 90 %.
+    """
+    from vistiff.analysis.run_table import render
+    from vistiff.analysis.runs import collect_groups
+
+    with _errors_exit():
+        typer.echo(render(collect_groups(runs or [], group or []), eval_suffix))
+
+
+@_command("curves")
+def runs_curves(
+    out: Annotated[Path, typer.Argument(help="The figure to write (PNG).")],
+    runs: RunsArgument = None,
+    group: GroupOption = None,
+    title: Annotated[str, typer.Option(help="Title of the left panel.")] = "",
+) -> None:
+    """Learning curves of groups of runs, with a min–max band over each group.
+
+    Left against atomic steps, right against wall-clock: each group's mean in-training
+    evaluation (eval.csv) with its band, cut at the group's shortest run, and each run's
+    training success (30-episode mean of train.csv, demonstrations left out).
+    """
+    from vistiff.analysis.curves import plot
+    from vistiff.analysis.runs import collect_groups
+
+    with _errors_exit():
+        typer.echo(f"wrote {plot(collect_groups(runs or [], group or []), out, title)}")
+
+
+@_command("success-table")
+def runs_success_table(
+    records: Annotated[Path, typer.Argument(
+        help="The per-seed records, e.g. docs/data/success_table.json.")],
+) -> None:
+    """The HRL success table and the paper's claim tested on it, as Markdown.
+
+    One row per task and arm, from per-seed records of the evaluations on 50 fresh
+    seeds; then, per impedance arm, whether it matches MAPLE's success with a lower mean
+    contact force, and on how many tasks that holds like for like.
+    """
+    from vistiff.analysis.success_table import read_records, render
+
+    with _errors_exit():
+        typer.echo(render(read_records(records)))
+
+
+def _policy(run: Path):
+    """The environment and actor of ``run`` (exits 2 when it is not one)."""
+    from vistiff.backends.policy import load_policy, policy_env
+
+    with _errors_exit():
+        settings, agent = load_policy(run)
+        return policy_env(settings), agent
+
+
+@_command("failures")
+def runs_failures(
+    run: PolicyArgument,
+    episodes: EpisodesOption = 50,
+    seed: SeedOption = FRESH_SEED,
+) -> None:
+    """What a policy's failed episodes did: their calls and the task's measures.
+
+    Plays the deterministic policy; for each episode that fails at its end prints the
+    seed, the task's measures at the start and the end (push: the block's distance to
+    its target, m) and its calls; then the episodes by outcome and number of calls.
+    """
+    _rl_or_exit()
+    from vistiff.analysis.failures import play, report
+
+    env, agent = _policy(run)
+    with _errors_exit(), console.status(f"playing {episodes} episodes"):
+        played = play(env, lambda o: agent.act(o, deterministic=True), episodes, seed)
+    typer.echo("\n".join(report(played)))
+
+
+@_command("calls")
+def runs_calls(
+    run: PolicyArgument,
+    episodes: EpisodesOption = 10,
+    seed: SeedOption = FRESH_SEED,
+    calls: Annotated[int, typer.Option(min=0, help="Calls printed per episode.")] = 4,
+) -> None:
+    """A policy's primitive calls, episode by episode, beside the oracle's choice.
+
+    For each episode: the object's start, the first calls of the deterministic policy,
+    each with the primitive oracle's call in the same state (parameters in [-1, 1]),
+    then its success and calls per primitive. The oracle only looks.
+    """
+    _rl_or_exit()
+    from vistiff.analysis.calls import episode
+    from vistiff.rl.oracle import PrimitiveOracle
+
+    env, agent = _policy(run)
+    oracle = PrimitiveOracle(env)
+    wins = 0
+    for s in range(seed, seed + episodes):
+        success, lines = episode(env, agent, oracle, s, calls)
+        wins += success
+        typer.echo("\n".join(lines))
+    typer.echo(f"{wins} of {episodes} episodes successful")
+
+
+@_command("ship")
+def runs_ship(
+    run: Annotated[Path, typer.Argument(help="A finished run folder of `vistiff train`.")],
+    command: Annotated[str, typer.Option(help="The command that trained the run.")],
+    commit: Annotated[str | None, typer.Option(
+        help="The commit it was trained at (default: the checked-out one).")] = None,
+    episodes: EpisodesOption = 50,
+    seed: SeedOption = FRESH_SEED,
+) -> None:
+    """Ship a run's actor as vistiff's pretrained policy for its task and method.
+
+    Evaluates RUN/policy.npz on the fresh seeds, copies it into vistiff.rl.pretrained as
+    <task>-<method>.npz and records the command, commit, seed, configuration, training
+    figures and evaluation in its provenance.json (replacing an older entry).
+    """
+    _rl_or_exit()
+    from vistiff.analysis.ship import evaluate_run, head_commit, record, ship
+    from vistiff.rl.pretrained import FOLDER
+
+    with _errors_exit(), console.status(f"evaluating {run} on {episodes} episodes"):
+        settings, res = evaluate_run(run, episodes, seed)
+        entry = record(run, settings, res, command, commit or head_commit(), episodes, seed)
+        target = ship(run, entry, FOLDER)
+    typer.echo(f"{entry['file']}: success {100 * res['success_rate']:.0f} % at the end "
+               f"({100 * res['success_rate_any_step']:.0f} % at any step) on {episodes} "
+               f"episodes from seed {seed}; wrote {target}")
