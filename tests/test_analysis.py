@@ -189,7 +189,7 @@ def test_the_failure_report_lists_failures_then_tallies():
     assert runs_of(["atomic", "atomic", "push", "atomic"]) == "atomic×2 push atomic"
 
 
-SUBCOMMANDS = ("table", "curves", "success-table", "failures", "calls", "ship")
+SUBCOMMANDS = ("table", "curves", "success-table", "failures", "calls", "ship", "findings")
 
 
 @pytest.mark.parametrize("command", [(), *((c,) for c in SUBCOMMANDS)])

@@ -1,4 +1,5 @@
-"""`vistiff runs table|curves|success-table|failures|calls|ship` (:mod:`vistiff.analysis`)."""
+"""The `vistiff runs` commands: tables, curves and verdicts of runs and records
+(:mod:`vistiff.analysis`)."""
 
 from __future__ import annotations
 
@@ -192,3 +193,29 @@ def runs_ship(
     typer.echo(f"{entry['file']}: success {100 * res['success_rate']:.0f} % at the end "
                f"({100 * res['success_rate_any_step']:.0f} % at any step) on {episodes} "
                f"episodes from seed {seed}; wrote {target}")
+
+
+@_command("findings")
+def runs_findings(
+    data: Annotated[Path, typer.Option(
+        help="The results records: success_table.json and experiments/<name>.json.")]
+    = Path("docs/data"),
+    write: Annotated[Path | None, typer.Option(
+        metavar="FILE", help="Rewrite the section between the findings markers of FILE "
+                             "(README.md) instead of printing it.")] = None,
+) -> None:
+    """The README's "What we found": one row per paper, from the results records.
+
+    For each paper: its claim, the verdict measured against the paper's own baselines
+    (from each experiment's record, or the success table's like-for-like count) and the
+    command that rebuilds it. A missing record is named in its row.
+    """
+    from vistiff.analysis.findings import render, replace_section
+
+    with _errors_exit():
+        body = render(data)
+        if write is None:
+            typer.echo(body)
+            return
+        write.write_text(replace_section(write.read_text(), body))
+    typer.echo(f"wrote the findings section of {write}")
