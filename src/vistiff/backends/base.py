@@ -26,7 +26,7 @@ from abc import ABC, abstractmethod
 from collections.abc import Callable
 from dataclasses import dataclass
 from types import TracebackType
-from typing import Any, Literal, TypeVar
+from typing import Any, Literal, Self, TypeVar
 
 import numpy as np
 
@@ -148,7 +148,7 @@ class Backend(ABC):
         """Whether :meth:`connect` succeeded and :meth:`close` has not been called."""
         return self._phase == "connected"
 
-    def connect(self) -> Backend:
+    def connect(self) -> Self:
         """Open the connection to the robot; returns ``self``.
 
         Raises
@@ -173,7 +173,7 @@ class Backend(ABC):
                 logger.info("%s backend closed", self.name)
         self._phase = "closed"
 
-    def __enter__(self) -> Backend:
+    def __enter__(self) -> Self:
         return self.connect()
 
     def __exit__(self, exc_type: type[BaseException] | None, exc: BaseException | None,

@@ -138,7 +138,8 @@ def from_affine(affine: Any) -> tuple[np.ndarray, np.ndarray]:
     return np.asarray(affine.translation, dtype=float).ravel(), np.array([w, x, y, z])
 
 
-def transform(position: Sequence[float], quat_wxyz: Sequence[float]) -> np.ndarray:
+def transform(position: Sequence[float] | np.ndarray,
+              quat_wxyz: Sequence[float] | np.ndarray) -> np.ndarray:
     """Homogeneous transform (4, 4) of a position (3,) m and a w-x-y-z quaternion (4,)."""
     import mujoco
 

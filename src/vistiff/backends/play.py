@@ -11,6 +11,7 @@ nothing.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -20,7 +21,7 @@ import numpy as np
 from vistiff._checks import finite_scalar, positive_int
 from vistiff.backends.base import Backend, RobotState
 from vistiff.backends.calibration import LoadOffset, LoadProbe
-from vistiff.backends.safety import Producer, SafetyLayer, SafetyLimits
+from vistiff.backends.safety import SafetyLayer, SafetyLimits
 from vistiff.command import Command
 from vistiff.errors import InvalidArgumentError
 from vistiff.skills import DualStageSkill, PeriodicSkillPlayer, load_skill
@@ -44,12 +45,12 @@ class _Approach:
         """True once arrived (or timed out); meanwhile the caller sends :attr:`start`."""
         if self.until is None:
             self.until = state.time + APPROACH_S
-        near = np.linalg.norm(state.position - self.start.position) <= APPROACH_TOLERANCE
+        near = bool(np.linalg.norm(state.position - self.start.position) <= APPROACH_TOLERANCE)
         self.done = self.done or near or state.time >= self.until
         return self.done
 
 
-def _skill_steps(skill: Any, dt: float) -> tuple[Command, Producer]:
+def _skill_steps(skill: Any, dt: float) -> tuple[Command, Callable[[RobotState], Command]]:
     """The skill's start Command and its ``state -> Command`` step, from its start."""
     if isinstance(skill, PeriodicSkillPlayer):
         start = skill.reset()

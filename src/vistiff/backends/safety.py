@@ -49,7 +49,7 @@ import numpy as np
 
 from vistiff._checks import finite_array, finite_scalar, known_keys, spd_matrix
 from vistiff.backends.base import Backend, RobotState
-from vistiff.command import Command
+from vistiff.command import Command, GripperCommand
 from vistiff.errors import BackendError, InvalidArgumentError
 
 logger = logging.getLogger(__name__)
@@ -186,7 +186,7 @@ class _Goal:
     damping_ratio: float | None = None
     wrench: np.ndarray | None = None
     velocity: np.ndarray | None = None
-    gripper: float | None = None
+    gripper: GripperCommand = None
 
 
 class SafetyLayer:
@@ -270,7 +270,8 @@ class SafetyLayer:
         if np.any(state.position < lo) or np.any(state.position > hi):
             raise BackendError(
                 f"the TCP at {np.round(state.position, 4).tolist()} m is outside the workspace "
-                f"box [{lo.tolist()}, {hi.tolist()}]; move the robot inside before starting")
+                f"box [{np.asarray(lo).tolist()}, {np.asarray(hi).tolist()}]; move the robot "
+                "inside before starting")
         self._sent = self._goal = _Goal(state.position.copy(), state.orientation.copy(),
                                         state.stiffness.copy())
         # A robot already stiffer than the limits is ramped down by the first ticks.
@@ -335,7 +336,7 @@ class SafetyLayer:
             return self._hold("watchdog")
         if self._reached():
             return None
-        out = self._toward(self._goal, self._interval(now))
+        out = self._toward(self._targets()[0], self._interval(now))
         self._backend.send(out)
         self._sent, self._t_prev = _as_goal(out), now
         return out
@@ -383,6 +384,11 @@ class SafetyLayer:
         if not self._started:
             self.start()
 
+    def _targets(self) -> tuple[_Goal, _Goal]:
+        """The requested goal and the last sent one (both set by :meth:`start`)."""
+        assert self._goal is not None and self._sent is not None, "start() sets both"
+        return self._goal, self._sent
+
     def _checked_time(self, now: float) -> float:
         self._ensure_started()
         now = finite_scalar("now", now)
@@ -395,7 +401,7 @@ class SafetyLayer:
     def _reached(self) -> bool:
         """Whether the last sent target and stiffness are the requested ones (to round-off:
         a Command normalises its quaternion again, and q and −q are one rotation)."""
-        goal, sent = self._goal, self._sent
+        goal, sent = self._targets()
         mujoco.mju_subQuat(self._local, goal.orientation, sent.orientation)
         return bool(np.linalg.norm(goal.position - sent.position) <= 1e-12
                     and np.linalg.norm(self._local) <= 1e-12
@@ -455,12 +461,12 @@ class SafetyLayer:
     def _bounded_stiffness(self, k: np.ndarray | None) -> np.ndarray:
         """(6, 6) stiffness requested by a Command's (3,), (6,) or (6, 6) field, clipped."""
         if k is None:
-            return self._goal.stiffness
+            return self._targets()[0].stiffness
         if k.ndim == 1:
             if np.any(k < 0):
                 raise InvalidArgumentError(f"cmd.stiffness must be non-negative, got {k}")
             # A (3,) stiffness keeps the rotational block (the Command's contract).
-            mat = self._goal.stiffness.copy()
+            mat = self._targets()[0].stiffness.copy()
             n = k.shape[0]
             mat[:n, :] = 0.0
             mat[:, :n] = 0.0
@@ -485,7 +491,7 @@ class SafetyLayer:
 
     def _toward(self, goal: _Goal, dt: float) -> Command:
         """Move the last sent target and stiffness towards ``goal`` within dt's rate limits."""
-        sent, lim = self._sent, self._limits
+        sent, lim = self._targets()[1], self._limits
         pos = goal.position
         step = goal.position - sent.position
         dist, reach = float(np.linalg.norm(step)), lim.max_speed * dt
@@ -552,6 +558,7 @@ def _revalidated(cmd: Command) -> Command:
 def _as_goal(cmd: Command) -> _Goal:
     """What a sent Command asks for, stiffness as (6, 6) (a sent one is always (6,)/(6, 6))."""
     k = cmd.stiffness
+    assert k is not None, "a sent Command carries its stiffness"
     return _Goal(cmd.position.copy(), cmd.orientation.copy(),
                  np.diag(k) if k.ndim == 1 else k.copy(), cmd.damping_ratio,
                  cmd.wrench, cmd.velocity, cmd.gripper)

@@ -19,7 +19,7 @@ from __future__ import annotations
 import os
 import warnings
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeGuard
 
 from numba.core import caching
 
@@ -47,7 +47,7 @@ def _package_aware(base: type) -> type:
     return Locator
 
 
-def _known_shape(classes: Any) -> bool:
+def _known_shape(classes: Any) -> TypeGuard[list[type]]:
     """Whether ``classes`` is numba's locator list as this module knows it: a list of
     classes with ``from_function`` and ``get_source_stamp``."""
     return isinstance(classes, list) and all(

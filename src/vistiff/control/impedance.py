@@ -172,10 +172,10 @@ class CartesianImpedance:
         self._error_view = error
 
     def _within_joint_limits(self, name: str, q: Sequence[float]) -> np.ndarray:
-        q = finite_array(name, q, ((7,),))
-        if np.any(q < self.robot.q_min) or np.any(q > self.robot.q_max):
-            raise InvalidArgumentError(f"{name} must lie within the joint limits, got {q}")
-        return q
+        arr = finite_array(name, q, ((7,),))
+        if np.any(arr < self.robot.q_min) or np.any(arr > self.robot.q_max):
+            raise InvalidArgumentError(f"{name} must lie within the joint limits, got {arr}")
+        return arr
 
     # ------------------------------------------------------------------ inputs
     def _as_matrix(self, name: str, k: Sequence[float] | np.ndarray,
