@@ -5,11 +5,16 @@ from __future__ import annotations
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import vistiff
 from vistiff.experiments.stiffness_id import measure_deflection
 from vistiff.tasks import Task
 from vistiff.tasks.perturb import push_tcp
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
+    from matplotlib.transforms import Bbox
 
 #: The tiny hybrid-SAC settings every training test uses (a few seconds per run);
 #: tests derive their variants from it, e.g. ``{**TINY, "bc_weight": 1.0}``.
@@ -46,6 +51,46 @@ def capture_figures() -> Iterator[dict]:
         yield saved
     finally:
         Figure.savefig = original
+
+
+def drawn_texts(fig: Figure) -> list[tuple[str, Bbox]]:
+    """Every non-empty text that drawing ``fig`` puts on the canvas, with its box in pixels.
+
+    Tick labels, axis labels, titles, legend entries, annotations and free texts are
+    all :class:`matplotlib.text.Text` artists; recording them as they draw leaves out the
+    ones matplotlib keeps but does not draw (ticks beyond the view limits, hidden texts).
+    An annotation's box is its text's, without the arrow.
+    """
+    from matplotlib.text import Text
+
+    drawn: list[tuple[str, Bbox]] = []
+    original = Text.draw
+
+    def draw(self, renderer):
+        original(self, renderer)
+        if self.get_visible() and self.get_text().strip():
+            drawn.append((self.get_text(), Text.get_window_extent(self, renderer)))
+
+    Text.draw = draw
+    try:
+        fig.draw_without_rendering()
+    finally:
+        Text.draw = original
+    return drawn
+
+
+def overlapping_labels(fig: Figure, tolerance_px: float = 0.5) -> list[tuple[str, str]]:
+    """Pairs of texts of ``fig`` whose boxes overlap by more than ``tolerance_px`` both ways,
+    within one axes and across axes (boxes that only touch do not count)."""
+    texts = drawn_texts(fig)
+    pairs = []
+    for i, (a, box_a) in enumerate(texts):
+        for b, box_b in texts[i + 1:]:
+            width = min(box_a.x1, box_b.x1) - max(box_a.x0, box_b.x0)
+            height = min(box_a.y1, box_b.y1) - max(box_a.y0, box_b.y0)
+            if width > tolerance_px and height > tolerance_px:
+                pairs.append((a, b))
+    return pairs
 
 
 def check_verdicts(m: dict, axes, reference: str = "learned") -> None:

@@ -8,7 +8,7 @@ import json
 
 import numpy as np
 import pytest
-from helpers import capture_figures, check_verdicts
+from helpers import capture_figures, check_verdicts, overlapping_labels
 
 from vistiff.data import load_demos
 from vistiff.errors import InvalidArgumentError
@@ -157,3 +157,10 @@ def test_bad_options_are_refused_by_name_before_anything_runs(tmp_path, option, 
     with pytest.raises(InvalidArgumentError, match=option):
         cut.run(out, quick=True, show_progress=False, **{option: value})
     assert not out.exists()
+
+
+def test_no_figure_overlaps_its_labels(result) -> None:
+    figures = result[2]
+    assert figures
+    overlaps = {name: overlapping_labels(fig) for name, fig in figures.items()}
+    assert overlaps == dict.fromkeys(figures, [])

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from helpers import capture_figures
+from helpers import capture_figures, overlapping_labels
 
 from vistiff.experiments import force
 
@@ -175,3 +175,10 @@ def test_a_bad_seed_is_refused_by_name_before_anything_runs(tmp_path, seed) -> N
     with pytest.raises(ValueError, match="seed"):
         force.run(tmp_path / "never", quick=True, show_progress=False, seed=seed)
     assert not (tmp_path / "never").exists()
+
+
+def test_no_figure_overlaps_its_labels(result) -> None:
+    figures = result[2]
+    assert figures
+    overlaps = {name: overlapping_labels(fig) for name, fig in figures.items()}
+    assert overlaps == dict.fromkeys(figures, [])
