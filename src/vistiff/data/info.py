@@ -54,22 +54,19 @@ def info(path: str | Path, salvage: bool = False) -> dict:
     """
     path = Path(path)
     if path.is_dir():
-        from vistiff.data.lerobot import read_lerobot
+        return _lerobot(path)
+    kind, robomimic = _hdf5_kind(path)
+    if kind == FORMAT:
+        return _demos(path, salvage)
+    if robomimic:
+        return _robomimic(path)
+    raise InvalidArgumentError(f"{path} is neither a vistiff demo file, a robomimic file "
+                               "nor a LeRobot dataset folder")
 
-        meta, eps = read_lerobot(path)
-        if "action.stiffness" not in meta["features"]:
-            raise InvalidArgumentError(f"{path} has no 'action.stiffness' feature")
-        k = np.concatenate([e["action.stiffness"] for e in eps])
-        policy = None
-        names = meta.get("vistiff", {}).get("primitive_names")
-        if names is not None and "action.primitive" in meta["features"]:
-            first = [np.flatnonzero(np.diff(e["action.primitive_call"], prepend=-1))
-                     for e in eps]
-            policy = _policy(names,
-                             [e["action.primitive"][i] for e, i in zip(eps, first, strict=True)],
-                             [e["next.reward"] for e in eps])
-        return _summary("lerobot v3", [len(e["timestamp"]) for e in eps], float(meta["fps"]),
-                        k, [True] * len(eps), policy)
+
+def _hdf5_kind(path: Path) -> tuple[str | None, bool]:
+    """The ``format`` attribute of the HDF5 file's /data group (None without one), and
+    whether /data carries robomimic's ``env_args``."""
     f, _ = open_for_reading(path)
     try:
         with f:
@@ -78,21 +75,41 @@ def info(path: str | Path, salvage: bool = False) -> dict:
     except (OSError, RuntimeError, KeyError) as exc:
         raise DamagedFileError(f"{path}: its /data group cannot be read ({exc})",
                                str(path)) from exc
-    if kind == FORMAT:
-        demos = load_demos(path, salvage=salvage)
-        if not demos:
-            raise InvalidArgumentError(f"{path} holds no demonstration to summarise")
-        k = np.concatenate([d["cmd_stiffness"] for d in demos])
-        names = primitive_names(demos)
-        policy = None if names is None else _policy(
-            names, [d.calls["primitive"] for d in demos], [d["reward"] for d in demos])
-        return _summary("vistiff demos", [len(d) for d in demos],
-                        float(demos[0].attrs["record_hz"]), k,
-                        [bool(d.attrs["complete"]) for d in demos], policy)
-    if robomimic:
-        return _robomimic(path)
-    raise InvalidArgumentError(f"{path} is neither a vistiff demo file, a robomimic file "
-                               "nor a LeRobot dataset folder")
+    return kind, robomimic
+
+
+def _lerobot(path: Path) -> dict:
+    """The summary of a LeRobot v3 dataset folder."""
+    from vistiff.data.lerobot import read_lerobot
+
+    meta, eps = read_lerobot(path)
+    if "action.stiffness" not in meta["features"]:
+        raise InvalidArgumentError(f"{path} has no 'action.stiffness' feature")
+    k = np.concatenate([e["action.stiffness"] for e in eps])
+    policy = None
+    names = meta.get("vistiff", {}).get("primitive_names")
+    if names is not None and "action.primitive" in meta["features"]:
+        # A primitive call spans several frames; its first is where primitive_call changes.
+        first = [np.flatnonzero(np.diff(e["action.primitive_call"], prepend=-1)) for e in eps]
+        policy = _policy(names,
+                         [e["action.primitive"][i] for e, i in zip(eps, first, strict=True)],
+                         [e["next.reward"] for e in eps])
+    return _summary("lerobot v3", [len(e["timestamp"]) for e in eps], float(meta["fps"]),
+                    k, [True] * len(eps), policy)
+
+
+def _demos(path: Path, salvage: bool) -> dict:
+    """The summary of a vistiff demo file (``salvage``: of its undamaged demonstrations)."""
+    demos = load_demos(path, salvage=salvage)
+    if not demos:
+        raise InvalidArgumentError(f"{path} holds no demonstration to summarise")
+    k = np.concatenate([d["cmd_stiffness"] for d in demos])
+    names = primitive_names(demos)
+    policy = None if names is None else _policy(
+        names, [d.calls["primitive"] for d in demos], [d["reward"] for d in demos])
+    return _summary("vistiff demos", [len(d) for d in demos],
+                    float(demos[0].attrs["record_hz"]), k,
+                    [bool(d.attrs["complete"]) for d in demos], policy)
 
 
 def _robomimic(path: Path) -> dict:
