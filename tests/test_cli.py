@@ -131,7 +131,9 @@ def test_train_eval_and_hrl_experiment(tmp_path) -> None:
     assert runner.invoke(app, [*args, "--force"]).exit_code == 0
     # --resume without --steps keeps the run's own total: nothing more to train
     result = runner.invoke(app, ["train", "lift", "--out", str(out), "--resume", "--method",
-                                 "maple"])  # the run's own method, not the option's
+                                 "maple"])  # a resumed run keeps its own configuration
+    assert result.exit_code == 2 and "cannot change a resumed run" in result.output
+    result = runner.invoke(app, ["train", "lift", "--out", str(out), "--resume"])
     assert result.exit_code == 0, result.output
     assert "lift (impedance): success" in result.output
     assert "after 300 atomic steps" in result.output, result.output
@@ -164,7 +166,8 @@ def test_train_eval_and_hrl_experiment(tmp_path) -> None:
                                      "--seeds", "1", "--out", str(exp)])
     assert result.exit_code == 0, result.output
     metrics = json.loads((exp / "metrics.json").read_text())
-    assert set(metrics["lift"]) == {"impedance", "maple", "maple_sweep"}
+    assert set(metrics["lift"]) == {"impedance", "maple", "maple_sweep", "maple_paper"}
+    assert metrics["lift"]["maple_paper"]["static_stiffness_N_per_m"] == 150.0
     # --quick sweeps MAPLE's top stiffness only, which is then its entry.
     assert [e["static_stiffness_N_per_m"] for e in metrics["lift"]["maple_sweep"]] == [400.0]
     assert metrics["lift"]["maple"]["run_label"] == "maple-K400"
@@ -200,7 +203,10 @@ def test_train_env_options_reach_the_run_and_bad_ones_write_nothing(tmp_path) ->
                                  "--steps", "150", "--eval-episodes", "1"])
     assert result.exit_code == 0, result.output
     config = json.loads((out / "config.json").read_text())
-    assert config["env_options"] == {"static_stiffness": 50.0, "aff_penalty": 3.0}
+    assert config["env_options"] == {"budget": None, "aff_penalty": 3.0,
+                                     "static_stiffness": 50.0, "coupled_affordance": True,
+                                     "potential_shaping": None, "terminate_on_success": False,
+                                     "success_bonus": 0.0}
     trained, _ = load_agent(out)
     env = make_env(**trained.env_kwargs())
     assert env.library.static_k == 50.0 and env.aff_penalty == 3.0

@@ -14,6 +14,14 @@ from vistiff.tasks.registry import task_class
 
 
 @pytest.mark.parametrize("task", ["lift", "door", "push", "wipe"])
+def test_every_task_trains_the_papers_baseline(task) -> None:
+    paper = [a for a in arms(task, quick=True) if a.label == "maple-paper"]
+    # robosuite's OSC default kp = 150 N/m, at which MAPLE's public code runs
+    assert [(a.method, a.env_options) for a in paper] == [
+        ("maple", {"static_stiffness": 150.0})]
+
+
+@pytest.mark.parametrize("task", ["lift", "door", "push", "wipe"])
 def test_the_maple_sweep_spans_the_range_and_ends_at_its_top(task) -> None:
     lo, hi = task_class(task).stiffness_range
     ks = maple_stiffnesses(task, quick=False)
@@ -40,9 +48,12 @@ def test_maple_is_the_best_of_its_sweep_ties_to_the_lower_force() -> None:
     entries = {"impedance": {"success_rate": 0.2, "mean_force_N": 1.0},
                "maple-K50": {"success_rate": 0.9, "mean_force_N": 3.0},
                "maple-K200": {"success_rate": 0.9, "mean_force_N": 2.0},
-               "maple-K400": {"success_rate": 0.5, "mean_force_N": 1.0}}
+               "maple-K400": {"success_rate": 0.5, "mean_force_N": 1.0},
+               # the paper's baseline is reported beside the sweep's best, never chosen
+               "maple-paper": {"success_rate": 1.0, "mean_force_N": 0.5}}
     pick_maple(entries, task_arms)
-    assert set(entries) == {"impedance", "maple", "maple_sweep"}
+    assert set(entries) == {"impedance", "maple", "maple_sweep", "maple_paper"}
+    assert entries["maple_paper"]["static_stiffness_N_per_m"] == 150.0
     assert entries["maple"]["run_label"] == "maple-K200"
     assert entries["maple"]["static_stiffness_N_per_m"] == 200.0
     assert [e["static_stiffness_N_per_m"] for e in entries["maple_sweep"]] == [50.0, 200.0, 400.0]
@@ -61,7 +72,26 @@ def test_the_vistiff_recipe_keeps_each_arms_own_settings() -> None:
         if arm.method == "maple":
             assert env.library.static_k == arm.env_options["static_stiffness"]
         plain = _config("door", arm, 0, 1000, quick=False)
-        assert plain.demo_episodes == 0 and "potential_shaping" not in plain.env_options
+        assert plain.demo_episodes == 0 and plain.env_options.potential_shaping is None
+        assert (plain.random_steps, plain.sac.lr, plain.steps) == (5_000, 3e-4, 1000)
+
+
+def test_any_recipe_runs_the_grid_with_each_arms_method() -> None:
+    pytest.importorskip("torch")
+    from vistiff.experiments.hrl import _config
+
+    for arm in arms("push", quick=False):
+        config = _config("push", arm, 1, None, quick=False,
+                         recipe="push-oracle-bootstrapped-dagger")
+        assert config.method == arm.method and config.steps == 4_000_000
+        assert config.max_wall_s == 5400.0 and config.oracle_labels == 0.25
+        # MAPLE's demonstrations play its own stiffness, the impedance arm's the recipe's
+        expected = 400.0 if arm.method == "impedance" else None
+        assert config.demo_stiffness == expected
+        assert config.env_options.static_stiffness == arm.env_options.get("static_stiffness")
+    paper = _config("lift", arms("lift", quick=False)[0], 0, None, quick=False,
+                    recipe="paper-maple")
+    assert paper.method == "impedance" and paper.env_options.static_stiffness is None
 
 
 def test_the_report_spreads_success_by_the_sample_sd_over_seeds() -> None:

@@ -67,8 +67,13 @@ def run(tmp_path_factory):
 
 def test_training_writes_a_policy_file_that_acts_like_the_run(run) -> None:
     settings, from_file = load_policy(run / "policy.npz")
+    # The file records every environment option, so a later change of a default cannot
+    # change the environment it rebuilds.
     assert settings == {"task": "lift", "method": "impedance", "adaptive": True,
-                        "task_options": {}, "env_options": {}}
+                        "task_options": {}, "env_options": {
+                            "budget": None, "aff_penalty": 15.0, "static_stiffness": None,
+                            "coupled_affordance": True, "potential_shaping": None,
+                            "terminate_on_success": False, "success_bonus": 0.0}}
     _, from_run = load_agent(run)
     obs = make_env("lift").reset(seed=5)[0]
     a_file, a_run = from_file.act(obs, deterministic=True), from_run.act(obs, deterministic=True)

@@ -126,5 +126,5 @@ def test_bad_shares_are_refused_by_name(share) -> None:
 
 
 def test_labels_need_behaviour_cloning() -> None:
-    with pytest.raises(InvalidArgumentError, match="oracle_labels=0.25 needs sac bc_weight"):
+    with pytest.raises(InvalidArgumentError, match="oracle_labels=0.25 needs sac.bc_weight"):
         _config(sac={**LABEL_TINY, "bc_weight": 0.0})

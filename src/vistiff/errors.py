@@ -78,6 +78,14 @@ class SkillFileError(VistiffError, ValueError):
     """A skill file is missing, corrupted, foreign, or of an unknown version or kind."""
 
 
+class CheckpointError(VistiffError, ValueError):
+    """A training checkpoint or run folder is missing, corrupted, or not vistiff's."""
+
+
+class RunExistsError(VistiffError, ValueError):
+    """A training run folder exists and neither ``resume`` nor ``force`` was given."""
+
+
 class SimulationError(VistiffError, RuntimeError):
     """The physics became invalid (NaN/inf or diverging accelerations) during a step."""
 

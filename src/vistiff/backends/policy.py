@@ -10,6 +10,7 @@ state (the cube, the door, the block, the markers), which no robot backend measu
 
 from __future__ import annotations
 
+from dataclasses import asdict
 from pathlib import Path
 from typing import Any
 
@@ -49,6 +50,7 @@ class SafetyDrive:
         task = self._backend.task
         for _ in range(n):
             if self._pending:
+                assert self._goal is not None, "command() sets the goal it marks pending"
                 self._layer.send(self._goal, task.time)
                 self._pending = False
             else:
@@ -123,7 +125,8 @@ def load_policy(source: Path | str) -> tuple[dict, Any]:
 
         config, agent = load_agent(source)
         return {"task": config.task, "method": config.method, "adaptive": config.adaptive,
-                "task_options": config.task_options, "env_options": config.env_options}, agent
+                "task_options": config.task_options.to_kwargs(),
+                "env_options": asdict(config.env_options)}, agent
     header = read_header(source)
     if header["kind"] != "hrl-policy":
         raise SkillFileError(f"{source} holds a {header['kind']!r} skill, not an hrl-policy")

@@ -6,9 +6,11 @@ them.
 """
 
 # isort: off
-from vistiff.cli._app import app
+from vistiff.cli._app import app, unwrap_help
 from vistiff.cli import demo, teach, experiment, play, expert, view, train  # noqa: F401
 from vistiff.cli import robot, data, runs  # noqa: F401
 # isort: on
+
+unwrap_help(app)
 
 __all__ = ["app"]

@@ -2,14 +2,26 @@
 
 from __future__ import annotations
 
+import inspect
 from pathlib import Path
 from typing import Annotated
 
 import typer
 from rich.console import Console
 from rich.markup import escape
+from typer.core import TyperOption
 
 import vistiff
+
+_display_type = TyperOption.display_type_rich
+
+
+def _flag_shows_no_type(self: TyperOption, ctx: typer.Context) -> str | None:
+    # Typer 0.29 writes "<bool>" after every flag, as if it took a value.
+    return None if self.is_flag and self.metavar is None else _display_type(self, ctx)
+
+
+TyperOption.display_type_rich = _flag_shows_no_type  # type: ignore[method-assign]
 
 app = typer.Typer(
     help="vistiff: teach a simulated Franka Panda when to be stiff and when to be compliant.",
@@ -28,6 +40,20 @@ runs_app = typer.Typer(help="Training runs and results records: tables, learning
                        no_args_is_help=True)
 app.add_typer(runs_app, name="runs")
 console = Console()
+
+
+def unwrap_help(typer_app: typer.Typer) -> None:
+    """Give every command of ``typer_app`` (and of its groups) without an explicit help
+    its docstring with each paragraph on one line: Typer keeps the line breaks of every
+    paragraph but the first, and they then read broken mid-sentence once rewrapped to
+    the terminal."""
+    for command in typer_app.registered_commands:
+        if command.help is None and command.callback is not None:
+            paragraphs = inspect.cleandoc(command.callback.__doc__ or "").split("\n\n")
+            command.help = "\n\n".join(" ".join(p.splitlines()) for p in paragraphs)
+    for group in typer_app.registered_groups:
+        if group.typer_instance is not None:
+            unwrap_help(group.typer_instance)
 
 
 def _version(value: bool) -> None:

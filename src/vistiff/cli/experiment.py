@@ -32,9 +32,10 @@ def experiment(
     = None,
     workers: WorkersOption = None,
     recipe: Annotated[str, typer.Option(
-        help="hrl: how every run learns: maple (MAPLE's reward and exploration, cpu "
-             "preset) or vistiff (the settings that first learned lift: lift learned on "
-             "1 seed of 3, door unstable).")] = "maple",
+        metavar="NAME|FILE",
+        help="hrl: how every run learns: a recipe (`vistiff recipes`) or a TOML file; "
+             "each arm's method and stiffness go over it. maple and vistiff, the earlier "
+             "names, are maple-reward-cpu and oracle-bootstrapped-20.")] = "maple",
     ray: Annotated[str | None, typer.Option(
         help="hrl: train the task x method x seed grid as Ray Tune trials: 'local' (Ray on "
              "this machine), 'auto' (the cluster this machine is in) or the head's "
@@ -120,7 +121,7 @@ def _experiment_hrl(out: Path, quick: bool, seed: int, tasks: str, seeds: int,
     for task in m["config"]["tasks"]:
         row = ", ".join(f"{meth} {100 * m[task][meth]['success_rate']:.0f} % "
                         f"({m[task][meth]['mean_force_N']:.1f} N)"
-                        for meth in ("impedance", "maple"))
+                        for meth in ("impedance", "maple", "maple_paper"))
         console.print(f"  {task}: {row}")
     console.print(f"report: [bold]{out / 'report.md'}[/bold]")
 

@@ -7,6 +7,7 @@ from pathlib import Path
 from typing import Annotated
 
 import typer
+from rich.console import Console
 from rich.markup import escape
 from rich.table import Table
 
@@ -22,189 +23,230 @@ from vistiff.cli._app import (
     console,
 )
 
-PRESETS = ("maple", "cpu", "small", "vistiff")
+_RUN, _RECIPE, _BUDGET = "Run folder", "What it trains", "Budget"
+#: Notes (the recipe, translated options) go to stderr, so that --dry-run's JSON is clean.
+notes = Console(stderr=True, highlight=False)
 
 
-def _env_options(static_stiffness: float | None, coupled: bool,
-                 aff_penalty: float | None, terminate: bool = False,
-                 potential_shaping: float | None = None, success_bonus: float = 0.0
-                 ) -> dict:
-    """The run's ``env_options`` from the options given (defaults left out)."""
-    options: dict = {} if coupled else {"coupled_affordance": False}
-    if terminate:
-        options["terminate_on_success"] = True
-    if potential_shaping is not None:
-        options["potential_shaping"] = potential_shaping
-    if success_bonus:
-        options["success_bonus"] = success_bonus
-    if static_stiffness is not None:
-        options["static_stiffness"] = static_stiffness
-    if aff_penalty is not None:
-        options["aff_penalty"] = aff_penalty
-    return options
-
-
-@app.command()
+@app.command(context_settings={"allow_extra_args": True, "ignore_unknown_options": True})
 def train(
+    ctx: typer.Context,
     task: Annotated[str, typer.Argument(help="lift, door, push or wipe.")],
-    out: Annotated[Path, typer.Option(help="Run folder: config, checkpoint, CSV and "
-                                           "TensorBoard logs, metrics.json.")],
-    method: Annotated[str, typer.Option(help="impedance: stiffness in the action (HRL "
-                                             "paper); maple: static stiffness.")]
-    = "impedance",
-    adaptive: Annotated[bool | None, typer.Option(
-        "--adaptive/--no-adaptive", help="Adapt stiffness during primitives (default: on "
-                                         "for impedance, off for maple).")] = None,
-    steps: Annotated[int | None, typer.Option(help="Atomic steps to train for (default "
-                                                   "100000; with --resume: the run's own).")]
+    out: Annotated[Path, typer.Option(
+        help="Run folder: config, checkpoint, logs, metrics.json, policy.npz.",
+        rich_help_panel=_RUN)],
+    recipe: Annotated[str | None, typer.Option(
+        metavar="NAME|FILE", rich_help_panel=_RECIPE,
+        help="A shipped recipe or a TOML file (`vistiff recipes` lists them). Default: "
+             "the recipe of vistiff's pretrained TASK-METHOD policy, which imitates the "
+             "scripted oracle; paper-impedance learns from reward alone.")] = None,
+    settings: Annotated[list[str] | None, typer.Option(
+        "--set", metavar="KEY=VALUE", rich_help_panel=_RECIPE,
+        help="Override one setting of the recipe, e.g. sac.lr=3e-4 or demo_episodes=0; "
+             "repeatable (`vistiff recipes --keys` lists the keys).")] = None,
+    method: Annotated[str | None, typer.Option(
+        rich_help_panel=_RECIPE, help="impedance (stiffness in the action, HRL paper) or "
+                                      "maple (static stiffness). Default: the recipe's.")]
     = None,
-    seed: Annotated[int, typer.Option(help="Random seed.")] = 0,
-    preset: Annotated[str, typer.Option(help="SAC hyperparameters: maple (batch 1024, lr "
-                                             "3e-5), cpu (batch 256, lr 3e-4), small "
-                                             "(cpu with hidden 128) or vistiff (small at lr "
-                                             "1e-4, standardised observations, independent "
-                                             "heads, temperatures at most 1).")]
-    = "maple",
-    eval_every: Annotated[int, typer.Option(help="Atomic steps between evaluations.")]
-    = 10_000,
-    eval_episodes: Annotated[int, typer.Option(help="Episodes per evaluation.")] = 10,
-    checkpoint_every: Annotated[int, typer.Option(help="Atomic steps between checkpoints.")]
-    = 10_000,
-    minutes: Annotated[float | None, typer.Option(
-        help="Also stop after this much wall-clock time, minutes (with --resume: a new "
-             "total over the whole run).")] = None,
+    seed: Annotated[int, typer.Option(min=0, rich_help_panel=_RECIPE)] = 0,
+    steps: Annotated[int | None, typer.Option(
+        min=1, rich_help_panel=_BUDGET,
+        help="Atomic steps (50 ms each); the run stops at the first episode end past "
+             "them. Default: the recipe's; with --resume, a new total.")] = None,
+    max_wall_s: Annotated[float | None, typer.Option(
+        min=0.0, rich_help_panel=_BUDGET,
+        help="Also stop past this wall-clock time, s over all resumes.")] = None,
     workers: WorkersOption = None,
-    static_stiffness: Annotated[float | None, typer.Option(
-        help="maple: its fixed stiffness, N/m (default: the top of the task's range).")]
-    = None,
-    coupled: Annotated[bool, typer.Option(
-        "--coupled/--uncoupled", help="impedance: couple the stiffness affordance to the "
-                                      "position one (--uncoupled: the ablation).")] = True,
-    aff_penalty: Annotated[float | None, typer.Option(
-        help="Affordance penalty weight per call (default 15).")] = None,
-    terminate_on_success: Annotated[bool, typer.Option(
-        help="End an episode once the task succeeds, paying what holding the success to "
-             "the end would earn (nothing with --potential-shaping); MAPLE runs the whole "
-             "budget.")] = False,
-    potential_shaping: Annotated[float | None, typer.Option(
-        help="Pay progress by its change over a call, times this weight (default: MAPLE's "
-             "per-step sum).")] = None,
-    success_bonus: Annotated[float, typer.Option(
-        min=0.0, help="Reward paid once, on the call that ends an episode on success "
-                      "(needs --terminate-on-success; 0: none).")] = 0.0,
-    random_steps: Annotated[int, typer.Option(
-        min=0, help="Atomic steps of uniformly random actions before the policy acts.")]
-    = 3_000,
-    demos: Annotated[int, typer.Option(
-        min=0, help="Episodes of the primitive oracle to learn from first (0: none, as "
-                    "in MAPLE); they count towards --steps.")] = 0,
-    demo_fraction: Annotated[float, typer.Option(
-        min=0.0, max=0.99, help="Share of every batch drawn from the demonstrations "
-                                "(needs --demos; 0: uniform over the buffer).")] = 0.0,
-    demo_noise: Annotated[float, typer.Option(
-        min=0.0, help="Std of the noise on the demonstrations' motion parameters, in the "
-                      "[-1, 1] action units; the oracle corrects its perturbed calls "
-                      "(DART; needs --demos; 0: exact).")] = 0.0,
-    demo_stiffness: Annotated[float | None, typer.Option(
-        help="N/m: play every demonstration at this stiffness instead of a uniform draw "
-             "in the task's range (impedance method; needs --demos).")] = None,
-    critic_layer_norm: Annotated[bool, typer.Option(
-        help="Layer normalisation in the critics' hidden layers (RLPD).")] = False,
-    bc_weight: Annotated[float, typer.Option(
-        min=0.0, help="Weight of behaviour cloning of the demonstrations in the policy "
-                      "loss (Q-filtered unless --no-bc-filter; needs --demos; 0: none).")
-    ] = 0.0,
-    bc_filter: Annotated[bool, typer.Option(
-        help="Clone only the demonstrations the critic rates above the policy (Q-filter); "
-             "--no-bc-filter clones them all (TD3+BC).")] = True,
-    bc_stiffness: Annotated[bool, typer.Option(
-        help="Clone the demonstrations' stiffness too; --no-bc-stiffness clones their "
-             "primitives and motions only (the oracle's stiffness is a random draw) and "
-             "leaves stiffness to the critic.")] = True,
-    oracle_labels: Annotated[float, typer.Option(
-        min=0.0, max=0.99, help="DAgger: the oracle labels every training call from the "
-                                "scene, and each update clones this share of the batch "
-                                "size of its labels (needs --bc-weight; 0: none).")] = 0.0,
-    actor_ema: Annotated[float | None, typer.Option(
-        help="Rate in (0, 1] of a moving average of the actor's weights that acts "
-             "deterministically (evaluation and the saved policies; about 1/rate "
-             "updates); exploration keeps the current actor. Default: none, as in "
-             "MAPLE.")] = None,
-    updates_per_call: Annotated[int, typer.Option(
-        min=1, help="Gradient updates per primitive call.")] = 1,
-    n_step: Annotated[int, typer.Option(
-        min=1, help="Calls per critic target: n-step returns over primitive calls (1: "
-                    "one-step, MAPLE's).")] = 1,
-    resume: Annotated[bool, typer.Option(help="Continue the run in OUT from its checkpoint "
-                                              "(--steps and --minutes set new totals).")] = False,
-    force: Annotated[bool, typer.Option(help="Overwrite an existing run folder.")] = False,
+    resume: Annotated[bool, typer.Option(
+        "--resume", rich_help_panel=_RUN,
+        help="Continue the run in OUT from its checkpoint.")] = False,
+    force: Annotated[bool, typer.Option("--force", rich_help_panel=_RUN,
+                                        help="Overwrite an existing run folder.")] = False,
+    dry_run: Annotated[bool, typer.Option(
+        "--dry-run", rich_help_panel=_RUN,
+        help="Print the configuration as JSON and exit; nothing is written.")] = False,
 ) -> None:
     """Train hybrid SAC over impedance primitives (or MAPLE's static ones) on TASK.
 
     Steps count atomic steps (50 ms of the 1 kHz controller each), as in MAPLE.
-    Evaluation uses the deterministic policy on seeds 10000, 10001, ...; the
-    checkpoint is written at episode ends, so --resume continues exactly (without
-    --workers; with them, a resumed run continues the same logs but not bit for bit).
+    Evaluation uses the deterministic policy on seeds 10000, 10001, ...; checkpoints
+    are written at episode ends, so --resume continues exactly (bit for bit without
+    --workers). The options of earlier versions (--demos, --preset, --bc-weight, ...)
+    still work: each is translated to its --set and the translation is printed.
     """
-    _rl_or_exit()
-    _check_workers(workers)
     from vistiff.errors import VistiffError
-    from vistiff.rl.sac import SAC_PRESETS
-    from vistiff.rl.train import TrainConfig
-    from vistiff.rl.train import train as run_training
 
-    if preset not in PRESETS:
-        console.print(f"[red]unknown preset {preset!r}[/red]; choose one of: "
-                      + ", ".join(PRESETS))
-        raise typer.Exit(2)
     try:
         if resume:
-            method = _resumed_method(out, task)
-        config = None if resume else TrainConfig(
-            task=task, method=method, adaptive=adaptive,
-            steps=100_000 if steps is None else steps, seed=seed,
-            eval_every=eval_every, eval_episodes=eval_episodes,
-            checkpoint_every=checkpoint_every,
-            sac={**SAC_PRESETS[preset],
-                 **({"critic_layer_norm": True} if critic_layer_norm else {}),
-                 **({"bc_weight": bc_weight} if bc_weight else {}),
-                 **({} if bc_filter else {"bc_filter": False}),
-                 **({} if actor_ema is None else {"actor_ema": actor_ema})},
-            workers=workers or 0, max_wall_s=None if minutes is None else 60.0 * minutes,
-            demo_episodes=demos, demo_fraction=demo_fraction, bc_stiffness=bc_stiffness,
-            demo_noise=demo_noise, demo_stiffness=demo_stiffness,
-            oracle_labels=oracle_labels,
-            updates_per_call=updates_per_call,
-            n_step=n_step,
-            random_steps=random_steps,
-            env_options=_env_options(static_stiffness, coupled, aff_penalty,
-                                     terminate_on_success, potential_shaping,
-                                     success_bonus))
+            _check_resume(out, task, recipe, settings, method, dry_run, ctx.args)
+            config = None
+        else:
+            config = _config(task, recipe, _legacy_settings(ctx.args), settings or [],
+                             method, seed, steps, max_wall_s, workers)
+    except (ValueError, VistiffError) as exc:
+        console.print(f"[red]error:[/red] {escape(str(exc))}")
+        raise typer.Exit(2) from None
+    if dry_run:
+        typer.echo(json.dumps(config.to_dict(), indent=2))
+        return
+    _run(task, out, config, resume, force, steps, max_wall_s)
+
+
+def _run(task: str, out: Path, config, resume: bool, force: bool, steps: int | None,
+         max_wall_s: float | None) -> None:
+    """Train (or resume) and print where the run stopped."""
+    _rl_or_exit()
+    from vistiff.errors import VistiffError
+    from vistiff.rl.train import train as run_training
+
+    try:
         res = run_training(out, config, resume=resume, force=force,
                            steps=steps if resume else None,  # None keeps the run's total
-                           max_wall_s=60.0 * minutes if resume and minutes is not None else None)
+                           max_wall_s=max_wall_s if resume else None)
     except (ValueError, VistiffError) as exc:
         console.print(f"[red]error:[/red] {escape(str(exc))}")
         raise typer.Exit(2) from None
     except KeyboardInterrupt:
         console.print(f"interrupted; continue with: vistiff train {task} --out {out} --resume")
         raise typer.Exit(130) from None
-    console.print(f"{task} ({method}): success {100 * res['success_rate']:.0f} % after "
-                  f"{res['atomic_steps']} atomic steps, {res['wall_s']:.0f} s; run in "
-                  f"[bold]{out}[/bold]")
+    from vistiff.rl.runlog import read_run_config
+
+    console.print(f"{task} ({read_run_config(out).method}): success "
+                  f"{100 * res['success_rate']:.0f} % after "
+                  f"{res['atomic_steps']} atomic steps (runs stop at the first episode end "
+                  f"past their budget), {res['wall_s']:.0f} s; run in [bold]{out}[/bold]")
 
 
-def _resumed_method(out: Path, task: str) -> str:
-    """The method of the run in ``out``, after checking that it is a ``task`` run."""
+def _config(task: str, recipe: str | None, legacy: list[str], settings: list[str],
+            method: str | None, seed: int, steps: int | None, max_wall_s: float | None,
+            workers: int | None):
+    """The configuration of a new run: the recipe, then the earlier versions' options,
+    then --set, then the named options. With earlier options and no --recipe, the
+    recipe is the library's defaults, as those options assumed."""
     from vistiff.errors import InvalidArgumentError
-    from vistiff.rl.train import read_run_config
+    from vistiff.rl.config import METHODS
+    from vistiff.rl.recipes import DEFAULTS, default_recipe, load_recipe
+    from vistiff.rl.spec import TASKS
 
+    _check_workers(workers)
+    for name, value, allowed in (("task", task, TASKS), ("--method", method, METHODS)):
+        if value is not None and value not in allowed:
+            raise InvalidArgumentError(f"{name} must be one of {', '.join(allowed)}, got "
+                                       f"{value!r}")
+    if recipe is not None:
+        chosen = load_recipe(recipe)
+    else:
+        chosen = DEFAULTS if legacy else default_recipe(task, method or "impedance")
+    settings = [*legacy, *settings]
+    explicit = {k: v for k, v in (("method", method), ("steps", steps),
+                                  ("max_wall_s", max_wall_s), ("workers", workers))
+                if v is not None}
+    config = chosen.config(task, seed=seed, settings=settings, **explicit)
+    notes.print(f"recipe [bold]{escape(chosen.name)}[/bold]: {escape(chosen.description)}; "
+                f"imitates {escape(chosen.imitates)}")
+    return config
+
+
+def _check_resume(out: Path, task: str, recipe: str | None, settings: list[str] | None,
+                  method: str | None, dry_run: bool, extra: list[str]) -> None:
+    """A resumed run keeps its configuration: only --steps and --max-wall-s extend it."""
+    from vistiff.errors import InvalidArgumentError
+    from vistiff.rl.runlog import read_run_config
+
+    given = [name for name, v in (("--recipe", recipe), ("--set", settings),
+                                  ("--method", method), ("--dry-run", dry_run or None))
+             if v]
+    legacy = [t for t in extra if t.startswith("--")]
+    if given or legacy:
+        raise InvalidArgumentError(f"{', '.join(given + legacy)} cannot change a resumed run; "
+                                   "--resume keeps the run's config.json (only --steps and "
+                                   "--max-wall-s extend it)")
     run = read_run_config(out)
     if run.task != task:
         raise InvalidArgumentError(f"TASK is {task!r}, but {out} holds a {run.task!r} run; "
                                    f"resume it with: vistiff train {run.task} --out {out} "
                                    "--resume")
-    return run.method
+
+
+#: Options of earlier versions of `vistiff train` whose names differ from their fields:
+#: each gives the ``--set`` key, and a function of its value.
+_RENAMED: dict[str, tuple[str, object]] = {
+    "demos": ("demo_episodes", int),
+    "minutes": ("max_wall_s", lambda v: 60.0 * float(v)),
+    "uncoupled": ("env_options.coupled_affordance", lambda v: not v),
+    "coupled": ("env_options.coupled_affordance", bool),
+}
+
+
+def _legacy_settings(args: list[str]) -> list[str]:
+    """``--set`` strings for the earlier options in ``args`` (``--name value``, ``--flag``,
+    ``--no-flag``, ``--preset NAME``); each translation is printed."""
+    from vistiff.errors import InvalidArgumentError
+    from vistiff.rl.config import SAC_PRESETS
+
+    out: list[str] = []
+    tokens = list(args)
+    while tokens:
+        token = tokens.pop(0)
+        if not token.startswith("--"):
+            raise InvalidArgumentError(f"unexpected argument {token!r}; see vistiff train --help")
+        name = token[2:].replace("-", "_")
+        negated = name.startswith("no_")
+        has_value = bool(tokens) and not tokens[0].startswith("--")
+        value = tokens.pop(0) if has_value and not negated else ("false" if negated else "true")
+        name = name[3:] if negated else name
+        if name == "preset":
+            if value not in SAC_PRESETS:
+                raise InvalidArgumentError(f"unknown preset {value!r}; choose one of "
+                                           f"{', '.join(SAC_PRESETS)}")
+            these = [f"sac.{k}={str(v).lower()}" for k, v in SAC_PRESETS[value].items()]
+        elif name in _RENAMED:
+            key, convert = _RENAMED[name]
+            parsed = convert(value == "true" if value in ("true", "false") else value)
+            these = [f"{key}={str(parsed).lower() if isinstance(parsed, bool) else parsed}"]
+        else:
+            these = [f"{name}={value}"]
+        notes.print(f"note: {token}{'' if value in ('true', 'false') else ' ' + value} is "
+                    + " ".join(f"--set {t}" for t in these) + " now")
+        out += these
+    return out
+
+
+@app.command()
+def recipes(
+    name: Annotated[str | None, typer.Argument(
+        metavar="[NAME|FILE]", help="Show this recipe's settings (resolved through its "
+                                    "base) instead of the list.")] = None,
+    keys: Annotated[bool, typer.Option("--keys", help="List every key a recipe or --set "
+                                                      "may set, with its type and default.")]
+    = False,
+) -> None:
+    """List the training recipes that ship with vistiff, or show one."""
+    from vistiff.errors import VistiffError
+    from vistiff.rl.config import setting_keys
+    from vistiff.rl.recipes import RECIPES, load_recipe
+
+    if keys:
+        table = Table("key", "type", "default")
+        for key, (kind, default) in setting_keys().items():
+            table.add_row(key, kind, repr(default))
+        console.print(table)
+        return
+    try:
+        shown = [load_recipe(r) for r in ([name] if name else RECIPES)]
+    except (ValueError, VistiffError) as exc:
+        console.print(f"[red]error:[/red] {escape(str(exc))}")
+        raise typer.Exit(2) from None
+    if name:
+        typer.echo(json.dumps({"name": shown[0].name, "description": shown[0].description,
+                               "imitates": shown[0].imitates, "task": shown[0].task,
+                               "shipped": shown[0].shipped, "train": shown[0].train},
+                              indent=2))
+        return
+    table = Table("recipe", "task", "imitates", title="vistiff train TASK --recipe NAME")
+    for r in shown:
+        table.add_row(r.name, r.task or "any", r.imitates)
+    console.print(table)
 
 
 @app.command("eval")

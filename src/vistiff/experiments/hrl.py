@@ -19,6 +19,7 @@ from __future__ import annotations
 import csv
 import json
 from collections import Counter
+from dataclasses import asdict
 from pathlib import Path
 
 import numpy as np
@@ -29,6 +30,7 @@ from vistiff.experiments._films import Films
 from vistiff.experiments._hrl_arms import Arm, arms, pick_maple
 from vistiff.rl.evaluate import EVAL_SEED, evaluate, run_episode
 from vistiff.rl.pamdp import METHODS, make_env
+from vistiff.rl.recipes import Recipe, load_recipe
 from vistiff.rl.sac import SAC_PRESETS
 from vistiff.rl.spec import TASKS
 from vistiff.rl.train import TrainConfig, load_agent, train
@@ -45,37 +47,43 @@ def run_name(task: str, label: str, seed: int) -> str:
     return f"{task}-{label}-s{seed}"
 
 
-#: How the experiment trains, over the arm's own settings: "maple", MAPLE's reward and
-#: exploration with the cpu preset (door: 2 of 3 seeds at 100 %), or "vistiff", the
-#: settings that first learned lift (standardised observations, independent heads, bounded
-#: temperatures, potential-based shaping, termination on success, 20 oracle
-#: demonstrations, lr 1e-4): lift learned on 1 seed of 3, door unstable.
-RECIPES = ("maple", "vistiff")
-_VISTIFF_ENV = {"terminate_on_success": True, "aff_penalty": 3.0, "potential_shaping": 50.0}
+#: The experiment's names of before recipes were files, and the recipes they name.
+RECIPE_ALIASES = {"maple": "maple-reward-cpu", "vistiff": "oracle-bootstrapped-20"}
+#: The recipes the experiment was designed around (any other recipe or file works too):
+#: MAPLE's reward and exploration with the cpu preset (door: 2 of 3 seeds at 100 %), and
+#: the settings that first learned lift (on 1 seed of 3; door unstable).
+RECIPES = tuple(RECIPE_ALIASES)
 
 
-def _config(task: str, arm: Arm, seed: int, steps: int, quick: bool,
+def _recipe(recipe: str | Path) -> Recipe:
+    return load_recipe(RECIPE_ALIASES.get(str(recipe), recipe))
+
+
+def _config(task: str, arm: Arm, seed: int, steps: int | None, quick: bool,
             minutes: float | None = None, workers: int = 0,
-            recipe: str = "maple") -> TrainConfig:
-    vistiff = recipe == "vistiff"
-    env = {**(_VISTIFF_ENV if vistiff else {}), **arm.env_options}
-    random_steps = 3_500 if vistiff else 5_000
-    return TrainConfig(task=task, method=arm.method, adaptive=arm.adaptive,
-                       env_options=env, steps=steps, seed=seed,
-                       workers=workers,
-                       max_wall_s=None if minutes is None else 60.0 * minutes,
-                       random_steps=300 if quick else random_steps,
-                       demo_episodes=(1 if quick else 20) if vistiff else 0,
-                       eval_every=450 if quick else 10_000,
-                       eval_episodes=1 if quick else 10,
-                       checkpoint_every=450 if quick else 20_000,
-                       sac=dict(_preset(quick, recipe)))
-
-
-def _preset(quick: bool, recipe: str) -> dict:
+            recipe: str | Path = "maple") -> TrainConfig:
+    """One run's configuration: the recipe, with the arm's method and environment options
+    over it; the experiment's steps and minutes where given (else the recipe's, else
+    :data:`STEPS`); ``quick`` shrinks the learner and the schedule."""
+    chosen = _recipe(recipe)
+    train = chosen.train
+    env = {k: v for k, v in train.get("env_options", {}).items()
+           if arm.method == "maple" or k != "static_stiffness"}
+    demos = train.get("demo_episodes", 0)
+    fields: dict = {
+        "method": arm.method, "adaptive": arm.adaptive, "workers": workers,
+        "env_options": {**env, **arm.env_options},
+        "steps": steps or (QUICK_STEPS if quick else train.get("steps", STEPS)),
+        "max_wall_s": 60.0 * minutes if minutes is not None else (
+            None if quick else train.get("max_wall_s")),
+        "eval_every": 450 if quick else 10_000, "eval_episodes": 1 if quick else 10,
+        "checkpoint_every": 450 if quick else 20_000}
     if quick:
-        return SAC_PRESETS["quick"]
-    return SAC_PRESETS["vistiff" if recipe == "vistiff" else "cpu"]
+        fields.update(random_steps=300, demo_episodes=min(demos, 1),
+                      sac={**train.get("sac", {}), **SAC_PRESETS["quick"]})
+    if arm.method == "maple":  # the oracle's demonstrations play MAPLE's own stiffness
+        fields["demo_stiffness"] = None
+    return chosen.config(task, seed=seed, **fields)
 
 
 def _train_or_reuse(path: Path, config: TrainConfig, show_progress: bool) -> None:
@@ -262,9 +270,10 @@ def run(out: Path | str, tasks: tuple[str, ...] = TASKS, seeds: int = 3,
         Train the grid as Ray Tune trials (:mod:`vistiff.rl.ray_grid`): "local", "auto"
         or a cluster's HOST:PORT; results and checkpoints under ``OUT/ray``. Without
         it, the runs train one after another in this process.
-    recipe : {"maple", "vistiff"}
-        How every arm trains (:data:`RECIPES`): MAPLE's reward and exploration with the
-        "cpu" preset, or the settings that first learned lift (:data:`RECIPES`).
+    recipe : str or path
+        How every arm trains: a recipe name (:data:`vistiff.rl.recipes.RECIPES`), a
+        recipe file, or one of the experiment's earlier names (:data:`RECIPE_ALIASES`);
+        each arm's method and environment options go over it.
 
     Returns
     -------
@@ -279,19 +288,18 @@ def run(out: Path | str, tasks: tuple[str, ...] = TASKS, seeds: int = 3,
     if bad or not tasks:
         raise ValueError(f"tasks must be a non-empty subset of {list(TASKS)}, got {tasks!r}")
     seeds = positive_int("seeds", seeds)
-    if recipe not in RECIPES:
-        raise ValueError(f"recipe must be one of {list(RECIPES)}, got {recipe!r}")
-    out = output.prepare(out)
-    steps = steps or (QUICK_STEPS if quick else STEPS)
-    n_eval = eval_episodes or (2 if quick else 20)
-    metrics: dict = {"config": {"tasks": list(tasks), "seeds": seeds, "steps": steps,
-                                "minutes": minutes, "quick": quick, "workers": workers,
-                                "ray": ray, "recipe": recipe,
-                                "sac": _preset(quick, recipe)}}
+    chosen = _recipe(recipe)  # an unknown recipe is named before any file is written
     task_arms = {t: arms(t, quick) for t in tasks}
     seed_range = range(seed, seed + seeds)
     grid = {run_name(t, a.label, s): _config(t, a, s, steps, quick, minutes, workers, recipe)
             for t in tasks for a in task_arms[t] for s in seed_range}
+    out = output.prepare(out)
+    n_eval = eval_episodes or (2 if quick else 20)
+    first = next(iter(grid.values()))
+    metrics: dict = {"config": {"tasks": list(tasks), "seeds": seeds, "steps": first.steps,
+                                "minutes": minutes, "quick": quick, "workers": workers,
+                                "ray": ray, "recipe": chosen.name,
+                                "imitates": chosen.imitates, "sac": asdict(first.sac)}}
     if ray is not None:
         _train_on_ray(out, grid, ray, workers)
     curves: dict = {}
@@ -386,17 +394,21 @@ def _report(m: dict, tasks) -> str:
     lines = [
         "# HRL over impedance primitives vs. MAPLE",
         "",
-        f"{cfg['seeds']} seed(s) per task and method, SAC {cfg['sac'] or 'MAPLE defaults'}"
-        f"{quick}. Success: deterministic policy, success at the end of the episode; the "
-        "last two columns give what each run trained for. MAPLE's row is the best "
-        "static stiffness of its sweep (below).",
+        f"{cfg['seeds']} seed(s) per task and method, recipe `{cfg['recipe']}` (every arm "
+        f"imitates {cfg['imitates']}){quick}. Success: deterministic policy, success at "
+        "the end of the episode; the last two columns give what each run trained for. "
+        "MAPLE's rows: the best static stiffness of its sweep (below), and the paper's "
+        "baseline, MAPLE at robosuite OSC's default stiffness.",
         "", head, rule,
     ]
     for t in tasks:
-        k = m[t]["maple"]["static_stiffness_N_per_m"]
+        names = {"maple": f"maple ({m[t]['maple']['static_stiffness_N_per_m']:g} N/m, the "
+                          "sweep's best)",
+                 "maple_paper": f"maple ({m[t]['maple_paper']['static_stiffness_N_per_m']:g} "
+                                "N/m, the paper's baseline)"}
         for label, r in m[t].items():
             if label != "maple_sweep":
-                lines.append(_row(t, f"maple ({k:g} N/m)" if label == "maple" else label, r))
+                lines.append(_row(t, names.get(label, label), r))
     lines += ["", "MAPLE's static stiffness sweep:", "", head, rule]
     for t in tasks:
         for r in m[t]["maple_sweep"]:

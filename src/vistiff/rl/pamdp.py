@@ -8,37 +8,28 @@ from typing import Any
 import gymnasium as gym
 
 from vistiff.envs import primitive_env_id
-from vistiff.envs.primitive_env import AFFORDANCE_PENALTY, PrimitiveEnv
-from vistiff.errors import InvalidArgumentError
+from vistiff.envs.primitive_env import PrimitiveEnv
+from vistiff.rl.config import METHODS, EnvOptions, resolve_adaptive
 from vistiff.rl.primitives import ImpedancePrimitives
 from vistiff.rl.spec import TASKS, make_task, spec_for
 
-#: "impedance": stiffness in the action and coupled affordance (HRL paper);
-#: "maple": static stiffness, position affordance only (MAPLE).
-METHODS = ("impedance", "maple")
-
 __all__ = ["METHODS", "TASKS", "make_env", "register_primitive_envs", "resolve_adaptive"]
 
-
-def resolve_adaptive(method: str, adaptive: bool | None) -> bool:
-    """Default adaptive stiffness: on for impedance primitives, off (and not allowed) for MAPLE."""
-    if method not in METHODS:
-        raise InvalidArgumentError(f"method must be one of {list(METHODS)}, got {method!r}")
-    if adaptive is None:
-        return method == "impedance"
-    if adaptive and method == "maple":
-        raise InvalidArgumentError("adaptive stiffness needs method='impedance': MAPLE keeps "
-                                   "its stiffness fixed")
-    return bool(adaptive)
+_DEFAULT = EnvOptions()  # the options' defaults, written once in EnvOptions
 
 
 def make_env(task: str, method: str = "impedance", adaptive: bool | None = None,
-             seed: int | None = None, budget: int | None = None,
-             aff_penalty: float = AFFORDANCE_PENALTY, static_stiffness: float | None = None,
-             coupled_affordance: bool = True, potential_shaping: float | None = None,
-             terminate_on_success: bool = False, success_bonus: float = 0.0,
+             seed: int | None = None, budget: int | None = _DEFAULT.budget,
+             aff_penalty: float = _DEFAULT.aff_penalty,
+             static_stiffness: float | None = _DEFAULT.static_stiffness,
+             coupled_affordance: bool = _DEFAULT.coupled_affordance,
+             potential_shaping: float | None = _DEFAULT.potential_shaping,
+             terminate_on_success: bool = _DEFAULT.terminate_on_success,
+             success_bonus: float = _DEFAULT.success_bonus,
              **task_options: Any) -> PrimitiveEnv:
     """The PAMDP environment of ``task`` (one of :data:`TASKS`) for ``method``.
+
+    The environment options' defaults are :class:`~vistiff.rl.config.EnvOptions`'.
 
     Parameters
     ----------

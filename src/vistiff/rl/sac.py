@@ -16,146 +16,23 @@ from __future__ import annotations
 
 import copy
 import math
-from dataclasses import asdict, dataclass, fields
+from dataclasses import asdict
+from typing import NamedTuple
 
 import numpy as np
 import torch
 from torch import nn
 from torch.nn import functional as F
 
-from vistiff._checks import finite_scalar, known_keys, positive_int
+from vistiff._checks import positive_int
 from vistiff.errors import InvalidArgumentError
+from vistiff.rl.config import SAC_PRESETS, SACConfig
+
+__all__ = ["SAC_PRESETS", "HybridPolicy", "HybridSAC", "ObsNorm", "SACConfig"]
 
 #: Bounds of the parameter heads' log standard deviation (log of the unit-free [−1, 1]
 #: parameter scale).
 LOG_STD_MIN, LOG_STD_MAX = -20.0, 2.0
-
-
-@dataclass
-class SACConfig:
-    """Hyperparameters; the defaults are MAPLE's.
-
-    Attributes
-    ----------
-    hidden : int
-        Width of the two hidden layers of every network.
-    batch_size : int
-    lr : float
-        Adam learning rate of every network and both temperatures.
-    gamma : float
-        Discount per primitive call.
-    tau : float
-        Polyak rate of the target networks.
-    reward_scale : float
-        Multiplies rewards in the critic target.
-    discrete_entropy_factor : float
-        Discrete target entropy = factor · log K.
-    entropy_warmup : int
-        Updates during which the parameter target entropy is 0 instead of −P.
-    max_alpha : float, optional
-        Upper bound of both temperatures (None: unbounded, as in MAPLE). A task policy that
-        the critic pushes below its target entropy raises α, whose entropy bonus inflates
-        every soft value and with it the critic's noise, which pushes the policy further
-        from the target: bounded, the loop cannot run away.
-    normalize_obs : bool
-        Standardise every observation entry by the mean and standard deviation of the
-        replay buffer before the first update (the random phase's data; see
-        :meth:`HybridSAC.fit_obs_normalization`), frozen from then on and stored with the
-        actor. Positions in metres vary by centimetres, so unscaled they reach the
-        networks as differences of ~0.01. Off in MAPLE.
-    independent_heads : bool
-        Train each parameter head on its own critic with equal weight (and its
-        temperature on the heads' mean entropy), instead of weighting head k by
-        π(k|s) as MAPLE does. With MAPLE's weighting, the head of a primitive the task
-        policy avoids gets gradients scaled down by its small π(k|s).
-    critic_layer_norm : bool
-        Layer normalisation after each hidden layer of the critics (RLPD, Ball et al.
-        2023): it bounds how far a critic can extrapolate to actions the data lacks, the
-        overestimation that let critic targets grow to 2557 on lift (docs/hrl.md). Off in
-        MAPLE.
-    bc_weight : float
-        Weight of a behaviour-cloning term on the demonstrations in the policy loss
-        (Nair et al. 2018, with their Q-filter unless ``bc_filter`` is off): on each
-        demonstration transition of the batch (``batch["kept"]``) whose action the critic
-        rates above the policy's, the cross-entropy of the demonstrated primitive plus
-        the squared distance of its head's mean parameters (tanh of the mean) to the
-        demonstrated ones, summed over them, divided by the batch size and scaled by the
-        batch's mean |Q| (as TD3+BC does, so that the weight does not depend on the
-        reward's scale). 0 (the default, MAPLE's) learns from the critic alone.
-    bc_filter : bool
-        Keep the Q-filter of ``bc_weight`` (the default). Off, every demonstration
-        transition of the batch is cloned, as TD3+BC does: a critic that overrates the
-        policy's own actions shuts the filter (on push, 24 % of the demonstrations
-        passed while the critic valued the policy at 261 and its episodes returned 11).
-    actor_ema : float, optional
-        Rate r in (0, 1] of an exponential moving average of the actor's weights, updated
-        after every policy step (θ̄ ← (1 − r)·θ̄ + r·θ, over about 1/r updates): the
-        deterministic policy (evaluation, ``best_policy.npz``, ``policy.npz``) acts with
-        the average, exploration with the current actor. On push, two deterministic
-        policies 91 updates apart scored 96 and 86 % (docs/journal/hrl-passes.md). None
-        (the default, MAPLE's): the current actor acts in both.
-    """
-
-    hidden: int = 256
-    batch_size: int = 1024
-    lr: float = 3e-5
-    gamma: float = 0.99
-    tau: float = 1e-3
-    reward_scale: float = 5.0
-    discrete_entropy_factor: float = 0.5
-    entropy_warmup: int = 0
-    independent_heads: bool = False
-    max_alpha: float | None = None
-    normalize_obs: bool = False
-    critic_layer_norm: bool = False
-    bc_weight: float = 0.0
-    bc_filter: bool = True
-    actor_ema: float | None = None
-
-    def __post_init__(self) -> None:
-        self.hidden = positive_int("hidden", self.hidden)
-        self.batch_size = positive_int("batch_size", self.batch_size)
-        self.entropy_warmup = positive_int("entropy_warmup", self.entropy_warmup, zero=True)
-        for name in ("independent_heads", "normalize_obs", "critic_layer_norm", "bc_filter"):
-            if not isinstance(getattr(self, name), bool):
-                raise InvalidArgumentError(f"{name} must be a bool, got "
-                                           f"{getattr(self, name)!r}")
-        for name in ("lr", "gamma", "tau"):
-            setattr(self, name, finite_scalar(name, getattr(self, name), 0.0, 1.0, True))
-        self.reward_scale = finite_scalar("reward_scale", self.reward_scale, 0.0, low_open=True)
-        self.discrete_entropy_factor = finite_scalar(
-            "discrete_entropy_factor", self.discrete_entropy_factor, 0.0, 1.0)
-        self.bc_weight = finite_scalar("bc_weight", self.bc_weight, 0.0)
-        if not self.bc_filter and self.bc_weight == 0:
-            raise InvalidArgumentError("bc_filter=False only acts on behaviour cloning, which "
-                                       "is off: set bc_weight > 0 (--bc-weight) or keep the "
-                                       "filter")
-        if self.max_alpha is not None:
-            self.max_alpha = finite_scalar("max_alpha", self.max_alpha, 0.0, low_open=True)
-        if self.actor_ema is not None:
-            self.actor_ema = finite_scalar("actor_ema", self.actor_ema, 0.0, 1.0, True)
-
-    @classmethod
-    def from_dict(cls, d: dict) -> SACConfig:
-        """Build from a dict, rejecting unknown keys."""
-        return cls(**known_keys("SAC", d, {f.name for f in fields(cls)}))
-
-
-#: Hyperparameter presets (:class:`SACConfig` fields over MAPLE's defaults): "maple"
-#: (MAPLE's own: batch 1024, lr 3e-5; 143 ms per update on one core of the 2-core CI
-#: machine), "cpu" (what the ``hrl`` experiment and ``vistiff train --preset cpu`` use on
-#: a CPU: 38 ms), "small" (the issue-10 lift runs' hidden 128: 17.5 ms), "vistiff" (small
-#: at lr 1e-4, with standardised observations, independent heads and temperatures bounded
-#: at 1: the settings that first learned lift, docs/journal/hrl-passes.md) and "quick"
-#: (tiny networks for pipeline checks).
-SAC_PRESETS: dict[str, dict[str, float | int]] = {
-    "maple": {},
-    "cpu": {"batch_size": 256, "hidden": 256, "lr": 3e-4, "tau": 5e-3},
-    "small": {"batch_size": 256, "hidden": 128, "lr": 3e-4, "tau": 5e-3},
-    "vistiff": {"batch_size": 256, "hidden": 128, "lr": 1e-4, "tau": 5e-3,
-                "normalize_obs": True, "independent_heads": True, "max_alpha": 1.0},
-    "quick": {"batch_size": 16, "hidden": 32, "lr": 3e-3, "tau": 5e-3},
-}
 
 
 def _mlp(n_in: int, n_out: int, hidden: int, layer_norm: bool = False) -> nn.Sequential:
@@ -254,6 +131,17 @@ def _polyak(net: nn.Module, average: nn.Module, rate: float) -> None:
     with torch.no_grad():
         for p, pa in zip(net.parameters(), average.parameters(), strict=True):
             pa.mul_(1.0 - rate).add_(p, alpha=rate)
+
+
+class _ActorStep(NamedTuple):
+    """What the actor step leaves for the temperature step and the stats: its loss, π(k|s)
+    (B, K) with its log, the heads' log-probs (B, K) and the heads' weights (B, K)."""
+
+    loss: torch.Tensor
+    pi: torch.Tensor
+    logpi: torch.Tensor
+    logp: torch.Tensor
+    w_heads: torch.Tensor
 
 
 class HybridSAC:
@@ -385,19 +273,48 @@ class HybridSAC:
         return q_scale * bc / x.shape[0]
 
     def update(self, batch: dict[str, torch.Tensor]) -> dict[str, float]:
-        """One gradient step on a batch: obs (B, d), k (B,) int64, params (B, P),
-        reward (B,), next_obs (B, d), done (B,) float, and optionally kept (B,) bool (the
-        demonstration transitions, for ``bc_weight``), oracle labels ``label_obs`` (L, d),
-        ``label_k`` (L,) and ``label_params`` (L, P) (also for ``bc_weight``) and
-        horizon (B,) float (calls the reward sums, n-step returns: the target bootstraps
-        with γ^horizon; 1 when absent); returns the losses, temperatures, the entropies
-        of the task policy and (expected over primitives) of the parameter heads (nats;
-        the latter differential, so it may be negative), and the mean critic target
-        (in reward units × ``reward_scale``)."""
-        c = self.config
-        obs, k, params = batch["obs"], batch["k"], batch["params"]
+        """One gradient step on a batch: the critics, then the actor, then the
+        temperatures, then the target networks.
+
+        Parameters
+        ----------
+        batch : dict of Tensor
+            obs (B, d), k (B,) int64, params (B, P), reward (B,), next_obs (B, d), done
+            (B,) float; optionally kept (B,) bool (the demonstration transitions, for
+            ``bc_weight``), oracle labels ``label_obs`` (L, d), ``label_k`` (L,) and
+            ``label_params`` (L, P) (also for ``bc_weight``) and horizon (B,) float
+            (calls the reward sums, n-step returns: the target bootstraps with
+            γ^horizon; 1 when absent).
+
+        Returns
+        -------
+        dict
+            The losses, temperatures, the entropies of the task policy and (expected
+            over primitives) of the parameter heads (nats; the latter differential, so
+            it may be negative), and the mean critic target (in reward units ×
+            ``reward_scale``).
+        """
         alpha_s, alpha_p = self.log_alpha_s.exp().detach(), self.log_alpha_p.exp().detach()
-        norm = self.policy.norm
+        q_loss, y, x = self._critic_step(batch, alpha_s, alpha_p)
+        actor = self._actor_step(batch, x, alpha_s, alpha_p)
+        self._temperature_step(actor)
+        _polyak(self.q1, self.q1_target, self.config.tau)
+        _polyak(self.q2, self.q2_target, self.config.tau)
+        self.updates += 1
+        w = actor.pi.detach()
+        return {"q_loss": q_loss.item(), "policy_loss": actor.loss.item(),
+                "alpha_s": float(alpha_s), "alpha_p": float(alpha_p),
+                "entropy_s": float(-(w * actor.logpi.detach()).sum(-1).mean()),
+                "entropy_p": float(-(w * actor.logp.detach()).sum(-1).mean()),
+                "q_mean": float(y.mean())}
+
+    def _critic_step(self, batch: dict[str, torch.Tensor], alpha_s: torch.Tensor,
+                     alpha_p: torch.Tensor
+                     ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        """One Adam step of both critics towards the soft target, the expectation over
+        the next state's primitives taken exactly; returns the loss, the targets (B,)
+        and the critics' input on the batch's actions (B, d + K + P)."""
+        c, norm = self.config, self.policy.norm
         with torch.no_grad():
             a2, logp2, logpi2 = self.policy.sample_all(batch["next_obs"])
             next_n = norm(batch["next_obs"])
@@ -406,13 +323,21 @@ class HybridSAC:
             v_next = (logpi2.exp() * (q_next - alpha_p * logp2 - alpha_s * logpi2)).sum(-1)
             discount = c.gamma ** batch["horizon"] if "horizon" in batch else c.gamma
             y = c.reward_scale * batch["reward"] + (1.0 - batch["done"]) * discount * v_next
-        obs_n = norm(obs)
-        x = torch.cat((obs_n, self._eye[k], params), dim=-1)
+        x = torch.cat((norm(batch["obs"]), self._eye[batch["k"]], batch["params"]), dim=-1)
         q_loss = F.mse_loss(self.q1(x).squeeze(-1), y) + F.mse_loss(self.q2(x).squeeze(-1), y)
         self.opt_q.zero_grad()
         q_loss.backward()
         self.opt_q.step()
+        return q_loss, y, x
 
+    def _actor_step(self, batch: dict[str, torch.Tensor], x: torch.Tensor,
+                    alpha_s: torch.Tensor, alpha_p: torch.Tensor) -> _ActorStep:
+        """One Adam step of the actor (task policy and parameter heads, plus behaviour
+        cloning with ``bc_weight``), then of its weight average; ``x`` is the critics'
+        input on the batch's actions."""
+        c = self.config
+        obs = batch["obs"]
+        obs_n = x[:, :self.obs_dim]
         logits, mean, log_std = self.policy(obs)
         a, logp, logpi = self.policy.sample_from(logits, mean, log_std)
         q_new = torch.min(self._q_all(self.q1, obs_n, a), self._q_all(self.q2, obs_n, a))
@@ -433,12 +358,17 @@ class HybridSAC:
         self.opt_policy.step()
         if self.policy_average is not None:
             self._average_actor()
+        return _ActorStep(pi_loss, pi, logpi, logp, w_heads)
 
+    def _temperature_step(self, actor: _ActorStep) -> None:
+        """One Adam step of both temperatures towards their target entropies (the
+        parameter target 0 during ``entropy_warmup``), then the ``max_alpha`` bound."""
+        c = self.config
         target_p = 0.0 if self.updates < c.entropy_warmup else self.target_entropy_p
-        w = pi.detach()
-        alpha_loss = (-self.log_alpha_s * (w * (logpi.detach() + self.target_entropy_s))
+        w = actor.pi.detach()
+        alpha_loss = (-self.log_alpha_s * (w * (actor.logpi.detach() + self.target_entropy_s))
                       .sum(-1).mean()
-                      - self.log_alpha_p * (w_heads * (logp.detach() + target_p))
+                      - self.log_alpha_p * (actor.w_heads * (actor.logp.detach() + target_p))
                       .sum(-1).mean())
         self.opt_alpha.zero_grad()
         alpha_loss.backward()
@@ -447,15 +377,6 @@ class HybridSAC:
             with torch.no_grad():
                 for log_alpha in (self.log_alpha_s, self.log_alpha_p):
                     log_alpha.clamp_(max=math.log(c.max_alpha))
-
-        _polyak(self.q1, self.q1_target, c.tau)
-        _polyak(self.q2, self.q2_target, c.tau)
-        self.updates += 1
-        return {"q_loss": q_loss.item(), "policy_loss": pi_loss.item(),
-                "alpha_s": float(alpha_s), "alpha_p": float(alpha_p),
-                "entropy_s": float(-(w * logpi.detach()).sum(-1).mean()),
-                "entropy_p": float(-(w * logp.detach()).sum(-1).mean()),
-                "q_mean": float(y.mean())}
 
     # ------------------------------------------------------------ state
     def state_dict(self) -> dict:
