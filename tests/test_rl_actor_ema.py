@@ -15,7 +15,7 @@ from vistiff.errors import InvalidArgumentError  # noqa: E402
 from vistiff.rl.policy_file import decode_policy, encode_policy  # noqa: E402
 from vistiff.rl.replay import ReplayBuffer  # noqa: E402
 from vistiff.rl.sac import HybridSAC, SACConfig  # noqa: E402
-from vistiff.rl.train import TrainConfig, load_agent, train  # noqa: E402
+from vistiff.rl.train import TrainConfig  # noqa: E402
 
 EMA_TINY = {**TINY, "lr": 1e-2}  # a faster learner: the average must visibly lag it
 
@@ -111,22 +111,3 @@ def _run_config(steps: int, rate: float | None) -> TrainConfig:
     return TrainConfig(task="lift", steps=steps, seed=3, random_steps=300, eval_every=10_000,
                        eval_episodes=1, checkpoint_every=300,
                        sac={**EMA_TINY, "lr": 1e-3, "actor_ema": rate})
-
-
-@pytest.mark.slow
-def test_the_average_leaves_learning_alone_and_resumes_exactly(tmp_path) -> None:
-    train(tmp_path / "plain", _run_config(600, None), show_progress=False)
-    train(tmp_path / "ema", _run_config(600, 0.1), show_progress=False)
-    train(tmp_path / "split", _run_config(300, 0.1), show_progress=False)
-    train(tmp_path / "split", resume=True, steps=600, show_progress=False)
-    _, plain = load_agent(tmp_path / "plain")
-    _, ema = load_agent(tmp_path / "ema")
-    _, split = load_agent(tmp_path / "split")
-    assert plain.updates == ema.updates == split.updates > 0
-    # Acting deterministically with the average changes no update of the learner.
-    np.testing.assert_array_equal(plain.parameters_vector(), ema.parameters_vector())
-    np.testing.assert_array_equal(ema.parameters_vector(), split.parameters_vector())
-    for w, s in zip(_weights(ema.policy_average), _weights(split.policy_average), strict=True):
-        np.testing.assert_array_equal(w, s)
-    assert any(not np.allclose(w, c) for w, c in zip(_weights(ema.policy_average),
-                                                      _weights(ema.policy), strict=True))

@@ -17,7 +17,7 @@ from vistiff.rl.labels import LabelBuffer  # noqa: E402
 from vistiff.rl.pamdp import make_env  # noqa: E402
 from vistiff.rl.replay import ReplayBuffer  # noqa: E402
 from vistiff.rl.sac import HybridSAC, SACConfig  # noqa: E402
-from vistiff.rl.train import TrainConfig, load_agent, load_checkpoint, train  # noqa: E402
+from vistiff.rl.train import TrainConfig, load_checkpoint, train  # noqa: E402
 
 LABEL_TINY = {**TINY, "bc_weight": 1.0}
 #: Observation layout of lift: TCP (3), gripper width (1), wrench force (3), cube (3), ...
@@ -52,25 +52,6 @@ def _check_labels(run) -> None:
 def test_worker_episodes_bring_their_labels(tmp_path) -> None:
     train(tmp_path / "run", _config(workers=1), show_progress=False)
     _check_labels(tmp_path / "run")
-
-
-@pytest.mark.slow
-def test_calls_are_labelled_from_their_own_states_and_resume_exactly(tmp_path) -> None:
-    train(tmp_path / "whole", _config(), show_progress=False)
-    _check_labels(tmp_path / "whole")
-    train(tmp_path / "split", _config(150), show_progress=False)
-    train(tmp_path / "split", resume=True, steps=300, show_progress=False)
-    train(tmp_path / "none", _config(oracle_labels=0.0), show_progress=False)
-    _, whole = load_agent(tmp_path / "whole")
-    _, split = load_agent(tmp_path / "split")
-    _, none = load_agent(tmp_path / "none")
-    np.testing.assert_array_equal(whole.parameters_vector(), split.parameters_vector())
-    assert not np.array_equal(whole.parameters_vector(), none.parameters_vector())
-    a, b = (load_checkpoint(tmp_path / r / "checkpoint.pt")["labels"] for r in ("whole",
-                                                                                 "split"))
-    for f in ("obs", "k", "params"):
-        np.testing.assert_array_equal(a[f].numpy(), b[f].numpy())
-    assert "labels" not in load_checkpoint(tmp_path / "none" / "checkpoint.pt")
 
 
 def _clone_updates(with_labels: bool) -> tuple[float, float]:

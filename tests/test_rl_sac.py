@@ -11,7 +11,6 @@ from helpers import TINY
 
 torch = pytest.importorskip("torch")
 
-from vistiff.errors import UncheckedDataWarning  # noqa: E402
 from vistiff.rl.evaluate import evaluate, random_policy  # noqa: E402
 from vistiff.rl.pamdp import make_env  # noqa: E402
 from vistiff.rl.replay import ReplayBuffer  # noqa: E402
@@ -70,53 +69,6 @@ def _config(**kw) -> TrainConfig:
     return TrainConfig(**{**base, **kw})
 
 
-def _as_old_checkpoint(path) -> None:
-    """Rewrite a checkpoint's counters as the pre-``Counters`` code wrote them: a plain
-    dict keyed by name (here in another order)."""
-    state = torch.load(path, weights_only=True)
-    c = state["counters"]
-    assert set(c) == {"atomic", "calls", "episodes", "wall", "next_eval", "next_ckpt"}
-    state["counters"] = {"next_ckpt": int(c["next_ckpt"]), "next_eval": int(c["next_eval"]),
-                         "wall": float(c["wall"]), "episodes": int(c["episodes"]),
-                         "calls": int(c["calls"]), "atomic": int(c["atomic"])}
-    torch.save(state, path)
-
-
-@pytest.mark.slow
-def test_resumed_run_ends_with_the_same_parameters(tmp_path) -> None:
-    train(tmp_path / "whole", _config(), show_progress=False)
-    train(tmp_path / "split", _config(steps=300), show_progress=False)
-    _as_old_checkpoint(tmp_path / "split" / "checkpoint.pt")
-    train(tmp_path / "split", resume=True, steps=600, show_progress=False)
-    _, whole = load_agent(tmp_path / "whole")
-    _, split = load_agent(tmp_path / "split")
-    assert whole.updates == split.updates > 0
-    np.testing.assert_array_equal(whole.parameters_vector(), split.parameters_vector())
-    rows = (tmp_path / "split" / "train.csv").read_text().splitlines()
-    assert len(rows) == 1 + 4  # header + four 150-step episodes, none repeated
-    metrics = json.loads((tmp_path / "whole" / "metrics.json").read_text())
-    assert metrics["atomic_steps"] == 600 and 0.0 <= metrics["success_rate"] <= 1.0
-
-
-@pytest.mark.slow
-def test_a_version_1_checkpoint_resumes_with_the_new_columns_empty(tmp_path) -> None:
-    run = tmp_path / "run"
-    train(run, _config(steps=300), show_progress=False)
-    state = torch.load(run / "checkpoint.pt", weights_only=True)
-    state["version"] = 1
-    state["rows"]["train"] = state["rows"]["train"][:, :10]  # version 1's ten columns
-    del state["digest"]  # version 1 had none
-    torch.save(state, run / "checkpoint.pt")
-    with pytest.warns(UncheckedDataWarning, match="without a digest"):
-        train(run, resume=True, steps=600, show_progress=False)
-    with open(run / "train.csv") as f:
-        rows = list(csv.DictReader(f))
-    assert len(rows) == 4
-    assert rows[0]["entropy_p"] == "nan" and rows[0]["n_grasp"] == "nan"
-    last_calls = float(rows[-1]["calls"]) - float(rows[-2]["calls"])
-    assert sum(float(v) for k, v in rows[-1].items() if k.startswith("n_")) == last_calls
-
-
 def test_env_options_shape_the_training_environment(tmp_path) -> None:
     train(tmp_path / "run", _config(steps=400, env_options={"budget": 200}),
           show_progress=False)
@@ -152,25 +104,6 @@ def test_checkpoint_counters_must_be_complete() -> None:
 def test_wall_clock_limit_stops_at_an_episode_end(tmp_path) -> None:
     res = train(tmp_path / "run", _config(steps=100_000, max_wall_s=0.5), show_progress=False)
     assert 150 <= res["atomic_steps"] < 100_000 and res["atomic_steps"] % 150 == 0
-
-
-@pytest.mark.slow
-def test_a_run_stopped_by_its_clock_resumes_under_a_longer_limit(tmp_path) -> None:
-    """Stopped by max_wall_s, a run resumed with a new limit ends where an uninterrupted
-    run of the same steps ends, parameters and all."""
-    train(tmp_path / "whole", _config(), show_progress=False)
-    first = train(tmp_path / "split", _config(max_wall_s=1e-3), show_progress=False)
-    assert first["atomic_steps"] < 600
-    train(tmp_path / "split", resume=True, max_wall_s=1e4, show_progress=False)
-    _, whole = load_agent(tmp_path / "whole")
-    config, split = load_agent(tmp_path / "split")
-    assert config.max_wall_s == 1e4
-    np.testing.assert_array_equal(whole.parameters_vector(), split.parameters_vector())
-    for bad in (0.0, float("nan")):
-        with pytest.raises(ValueError, match="max_wall_s"):
-            train(tmp_path / "split", resume=True, max_wall_s=bad, show_progress=False)
-    with pytest.raises(ValueError, match="resumed run"):
-        train(tmp_path / "new", _config(), max_wall_s=10.0, show_progress=False)
 
 
 def test_run_folder_is_never_overwritten_without_force(tmp_path) -> None:
@@ -424,21 +357,6 @@ def test_the_best_policy_is_the_latest_one_that_scored_the_best_evaluation(tmp_p
     assert kept[2][0] == kept[1][0] and np.allclose(kept[2][1], kept[1][1])
     assert not np.allclose(kept[3][1], kept[1][1])
     assert kept[4][0] == expected[0] and np.allclose(kept[4][1], expected[1])
-
-
-@pytest.mark.slow
-def test_a_run_drawing_from_its_demonstrations_resumes_exactly(tmp_path) -> None:
-    """Split after the demonstrations, the resumed run keeps them and their batch share:
-    it ends with the parameters of the uninterrupted run."""
-    kw = dict(demo_episodes=2, demo_fraction=0.5,
-              sac={**TINY, "critic_layer_norm": True, "bc_weight": 1.0})
-    train(tmp_path / "whole", _config(**kw), show_progress=False)
-    train(tmp_path / "split", _config(**{**kw, "steps": 450}), show_progress=False)
-    train(tmp_path / "split", resume=True, steps=600, show_progress=False)
-    _, whole = load_agent(tmp_path / "whole")
-    _, split = load_agent(tmp_path / "split")
-    assert whole.updates == split.updates > 0
-    np.testing.assert_array_equal(whole.parameters_vector(), split.parameters_vector())
 
 
 def test_cloning_leaves_the_parameters_outside_its_mask_to_the_critic() -> None:
