@@ -159,7 +159,7 @@ def _experiment_cut(out: Path, quick: bool, seed: int, video: bool,
 def _experiment_screw(out: Path, quick: bool, seed: int, video: bool,
                       force: bool = False) -> None:
     """Run ``vistiff experiment screw`` and print the autonomous screwing and every axis."""
-    from vistiff.experiments import _screw_report, screw
+    from vistiff.experiments import screw
     from vistiff.experiments.verdicts import axes_sentence
 
     metrics = screw.run(out, quick=quick, seed=seed, video=video, force=force)
@@ -170,7 +170,7 @@ def _experiment_screw(out: Path, quick: bool, seed: int, video: bool,
     _print_profiles(metrics)
     for label, d in metrics["paper_baseline"].items():
         console.print(f"  vs {label}: {axes_sentence(d)}")
-    console.print(_screw_report.seating_sentence(metrics["seating_ablation"]))
+    console.print(screw.seating_sentence(metrics["seating_ablation"]))
     console.print(f"report: [bold]{out / 'report.md'}[/bold]")
 
 

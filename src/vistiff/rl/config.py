@@ -291,7 +291,7 @@ class TaskOptions:
         return {k: v for k, v in asdict(self).items() if v is not None}
 
 
-def _section(cls: type, value: Any, name: str) -> Any:
+def _section(cls: Any, value: Any, name: str) -> Any:
     if isinstance(value, cls):
         return value
     if not isinstance(value, dict):

@@ -25,7 +25,14 @@ from vistiff.envs.primitive_env import PrimitiveEnv
 from vistiff.errors import UnknownTaskError
 from vistiff.rl.evaluate import evaluate
 from vistiff.rl.pamdp import make_env
-from vistiff.rl.primitives import MAX_ATOMIC, MAX_PUSH, MAX_YAW, MOTION_DIMS, STIFF
+from vistiff.rl.primitives import (
+    MAX_ATOMIC,
+    MAX_PUSH,
+    MAX_YAW,
+    MOTION_DIMS,
+    STIFF,
+    impedance_library,
+)
 
 
 @dataclass
@@ -85,13 +92,13 @@ class PrimitiveOracle:
         if env.task.name not in PLANS:
             raise UnknownTaskError(f"no primitive oracle for task {env.task.name!r}; there "
                                    f"are oracles for {sorted(PLANS)}")
-        lib = env.library
+        lib = impedance_library(env)
         self.stiffness = (lib.k_max if stiffness is None
                           else finite_scalar("stiffness", stiffness, lib.k_min, lib.k_max))
         self.noise = finite_scalar("noise", noise, 0.0)
         self._rng = np.random.default_rng(seed)
         self.env, self.plan = env, PLANS[env.task.name]
-        self._episode, self.memory = -1, {}
+        self._episode, self.memory = -1, dict[str, object]()
 
     def __call__(self, obs: np.ndarray) -> tuple[int, np.ndarray]:
         task = self.env.task
@@ -113,13 +120,15 @@ class PrimitiveOracle:
 
     def encode(self, call: Call) -> tuple[int, np.ndarray]:
         """The action of ``call``: its index in the library and params in [−1, 1]."""
-        lib = self.env.library
+        lib = impedance_library(self.env)
         motion = np.zeros(MOTION_DIMS[call.name])
         if call.name in ("reach", "grasp", "push"):
+            assert call.target is not None  # every plan gives these calls a target
             motion[:3] = range_to_unit(call.target, lib.low, lib.high)
         if call.name == "grasp":
             motion[3] = np.clip(call.yaw / MAX_YAW, -1.0, 1.0)
         if call.name == "push":
+            assert call.push is not None  # and a push its displacement
             motion[3:6] = np.clip(call.push / MAX_PUSH, -1.0, 1.0)
         if call.name == "atomic":
             step = np.zeros(3) if call.push is None else call.push
@@ -261,9 +270,10 @@ def evaluate_oracle(task: str, method: str = "impedance", episodes: int = 50,
     if task not in PLANS:
         raise UnknownTaskError(f"no primitive oracle for task {task!r}; there are oracles "
                                f"for {sorted(PLANS)}")
-    env = make_env(task, method=method, **env_options)
+    env = make_env(task, method=method, **env_options)  # type: ignore[arg-type]  # checked there
     oracle = PrimitiveOracle(env, stiffness, noise=noise, seed=seed)
     result = evaluate(env, oracle, episodes, seed=seed)
+    lib = impedance_library(env)
     return {"task": task, "method": method, "episodes": episodes, "seed": seed, "noise": noise,
-            "stiffness": oracle.stiffness if env.library.variable else env.library.static_k,
+            "stiffness": oracle.stiffness if lib.variable else lib.static_k,
             **{k: v for k, v in result.items() if k != "episodes"}}

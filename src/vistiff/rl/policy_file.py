@@ -14,8 +14,7 @@ import sys
 from dataclasses import asdict
 from typing import Any
 
-from vistiff.skills.files import register_kind
-from vistiff.skills.files._container import SkillData
+from vistiff.skills.files import SkillData, register_kind
 
 KIND = "hrl-policy"
 PREFIX = "actor."
@@ -61,7 +60,8 @@ def decode_policy(data: SkillData) -> Any:
         raise data.fail(f"dims must be [obs_dim, n_primitives, param_dim], got {dims!r}")
     config = SACConfig.from_dict(data.param("config", (dict,)))
     with torch.random.fork_rng(devices=[]):
-        agent = HybridSAC(*dims, config)
+        obs_dim, n, p = dims
+        agent = HybridSAC(obs_dim, n, p, config)
     # Files from before the observation normalisation act with the identity.
     identity = agent.policy.norm.complete({}, "norm.")
     arrays = {**{PREFIX + k: v.numpy() for k, v in identity.items()}, **data.arrays}

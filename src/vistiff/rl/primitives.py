@@ -27,7 +27,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import ClassVar, Protocol
+from typing import Any, ClassVar, Literal, Protocol
 
 import numpy as np
 
@@ -255,7 +255,8 @@ class ImpedancePrimitives:
         self.high = np.asarray(self.spec.workspace_high, dtype=np.float64)
         self._law = AdaptiveStiffness(self.k_min, self.k_max)
         # Without a gripper (wipe's pad) grasp, open and close would do nothing.
-        self.names = NAMES if task.robot.has_gripper else ("reach", "push", "atomic")
+        self.names: tuple[str, ...] = (NAMES if task.robot.has_gripper
+                                       else ("reach", "push", "atomic"))
         self.param_dims = {n: MOTION_DIMS[n] + (3 if self.variable and n in STIFF else 0)
                            for n in self.names}
         self.reset()
@@ -268,7 +269,7 @@ class ImpedancePrimitives:
         the static stiffness); open and close keep whatever stiffness is active.
         """
         self._quat = self.task.robot.tcp_pose()[1]
-        self._gripper = "open"
+        self._gripper: Literal["open", "close"] = "open"
         k = self.static_k if not self.variable else self.k_max
         self.task.controller.set_stiffness(np.array([k, k, k] + [ORIENTATION_STIFFNESS] * 3))
         self.drive.reset()
@@ -310,7 +311,9 @@ class ImpedancePrimitives:
                  affordance.position(self.position(p[:3]), kp, self.spec.affordance_threshold))
         if not (self.variable and self.coupled):
             return a_pos
-        a_stiff = affordance.stiffness(self.stiffness_of(name, p), self.k_min, self.k_max)
+        k = self.stiffness_of(name, p)
+        assert k is not None  # reach, grasp and push, the calls left here, carry a stiffness
+        a_stiff = affordance.stiffness(k, self.k_min, self.k_max)
         return affordance.coupled(a_pos, a_stiff)
 
     # ------------------------------------------------------------ execution
@@ -455,3 +458,13 @@ class ImpedancePrimitives:
             self.drive.step(chunk)
             power += float(np.abs(robot.joint_torques() * robot.joint_velocities()).sum())
         return power / (self.physics_steps // chunk)
+
+
+def impedance_library(env: Any) -> ImpedancePrimitives:
+    """The primitive library of ``env`` (a :class:`~vistiff.envs.PrimitiveEnv`), which the
+    oracle, training's demonstrations and the watcher need to be this module's."""
+    lib = env.library
+    if not isinstance(lib, ImpedancePrimitives):
+        raise InvalidArgumentError(f"env.library must be an ImpedancePrimitives, got "
+                                   f"{type(lib).__name__}")
+    return lib

@@ -45,7 +45,7 @@ from vistiff.rl.labels import LabelBuffer
 from vistiff.rl.nstep import NStep
 from vistiff.rl.oracle import PrimitiveOracle
 from vistiff.rl.pamdp import make_env, resolve_adaptive
-from vistiff.rl.primitives import MOTION_DIMS, NAMES
+from vistiff.rl.primitives import MOTION_DIMS, NAMES, impedance_library
 from vistiff.rl.replay import ReplayBuffer
 from vistiff.rl.runlog import (
     EVAL_COLUMNS,
@@ -85,6 +85,7 @@ def _open_run(out: Path, config: TrainConfig | None, resume: bool, force: bool,
             config.steps = positive_int("steps", steps)
         if max_wall_s is not None:
             config.max_wall_s = finite_scalar("max_wall_s", max_wall_s, 0.0, low_open=True)
+    assert config is not None  # a new run's was checked above, a resumed one's read
     write_config(out, config)
     return config, state
 
@@ -92,7 +93,9 @@ def _open_run(out: Path, config: TrainConfig | None, resume: bool, force: bool,
 def _learner(env: PrimitiveEnv, config: TrainConfig, state: dict | None
              ) -> tuple[HybridSAC, ReplayBuffer, np.random.Generator]:
     """A fresh learner, replay buffer and random stream for ``env``."""
-    obs_dim, p = env.observation_space.shape[0], env.max_params
+    shape = env.observation_space.shape
+    assert shape is not None  # a Box of (obs_dim,)
+    obs_dim, p = shape[0], env.max_params
     agent = HybridSAC(obs_dim, len(env.names), p, config.sac,
                       seed=config.seed,
                       clone_mask=None if config.bc_stiffness else _motion_mask(env))
@@ -204,7 +207,7 @@ def _train_episode(env: PrimitiveEnv, learning: _Learning,
     n, p, counters, primitives = len(env.names), env.max_params, learning.counters, []
 
     def choose(obs: np.ndarray) -> tuple[int, np.ndarray]:
-        if oracle is not None:
+        if oracle is not None and learning.labels is not None:
             learning.labels.add(obs, *oracle(obs))
         if counters.atomic < learning.config.random_steps:
             return random_action(learning.rng, n, p)
@@ -230,7 +233,7 @@ def _demo_episodes(env: PrimitiveEnv, learning: _Learning, done: int
     from each call; yields each one's log row. The stiffness draws have their own random
     stream, so a run's training stream is the same with or without demonstrations (and
     with or without ``demo_stiffness``)."""
-    lib, config = env.library, learning.config
+    lib, config = impedance_library(env), learning.config
     draws = np.random.default_rng([config.seed, DEMO_SEED])
     ks = draws.uniform(lib.k_min, lib.k_max, config.demo_episodes)
     if config.demo_stiffness is not None:
@@ -257,9 +260,9 @@ def _ingest_episode(workers: RolloutWorkers, learning: _Learning,
     """Take the next episode a worker finished, learn from its calls in order, send the
     workers the new weights once random acting is over; returns its log row."""
     ep = workers.next_episode()
-    labels = ep.labels or [None] * len(ep.transitions)
+    labels: list[tuple | None] = list(ep.labels) if ep.labels else [None] * len(ep.transitions)
     for transition, atomic, label in zip(ep.transitions, ep.atomic, labels, strict=True):
-        if label is not None:
+        if label is not None and learning.labels is not None:
             learning.labels.add(transition[0], *label)
         learning.learn(transition, atomic)
     if learning.counters.atomic >= learning.config.random_steps:
@@ -392,7 +395,8 @@ def _start(env: PrimitiveEnv, config: TrainConfig, state: dict | None
     agent, buffer, rng = _learner(env, config, state)
     labels = (LabelBuffer(buffer.capacity, agent.obs_dim, agent.p)
               if config.oracle_labels > 0 else None)
-    counters, rows = Counters(next_ckpt=config.checkpoint_every), {"train": [], "eval": []}
+    counters = Counters(next_ckpt=config.checkpoint_every)
+    rows: dict[str, list[list[float]]] = {"train": [], "eval": []}
     if state is not None:
         counters, rows = restore(state, agent, buffer, rng, labels)
     return _Learning(agent, buffer, rng, config, counters, labels), rows

@@ -16,7 +16,7 @@ import numpy as np
 from vistiff._checks import positive_int
 from vistiff.envs.primitive_env import PrimitiveEnv
 from vistiff.rl.evaluate import run_episode
-from vistiff.rl.primitives import TaskDrive
+from vistiff.rl.primitives import TaskDrive, impedance_library
 
 
 class _Closed(Exception):
@@ -83,8 +83,8 @@ class Watch:
             Per finished episode: ``seed``, ``success`` (at its end), ``return`` and
             ``calls`` (the primitive names in order).
         """
-        env = self.env
-        own, env.library.drive = env.library.drive, self.drive
+        lib = impedance_library(self.env)
+        own, lib.drive = lib.drive, self.drive
         try:
             while self.running():
                 yield self._episode(seed)
@@ -92,7 +92,7 @@ class Watch:
         except _Closed:
             return
         finally:
-            env.library.drive = own
+            lib.drive = own
 
     def _act(self, obs: np.ndarray) -> Any:
         """The policy's action, noting which primitive it starts (:attr:`acting`)."""

@@ -30,7 +30,8 @@ def provenance() -> dict[str, dict]:
 
 def available() -> list[tuple[str, str]]:
     """The (task, method) pairs a policy ships for, sorted."""
-    return sorted(tuple(key.split("-", 1)) for key in provenance())
+    return sorted((task, method) for task, method in
+                  (key.split("-", 1) for key in provenance()))
 
 
 def pretrained_policy(task: str, method: str = "impedance") -> Path:
