@@ -21,6 +21,7 @@ from vistiff.cli._app import (
     app,
     console,
 )
+from vistiff.cli._metrics import metrics_table
 
 
 @app.command()
@@ -79,15 +80,10 @@ def expert(
         typer.echo(json.dumps(_finite(result), indent=2))
         return
     kind = f"primitive oracle ({method})" if primitives else "scripted expert"
-    table = Table(title=f"{task}: {kind}, {episodes} episodes from seed {seed}")
-    table.add_column("metric")
-    table.add_column("mean", justify="right")
-    table.add_row("success rate", f"{100 * result['success_rate']:.0f} %")
-    values = result["metrics"] if not primitives else result
-    for key, value in values.items():
-        if key != "success" and isinstance(value, float) and key != "success_rate":
-            table.add_row(key, f"{value:.4g}")
-    console.print(table)
+    values = result if primitives else {"success_rate": result["success_rate"],
+                                        **result["metrics"]}
+    console.print(metrics_table(f"{task}: {kind}, mean over {episodes} episodes from seed "
+                                f"{seed}", values))
 
 
 def _refuse_oracle_options(**given: object) -> None:
