@@ -1,12 +1,16 @@
-"""The command line's metric tables: every measurement a task reports has a unit, and
-settings stay apart from measurements."""
+"""The command line reads well: every help page fits 80 columns with no option name cut
+and booleans shown as flags; every measurement a task reports has a unit, and settings
+stay apart from measurements."""
 
 from __future__ import annotations
 
 import pytest
+import typer
 from rich.console import Console
+from typer.testing import CliRunner
 
 import vistiff
+from vistiff.cli import app
 from vistiff.cli._metrics import SETTINGS, UNITS, metrics_table
 from vistiff.tasks import names
 
@@ -36,3 +40,26 @@ def test_settings_go_to_the_caption_and_units_stay_visible() -> None:
     assert any("success rate [%]" in r and "50" in r for r in rows)
     assert not any("thickness" in r for r in rows) and "thickness 0.03 m" in text
     assert "episodes" not in text and len(rows) == 3
+
+
+def _commands(command, path: list[str]):
+    if hasattr(command, "commands"):  # a group
+        for name, sub in command.commands.items():
+            yield from _commands(sub, [*path, name])
+    else:
+        yield path
+
+
+COMMANDS = list(_commands(typer.main.get_command(app), []))
+
+
+@pytest.mark.parametrize("path", COMMANDS, ids=" ".join)
+def test_every_help_page_reads_at_80_columns(path: list[str]) -> None:
+    page = CliRunner().invoke(app, [*path, "--help"], env={"COLUMNS": "80"}).output
+    assert "Usage:" in page and "<bool>" not in page and "…" not in page
+    assert max(len(line) for line in page.splitlines()) <= 80
+
+
+def test_the_walk_finds_the_groups_commands() -> None:
+    assert {"train", "recipes", "eval"} <= {p[0] for p in COMMANDS}
+    assert ["runs", "findings"] in COMMANDS and ["data", "export"] in COMMANDS

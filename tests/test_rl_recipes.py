@@ -190,10 +190,3 @@ def test_recipes_lists_and_shows() -> None:
     assert json.loads(shown.output)["train"]["env_options"]["static_stiffness"] == 150.0
     keys = runner.invoke(app, ["recipes", "--keys"], env={"COLUMNS": "200"})
     assert "sac.critic_layer_norm" in keys.output and "env_options.budget" in keys.output
-
-
-@pytest.mark.parametrize("command", ["train", "eval", "recipes", "experiment"])
-def test_help_reads_at_80_columns(command: str) -> None:
-    page = runner.invoke(app, [command, "--help"], env={"COLUMNS": "80"}).output
-    assert "<bool>" not in page and "…" not in page
-    assert max(len(line) for line in page.splitlines()) <= 80
