@@ -9,10 +9,15 @@ and ``seeds``: one record per training seed with its evaluation on the 50 fresh 
 ``peak_object_force_N``, ``energy_J``, ``first90_steps``, ``first90_s``; null where the
 pass did not record it). The records are transcribed from the passes' run folders and
 tables (most folders are gone with their machines). ``main`` marks each task's headline
-impedance arm, ``variant`` the other recipes of the method. Every figure and every
-sentence printed is computed from them: "a ± b" is the mean and the sample standard
-deviation (ddof 1) over the seeds that have the field; success is in bold where each of
-at least 3 seeds meets issue 10's target for the task.
+impedance arm, ``variant`` the other recipes of the method. ``recipe`` names the recipe
+file the row's runs trained with (:func:`vistiff.rl.recipes.load_recipe`; where seeds
+or legs ran different commands, the first leg's, with a ``recipe_note`` on the others),
+or is null with a ``recipe_note`` where the journal gives no command; ``command`` is
+that command as the journal gives it (``--seed S``) and ``command_source`` where; the
+table prints the recipe beside the arm. Every figure and every sentence printed is
+computed from them: "a ± b" is the mean and the sample standard deviation (ddof 1) over
+the seeds that have the field; success is in bold where each of at least 3 seeds meets
+issue 10's target for the task.
 
 The claim (equal or better success with lower mean contact force) is tested for each
 impedance arm against the task's MAPLE row trained with the same learner options
@@ -35,9 +40,10 @@ from vistiff.errors import InvalidArgumentError
 
 #: Issue 10's success targets per seed, at the end of the episode on 50 fresh seeds.
 TARGETS = {"lift": 0.95, "door": 0.95, "push": 0.90, "wipe": 0.85}
-COLUMNS = ("task", "arm", "pass", "seeds", "success, end", "per seed", "`best_policy.npz`",
-           "budget", "first ≥ 90 %: steps (k), s", "mean contact force (N)",
-           "peak contact force (N)", "peak object force (N)", "energy (J)")
+COLUMNS = ("task", "arm", "recipe", "pass", "seeds", "success, end", "per seed",
+           "`best_policy.npz`", "budget", "first ≥ 90 %: steps (k), s",
+           "mean contact force (N)", "peak contact force (N)", "peak object force (N)",
+           "energy (J)")
 
 
 def values(row: dict, key: str) -> list[float]:
@@ -80,11 +86,20 @@ def _partial(row: dict, key: str) -> str:
         f"{len(row['seeds'])})"
 
 
+def recipe_cell(row: dict) -> str:
+    """The row's recipe file, "none found" where its record says the journal gives none,
+    blank where the record has no ``recipe`` key."""
+    if "recipe" not in row:
+        return ""
+    return "none found" if row["recipe"] is None else f"`{row['recipe']}`"
+
+
 def table_row(row: dict) -> str:
     """One markdown row of the success table."""
     success = values(row, "success")
     best = values(row, "best_policy")
-    cells = (row["task"], row["arm"], row["pass"], str(len(row["seeds"])),
+    cells = (row["task"], row["arm"], recipe_cell(row), row["pass"],
+             str(len(row["seeds"])),
              f"**{mean_sd(success, 100, unit=' %')}**"
              if len(success) >= 3 and min(success) >= TARGETS[row["task"]]
              else mean_sd(success, 100, unit=" %"),
