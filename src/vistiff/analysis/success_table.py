@@ -13,11 +13,11 @@ impedance arm, ``variant`` the other recipes of the method. ``recipe`` names the
 file the row's runs trained with (:func:`vistiff.rl.recipes.load_recipe`; where seeds
 or legs ran different commands, the first leg's, with a ``recipe_note`` on the others),
 or is null with a ``recipe_note`` where the journal gives no command; ``command`` is
-that command as the journal gives it (``--seed S``) and ``command_source`` where; the
-table prints the recipe beside the arm. Every figure and every sentence printed is
-computed from them: "a ± b" is the mean and the sample standard deviation (ddof 1) over
-the seeds that have the field; success is in bold where each of at least 3 seeds meets
-issue 10's target for the task.
+that command as the journal gives it, its run folder and seed written RUN and S, and
+``command_source`` where; the table prints the recipe beside the arm. Every figure and
+every sentence printed is computed from them: "a ± b" is the mean and the sample
+standard deviation (ddof 1) over the seeds that have the field; success is in bold where
+each of at least 3 seeds meets issue 10's target for the task.
 
 The claim (equal or better success with lower mean contact force) is tested for each
 impedance arm against the task's MAPLE row trained with the same learner options
