@@ -9,16 +9,16 @@ so by default it truncates itself after the same number of steps (``time_limit=T
 
 from __future__ import annotations
 
+import math
 from typing import Any, Literal
 
 import gymnasium as gym
+import mujoco
 import numpy as np
 from gymnasium import spaces
 
 import vistiff
 from vistiff._checks import finite_scalar
-from vistiff._quat import from_rotvec, mul
-from vistiff._scaling import unit_to_range
 from vistiff.command import Command
 from vistiff.errors import InvalidArgumentError
 
@@ -48,6 +48,18 @@ def episode_steps(horizon: float, control_hz: float = DEFAULT_CONTROL_HZ) -> int
     ``episode_steps(task.horizon)``.
     """
     return max(1, round(horizon * control_hz))
+
+
+def _rotated(quat: np.ndarray, rotvec: np.ndarray) -> np.ndarray:
+    """``mul(from_rotvec(rotvec), quat)`` (:mod:`vistiff._quat`), bit for bit, in two
+    MuJoCo calls: those helpers' conversions and checks cost more than the rotation."""
+    angle = math.sqrt(rotvec.dot(rotvec))  # np.linalg.norm's own formula for a vector
+    turn = np.array([1.0, 0.0, 0.0, 0.0])
+    if angle > 1e-12:
+        mujoco.mju_axisAngle2Quat(turn, rotvec / angle, angle)
+    out = np.empty(4)
+    mujoco.mju_mulQuat(out, turn, quat)
+    return out
 
 
 def _check_modes(obs_mode: str, reward: str, render_mode: str | None,
@@ -152,6 +164,11 @@ class TaskEnv(gym.Env):
                                              dtype=np.float64))
         self._seed_next = seed
         self._renderer = None
+        # Per-axis stiffness ranges as arrays: one affine map per step instead of two.
+        k_lo, k_hi = self.task.stiffness_range
+        r_lo, r_hi = ROT_STIFFNESS_RANGE
+        self._k_low = np.array([k_lo] * 3 + [r_lo] * 3, dtype=np.float64)
+        self._k_span = np.array([k_hi] * 3 + [r_hi] * 3, dtype=np.float64) - self._k_low
 
     @property
     def max_steps(self) -> int:
@@ -161,43 +178,67 @@ class TaskEnv(gym.Env):
     # ------------------------------------------------------------------ helpers
     def _observe(self) -> dict[str, np.ndarray] | np.ndarray:
         t = self.task
-        pos, quat = t.robot.tcp_pose()
-        obs = {
-            "joint_pos": t.robot.joint_positions(),
-            "joint_vel": t.robot.joint_velocities(),
-            "tcp_pos": pos,
-            "tcp_quat": quat,
-            "tcp_twist": t.robot.tcp_twist(),
-            "wrench": t.robot.wrench(),
-            "stiffness": np.diag(t.controller.active_stiffness).copy(),
-            "gripper": np.array([t.robot.gripper_width()]),
-            "object": np.asarray(t.object_state(), dtype=np.float64),
-        }
+        robot = t.robot
+        pos, quat = robot.tcp_pose()
+        values = (
+            robot.joint_positions(),
+            robot.joint_velocities(),
+            pos,
+            quat,
+            robot.tcp_twist(),
+            robot.wrench(),
+            t.controller.active_stiffness.diagonal().copy(),
+            np.array([robot.gripper_width()]),
+            np.asarray(t.object_state(), dtype=np.float64),
+        )
         if self.obs_mode == "dict":
-            return obs
-        return np.concatenate([obs[k] for k in self._parts])
+            return dict(zip(self._parts, values, strict=True))
+        return np.concatenate(values)
 
-    def action_to_command(self, action: np.ndarray) -> Command:
-        """Map an action in [−1, 1] to the :class:`~vistiff.Command` it stands for."""
+    def _checked_action(self, action: np.ndarray) -> np.ndarray:
+        """``action`` as float64 of the action space's shape, finite, clipped to [−1, 1]."""
         a = np.asarray(action, dtype=np.float64)
         if a.shape != self.action_space.shape:
             raise InvalidArgumentError(
                 f"action must have shape {self.action_space.shape}, got {a.shape}")
-        if not np.all(np.isfinite(a)):
+        if not np.isfinite(a).all():
             raise InvalidArgumentError(f"action must be finite, got {a}")
-        a = np.clip(a, -1.0, 1.0)
+        # np.clip's Python wrapper costs more than the two ufuncs; same values when finite.
+        return np.minimum(np.maximum(a, -1.0), 1.0)
+
+    def _targets(self, a: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray,
+                                                str | None]:
+        """Target position, orientation, diagonal stiffness (6,) and gripper word of a
+        checked action ``a`` (see :meth:`action_to_command`)."""
         # Deltas apply to the measured TCP pose (as in VICES/robosuite), so a blocked tool
         # cannot wind its target up: the force stays bounded by K times one delta.
         pos, quat = self.task.robot.tcp_pose()
-        pos = np.clip(pos + MAX_STEP_TRANSLATION_M * a[:3], WORKSPACE_LOW, WORKSPACE_HIGH)
-        quat = mul(from_rotvec(MAX_STEP_ROTATION_RAD * a[3:6]), quat)
-        k_t = unit_to_range(a[6:9], *self.task.stiffness_range)
-        k_r = unit_to_range(a[9:12], *ROT_STIFFNESS_RANGE)
+        pos = np.minimum(np.maximum(pos + MAX_STEP_TRANSLATION_M * a[:3], WORKSPACE_LOW),
+                         WORKSPACE_HIGH)
+        quat = _rotated(quat, MAX_STEP_ROTATION_RAD * a[3:6])
+        # unit_to_range's formula, on both stiffness triples at once.
+        stiffness = self._k_low + (a[6:12] + 1.0) / 2.0 * self._k_span
         gripper = None
         if self.has_gripper:
             gripper = "close" if a[12] > 0.0 else "open"
-        return Command(position=pos, orientation=quat, stiffness=np.concatenate((k_t, k_r)),
-                       gripper=gripper)
+        return pos, quat, stiffness, gripper
+
+    def action_to_command(self, action: np.ndarray) -> Command:
+        """Map an action in [−1, 1] to the :class:`~vistiff.Command` it stands for."""
+        pos, quat, stiffness, gripper = self._targets(self._checked_action(action))
+        return Command(position=pos, orientation=quat, stiffness=stiffness, gripper=gripper)
+
+    def _apply(self, action: np.ndarray) -> None:
+        """Send ``action`` to the controller: what ``controller.command`` does with
+        :meth:`action_to_command`'s Command, field by field, so that each value is
+        checked once rather than by the Command and again by the controller."""
+        pos, quat, stiffness, gripper = self._targets(self._checked_action(action))
+        controller = self.task.controller
+        controller.set_stiffness(stiffness)  # first: it alone can refuse (strict=True)
+        controller.set_target(pos, quat)
+        controller.set_wrench(None)
+        if gripper is not None:
+            self.task.robot.set_gripper(gripper)
 
     def reward_terms(self) -> dict[str, float]:
         """The terms of the reward in the current state; the reward is their sum.
@@ -208,10 +249,15 @@ class TaskEnv(gym.Env):
             ``reward_progress``: the task's progress clipped to [0, 1] ("shaped"; 0 for
             "sparse"); ``reward_success``: 1 on success, else 0.
         """
-        shaped = self.reward_mode == "shaped"
-        return {"reward_progress": float(np.clip(self.task.progress(), 0.0, 1.0)) if shaped
-                else 0.0,
-                "reward_success": float(self.task.success())}
+        return self._reward_terms(bool(self.task.success()))
+
+    def _reward_terms(self, success: bool) -> dict[str, float]:
+        """:meth:`reward_terms`, given ``task.success()`` of the current state."""
+        progress = 0.0
+        if self.reward_mode == "shaped":
+            # min/max: np.clip's cost on one float, same value (NaN included).
+            progress = min(max(float(self.task.progress()), 0.0), 1.0)
+        return {"reward_progress": progress, "reward_success": float(success)}
 
     # ------------------------------------------------------------------ gym API
     def reset(self, *, seed: int | None = None,
@@ -227,22 +273,21 @@ class TaskEnv(gym.Env):
         return self._observe(), {"success": False}
 
     def step(self, action: np.ndarray) -> tuple[Any, float, bool, bool, dict[str, Any]]:
-        self.task.controller.command(self.action_to_command(action))
-        self.task.step(self.steps_per_action)
+        task = self.task
+        self._apply(action)
+        task.step(self.steps_per_action)
         self._steps += 1
-        terminated = bool(self.task.success())
+        terminated = bool(task.success())
         truncated = bool(self.time_limit and not terminated
                          and self._steps >= self.max_episode_steps)
-        terms = self.reward_terms()
+        terms = self._reward_terms(terminated)
         reward = terms["reward_progress"] + terms["reward_success"]
-        info = {"success": terminated, "time": self.task.time, **terms}
+        info = {"success": terminated, "time": task.time, **terms}
         return self._observe(), reward, terminated, truncated, info
 
     def render(self) -> np.ndarray | None:
         if self.render_mode != "rgb_array":
             return None
-        import mujoco
-
         if self._renderer is None:
             self._renderer = mujoco.Renderer(self.task.model, 240, 320)
         self._renderer.update_scene(self.task.data, camera="front")
