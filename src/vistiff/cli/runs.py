@@ -219,3 +219,46 @@ def runs_findings(
             return
         write.write_text(replace_section(write.read_text(), body))
     typer.echo(f"wrote the findings section of {write}")
+
+
+@_command("disturbances")
+def runs_disturbances(
+    out: Annotated[Path, typer.Option(help="The record to write (or read with --render).")]
+    = Path("docs/data/hrl_disturbances.json"),
+    write: Annotated[Path | None, typer.Option(
+        metavar="FILE", help="Also rewrite the section between the disturbances markers of "
+                             "FILE (docs/results.md).")] = None,
+    render_only: Annotated[bool, typer.Option(
+        "--render", help="Only render the section from the existing record; play nothing.")]
+    = False,
+    episodes: EpisodesOption = 30,
+    seed: SeedOption = FRESH_SEED,
+    disturb_seed: Annotated[int, typer.Option(
+        min=0, help="Seed of the disturbances' stream.")] = 0,
+) -> None:
+    """The shipped HRL policies with and without each disturbance, impedance against MAPLE.
+
+    Plays every shipped policy (lift, door, push, wipe; impedance and MAPLE) undisturbed and
+    under object-shift, arm-push and obstacle on the same evaluation seeds (one process,
+    about 20 CPU-minutes at 30 episodes), writes the per-episode outcomes and the paired
+    comparisons with margins to OUT, and prints (or, with --write, rewrites) the section
+    of docs/results.md.
+    """
+    from vistiff.analysis import disturbances as ds
+
+    with _errors_exit():
+        if render_only:
+            record = ds.read_record(out)
+        else:
+            _rl_or_exit()
+            with console.status("playing the shipped policies") as status:
+                record = ds.evaluate_all(episodes, seed, disturb_seed,
+                                         on_done=lambda what: status.update(f"done: {what}"))
+            ds.write_record(record, out)
+            record = ds.read_record(out)
+        body = ds.render(record)
+        if write is None:
+            typer.echo(body)
+            return
+        write.write_text(ds.replace_section(write.read_text(), body))
+    typer.echo(f"wrote the disturbances section of {write}")

@@ -268,14 +268,35 @@ def eval_run(
         "call: primitive and parameters) as demos to DIR/episodes.h5, for `vistiff data "
         "export|info`; the figures go to DIR/eval.json.")] = None,
     force: Annotated[bool, typer.Option(help="Replace an existing DIR/episodes.h5.")] = False,
+    disturb: Annotated[str | None, typer.Option(
+        "--disturb", metavar="KIND", help="Disturb every episode once, inside a random "
+        "primitive call: object-shift (1-3 cm), arm-push (10-30 N for 0.2 s) or obstacle "
+        "(a 4 cm box in the arm's path); adds the forces while it acts.")] = None,
+    disturb_range: Annotated[str | None, typer.Option(
+        "--disturb-range", metavar="LOW:HIGH", help="With --disturb: the magnitude range "
+        "(m for object-shift within 0.01:0.03 and obstacle's half-side within 0.01:0.04, "
+        "N for arm-push within 1:60).")] = None,
+    disturb_seed: Annotated[int, typer.Option(
+        min=0, help="With --disturb: seed of the disturbances' stream.")] = 0,
 ) -> None:
     """Evaluate a trained policy's deterministic actions (a run, or --pretrained TASK):
     success rate, return, primitive usage, mean stiffness, contact force and controller
-    energy."""
+    energy, and the force metrics of compliance (impact, unintended contact, object force
+    beyond need), optionally under a disturbance."""
     _rl_or_exit()
     _check_video_path(video)
     if (run is None) == (pretrained is None):
         console.print("[red]error:[/red] give either RUN or --pretrained TASK")
+        raise typer.Exit(2)
+    from vistiff.rl.disturb import disturbed_env, from_options
+
+    try:
+        disturbance = from_options(disturb, disturb_range, disturb_seed)
+    except ValueError as exc:
+        console.print(f"[red]error:[/red] {escape(str(exc))}")
+        raise typer.Exit(2) from None
+    if disturbance is not None and record is not None:
+        console.print("[red]error:[/red] --disturb and --record do not go together yet")
         raise typer.Exit(2)
     episodes_file = None if record is None else record / "episodes.h5"
     if episodes_file is not None and episodes_file.exists() and not force:
@@ -284,7 +305,7 @@ def eval_run(
         raise typer.Exit(2)
     from vistiff.backends.policy import load_policy, policy_env
     from vistiff.errors import VistiffError
-    from vistiff.rl.evaluate import evaluate
+    from vistiff.rl.evaluate import DISTURBED_KEYS, FORCE_KEYS, evaluate
     from vistiff.rl.pretrained import pretrained_policy
 
     try:
@@ -294,7 +315,7 @@ def eval_run(
     except (ValueError, VistiffError, OSError) as exc:
         console.print(f"[red]error:[/red] {escape(str(exc))}")
         raise typer.Exit(2) from None
-    env = policy_env(settings)
+    env = disturbed_env(policy_env(settings), disturbance, **settings["task_options"])
     policy = lambda o: agent.act(o, deterministic=True)  # noqa: E731
     if video is not None:
         from vistiff.rl.evaluate import run_episode
@@ -305,7 +326,7 @@ def eval_run(
             run_episode(env, policy, seed)
         _write_video(recorder, video)
     if episodes_file is None:
-        res = evaluate(env, policy, episodes, seed=seed)
+        res = evaluate(env, policy, episodes, seed=seed, disturbance=disturbance)
     else:
         from vistiff.rl.record import record_evaluation
 
@@ -327,8 +348,10 @@ def eval_run(
     table.add_column("value", justify="right")
     table.add_row("success rate", f"{100 * res['success_rate']:.0f} %")
     for key in ("mean_return", "mean_stiffness", "peak_force", "mean_force",
-                "controller_energy", "mean_calls"):
-        table.add_row(key, f"{res[key]:.4g}")
+                "controller_energy", "mean_calls", *FORCE_KEYS, "disturbed_rate",
+                *DISTURBED_KEYS):
+        if key in res:
+            table.add_row(key, f"{res[key]:.4g}")
     for name, share in res["primitive_usage"].items():
         table.add_row(f"usage: {name}", f"{100 * share:.0f} %")
     console.print(table)

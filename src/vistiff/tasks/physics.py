@@ -25,6 +25,7 @@ from vistiff.tasks import _loop
 from vistiff.tasks.metrics import METER, MeterArgs, accumulate, summary
 from vistiff.tasks.mismatch import PlantCoupling, PlantMismatch, SensedRobot
 
+_PEAK = METER.at.peak_force
 _FATAL_WARNINGS = (
     mujoco.mjtWarning.mjWARN_BADQACC,
     mujoco.mjtWarning.mjWARN_BADQVEL,
@@ -106,6 +107,7 @@ class Physics:
         self._pushes: list[_Push] = []
         self._since_logic = 0
         self._peak_object_force = 0.0
+        self._peak_taken = 0.0  # the meter's peak force before take_peak_force last cleared it
         self._force6 = np.zeros(6)
         self._acc = np.zeros(METER.size)
         d = self._data
@@ -187,11 +189,26 @@ class Physics:
         """Restart the per-step meter and the peak object force."""
         self._acc[:] = 0.0
         self._peak_object_force = 0.0
+        self._peak_taken = 0.0
 
     def meter(self) -> dict[str, float]:
         """The metered quantities since :meth:`reset_meter` (see :func:`metrics.summary`),
         with ``peak_object_force`` (N, sampled at the logic rate)."""
+        if self._peak_taken > self._acc[_PEAK]:
+            acc = self._acc.copy()
+            acc[_PEAK] = self._peak_taken
+            return summary(acc, self.timestep, self._peak_object_force)
         return summary(self._acc, self.timestep, self._peak_object_force)
+
+    def take_peak_force(self) -> float:
+        """The peak external force at the F/T sensor (N) over the physics steps since the
+        previous call (or :meth:`reset_meter`), at every step: what a sampler at the logic
+        rate cannot see between its samples. :meth:`meter`'s peak is unaffected."""
+        peak = float(self._acc[_PEAK])
+        self._peak_taken = max(self._peak_taken, peak)
+        # The compiled loop keeps a running maximum; clearing it makes it a window maximum.
+        self._acc[_PEAK] = 0.0
+        return peak
 
     # ------------------------------------------------------------ stepping
     def add_step_hook(self, hook: Callable[[Any], None]) -> None:
