@@ -113,6 +113,37 @@ def test_each_observation_is_a_fresh_array(name: str) -> None:
     env.close()
 
 
+def _grasped_by_mask(task: vistiff.tasks.lift.Lift) -> bool:
+    """``Lift.grasped`` as it was written before it became a loop: the reference."""
+    g = task.data.contact.geom[:task.data.ncon]
+    cube = task.model.geom("cube").id
+    other = np.concatenate((g[g[:, 0] == cube, 1], g[g[:, 1] == cube, 0]))
+    pads = {task.model.geom(f"{f}_pad").id for f in ("finger_left", "finger_right")}
+    return pads <= set(other.tolist())
+
+
+def _progress_by_names(task: vistiff.tasks.lift.Lift) -> float:
+    """``Lift.progress`` as it was written before it read the cube by id: the reference."""
+    cube = task.data.body("cube").xpos
+    if cube[2] > vistiff.tasks.lift.CUBE_HALF + task.lift_height:
+        return 1.0
+    reach = 1.0 - np.tanh(10.0 * np.linalg.norm(task.robot.tcp_pose()[0] - cube))
+    lift = np.clip((cube[2] - vistiff.tasks.lift.CUBE_HALF) / task.lift_height, 0.0, 1.0)
+    return float((reach + 0.25 * _grasped_by_mask(task) + lift) / 2.25)
+
+
+def test_lift_grasp_and_progress_follow_the_reference_through_a_grasp() -> None:
+    task = vistiff.make("lift", seed=0)
+    expert, seen = task.expert(), set()
+    for _ in range(180):  # 3.6 s at 50 Hz: reach, close, lift
+        task.controller.command(expert(task))
+        task.step(20)
+        assert task.grasped() is _grasped_by_mask(task)
+        assert task.progress() == _progress_by_names(task)
+        seen.add(task.grasped())
+    assert seen == {False, True}
+
+
 def _record() -> None:
     TRACE.parent.mkdir(exist_ok=True)
     np.savez_compressed(TRACE, **{f"{name}/{key}": value for name in VARIANTS

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import numpy as np
@@ -44,7 +45,9 @@ def finite_array(name: str, value: Any, shapes: tuple[tuple[int, ...], ...]) -> 
         raise InvalidArgumentError(
             f"{name} must have shape {' or '.join(map(str, shapes))}, got shape {arr.shape}"
         )
-    if not np.all(np.isfinite(arr)):
+    # The method, not np.all: its dispatch costs more than the check on the small arrays
+    # that every Command and controller setter passes through here.
+    if not np.isfinite(arr).all():
         raise InvalidArgumentError(f"{name} must be finite (no NaN/inf), got {_short(arr)}")
     return arr
 
@@ -87,7 +90,7 @@ def known_keys(what: str, given: dict, known: set[str] | frozenset[str]) -> dict
 def unit_quaternion(name: str, value: Any) -> np.ndarray:
     """Return ``value`` (w, x, y, z) normalised to unit length; zero norm is an error."""
     q = finite_array(name, value, ((4,),))
-    norm = float(np.linalg.norm(q))
+    norm = math.sqrt(q.dot(q))  # np.linalg.norm's formula for a vector, without its dispatch
     if norm < 1e-9:
         raise InvalidArgumentError(
             f"{name} must be a quaternion (w, x, y, z) of non-zero norm, got {_short(q)}"

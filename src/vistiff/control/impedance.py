@@ -186,10 +186,10 @@ class CartesianImpedance:
 
     def _prepare_stiffness(self, k: Sequence[float] | np.ndarray) -> np.ndarray:
         arr = finite_array("stiffness", k, ((3,), (6,), (3, 3), (6, 6)))
-        if arr.shape == (6,):  # the common case, fast: a diagonal
-            if np.any(arr < 0):
+        if arr.shape == (6,):  # the common case, fast: a diagonal (array methods, not np.*)
+            if (arr < 0).any():
                 raise InvalidArgumentError(f"stiffness must be non-negative, got {arr}")
-            if np.all(arr <= self.max_stiffness):
+            if (arr <= self.max_stiffness).all():
                 return np.diag(arr)
         mat = stiffness_matrix("stiffness", arr, self._kcmd)
         diag = np.diag(mat)

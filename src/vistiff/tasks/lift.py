@@ -47,7 +47,7 @@ class Lift(Task):
 
     def cube_pos(self) -> np.ndarray:
         """Cube centre (3,), m."""
-        return self.data.body("cube").xpos.copy()
+        return self.data.xpos[self._cube_body].copy()
 
     def success(self) -> bool:
         return bool(self.cube_pos()[2] > CUBE_HALF + self.lift_height)
@@ -57,26 +57,34 @@ class Lift(Task):
 
     def object_state(self) -> np.ndarray:
         """Cube position (3) and quaternion (4)."""
-        return np.concatenate((self.cube_pos(), self.data.body("cube").xquat))
+        return np.concatenate((self.cube_pos(), self.data.xquat[self._cube_body]))
 
     def on_compiled(self) -> None:
         m = self.model
+        # Ids, not names: a named view costs more than the rest of a reward evaluation.
+        self._cube_body = m.body("cube").id
         self._cube_geom = m.geom("cube").id
         self._pads = {m.geom(f"{f}_pad").id for f in ("finger_left", "finger_right")}
 
     def grasped(self) -> bool:
         """Both finger pads touch the cube."""
-        g = self.data.contact.geom[:self.data.ncon]
-        other = np.concatenate((g[g[:, 0] == self._cube_geom, 1], g[g[:, 1] == self._cube_geom, 0]))
-        return self._pads <= set(other.tolist())
+        cube, touching = self._cube_geom, set()
+        # A loop over the few contacts costs less than masking their (ncon, 2) array.
+        for g1, g2 in self.data.contact.geom[:self.data.ncon].tolist():
+            if g1 == cube:
+                touching.add(g2)
+            elif g2 == cube:
+                touching.add(g1)
+        return self._pads <= touching
 
     def progress(self) -> float:
         """robosuite Lift's staged reward: (reach + 0.25 grasped + lift share) / 2.25, 1 on
         success; reach = 1 − tanh(10 · TCP-to-cube distance)."""
         if self.success():
             return 1.0
-        reach = 1.0 - np.tanh(10.0 * np.linalg.norm(self.robot.tcp_pose()[0] - self.cube_pos()))
-        lift = np.clip((self.cube_pos()[2] - CUBE_HALF) / self.lift_height, 0.0, 1.0)
+        cube = self.cube_pos()
+        reach = 1.0 - np.tanh(10.0 * np.linalg.norm(self.robot.tcp_pose()[0] - cube))
+        lift = min(max((cube[2] - CUBE_HALF) / self.lift_height, 0.0), 1.0)
         return float((reach + 0.25 * self.grasped() + lift) / 2.25)
 
     def expert(self, k_lift: float = 1000.0, lift: float = 0.12) -> ScriptedExpert:
