@@ -229,9 +229,10 @@ def runs_disturbances(
         metavar="FILE", help="Also rewrite the section between the disturbances markers of "
                              "FILE (docs/results.md).")] = None,
     render_only: Annotated[bool, typer.Option(
-        "--render", help="Only render the section from the existing record; play nothing.")]
+        "--render", help="Play nothing: recompute the comparisons from the record's "
+                         "per-episode outcomes, rewrite it, and render the section.")]
     = False,
-    episodes: EpisodesOption = 30,
+    episodes: EpisodesOption = 20,
     seed: SeedOption = FRESH_SEED,
     disturb_seed: Annotated[int, typer.Option(
         min=0, help="Seed of the disturbances' stream.")] = 0,
@@ -240,7 +241,7 @@ def runs_disturbances(
 
     Plays every shipped policy (lift, door, push, wipe; impedance and MAPLE) undisturbed and
     under object-shift, arm-push and obstacle on the same evaluation seeds (one process,
-    about 20 CPU-minutes at 30 episodes), writes the per-episode outcomes and the paired
+    about 22 CPU-minutes at 20 episodes), writes the per-episode outcomes and the paired
     comparisons with margins to OUT, and prints (or, with --write, rewrites) the section
     of docs/results.md.
     """
@@ -248,7 +249,10 @@ def runs_disturbances(
 
     with _errors_exit():
         if render_only:
+            # The comparisons derive from the stored outcomes: recompute, then render.
             record = ds.read_record(out)
+            record["comparisons"] = ds.compare(record)
+            ds.write_record(record, out)
         else:
             _rl_or_exit()
             with console.status("playing the shipped policies") as status:
