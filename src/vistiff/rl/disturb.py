@@ -190,8 +190,8 @@ class Disturber:
         done = {"object-shift": self._shift, "arm-push": self._push,
                 "obstacle": self._obstacle}[self.disturbance.kind](env)
         if done:
-            p.applied, p.time, p.call, p.primitive = True, env.task.time, step.call, \
-                step.primitive
+            p.applied, p.time = True, env.task.time
+            p.call, p.primitive = step.call, step.primitive
 
     def tick(self, task: Task) -> None:
         """Advance a ramp on a body fixed to the world (one logic period)."""

@@ -19,7 +19,13 @@ from vistiff._checks import positive_int
 from vistiff.command import Command
 from vistiff.envs.primitive_env import PrimitiveEnv
 from vistiff.rl.disturb import Disturbance, Disturber
-from vistiff.rl.forces import ForceProbe, episode_metrics, object_need, window_metrics
+from vistiff.rl.forces import (
+    METRIC_KEYS,
+    ForceProbe,
+    episode_metrics,
+    object_need,
+    window_metrics,
+)
 
 #: A policy maps an observation to (primitive index, params (P,)).
 Policy = Callable[[np.ndarray], tuple[int, np.ndarray]]
@@ -41,8 +47,7 @@ def random_policy(env: PrimitiveEnv, seed: int = 0) -> Policy:
 
 #: Force keys of an episode summary that :func:`evaluate` averages (see
 #: :func:`vistiff.rl.forces.episode_metrics`).
-FORCE_KEYS = ("impact_force", "impacts", "peak_unintended_force", "mean_unintended_force",
-              "unintended_contact_time", "peak_excess_force", "mean_excess_force")
+FORCE_KEYS = METRIC_KEYS
 #: The same while a disturbance acts (:func:`vistiff.rl.forces.window_metrics`).
 DISTURBED_KEYS = ("disturbed_peak_force", "disturbed_mean_force",
                   *(f"disturbed_{k}" for k in FORCE_KEYS))

@@ -37,6 +37,9 @@ ONSET_N = 5.0
 RELEASE_N = 1.0
 #: Length of the window after a disturbance's onset over which its forces are measured, s.
 DISTURBANCE_WINDOW_S = 1.0
+#: The keys of :func:`episode_metrics`.
+METRIC_KEYS = ("impact_force", "impacts", "peak_unintended_force", "mean_unintended_force",
+               "unintended_contact_time", "peak_excess_force", "mean_excess_force")
 
 
 @dataclass(frozen=True)
@@ -196,7 +199,7 @@ def window_metrics(trace: ForceTrace, need: ObjectNeed, onset_time: float | None
     steps and the mean of the samples) join :func:`episode_metrics`' keys; NaN for all of
     them without a disturbance (``onset_time`` None).
     """
-    keys = ("peak_force", "mean_force", *episode_metrics(trace.window(0, 0), need))
+    keys = ("peak_force", "mean_force", *METRIC_KEYS)
     start = (None if onset_time is None else
              int(np.searchsorted(trace.time, onset_time - 1e-9)))
     if start is None or start >= len(trace):
