@@ -83,33 +83,41 @@ class Door(Task):
         self.data.eq_active[m.equality("latch").id] = 1
         self._was_open = False
 
+    def on_compiled(self) -> None:
+        m = self.model
+        # Ids, not names: a named view costs more than the rest of a reward evaluation.
+        self._hinge_qadr = int(m.jnt_qposadr[m.joint("door_hinge").id])
+        self._handle_qadr = int(m.jnt_qposadr[m.joint("handle_hinge").id])
+        self._latch = m.equality("latch").id
+        self._handle_body = m.body("handle").id
+
     def hinge_angle(self) -> float:
         """Door opening, rad."""
-        return float(self.data.joint("door_hinge").qpos[0])
+        return float(self.data.qpos[self._hinge_qadr])
 
     def handle_angle(self) -> float:
         """Lever rotation (positive = pressed down), rad."""
-        return float(self.data.joint("handle_hinge").qpos[0])
+        return float(self.data.qpos[self._handle_qadr])
 
     @property
     def latched(self) -> bool:
         """Whether the latch holds the door shut."""
-        return bool(self.data.eq_active[self.model.equality("latch").id])
+        return bool(self.data.eq_active[self._latch])
 
     def lever_point(self, along: float = 0.07) -> np.ndarray:
         """World position of the lever axis ``along`` m from its pivot (3,)."""
-        body = self.data.body("handle")
-        return body.xpos + body.xmat.reshape(3, 3) @ np.array([0.0, along, 0.0])
+        d, body = self.data, self._handle_body
+        return d.xpos[body] + d.xmat[body].reshape(3, 3) @ np.array([0.0, along, 0.0])
 
     def on_logic_tick(self) -> None:
-        eq = self.model.equality("latch").id
+        eq = self._latch
         if self.latched and self.handle_angle() > LATCH_ANGLE:
             self.data.eq_active[eq] = 0
         elif not self.latched:
             if self.hinge_angle() > 0.05:
                 self._was_open = True
             elif self._was_open and self.hinge_angle() < 0.01 and self.handle_angle() < 0.1:
-                self.data.qpos[self.model.jnt_qposadr[self.model.joint("door_hinge").id]] = 0.0
+                self.data.qpos[self._hinge_qadr] = 0.0
                 self.data.eq_active[eq] = 1
                 self._was_open = False
 

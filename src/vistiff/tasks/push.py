@@ -51,9 +51,16 @@ class Push(Task):
         goal = np.array([x, y]) + dist * np.array([np.cos(angle), np.sin(angle)])
         self.data.mocap_pos[self.model.body("goal").mocapid[0], :2] = goal
 
+    def on_compiled(self) -> None:
+        m = self.model
+        # Ids, not names: a named view costs more than the rest of a reward evaluation.
+        self._block_body = m.body("block").id
+        self._block_dof = int(m.jnt_dofadr[m.joint("block").id])
+        self._goal_mocap = int(m.body("goal").mocapid[0])
+
     def block_pos(self) -> np.ndarray:
         """Block centre (3,), m."""
-        return self.data.body("block").xpos.copy()
+        return self.data.xpos[self._block_body].copy()
 
     def block_half_extent(self) -> np.ndarray:
         """Half sizes (3,) of the block along its own axes, m."""
@@ -61,7 +68,7 @@ class Push(Task):
 
     def goal_pos(self) -> np.ndarray:
         """Target centre on the table (3,), m."""
-        return self.data.mocap_pos[self.model.body("goal").mocapid[0]].copy()
+        return self.data.mocap_pos[self._goal_mocap].copy()
 
     def distance(self) -> float:
         """Block-to-target distance in the table plane, m."""
@@ -70,7 +77,7 @@ class Push(Task):
     def success(self) -> bool:
         """The block rests (< 2 cm/s) within 5 cm of the target: sliding through it is no
         success."""
-        adr = self.model.jnt_dofadr[self.model.joint("block").id]
+        adr = self._block_dof
         speed = float(np.linalg.norm(self.data.qvel[adr:adr + 3]))
         return self.distance() < self.tolerance and speed < 0.02
 
@@ -79,10 +86,12 @@ class Push(Task):
 
     def object_state(self) -> np.ndarray:
         """Block position (3), block quaternion (4), target position (3)."""
-        return np.concatenate((self.block_pos(), self.data.body("block").xquat, self.goal_pos()))
+        return np.concatenate((self.block_pos(), self.data.xquat[self._block_body],
+                               self.goal_pos()))
 
     def progress(self) -> float:
-        return float(np.clip(1.0 - (self.distance() - self.tolerance) / 0.2, 0.0, 1.0))
+        # min/max: np.clip's cost on one float, same value.
+        return float(min(max(1.0 - (self.distance() - self.tolerance) / 0.2, 0.0), 1.0))
 
     def expert(self, k_push: float = 1000.0) -> ScriptedExpert:
         """Closed gripper behind the block, down to its mid-height, push through to the target."""
