@@ -13,7 +13,9 @@ one loop gives both levels over exactly the same physics:
   model afterwards (torques held), the figure issue 37 quotes.
 
 The first two are also given in this thread's CPU time (``time.thread_time``), which a
-machine shared with other work does not inflate by descheduling this process.
+machine shared with other work does not inflate by descheduling this process. Last,
+``warm_overhead_ms`` times ``env.step`` with ``task.step`` made a no-op, best of 20
+passes: the overhead with its caches warm (after 50 physics steps they are not), its floor.
 
 Each task runs ``--repeats`` times, interleaved; the medians are reported (the per-step
 figures are medians over the repeats of the mean per step). With ``--vector N`` it then
@@ -60,6 +62,20 @@ def _timed_task_step(task: Any) -> list[float]:
     return spent
 
 
+def _warm_overhead(env: gym.Env, actions: np.ndarray, batches: int = 20) -> float:
+    """Best per-step wall-clock, s, of ``env.step`` with ``task.step`` made a no-op: the
+    overhead alone, its caches warm, the least a loaded machine inflates it (the minimum
+    over ``batches`` passes through ``actions``). Leaves ``task.step`` a no-op."""
+    env.unwrapped.task.step = lambda n=1: None
+    best, clock = np.inf, time.perf_counter
+    for _ in range(batches):
+        t0 = clock()
+        for action in actions:
+            env.step(action)
+        best = min(best, (clock() - t0) / len(actions))
+    return best
+
+
 def _raw_rate(model: mujoco.MjModel, data: mujoco.MjData, steps: int) -> float:
     """Bare ``mj_step`` calls per second from where the env left the state, torques held."""
     step, clock = mujoco.mj_step, time.perf_counter
@@ -79,6 +95,7 @@ def measure_env(task: str, steps: int, warmup: int = 20, seed: int = 0) -> dict[
         alone would run at), ``overhead_ms`` (per env step), ``ratio_to_task_step``,
         the same two in this thread's CPU time (``overhead_cpu_ms``,
         ``ratio_to_task_step_cpu``: blind to time the OS gives other processes),
+        ``warm_overhead_ms`` (see :func:`_warm_overhead`),
         ``raw_mj_step_per_s`` and ``ratio_to_raw``.
     """
     env = gym.make(env_id(task))
@@ -99,6 +116,7 @@ def measure_env(task: str, steps: int, warmup: int = 20, seed: int = 0) -> dict[
             env.reset()
     physics, physics_cpu = spent
     raw = _raw_rate(env.unwrapped.task.model, env.unwrapped.task.data, steps * n_physics)
+    warm = _warm_overhead(env, actions[:100])
     env.close()
     return {
         "env_steps_per_s": steps / wall,
@@ -107,6 +125,7 @@ def measure_env(task: str, steps: int, warmup: int = 20, seed: int = 0) -> dict[
         "ratio_to_task_step": physics / wall,
         "overhead_cpu_ms": 1e3 * (busy - physics_cpu) / steps,
         "ratio_to_task_step_cpu": physics_cpu / busy,
+        "warm_overhead_ms": 1e3 * warm,
         "raw_mj_step_per_s": raw,
         "ratio_to_raw": steps * n_physics / wall / raw,
     }
@@ -185,7 +204,8 @@ def main(argv: list[str] | None = None) -> int:
               f"{r['task_step_steps_per_s']:7.1f}/s  overhead {r['overhead_ms']:.3f} ms/step  "
               f"ratio to task.step {r['ratio_to_task_step']:.3f}  to raw mj_step "
               f"{r['ratio_to_raw']:.3f}  | CPU: overhead {r['overhead_cpu_ms']:.3f} ms/step, "
-              f"ratio {r['ratio_to_task_step_cpu']:.3f}")
+              f"ratio {r['ratio_to_task_step_cpu']:.3f}  | warm, no physics: "
+              f"{r['warm_overhead_ms']:.3f} ms/step")
     if args.vector:
         v = measure_vector(args.vector, args.steps, args.repeats)
         results["vector"] = v
