@@ -113,6 +113,20 @@ def test_each_observation_is_a_fresh_array(name: str) -> None:
     env.close()
 
 
+@pytest.mark.parametrize("bad", [np.full(13, np.nan), np.r_[np.zeros(12), np.inf],
+                                 np.r_[-np.inf, np.zeros(12)], np.zeros(12), np.zeros((1, 13))])
+def test_step_refuses_a_bad_action_before_it_commands_anything(bad: np.ndarray) -> None:
+    env = vistiff.envs.TaskEnv("lift", seed=0)
+    env.reset()
+    target, stiffness = env.task.controller.target, env.task.controller.stiffness
+    with pytest.raises(ValueError, match="action must"):
+        env.step(bad)
+    assert all(np.array_equal(x, y) for x, y in zip(env.task.controller.target, target,
+                                                     strict=True))
+    assert np.array_equal(env.task.controller.stiffness, stiffness)
+    assert env.step([0.0] * 13)[1] >= 0.0  # a plain list is an action too
+
+
 def _grasped_by_mask(task: vistiff.tasks.lift.Lift) -> bool:
     """``Lift.grasped`` as it was written before it became a loop: the reference."""
     g = task.data.contact.geom[:task.data.ncon]
