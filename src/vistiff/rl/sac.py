@@ -10,12 +10,24 @@
 - The policy loss, both temperature losses and the critic target take the exact
   expectation over the K primitives (weights π(k|s)); MAPLE samples k in the target,
   we sum it out, which only lowers the variance.
+
+Cost of an update (``bench/hrl_speed.py``): the critics score all K primitives as one
+(B·K)-row batch whose first layer is split by input (the observation's share computed
+once per row, not once per primitive) and whose activations are written in place; the
+actor's loss reaches the critics' inputs only (their weights are frozen for it, so no
+weight gradient is computed and thrown away); the policy's labelled observations join
+the batch's in one pass; Adam is fused and the Polyak averages are one foreach call.
+The networks stay one module each, so checkpoints and policy files keep their layout.
+Stacking equally shaped networks into batched products (``torch.baddbmm``) and
+``torch.compile`` were measured and did not pay at these sizes.
 """
 
 from __future__ import annotations
 
 import copy
 import math
+from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import asdict
 from typing import NamedTuple
 
@@ -40,6 +52,20 @@ def _mlp(n_in: int, n_out: int, hidden: int, layer_norm: bool = False) -> nn.Seq
         return [nn.Linear(n, hidden), *([nn.LayerNorm(hidden)] if layer_norm else []),
                 nn.ReLU()]
     return nn.Sequential(*block(n_in), *block(hidden), nn.Linear(hidden, n_out))
+
+
+@contextmanager
+def _frozen(*nets: nn.Module) -> Iterator[None]:
+    """Within: the nets' parameters record no gradient (a loss that moves only their
+    inputs), restored after."""
+    params = [p for net in nets for p in net.parameters()]
+    for p in params:
+        p.requires_grad_(False)
+    try:
+        yield
+    finally:
+        for p in params:
+            p.requires_grad_(True)
 
 
 #: Smallest standard deviation :class:`ObsNorm` divides by (observation units: 1 cm for
@@ -85,10 +111,14 @@ class HybridPolicy(nn.Module):
 
     def forward(self, obs: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
         """Logits (B, K), means (B, K, P) and log-stds (B, K, P) of the pre-tanh Gaussians."""
-        obs = self.norm(obs)
-        out = torch.stack([h(obs) for h in self.heads], dim=1)
+        return self.forward_normalized(self.norm(obs))
+
+    def forward_normalized(self, obs_n: torch.Tensor
+                           ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        """:meth:`forward` on observations already normalised (B, d)."""
+        out = torch.stack([h(obs_n) for h in self.heads], dim=1)
         mean, log_std = out[..., :self.p], out[..., self.p:]
-        return self.task(obs), mean, log_std.clamp(LOG_STD_MIN, LOG_STD_MAX)
+        return self.task(obs_n), mean, log_std.clamp(LOG_STD_MIN, LOG_STD_MAX)
 
     @torch.no_grad()
     def act(self, obs: np.ndarray, deterministic: bool = False) -> tuple[int, np.ndarray]:
@@ -127,10 +157,23 @@ class HybridPolicy(nn.Module):
 
 
 def _polyak(net: nn.Module, average: nn.Module, rate: float) -> None:
-    """θ̄ ← (1 − rate)·θ̄ + rate·θ for every parameter of ``average`` from ``net``."""
+    """θ̄ ← θ̄ + rate·(θ − θ̄) for every parameter of ``average`` from ``net``."""
     with torch.no_grad():
-        for p, pa in zip(net.parameters(), average.parameters(), strict=True):
-            pa.mul_(1.0 - rate).add_(p, alpha=rate)
+        torch._foreach_lerp_(list(average.parameters()), list(net.parameters()), rate)
+
+
+def _adam(params: list[torch.Tensor], lr: float) -> torch.optim.Adam:
+    """Adam with its fused kernel: one pass over all tensors instead of a Python loop
+    of a dozen small operations per tensor."""
+    return torch.optim.Adam(params, lr=lr, fused=True)
+
+
+def _load_optimizer(opt: torch.optim.Adam, state: dict) -> None:
+    """Load ``state`` into ``opt``, keeping it fused (a state saved by an unfused Adam
+    would switch it back)."""
+    opt.load_state_dict(state)
+    for group in opt.param_groups:
+        group.update(fused=True, foreach=None)
 
 
 class _ActorStep(NamedTuple):
@@ -189,9 +232,9 @@ class HybridSAC:
             p.requires_grad_(False)
         self.log_alpha_s = torch.zeros(1, requires_grad=True)
         self.log_alpha_p = torch.zeros(1, requires_grad=True)
-        self.opt_policy = torch.optim.Adam(self.policy.parameters(), lr=c.lr)
-        self.opt_q = torch.optim.Adam([*self.q1.parameters(), *self.q2.parameters()], lr=c.lr)
-        self.opt_alpha = torch.optim.Adam([self.log_alpha_s, self.log_alpha_p], lr=c.lr)
+        self.opt_policy = _adam(list(self.policy.parameters()), c.lr)
+        self.opt_q = _adam([*self.q1.parameters(), *self.q2.parameters()], c.lr)
+        self.opt_alpha = _adam([self.log_alpha_s, self.log_alpha_p], c.lr)
         self.target_entropy_s = c.discrete_entropy_factor * math.log(self.n)
         self.target_entropy_p = -float(self.p)
         self.updates = 0
@@ -228,12 +271,19 @@ class HybridSAC:
                                        f"got shape {obs.shape}")
         self.policy.norm.fit(torch.from_numpy(obs))
 
-    def _q_all(self, q: nn.Module, obs: torch.Tensor, a: torch.Tensor) -> torch.Tensor:
-        """Q for every primitive: obs (B, d), params (B, K, P) → (B, K)."""
-        b = obs.shape[0]
-        x = torch.cat((obs.unsqueeze(1).expand(b, self.n, self.obs_dim),
-                       self._eye.expand(b, self.n, self.n), a), dim=-1)
-        return q(x).squeeze(-1)
+    def _q_all(self, q: nn.Sequential, obs_n: torch.Tensor, a: torch.Tensor) -> torch.Tensor:
+        """Q for every primitive: normalised obs (B, d), params (B, K, P) → (B, K). The
+        first layer is split by input: the observation's share is computed once per row,
+        the one-hot's is a weight column, and only the params' is a product per
+        primitive; the (B, K, H) activations are written in place, not copied."""
+        d, n, first = obs_n.shape[1], self.n, q[0]
+        w = first.weight
+        h = torch.matmul(a, w[:, d + n:].t())
+        h.add_(F.linear(obs_n, w[:, :d], first.bias).unsqueeze(1)).add_(w[:, d:d + n].t())
+        for layer in q[1:]:
+            # In place: neither a layer norm's nor a linear layer's gradient needs its output.
+            h = F.relu_(h) if isinstance(layer, nn.ReLU) else layer(h)
+        return h.squeeze(-1)
 
     def _clone_sum(self, logits: torch.Tensor, mean: torch.Tensor, k: torch.Tensor,
                    params: torch.Tensor) -> torch.Tensor:
@@ -245,7 +295,8 @@ class HybridSAC:
                 + (self._clone[k] * (chosen - params) ** 2).sum())
 
     def _bc_loss(self, batch: dict[str, torch.Tensor], x: torch.Tensor, pi: torch.Tensor,
-                 q_new: torch.Tensor, logits: torch.Tensor, mean: torch.Tensor
+                 q_new: torch.Tensor, logits: torch.Tensor, mean: torch.Tensor,
+                 labels: tuple[torch.Tensor, torch.Tensor] | None = None
                  ) -> torch.Tensor:
         """Behaviour cloning of the batch's demonstration transitions (Q-filtered unless
         ``bc_filter`` is off) and of its oracle labels (``label_obs``, ``label_k``,
@@ -253,7 +304,8 @@ class HybridSAC:
         summed over them, divided by the batch size and multiplied by the batch's mean
         |Q| (so that ``bc_weight`` is free of the reward's scale, as in TD3+BC).
         ``logits`` (B, K) and ``mean`` (B, K, P) are the policy's outputs on the whole
-        batch, from the pass the SAC loss made."""
+        batch, from the pass the SAC loss made, ``labels`` its logits and means on the
+        labels' observations when that pass made them too (else a pass here makes them)."""
         with torch.no_grad():
             v_pi = (pi * q_new).sum(-1)
             q_scale = v_pi.abs().mean()
@@ -267,7 +319,7 @@ class HybridSAC:
                 bc = bc + self._clone_sum(logits[use], mean[use], batch["k"][use],
                                           batch["params"][use])
         if "label_obs" in batch:
-            label_logits, label_mean, _ = self.policy(batch["label_obs"])
+            label_logits, label_mean = labels or self.policy(batch["label_obs"])[:2]
             bc = bc + self._clone_sum(label_logits, label_mean, batch["label_k"],
                                       batch["label_params"])
         return q_scale * bc / x.shape[0]
@@ -316,8 +368,8 @@ class HybridSAC:
         and the critics' input on the batch's actions (B, d + K + P)."""
         c, norm = self.config, self.policy.norm
         with torch.no_grad():
-            a2, logp2, logpi2 = self.policy.sample_all(batch["next_obs"])
             next_n = norm(batch["next_obs"])
+            a2, logp2, logpi2 = self.policy.sample_from(*self.policy.forward_normalized(next_n))
             q_next = torch.min(self._q_all(self.q1_target, next_n, a2),
                                self._q_all(self.q2_target, next_n, a2))
             v_next = (logpi2.exp() * (q_next - alpha_p * logp2 - alpha_s * logpi2)).sum(-1)
@@ -335,12 +387,17 @@ class HybridSAC:
         """One Adam step of the actor (task policy and parameter heads, plus behaviour
         cloning with ``bc_weight``), then of its weight average; ``x`` is the critics'
         input on the batch's actions."""
-        c = self.config
-        obs = batch["obs"]
+        c, b = self.config, x.shape[0]
         obs_n = x[:, :self.obs_dim]
-        logits, mean, log_std = self.policy(obs)
-        a, logp, logpi = self.policy.sample_from(logits, mean, log_std)
-        q_new = torch.min(self._q_all(self.q1, obs_n, a), self._q_all(self.q2, obs_n, a))
+        clone = c.bc_weight > 0 and ("kept" in batch or "label_obs" in batch)
+        labelled = clone and "label_obs" in batch
+        if labelled:  # the labels' observations join the batch's in one pass
+            obs_n = torch.cat((obs_n, self.policy.norm(batch["label_obs"])))
+        logits, mean, log_std = self.policy.forward_normalized(obs_n)
+        a, logp, logpi = self.policy.sample_from(logits[:b], mean[:b], log_std[:b])
+        with _frozen(self.q1, self.q2):  # the actor's loss moves the actions, not them
+            q_new = torch.min(self._q_all(self.q1, obs_n[:b], a),
+                              self._q_all(self.q2, obs_n[:b], a))
         pi = logpi.exp()
         head_cost = alpha_p * logp - q_new
         if c.independent_heads:
@@ -351,8 +408,10 @@ class HybridSAC:
         else:
             w_heads = pi.detach()
             pi_loss = (pi * (alpha_s * logpi + head_cost)).sum(-1).mean()
-        if c.bc_weight > 0 and ("kept" in batch or "label_obs" in batch):
-            pi_loss = pi_loss + c.bc_weight * self._bc_loss(batch, x, pi, q_new, logits, mean)
+        if clone:
+            labels = (logits[b:], mean[b:]) if labelled else None
+            pi_loss = pi_loss + c.bc_weight * self._bc_loss(
+                batch, x, pi, q_new, logits[:b], mean[:b], labels)
         self.opt_policy.zero_grad()
         pi_loss.backward()
         self.opt_policy.step()
@@ -407,9 +466,9 @@ class HybridSAC:
         with torch.no_grad():
             self.log_alpha_s.copy_(state["log_alpha"][:1])
             self.log_alpha_p.copy_(state["log_alpha"][1:])
-        self.opt_policy.load_state_dict(state["opt_policy"])
-        self.opt_q.load_state_dict(state["opt_q"])
-        self.opt_alpha.load_state_dict(state["opt_alpha"])
+        _load_optimizer(self.opt_policy, state["opt_policy"])
+        _load_optimizer(self.opt_q, state["opt_q"])
+        _load_optimizer(self.opt_alpha, state["opt_alpha"])
         self.updates = int(state["updates"])
         if self.policy_average is not None:
             self.policy_average.load_state_dict(
