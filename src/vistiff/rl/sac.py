@@ -77,6 +77,9 @@ class ObsNorm(nn.Module):
     """(obs − shift) · scale, with buffers that travel in the state dict (identity until
     :meth:`fit`)."""
 
+    shift: torch.Tensor
+    scale: torch.Tensor
+
     def __init__(self, obs_dim: int) -> None:
         super().__init__()
         self.register_buffer("shift", torch.zeros(obs_dim))
@@ -254,10 +257,11 @@ class HybridSAC:
 
     def _average_actor(self) -> None:
         """The actor's weight average one step on; the frozen normalisation is copied."""
-        _polyak(self.policy, self.policy_average, self.config.actor_ema)
+        average, rate = self.policy_average, self.config.actor_ema
+        assert average is not None and rate is not None  # called only with actor_ema set
+        _polyak(self.policy, average, rate)
         with torch.no_grad():
-            for b, ba in zip(self.policy.buffers(), self.policy_average.buffers(),
-                             strict=True):
+            for b, ba in zip(self.policy.buffers(), average.buffers(), strict=True):
                 ba.copy_(b)
 
     # ------------------------------------------------------------ learning
@@ -276,11 +280,13 @@ class HybridSAC:
         first layer is split by input: the observation's share is computed once per row,
         the one-hot's is a weight column, and only the params' is a product per
         primitive; the (B, K, H) activations are written in place, not copied."""
-        d, n, first = obs_n.shape[1], self.n, q[0]
+        d, n = obs_n.shape[1], self.n
+        first, *rest = q
+        assert isinstance(first, nn.Linear)
         w = first.weight
         h = torch.matmul(a, w[:, d + n:].t())
         h.add_(F.linear(obs_n, w[:, :d], first.bias).unsqueeze(1)).add_(w[:, d:d + n].t())
-        for layer in q[1:]:
+        for layer in rest:
             # In place: neither a layer norm's nor a linear layer's gradient needs its output.
             h = F.relu_(h) if isinstance(layer, nn.ReLU) else layer(h)
         return h.squeeze(-1)
