@@ -30,6 +30,7 @@ import argparse
 import csv
 import importlib.util
 import json
+import math
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -246,7 +247,8 @@ class PlainSAC:
     Parameters
     ----------
     obs_dim, act_dim, hidden : int
-        Sizes; ``act_dim`` K + P gives critics as wide as the hybrid ones.
+        Sizes; ``act_dim`` K + P gives critics as wide as the hybrid ones (the batch's
+        one-hot primitive and params are its action).
     """
 
     def __init__(self, obs_dim: int, act_dim: int, hidden: int) -> None:
@@ -271,6 +273,8 @@ class PlainSAC:
         self.opt_alpha = torch.optim.Adam([self.log_alpha], lr=1e-4)
 
     def _sample(self, obs):
+        """Reparameterised tanh-squashed actions (B, A) and their log-probabilities (B,)
+        (up to a constant)."""
         import torch
         from torch.nn import functional as F
 
@@ -278,7 +282,7 @@ class PlainSAC:
         log_std = log_std.clamp(-20, 2)
         u = mean + log_std.exp() * torch.randn_like(mean)
         logp = (-0.5 * ((u - mean) / log_std.exp()) ** 2 - log_std).sum(-1)
-        return torch.tanh(u), logp - (2 * (0.6931 - u - F.softplus(-2 * u))).sum(-1)
+        return torch.tanh(u), logp - (2 * (math.log(2.0) - u - F.softplus(-2 * u))).sum(-1)
 
     def update(self, batch: dict) -> None:
         """One step of the critics, the actor, the temperature and the targets."""
