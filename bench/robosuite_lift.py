@@ -285,7 +285,7 @@ def measure(py: Path, steps: int, warmup: int, raw_steps: int, seed: int) -> dic
     raise SystemExit(f"measurement failed (exit code {res.returncode})")
 
 
-def measure_vistiff(steps: int, warmup: int, seed: int, timestep: float,
+def measure_vistiff(steps: int, warmup: int, raw_steps: int, seed: int, timestep: float,
                     control_freq: int = 20) -> dict[str, Any]:
     """Time ``vistiff/Lift-v0`` with uniform random actions, as the robosuite side is timed.
 
@@ -293,6 +293,8 @@ def measure_vistiff(steps: int, warmup: int, seed: int, timestep: float,
     ----------
     steps, warmup : int
         Timed and untimed env (policy) steps.
+    raw_steps : int
+        Bare ``mujoco.mj_step`` calls on the env's model and data afterwards, for reference.
     seed : int
         Seed of the env's first reset and of the actions.
     timestep : float
@@ -336,6 +338,7 @@ def measure_vistiff(steps: int, warmup: int, seed: int, timestep: float,
     run(warmup, timed=False)  # compiles the controller loop outside the timing
     wall = run(steps, timed=True)
     physics_per_env_step = int(env.unwrapped.steps_per_action)
+    raw_wall = _raw_wall(env.unwrapped.task.model, env.unwrapped.task.data, raw_steps)
     env.close()
     sim_s = steps / control_freq
     return {
@@ -358,7 +361,23 @@ def measure_vistiff(steps: int, warmup: int, seed: int, timestep: float,
         "real_time_factor": sim_s / wall,
         "env_steps_per_s": steps / wall,
         "physics_steps_per_s": steps * physics_per_env_step / wall,
+        "raw_mj_steps": raw_steps,
+        "raw_mj_step_per_s": raw_steps / raw_wall,
+        "raw_real_time_factor": raw_steps * timestep / raw_wall,
     }
+
+
+def _raw_wall(model: Any, data: Any, steps: int) -> float:
+    """Wall-clock of ``steps`` bare ``mj_step`` calls from where the env left the state,
+    torques held, after a short warm-up, as the robosuite side measures its model."""
+    import mujoco
+
+    for _ in range(min(500, steps)):
+        mujoco.mj_step(model, data)
+    t0 = time.perf_counter()
+    for _ in range(steps):
+        mujoco.mj_step(model, data)
+    return time.perf_counter() - t0
 
 
 def print_table(r: dict[str, Any]) -> None:
@@ -389,10 +408,11 @@ def print_table(r: dict[str, Any]) -> None:
         ("real-time factor", f"{r['real_time_factor']:.2f}x"),
         ("env steps/s", f"{r['env_steps_per_s']:.1f}"),
         ("physics steps/s", f"{r['physics_steps_per_s']:.0f}"),
+        (
+            "raw mj_step/s",
+            f"{r['raw_mj_step_per_s']:.0f} (RTF {r['raw_real_time_factor']:.1f}x)",
+        ),
     ]
-    if "raw_mj_step_per_s" in r:
-        rows.append(("raw mj_step/s",
-                     f"{r['raw_mj_step_per_s']:.0f} (RTF {r['raw_real_time_factor']:.1f}x)"))
     width = max(len(k) for k, _ in rows)
     for key, value in rows:
         print(f"{key:<{width}}  {value}")
@@ -432,7 +452,8 @@ def main(argv: list[str] | None = None) -> int:
         py = ensure_venv(args.venv.expanduser())
         robosuite = measure(py, args.steps, args.warmup, args.raw_steps, args.seed)
         print_table(robosuite)
-    vistiff = [measure_vistiff(args.steps, args.warmup, args.seed, dt) for dt in args.timesteps]
+    vistiff = [measure_vistiff(args.steps, args.warmup, args.raw_steps, args.seed, dt)
+               for dt in args.timesteps]
     for v in vistiff:
         print()
         print_table(v)

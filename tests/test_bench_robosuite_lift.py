@@ -48,19 +48,20 @@ def test_arguments_parse_every_option(tmp_path: Path) -> None:
 
 
 def test_vistiff_side_reports_what_the_robosuite_side_does() -> None:
-    r = bench.measure_vistiff(steps=3, warmup=1, seed=0, timestep=0.002)
+    r = bench.measure_vistiff(steps=3, warmup=1, raw_steps=10, seed=0, timestep=0.002)
     assert r["env"] == "vistiff/Lift-v0"
     assert r["physics_steps_per_env_step"] == 25 and r["controller_rate_hz"] == 500.0
     assert r["sim_s"] == pytest.approx(3 / 20) and r["env_steps"] == 3
     assert r["real_time_factor"] == pytest.approx(r["sim_s"] / r["wall_s"])
     assert r["physics_steps_per_s"] == pytest.approx(75 / r["wall_s"])
+    assert r["raw_mj_steps"] == 10 and r["raw_mj_step_per_s"] > 0
     bench.print_table(r)
 
 
 def test_vistiff_only_run_writes_json_without_a_venv(tmp_path: Path) -> None:
     venv, out = tmp_path / "no-venv", tmp_path / "lift.json"
-    assert bench.main(["--vistiff-only", "--steps", "2", "--warmup", "1", "--timesteps",
-                       "0.002", "--venv", str(venv), "--json", str(out)]) == 0
+    assert bench.main(["--vistiff-only", "--steps", "2", "--warmup", "1", "--raw-steps", "5",
+                       "--timesteps", "0.002", "--venv", str(venv), "--json", str(out)]) == 0
     result = json.loads(out.read_text())
     assert result["robosuite"] is None and "real_time_factor_vs_robosuite" not in result
     assert [v["timestep_s"] for v in result["vistiff"]] == [0.002]
