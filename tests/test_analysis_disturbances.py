@@ -65,7 +65,7 @@ def test_the_record_holds_every_arm_and_condition_on_the_same_episodes(record):
         for arms in conditions.values():
             assert tuple(arms) == ds.METHODS
             for arm in arms.values():
-                assert {a.name for a in ds.AXES} == set(arm)
+                assert set(ds.OUTCOMES) == set(arm)
                 assert all(len(v) == n for v in arm.values())
 
 

@@ -19,6 +19,13 @@ from vistiff.rl.evaluate import DISTURBED_KEYS, FORCE_KEYS, evaluate, run_episod
 from vistiff.rl.pamdp import make_env
 
 
+def _reach_up(env):
+    """Reach the workspace's top middle at the top stiffness, over and over: no contact."""
+    params = np.ones(env.max_params)
+    params[:2] = 0.0
+    return lambda o: (env.names.index("reach"), params)
+
+
 @pytest.mark.parametrize(("kwargs", "words"), [
     ({"kind": "object-shift", "magnitude": (0.005, 0.02)}, ["magnitude (object-shift)",
                                                             "0.01", "0.03", "0.005"]),
@@ -88,8 +95,7 @@ def test_the_obstacle_needs_its_twin():
 def test_a_push_on_the_arm_reaches_the_sensor_while_it_acts():
     env = make_env("lift")
     # Reach far above the cube: the only force on the tool is the push.
-    policy = lambda o: (env.names.index("reach"), np.array([0.0, 0.0, 1.0, 1.0, 1.0, 1.0]))  # noqa: E731
-    res = evaluate(env, policy, 2, seed=3,
+    res = evaluate(env, _reach_up(env), 2, seed=3,
                    disturbance=Disturbance("arm-push", (20.0, 20.0), seed=5, window=(0.1, 0.1)))
     for e in res["episodes"]:
         assert e["disturbed"] and e["disturbance_magnitude"] == 20.0
@@ -103,9 +109,11 @@ def test_an_object_shift_moves_the_object_by_its_magnitude():
     env = make_env("push")
     start = {}
 
+    up = _reach_up(env)
+
     def policy(o):
         start.setdefault("block", env.task.block_pos())
-        return env.names.index("reach"), np.array([0.0, 0.0, 1.0, 1.0, 1.0, 1.0])
+        return up(o)
 
     e = run_episode(env, policy, 4, disturbance=Disturbance("object-shift", (0.02, 0.02),
                                                             window=(0.1, 0.1)))
@@ -119,8 +127,7 @@ def test_the_door_frame_is_back_home_after_a_shifted_episode():
     env.reset(seed=1)
     m = env.task.model
     home = m.body_pos[m.body("door_frame").id].copy()
-    policy = lambda o: (env.names.index("reach"), np.array([0.0, 0.0, 1.0, 1.0, 1.0, 1.0]))  # noqa: E731
-    e = run_episode(env, policy, 1, disturbance=Disturbance("object-shift", (0.03, 0.03),
+    e = run_episode(env, _reach_up(env), 1, disturbance=Disturbance("object-shift", (0.03, 0.03),
                                                             window=(0.05, 0.05)))
     assert e["disturbed"] and e["shift_body"] == "door_frame"
     assert np.array_equal(m.body_pos[m.body("door_frame").id], home)

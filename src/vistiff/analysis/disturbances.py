@@ -52,6 +52,8 @@ AXES = (
          "the disturbance's onset", 2.0),
 )
 _BY_NAME = {a.name: a for a in AXES}
+#: What the record keeps of each episode: the axes' outcomes and whether it was disturbed.
+OUTCOMES = (*_BY_NAME, "disturbed")
 #: The arms of the issue that ship no policy, so are not here.
 NOT_SHIPPED = ("MAPLE at the paper's fixed 150 N/m", "impedance without the adaptive law",
                "impedance with the uncoupled affordance")
@@ -60,9 +62,11 @@ _CLAIM = {"learned better": "holds", "constant better": "does not hold",
 
 
 def _outcomes(episode: dict) -> dict[str, float]:
-    """The :data:`AXES` outcomes of one episode summary (NaN where undefined)."""
+    """The :data:`AXES` outcomes of one episode summary (NaN where undefined) and
+    ``disturbed`` (1.0 where a disturbance was applied before the episode ended)."""
     return {"success": float(episode["success"]),
-            **{a.name: float(episode.get(a.name, float("nan"))) for a in AXES[1:]}}
+            **{a.name: float(episode.get(a.name, float("nan"))) for a in AXES[1:]},
+            "disturbed": float(episode.get("disturbed", False))}
 
 
 def evaluate_policy(task: str, method: str, condition: str, episodes: int, seed: int,
@@ -82,7 +86,7 @@ def evaluate_policy(task: str, method: str, condition: str, episodes: int, seed:
     return [_outcomes(e) for e in res["episodes"]]
 
 
-def evaluate_all(episodes: int = 20, seed: int = 50_000, disturb_seed: int = 0,
+def evaluate_all(episodes: int = 30, seed: int = 50_000, disturb_seed: int = 0,
                  tasks: Sequence[str] = TASKS,
                  on_done: Callable[[str], None] | None = None) -> dict:
     """The record: every shipped policy under every condition, per-episode outcomes, the
@@ -94,7 +98,7 @@ def evaluate_all(episodes: int = 20, seed: int = 50_000, disturb_seed: int = 0,
             for method in METHODS:
                 rows = evaluate_policy(task, method, condition, episodes, seed, disturb_seed)
                 results.setdefault(task, {}).setdefault(condition, {})[method] = {
-                    a.name: [r[a.name] for r in rows] for a in AXES}
+                    k: [r[k] for r in rows] for k in OUTCOMES}
                 if on_done is not None:
                     on_done(f"{task} {method} {condition}")
     command = COMMAND.format(episodes=episodes, seed=seed, disturb_seed=disturb_seed)
@@ -180,14 +184,29 @@ def render(record: dict) -> str:
         + ", ".join(f"{a.name} {a.margin:g} {a.unit}" for a in AXES) + ". "
         "Not here, because no policy ships for them: " + "; ".join(NOT_SHIPPED) + ".",
         "",
-        "| task | disturbance | " + " | ".join(names) + " |",
-        "|---|---|" + "---|" * len(names),
+        "| task | disturbance | disturbed (impedance, MAPLE) | " + " | ".join(names) + " |",
+        "|---|---|---|" + "---|" * len(names),
     ]
     for task, conditions in comps.items():
         for condition, axes in conditions.items():
+            arms = record["results"][task][condition]
+            hit = ("–" if condition == "none" else ", ".join(
+                f"{int(np.nansum(arms[m]['disturbed']))}/{len(arms[m]['disturbed'])}"
+                for m in METHODS))
             cells = [_cell(axes.get(n), _BY_NAME[n].unit) for n in names]
-            lines.append(f"| {task} | {condition} | " + " | ".join(cells) + " |")
-    return "\n".join(lines)
+            lines.append(f"| {task} | {condition} | {hit} | " + " | ".join(cells) + " |")
+    return "\n".join([*lines, "", *tally(comps)])
+
+
+def tally(comps: dict) -> list[str]:
+    """One line per axis: on how many task × condition cells each verdict came out."""
+    out = []
+    for a in AXES:
+        found = [axes[a.name]["claim"] for conditions in comps.values()
+                 for axes in conditions.values() if axes.get(a.name) is not None]
+        counts = ", ".join(f"{v} {found.count(v)}" for v in _CLAIM.values())
+        out.append(f"- {a.name}: of {len(found)} cells, {counts}.")
+    return out
 
 
 def write_record(record: dict, path: Path) -> Path:

@@ -232,7 +232,7 @@ def runs_disturbances(
         "--render", help="Play nothing: recompute the comparisons from the record's "
                          "per-episode outcomes, rewrite it, and render the section.")]
     = False,
-    episodes: EpisodesOption = 20,
+    episodes: EpisodesOption = 30,
     seed: SeedOption = FRESH_SEED,
     disturb_seed: Annotated[int, typer.Option(
         min=0, help="Seed of the disturbances' stream.")] = 0,
@@ -241,9 +241,9 @@ def runs_disturbances(
 
     Plays every shipped policy (lift, door, push, wipe; impedance and MAPLE) undisturbed and
     under object-shift, arm-push and obstacle on the same evaluation seeds (one process,
-    about 22 CPU-minutes at 20 episodes), writes the per-episode outcomes and the paired
-    comparisons with margins to OUT, and prints (or, with --write, rewrites) the section
-    of docs/results.md.
+    about 13 minutes at 30 episodes on this machine), writes the per-episode outcomes and
+    the paired comparisons with margins to OUT, and prints (or, with --write, rewrites)
+    the section of docs/results.md.
     """
     from vistiff.analysis import disturbances as ds
 
