@@ -132,9 +132,12 @@ def save_policy(path: Path, agent: HybridSAC, config: TrainConfig) -> Path:
 
 
 def _evaluate(env: PrimitiveEnv, agent: HybridSAC, episodes: int, counters: Counters,
-              logs: RunLog, t_start: float) -> dict:
-    """Evaluate the deterministic policy on seeds from :data:`EVAL_SEED` and log it."""
-    res = evaluate(env, lambda o: agent.act(o, deterministic=True), episodes, seed=EVAL_SEED)
+              logs: RunLog, t_start: float, forces: bool = False) -> dict:
+    """Evaluate the deterministic policy on seeds from :data:`EVAL_SEED` and log it; the
+    force metrics of compliance (:mod:`vistiff.rl.forces`) only with ``forces``, as the
+    log has no columns for them."""
+    res = evaluate(env, lambda o: agent.act(o, deterministic=True), episodes, seed=EVAL_SEED,
+                   forces=forces)
     logs.add("eval", {**res, "atomic_steps": counters.atomic, "updates": agent.updates,
                       "wall_s": time.perf_counter() - t_start})
     return res
@@ -376,7 +379,8 @@ def train(out: Path | str, config: TrainConfig | None = None, resume: bool = Fal
                     _checkpoint(out, learning, rows, t_start)
                     counters.next_ckpt += config.checkpoint_every
                     _announce(on_checkpoint, out, counters, log, False)
-        final = _evaluate(eval_env, agent, config.eval_episodes, counters, log, t_start)
+        final = _evaluate(eval_env, agent, config.eval_episodes, counters, log, t_start,
+                          forces=True)  # for metrics.json
         _keep_best(out, agent, config, rows["eval"])
         _checkpoint(out, learning, rows, t_start)
         save_policy(out / "policy.npz", agent, config)
