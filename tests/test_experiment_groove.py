@@ -7,7 +7,7 @@ import json
 
 import numpy as np
 import pytest
-from helpers import capture_figures, check_verdicts
+from helpers import capture_figures, check_verdicts, overlapping_labels
 
 import vistiff
 from vistiff.errors import InvalidArgumentError
@@ -305,3 +305,10 @@ def test_the_command_line_summary_prints_every_profile_and_the_paper_comparisons
     assert "air_deviation [mm]" in text  # units survive rich's markup
     assert all(name in text for name in m["profiles"])
     assert all(" ".join(label.split()) in text for label in m["paper_baseline"])
+
+
+def test_no_figure_overlaps_its_labels(result) -> None:
+    figures = result[2]
+    assert figures
+    overlaps = {name: overlapping_labels(fig) for name, fig in figures.items()}
+    assert overlaps == dict.fromkeys(figures, [])

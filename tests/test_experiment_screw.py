@@ -9,7 +9,7 @@ import json
 
 import numpy as np
 import pytest
-from helpers import capture_figures, check_verdicts
+from helpers import capture_figures, check_verdicts, overlapping_labels
 
 import vistiff
 from vistiff.experiments import _screw_trials, screw
@@ -183,3 +183,10 @@ def test_dry_wrist_friction_stops_the_chamfers_turning_a_compliant_tool() -> Non
         vistiff.make("screw", seed=0, plant=PlantMismatch(joint_friction_nm=0.57)), 0.0, 0.3)
     assert free["seated"] and free["seat_time"] < _screw_trials.SEAT_TIMEOUT
     assert not stuck["seated"] and stuck["seat_time"] >= _screw_trials.SEAT_TIMEOUT - 0.011
+
+
+def test_no_figure_overlaps_its_labels(result) -> None:
+    figures = result[2]
+    assert figures
+    overlaps = {name: overlapping_labels(fig) for name, fig in figures.items()}
+    assert overlaps == dict.fromkeys(figures, [])
