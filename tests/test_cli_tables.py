@@ -63,3 +63,11 @@ def test_every_help_page_reads_at_80_columns(path: list[str]) -> None:
 def test_the_walk_finds_the_groups_commands() -> None:
     assert {"train", "recipes", "eval"} <= {p[0] for p in COMMANDS}
     assert ["runs", "findings"] in COMMANDS and ["data", "export"] in COMMANDS
+
+
+def test_every_figure_vistiff_eval_prints_has_a_unit() -> None:
+    from vistiff.rl.evaluate import DISTURBED_KEYS, FORCE_KEYS
+
+    keys = ("mean_return", "mean_stiffness", "peak_force", "mean_force", "controller_energy",
+            "mean_calls", *FORCE_KEYS, "disturbed_rate", *DISTURBED_KEYS)
+    assert not [k for k in keys if k not in UNITS]

@@ -18,7 +18,15 @@ UNITS: dict[str, str] = {
     "screw_depth": "m", "screw_turn": "rad", "window_mean_force": "N",
     "window_std_force": "N", "wiped_fraction": "", "mean_return": "", "mean_calls": "calls",
     "mean_stiffness": "N/m", "success_rate_any_step": "",
+    # the force metrics of compliance (vistiff.rl.forces), undisturbed and disturbed
+    "impact_force": "N", "impacts": "", "peak_unintended_force": "N",
+    "mean_unintended_force": "N", "unintended_contact_time": "s", "peak_excess_force": "N",
+    "mean_excess_force": "N", "disturbed_rate": "", "disturbed_peak_force": "N",
+    "disturbed_mean_force": "N",
 }
+UNITS.update({f"disturbed_{k}": UNITS[k] for k in (
+    "impact_force", "impacts", "peak_unintended_force", "mean_unintended_force",
+    "unintended_contact_time", "peak_excess_force", "mean_excess_force")})
 #: Keys that are settings of the run (the task's draw or the oracle's options), not
 #: measurements, with their units.
 SETTINGS: dict[str, str] = {

@@ -22,6 +22,7 @@ from vistiff.cli._app import (
     app,
     console,
 )
+from vistiff.cli._metrics import metrics_table
 
 _RUN, _RECIPE, _BUDGET = "Run folder", "What it trains", "Budget"
 #: Notes (the recipe, translated options) go to stderr, so that --dry-run's JSON is clean.
@@ -342,16 +343,11 @@ def eval_run(
     if episodes_file is not None:
         console.print(f"episodes: [bold]{escape(str(episodes_file))}[/bold] ({episodes}; "
                       f"`vistiff data export {escape(str(episodes_file))} --format lerobot`)")
-    table = Table(title=f"{settings['task']} ({settings['method']}), {episodes} episodes "
-                        f"from seed {seed}")
-    table.add_column("metric")
-    table.add_column("value", justify="right")
-    table.add_row("success rate", f"{100 * res['success_rate']:.0f} %")
-    for key in ("mean_return", "mean_stiffness", "peak_force", "mean_force",
-                "controller_energy", "mean_calls", *FORCE_KEYS, "disturbed_rate",
-                *DISTURBED_KEYS):
-        if key in res:
-            table.add_row(key, f"{res[key]:.4g}")
+    keys = ("success_rate", "mean_return", "mean_stiffness", "peak_force", "mean_force",
+            "controller_energy", "mean_calls", *FORCE_KEYS, "disturbed_rate", *DISTURBED_KEYS)
+    table = metrics_table(f"{settings['task']} ({settings['method']}), mean over {episodes} "
+                          f"episodes from seed {seed}",
+                          {k: float(res[k]) for k in keys if k in res})
     for name, share in res["primitive_usage"].items():
-        table.add_row(f"usage: {name}", f"{100 * share:.0f} %")
+        table.add_row(escape(f"usage: {name} [%]"), f"{100 * share:.0f}")
     console.print(table)
