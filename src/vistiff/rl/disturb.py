@@ -31,7 +31,7 @@ import numpy as np
 from vistiff._checks import positive_int
 from vistiff.envs.primitive_env import AtomicStep, PrimitiveEnv
 from vistiff.errors import InvalidArgumentError
-from vistiff.rl.primitives import ImpedancePrimitives
+from vistiff.rl.primitives import ImpedancePrimitives, impedance_library
 from vistiff.tasks.base import Task
 from vistiff.tasks.scene import ENV_CONAFFINITY, ENV_CONTYPE
 
@@ -219,8 +219,14 @@ class Disturber:
                 "disturbance_magnitude": p.magnitude, **p.detail}
 
     # ------------------------------------------------------------ the three kinds
+    def _planned(self) -> _Plan:
+        """The episode's plan; the three kinds run only once :meth:`begin` drew it."""
+        if self.plan is None:
+            raise InvalidArgumentError("a disturbance acts only after begin()")
+        return self.plan
+
     def _shift(self, env: PrimitiveEnv) -> bool:
-        task, p = env.task, self.plan
+        task, p = env.task, self._planned()
         name = SHIFT_BODY.get(task.name, (task.object_bodies or ("",))[0])
         m = task.model
         bid = int(m.body(name).id)
@@ -240,15 +246,15 @@ class Disturber:
         return True
 
     def _push(self, env: PrimitiveEnv) -> bool:
-        task, p = env.task, self.plan
+        task, p = env.task, self._planned()
         hand = task.model.body(int(task.model.site_bodyid[task.robot.tcp_id])).name
         task.perturb(hand, force=p.magnitude * p.direction, duration=PUSH_S)
         p.detail = {"push_body": hand}
         return True
 
     def _obstacle(self, env: PrimitiveEnv) -> bool:
-        task, p = env.task, self.plan
-        target = np.asarray(env.library.drive.target, dtype=np.float64)
+        task, p = env.task, self._planned()
+        target = np.asarray(impedance_library(env).drive.target, dtype=np.float64)
         tcp = task.robot.tcp_pose()[0]
         path = target - tcp
         if np.linalg.norm(path) < OBSTACLE_MIN_PATH:

@@ -26,6 +26,7 @@ from vistiff.rl.forces import (
     object_need,
     window_metrics,
 )
+from vistiff.rl.primitives import impedance_library
 
 #: A policy maps an observation to (primitive index, params (P,)).
 Policy = Callable[[np.ndarray], tuple[int, np.ndarray]]
@@ -99,10 +100,10 @@ class TickDrive:
 @contextmanager
 def _ticking(env: PrimitiveEnv, on_tick: Callable[[], None] | None) -> Iterator[None]:
     """Route ``env``'s primitives through a :class:`TickDrive` while inside."""
-    library = env.library
     if on_tick is None:
         yield
         return
+    library = impedance_library(env)
     inner = library.drive
     library.drive = TickDrive(inner, env.task.logic_every, on_tick)
     try:

@@ -28,6 +28,7 @@ import mujoco
 import numpy as np
 
 from vistiff.tasks.base import Task
+from vistiff.tasks.wipe import Wipe
 
 #: Length of the window after a contact onset in which the impact force is the peak, s.
 IMPACT_WINDOW_S = 0.05
@@ -231,7 +232,7 @@ def object_need(task: Task) -> ObjectNeed:
                  float(m.geom_friction[m.geom("table").id, 0]))
         return ObjectNeed("above", mu * float(m.body_subtreemass[m.body("block").id]) * g,
                           "tool_object")
-    if task.name == "wipe":
+    if isinstance(task, Wipe):
         return ObjectNeed("above", float(task.force_band[0]), "ft_z")
     return ObjectNeed("none")
 
