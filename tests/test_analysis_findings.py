@@ -47,11 +47,12 @@ def _compared(seed: int = 0) -> dict:
                    {"constant 400 N/m (paper)": "constant_400"}, seed)
 
 
-def test_the_readme_section_is_the_one_the_records_give():
-    readme = (ROOT / "README.md").read_text()
-    assert fd.START in readme and fd.END in readme, "README.md lacks the findings markers"
-    assert fd.section(readme) == fd.render(DATA), (
-        "README.md's findings are stale: run `vistiff runs findings --write README.md`")
+@pytest.mark.parametrize("page", ["README.md", "docs/results.md"])
+def test_the_pages_section_is_the_one_the_records_give(page):
+    text = (ROOT / page).read_text()
+    assert fd.START in text and fd.END in text, f"{page} lacks the findings markers"
+    assert fd.section(text) == fd.render(DATA), (
+        f"{page}'s findings are stale: run `vistiff runs findings --write {page}`")
 
 
 @pytest.mark.parametrize("name", [e.name for e in fd.EXPERIMENTS])
