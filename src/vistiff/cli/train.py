@@ -49,7 +49,8 @@ def train(
         rich_help_panel=_RECIPE, help="impedance (stiffness in the action, HRL paper) or "
                                       "maple (static stiffness). Default: the recipe's.")]
     = None,
-    seed: Annotated[int, typer.Option(min=0, rich_help_panel=_RECIPE)] = 0,
+    seed: Annotated[int | None, typer.Option(
+        min=0, rich_help_panel=_RECIPE, help="Default: the configuration's (0).")] = None,
     steps: Annotated[int | None, typer.Option(
         min=1, rich_help_panel=_BUDGET,
         help="Atomic steps (50 ms each); the run stops at the first episode end past "
@@ -119,7 +120,7 @@ def _run(task: str, out: Path, config, resume: bool, force: bool, steps: int | N
 
 
 def _config(task: str, recipe: str | None, legacy: list[str], settings: list[str],
-            method: str | None, seed: int, steps: int | None, max_wall_s: float | None,
+            method: str | None, seed: int | None, steps: int | None, max_wall_s: float | None,
             workers: int | None):
     """The configuration of a new run: the recipe, then the earlier versions' options,
     then --set, then the named options. With earlier options and no --recipe, the
@@ -139,10 +140,10 @@ def _config(task: str, recipe: str | None, legacy: list[str], settings: list[str
     else:
         chosen = DEFAULTS if legacy else default_recipe(task, method or "impedance")
     settings = [*legacy, *settings]
-    explicit = {k: v for k, v in (("method", method), ("steps", steps),
+    explicit = {k: v for k, v in (("method", method), ("seed", seed), ("steps", steps),
                                   ("max_wall_s", max_wall_s), ("workers", workers))
                 if v is not None}
-    config = chosen.config(task, seed=seed, settings=settings, **explicit)
+    config = chosen.config(task, settings=settings, **explicit)
     notes.print(f"recipe [bold]{escape(chosen.name)}[/bold]: {escape(chosen.description)}; "
                 f"imitates {escape(chosen.imitates)}")
     return config

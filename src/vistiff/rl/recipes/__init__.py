@@ -63,7 +63,8 @@ class Recipe:
     shipped: str | None = None
     train: dict[str, Any] = field(default_factory=dict)
 
-    def config(self, task: str, seed: int = 0, settings: list[str] | tuple[str, ...] = (),
+    def config(self, task: str, seed: int | None = None,
+               settings: list[str] | tuple[str, ...] = (),
                **fields: Any) -> TrainConfig:
         """The :class:`~vistiff.rl.config.TrainConfig` of this recipe on ``task``.
 
@@ -71,7 +72,8 @@ class Recipe:
         ----------
         task : str
             The task to train; must be the recipe's own when it names one.
-        seed : int
+        seed : int, optional
+            The run's seed (None: TrainConfig's default).
         settings : list of str
             ``key=value`` overrides (:func:`vistiff.rl.config.apply_settings`), applied
             after the recipe.
@@ -82,7 +84,7 @@ class Recipe:
             raise RecipeError(f"recipe {self.name!r} is for task {self.task!r}, got task "
                               f"{task!r}")
         data = apply_settings(self.train, settings)
-        data.update({"task": task, "seed": seed, **fields})
+        data.update({"task": task, **({} if seed is None else {"seed": seed}), **fields})
         try:
             return TrainConfig.from_dict(data)
         except InvalidArgumentError as exc:
