@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
-from typing import Annotated
+from typing import Annotated, Any, NoReturn
 
 import typer
 from rich.console import Console
@@ -288,46 +288,27 @@ def eval_run(
     _rl_or_exit()
     _check_video_path(video)
     if (run is None) == (pretrained is None):
-        console.print("[red]error:[/red] give either RUN or --pretrained TASK")
-        raise typer.Exit(2)
+        _exit_with("give either RUN or --pretrained TASK")
+    from vistiff.backends.policy import policy_env
     from vistiff.rl.disturb import disturbed_env, from_options
 
     try:
         disturbance = from_options(disturb, disturb_range, disturb_seed)
     except ValueError as exc:
-        console.print(f"[red]error:[/red] {escape(str(exc))}")
-        raise typer.Exit(2) from None
+        _exit_with(str(exc))
     if disturbance is not None and record is not None:
-        console.print("[red]error:[/red] --disturb and --record do not go together yet")
-        raise typer.Exit(2)
+        _exit_with("--disturb and --record do not go together yet")
     episodes_file = None if record is None else record / "episodes.h5"
     if episodes_file is not None and episodes_file.exists() and not force:
-        console.print(f"[red]error:[/red] {escape(str(episodes_file))} exists; pass --force "
-                      "to replace it")
-        raise typer.Exit(2)
-    from vistiff.backends.policy import load_policy, policy_env
-    from vistiff.errors import VistiffError
-    from vistiff.rl.evaluate import DISTURBED_KEYS, FORCE_KEYS, evaluate
-    from vistiff.rl.pretrained import pretrained_policy
-
-    try:
-        if pretrained is not None:
-            run = pretrained_policy(pretrained, method)
-        settings, agent = load_policy(run)
-    except (ValueError, VistiffError, OSError) as exc:
-        console.print(f"[red]error:[/red] {escape(str(exc))}")
-        raise typer.Exit(2) from None
+        _exit_with(f"{episodes_file} exists; pass --force to replace it")
+    settings, agent, run = _policy(run, pretrained, method)
     env = disturbed_env(policy_env(settings), disturbance, **settings["task_options"])
     policy = lambda o: agent.act(o, deterministic=True)  # noqa: E731
     if video is not None:
-        from vistiff.rl.evaluate import run_episode
-        from vistiff.video import VideoRecorder
-
-        recorder = VideoRecorder(env.task)
-        with recorder:
-            run_episode(env, policy, seed)
-        _write_video(recorder, video)
+        _film(env, policy, seed, video)
     if episodes_file is None:
+        from vistiff.rl.evaluate import evaluate
+
         res = evaluate(env, policy, episodes, seed=seed, disturbance=disturbance)
     else:
         from vistiff.rl.record import record_evaluation
@@ -337,18 +318,55 @@ def eval_run(
                                 attrs={"run": str(run)})
     res.pop("episodes")
     if episodes_file is not None:
-        (record / "eval.json").write_text(json.dumps(_finite(res), indent=2))
+        (episodes_file.parent / "eval.json").write_text(json.dumps(_finite(res), indent=2))
     if json_out:
         typer.echo(json.dumps(_finite(res), indent=2))
         return
     if episodes_file is not None:
         console.print(f"episodes: [bold]{escape(str(episodes_file))}[/bold] ({episodes}; "
                       f"`vistiff data export {escape(str(episodes_file))} --format lerobot`)")
+    console.print(_eval_table(res, f"{settings['task']} ({settings['method']}), mean over "
+                                   f"{episodes} episodes from seed {seed}"))
+
+
+def _exit_with(message: str) -> NoReturn:
+    console.print(f"[red]error:[/red] {escape(message)}")
+    raise typer.Exit(2)
+
+
+def _policy(run: Path | None, pretrained: str | None, method: str) -> tuple[dict, Any, Path]:
+    """The settings and actor of a run, a policy file or a shipped policy, and its path."""
+    from vistiff.backends.policy import load_policy
+    from vistiff.errors import VistiffError
+    from vistiff.rl.pretrained import pretrained_policy
+
+    try:
+        source = pretrained_policy(pretrained, method) if pretrained is not None else run
+        assert source is not None  # eval_run checked that one of the two is given
+        settings, agent = load_policy(source)
+    except (ValueError, VistiffError, OSError) as exc:
+        _exit_with(str(exc))
+    return settings, agent, source
+
+
+def _film(env, policy, seed: int, video: Path) -> None:
+    """Write one evaluation episode from ``seed`` to ``video``."""
+    from vistiff.rl.evaluate import run_episode
+    from vistiff.video import VideoRecorder
+
+    recorder = VideoRecorder(env.task)
+    with recorder:
+        run_episode(env, policy, seed)
+    _write_video(recorder, video)
+
+
+def _eval_table(res: dict, title: str) -> Table:
+    """The evaluation's figures with their units, then the primitives' usage."""
+    from vistiff.rl.evaluate import DISTURBED_KEYS, FORCE_KEYS
+
     keys = ("success_rate", "mean_return", "mean_stiffness", "peak_force", "mean_force",
             "controller_energy", "mean_calls", *FORCE_KEYS, "disturbed_rate", *DISTURBED_KEYS)
-    table = metrics_table(f"{settings['task']} ({settings['method']}), mean over {episodes} "
-                          f"episodes from seed {seed}",
-                          {k: float(res[k]) for k in keys if k in res})
+    table = metrics_table(title, {k: float(res[k]) for k in keys if k in res})
     for name, share in res["primitive_usage"].items():
         table.add_row(escape(f"usage: {name} [%]"), f"{100 * share:.0f}")
-    console.print(table)
+    return table
