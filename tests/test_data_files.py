@@ -400,7 +400,9 @@ def _read_emg(path: Path):
     return read_csv(path, {"flexor": "flexor", "extensor": "extensor"}, time_column="time")
 
 
-@pytest.mark.parametrize("fmt", ["skill", "checkpoint", "csv", "edf", "c3d"])
+# c3d's sample (12 s: each file is parsed in a forked process) runs with the slow set.
+@pytest.mark.parametrize("fmt", ["skill", "checkpoint", "csv", "edf",
+                                 pytest.param("c3d", marks=pytest.mark.slow)])
 def test_a_sample_of_damaged_skill_checkpoint_and_semg_files(tmp_path, fmt) -> None:
     res = _formats(fmt, tmp_path, 4, seed=5)
     assert sum(res["counts"].values()) == 4 * len(KINDS)

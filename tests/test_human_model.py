@@ -77,6 +77,7 @@ def test_every_teacher_draws_its_tremor_frequency_in_the_band() -> None:
     assert np.ptp(freqs) > 1.0  # not one frequency for all
 
 
+@pytest.mark.slow  # 9 s of simulated teaching
 def test_stiffness_noise_std_scales_with_the_command() -> None:
     stds, means = [], []
     for e in (0.0005, 0.002):  # steady stiffness 300 and 900 N/m
