@@ -190,3 +190,25 @@ def test_recipes_lists_and_shows() -> None:
     assert json.loads(shown.output)["train"]["env_options"]["static_stiffness"] == 150.0
     keys = runner.invoke(app, ["recipes", "--keys"], env={"COLUMNS": "200"})
     assert "sac.critic_layer_norm" in keys.output and "env_options.budget" in keys.output
+
+
+@pytest.mark.parametrize(("args", "says"), [
+    (["--demos"], "--demos needs a value"),
+    (["--demos", "2.5"], "not a valid value for demo_episodes"),
+    (["--preset", "huge"], "unknown preset 'huge'"),
+    (["--set", "env_options.aff_penalty=nan"], "aff_penalty"),
+    (["--set", "potential_shaping=inf"], "potential_shaping"),
+    (["--set", "budget=-5"], "budget"),
+])
+def test_bad_earlier_options_and_values_are_refused_by_name(args: list[str], says: str) -> None:
+    result = runner.invoke(app, ["train", "lift", "--out", "unused", *args, "--dry-run"])
+    assert result.exit_code == 2 and says in " ".join(result.output.split()), result.output
+
+
+def test_an_earlier_option_may_carry_its_value_after_an_equals_sign() -> None:
+    # Earlier options start from the library's defaults: paper-impedance with its budget
+    # set back to them is the same configuration.
+    assert _dry_run("lift", "--out", "x", "--bc-weight=0.5", "--demos", "3") == _dry_run(
+        "lift", "--out", "x", "--recipe", "paper-impedance",
+        "--set", "steps=100000", "--set", "max_wall_s=none", "--set", "sac.bc_weight=0.5",
+        "--set", "demo_episodes=3")

@@ -3,8 +3,7 @@
 
 from __future__ import annotations
 
-import inspect
-from collections.abc import Callable, Iterator
+from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
 from typing import Annotated
@@ -40,18 +39,7 @@ def _errors_exit() -> Iterator[None]:
         raise typer.Exit(2) from None
 
 
-def _command(name: str) -> Callable[[Callable], Callable]:
-    """Register a command on ``runs_app``, its docstring's paragraphs unwrapped: Typer
-    keeps the line breaks of every paragraph but the first, which then read broken
-    mid-sentence once rewrapped to the terminal."""
-    def register(f: Callable) -> Callable:
-        paragraphs = inspect.cleandoc(f.__doc__ or "").split("\n\n")
-        return runs_app.command(name, help="\n\n".join(" ".join(p.splitlines())
-                                                        for p in paragraphs))(f)
-    return register
-
-
-@_command("table")
+@runs_app.command("table")
 def runs_table(
     runs: RunsArgument = None,
     group: GroupOption = None,
@@ -73,7 +61,7 @@ def runs_table(
         typer.echo(render(collect_groups(runs or [], group or []), eval_suffix))
 
 
-@_command("curves")
+@runs_app.command("curves")
 def runs_curves(
     out: Annotated[Path, typer.Argument(help="The figure to write (PNG).")],
     runs: RunsArgument = None,
@@ -93,7 +81,7 @@ def runs_curves(
         typer.echo(f"wrote {plot(collect_groups(runs or [], group or []), out, title)}")
 
 
-@_command("success-table")
+@runs_app.command("success-table")
 def runs_success_table(
     records: Annotated[Path, typer.Argument(
         help="The per-seed records, e.g. docs/data/success_table.json.")],
@@ -119,7 +107,7 @@ def _policy(run: Path):
         return policy_env(settings), agent
 
 
-@_command("failures")
+@runs_app.command("failures")
 def runs_failures(
     run: PolicyArgument,
     episodes: EpisodesOption = 50,
@@ -140,7 +128,7 @@ def runs_failures(
     typer.echo("\n".join(report(played)))
 
 
-@_command("calls")
+@runs_app.command("calls")
 def runs_calls(
     run: PolicyArgument,
     episodes: EpisodesOption = 10,
@@ -167,7 +155,7 @@ def runs_calls(
     typer.echo(f"{wins} of {episodes} episodes successful")
 
 
-@_command("ship")
+@runs_app.command("ship")
 def runs_ship(
     run: Annotated[Path, typer.Argument(help="A finished run folder of `vistiff train`.")],
     command: Annotated[str, typer.Option(help="The command that trained the run.")],
@@ -195,7 +183,7 @@ def runs_ship(
                f"episodes from seed {seed}; wrote {target}")
 
 
-@_command("findings")
+@runs_app.command("findings")
 def runs_findings(
     data: Annotated[Path, typer.Option(
         help="The results records: success_table.json and experiments/<name>.json.")]
@@ -221,7 +209,7 @@ def runs_findings(
     typer.echo(f"wrote the findings section of {write}")
 
 
-@_command("disturbances")
+@runs_app.command("disturbances")
 def runs_disturbances(
     out: Annotated[Path, typer.Option(help="The record to write (or read with --render).")]
     = Path("docs/data/hrl_disturbances.json"),

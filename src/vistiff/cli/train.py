@@ -50,7 +50,7 @@ def train(
                                       "maple (static stiffness). Default: the recipe's.")]
     = None,
     seed: Annotated[int | None, typer.Option(
-        min=0, rich_help_panel=_RECIPE, help="Default: the configuration's (0).")] = None,
+        min=0, rich_help_panel=_RECIPE, help="Default: the configuration's.")] = None,
     steps: Annotated[int | None, typer.Option(
         min=1, rich_help_panel=_BUDGET,
         help="Atomic steps (50 ms each); the run stops at the first episode end past "
@@ -171,47 +171,70 @@ def _check_resume(out: Path, task: str, recipe: str | None, settings: list[str] 
 
 
 #: Options of earlier versions of `vistiff train` whose names differ from their fields:
-#: each gives the ``--set`` key, and a function of its value.
-_RENAMED: dict[str, tuple[str, object]] = {
+#: each gives the ``--set`` key, and a function of its value (flags: a bool).
+_RENAMED: dict[str, tuple[str, Any]] = {
     "demos": ("demo_episodes", int),
     "minutes": ("max_wall_s", lambda v: 60.0 * float(v)),
     "uncoupled": ("env_options.coupled_affordance", lambda v: not v),
     "coupled": ("env_options.coupled_affordance", bool),
 }
+#: Those of them that take a value.
+_VALUED = ("demos", "minutes", "preset")
 
 
 def _legacy_settings(args: list[str]) -> list[str]:
-    """``--set`` strings for the earlier options in ``args`` (``--name value``, ``--flag``,
-    ``--no-flag``, ``--preset NAME``); each translation is printed."""
-    from vistiff.errors import InvalidArgumentError
-    from vistiff.rl.config import SAC_PRESETS
-
+    """``--set`` strings for the earlier options in ``args`` (``--name value``,
+    ``--name=value``, ``--flag``, ``--no-flag``, ``--preset NAME``); each translation is
+    printed."""
     out: list[str] = []
     tokens = list(args)
     while tokens:
         token = tokens.pop(0)
-        if not token.startswith("--"):
-            raise InvalidArgumentError(f"unexpected argument {token!r}; see vistiff train --help")
-        name = token[2:].replace("-", "_")
-        negated = name.startswith("no_")
-        has_value = bool(tokens) and not tokens[0].startswith("--")
-        value = tokens.pop(0) if has_value and not negated else ("false" if negated else "true")
-        name = name[3:] if negated else name
-        if name == "preset":
-            if value not in SAC_PRESETS:
-                raise InvalidArgumentError(f"unknown preset {value!r}; choose one of "
-                                           f"{', '.join(SAC_PRESETS)}")
-            these = [f"sac.{k}={str(v).lower()}" for k, v in SAC_PRESETS[value].items()]
-        elif name in _RENAMED:
-            key, convert = _RENAMED[name]
-            parsed = convert(value == "true" if value in ("true", "false") else value)
-            these = [f"{key}={str(parsed).lower() if isinstance(parsed, bool) else parsed}"]
-        else:
-            these = [f"{name}={value}"]
-        notes.print(f"note: {token}{'' if value in ('true', 'false') else ' ' + value} is "
-                    + " ".join(f"--set {t}" for t in these) + " now")
+        name, value = _legacy_option(token, tokens)
+        these = _translate(token, name, value)
+        shown = token if "=" in token or value in ("true", "false") else f"{token} {value}"
+        notes.print(f"note: {shown} is " + " ".join(f"--set {t}" for t in these) + " now")
         out += these
     return out
+
+
+def _legacy_option(token: str, rest: list[str]) -> tuple[str, str]:
+    """The field-like name and the value of one earlier option, its value taken from
+    ``rest`` when it follows; a flag's value is "true" or "false"."""
+    from vistiff.errors import InvalidArgumentError
+
+    if not token.startswith("--"):
+        raise InvalidArgumentError(f"unexpected argument {token!r}; see vistiff train --help")
+    name, eq, value = token[2:].replace("-", "_").partition("=")
+    if eq:
+        return name, value
+    if name.startswith("no_"):
+        return name[3:], "false"
+    if rest and not rest[0].startswith("--"):
+        return name, rest.pop(0)
+    if name in _VALUED:
+        raise InvalidArgumentError(f"{token} needs a value, e.g. {token} 100")
+    return name, "true"
+
+
+def _translate(token: str, name: str, value: str) -> list[str]:
+    """The ``--set`` strings of one earlier option."""
+    from vistiff.errors import InvalidArgumentError
+    from vistiff.rl.config import SAC_PRESETS
+
+    if name == "preset":
+        if value not in SAC_PRESETS:
+            raise InvalidArgumentError(f"unknown preset {value!r} ({token}); choose one of "
+                                       f"{', '.join(SAC_PRESETS)}")
+        return [f"sac.{k}={str(v).lower()}" for k, v in SAC_PRESETS[value].items()]
+    if name not in _RENAMED:
+        return [f"{name}={value}"]
+    key, convert = _RENAMED[name]
+    try:
+        parsed = convert(value == "true" if value in ("true", "false") else value)
+    except ValueError:
+        raise InvalidArgumentError(f"{token} {value!r} is not a valid value for {key}") from None
+    return [f"{key}={str(parsed).lower() if isinstance(parsed, bool) else parsed}"]
 
 
 @app.command()

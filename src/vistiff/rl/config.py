@@ -246,6 +246,14 @@ class EnvOptions:
     def __post_init__(self) -> None:
         for key, value in check_types(EnvOptions, asdict(self), "environment").items():
             setattr(self, key, value)
+        # The bounds PrimitiveEnv applies, here too so that --dry-run refuses the same.
+        if self.budget is not None:
+            positive_int("env_options.budget", self.budget)
+        finite_scalar("env_options.aff_penalty", self.aff_penalty, 0.0)
+        finite_scalar("env_options.success_bonus", self.success_bonus, 0.0)
+        for name in ("potential_shaping", "static_stiffness"):
+            if getattr(self, name) is not None:
+                finite_scalar(f"env_options.{name}", getattr(self, name), 0.0, low_open=True)
 
     @classmethod
     def from_dict(cls, d: dict) -> EnvOptions:
