@@ -141,7 +141,7 @@ def test_settings_parse_as_toml_and_find_their_section() -> None:
         apply_settings({}, ["lr"])
     keys = setting_keys()
     assert keys["sac.lr"] == ("float", 3e-5) and keys["env_options.budget"][0] == "int | None"
-    assert "task" not in keys and len(keys) == 20 + 15 + 7 + 3
+    assert "task" not in keys and len(keys) == 20 + 15 + 7 + 4
 
 
 @pytest.mark.parametrize(("settings", "says"), [
@@ -170,6 +170,11 @@ def test_the_typed_sections_check_their_values() -> None:
     assert config.sac == SACConfig(hidden=64) and config.env_options.budget == 90
     assert config.env_kwargs()["budget"] == 90 and TrainConfig.from_dict(
         json.loads(json.dumps(config.to_dict()))) == config
+    # A task's own options (door's friction) reach vistiff.make; so do those of a
+    # config.json written before the typed sections, where they sat at the top.
+    door = TrainConfig(task="door", task_options={"options": {"friction": 0.5}})
+    assert door.env_kwargs()["friction"] == 0.5
+    assert TrainConfig.from_dict({"task": "door", "task_options": {"friction": 0.5}}) == door
     # A config.json of before the typed sections lists only the keys that were set.
     old = TrainConfig.from_dict({"task": "lift", "sac": {"lr": 1e-3},
                                  "env_options": {"aff_penalty": 3.0}, "task_options": {}})

@@ -279,11 +279,15 @@ class TaskOptions:
         Options of the Cartesian impedance controller
         (:class:`~vistiff.control.CartesianImpedance`); ``damping`` defaults to
         "inertia" for primitives (:func:`vistiff.rl.spec.make_task`).
+    options : dict, optional
+        The task's own constructor options (e.g. door's ``friction``, wipe's
+        ``strict``), checked by :func:`vistiff.make` when the task is built.
     """
 
     timestep: float | None = None
     tool: str | None = None
     controller: dict | None = None
+    options: dict | None = None
 
     def __post_init__(self) -> None:
         for key, value in check_types(TaskOptions, asdict(self), "task").items():
@@ -291,12 +295,19 @@ class TaskOptions:
 
     @classmethod
     def from_dict(cls, d: dict) -> TaskOptions:
-        """Build from a dict, rejecting unknown keys and wrong types."""
-        return cls(**check_types(cls, d, "task"))
+        """Build from a dict, rejecting wrong types; keys that are no field are the task's
+        own options (as a ``config.json`` of before the typed sections holds them)."""
+        known = {f.name for f in fields(cls)}
+        given = {k: v for k, v in d.items() if k in known}
+        own = {k: v for k, v in d.items() if k not in known}
+        if own:
+            given["options"] = {**(given.get("options") or {}), **own}
+        return cls(**check_types(cls, given, "task"))
 
     def to_kwargs(self) -> dict:
         """The options that are set, as keyword arguments of :func:`vistiff.make`."""
-        return {k: v for k, v in asdict(self).items() if v is not None}
+        common = {k: v for k, v in asdict(self).items() if v is not None and k != "options"}
+        return {**common, **(self.options or {})}
 
 
 def _section(cls: Any, value: Any, name: str) -> Any:

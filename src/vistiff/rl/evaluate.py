@@ -18,6 +18,7 @@ import numpy as np
 from vistiff._checks import positive_int
 from vistiff.command import Command
 from vistiff.envs.primitive_env import PrimitiveEnv
+from vistiff.errors import InvalidArgumentError
 from vistiff.rl.disturb import Disturbance, Disturber
 from vistiff.rl.forces import (
     METRIC_KEYS,
@@ -174,6 +175,9 @@ def run_episode(env: PrimitiveEnv, policy: Policy, seed: int, forces: bool = Tru
     """
     if disturbance is not None and not forces:
         raise ValueError("disturbance needs forces=True: its metrics are force metrics")
+    if disturbance is not None and getattr(env.library, "drive", None) is None:
+        raise InvalidArgumentError(f"a disturbance acts through the primitives' drive, and "
+                                   f"env.library ({type(env.library).__name__}) has none")
     obs, _ = env.reset(seed=seed)
     probed: dict = {}
     if forces and getattr(env.library, "drive", None) is not None:
