@@ -31,6 +31,7 @@ from vistiff.experiments.verdicts import (
     mean_interval,
     paired_advantage,
 )
+from vistiff.rl.evaluate import FRESH_SEED
 
 START = "<!-- disturbances:start -->"
 END = "<!-- disturbances:end -->"
@@ -86,7 +87,7 @@ def evaluate_policy(task: str, method: str, condition: str, episodes: int, seed:
     return [_outcomes(e) for e in res["episodes"]]
 
 
-def evaluate_all(episodes: int = 30, seed: int = 50_000, disturb_seed: int = 0,
+def evaluate_all(episodes: int = 30, seed: int = FRESH_SEED, disturb_seed: int = 0,
                  tasks: Sequence[str] = TASKS,
                  on_done: Callable[[str], None] | None = None) -> dict:
     """The record: every shipped policy under every condition, per-episode outcomes, the

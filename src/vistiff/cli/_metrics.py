@@ -5,6 +5,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 
+import numpy as np
 from rich.markup import escape
 from rich.table import Table
 
@@ -51,7 +52,8 @@ def metrics_table(title: str, values: Mapping[str, object]) -> Table:
     table.add_column("value", justify="right")
     settings = []
     for key, value in values.items():
-        if not isinstance(value, float) or key == "success":
+        # counts and seeds (ints), names and lists are not measurements
+        if not isinstance(value, float | np.floating) or key == "success":
             continue
         if key in SETTINGS:
             settings.append(f"{key} {value:.4g} {SETTINGS[key]}")

@@ -146,12 +146,13 @@ def runs_calls(
     from vistiff.rl.oracle import PrimitiveOracle
 
     env, agent = _policy(run)
-    oracle = PrimitiveOracle(env)
     wins = 0
-    for s in range(seed, seed + episodes):
-        success, lines = episode(env, agent, oracle, s, calls)
-        wins += success
-        typer.echo("\n".join(lines))
+    with _errors_exit():
+        oracle = PrimitiveOracle(env)
+        for s in range(seed, seed + episodes):
+            success, lines = episode(env, agent, oracle, s, calls)
+            wins += success
+            typer.echo("\n".join(lines))
     typer.echo(f"{wins} of {episodes} episodes successful")
 
 

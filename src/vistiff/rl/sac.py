@@ -162,7 +162,13 @@ class HybridPolicy(nn.Module):
 def _polyak(net: nn.Module, average: nn.Module, rate: float) -> None:
     """θ̄ ← θ̄ + rate·(θ − θ̄) for every parameter of ``average`` from ``net``."""
     with torch.no_grad():
-        torch._foreach_lerp_(list(average.parameters()), list(net.parameters()), rate)
+        ours: list[torch.Tensor] = list(average.parameters())
+        theirs: list[torch.Tensor] = list(net.parameters())
+        if hasattr(torch, "_foreach_lerp_"):  # one call for all; private, so guarded
+            torch._foreach_lerp_(ours, theirs, rate)
+        else:
+            for pa, p in zip(ours, theirs, strict=True):
+                pa.lerp_(p, rate)
 
 
 def _adam(params: list[torch.Tensor], lr: float) -> torch.optim.Adam:
