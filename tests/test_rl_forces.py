@@ -85,6 +85,17 @@ def test_window_metrics_cover_the_second_after_the_onset():
                .values())
 
 
+def test_a_contact_under_way_when_the_window_opens_is_no_impact():
+    # Pressing at 8 N from sample 1 on; the window opens at sample 3, inside that contact,
+    # and a new contact starts at sample 7 after a release at 5.
+    f = [0, 8, 8, 8, 8, 0.5, 0, 9, 3, 0]
+    t = _trace(ft_peak=f, dt=0.1)
+    w = fx.window_metrics(t, fx.ObjectNeed("none"), onset_time=0.3, length=0.7)
+    assert w["disturbed_impacts"] == 1.0 and w["disturbed_impact_force"] == 9.0
+    assert fx.armed_after(np.array(f[:3])) is False and fx.armed_after(np.array(f[:6]))
+    assert fx.armed_after(np.array([0.0, 0.0]))
+
+
 def test_the_needed_forces_come_from_the_models():
     g = 9.81
     assert fx.object_need(make_task("lift")).force == pytest.approx(0.2 * g)

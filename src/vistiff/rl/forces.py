@@ -111,14 +111,15 @@ class ObjectNeed:
 
 # ---------------------------------------------------------------- pure metrics
 def contact_onsets(ft_peak: np.ndarray, onset: float = ONSET_N,
-                   release: float = RELEASE_N) -> np.ndarray:
+                   release: float = RELEASE_N, armed: bool = True) -> np.ndarray:
     """Indices (k,) of the samples at which a contact starts.
 
     A contact starts where the F/T force reaches ``onset`` N while the probe is armed; it
-    is armed at the start and again once the force falls below ``release`` N, so a force
-    hovering around ``onset`` is one contact, not many.
+    is armed at the start (unless ``armed`` is False: a contact is under way) and again
+    once the force falls below ``release`` N, so a force hovering around ``onset`` is one
+    contact, not many.
     """
-    out, armed = [], True
+    out = []
     for i, f in enumerate(np.asarray(ft_peak, dtype=np.float64)):
         if armed and f >= onset:
             out.append(i)
@@ -128,8 +129,17 @@ def contact_onsets(ft_peak: np.ndarray, onset: float = ONSET_N,
     return np.array(out, dtype=int)
 
 
+def armed_after(ft_peak: np.ndarray, onset: float = ONSET_N,
+                release: float = RELEASE_N) -> bool:
+    """Whether the probe is armed after the samples ``ft_peak`` (N): no contact under way."""
+    f = np.asarray(ft_peak, dtype=np.float64)
+    onsets = contact_onsets(f, onset, release)
+    return onsets.size == 0 or bool((f[onsets[-1]:] < release).any())
+
+
 def impact_forces(ft_peak: np.ndarray, dt: float, window: float = IMPACT_WINDOW_S,
-                  onset: float = ONSET_N, release: float = RELEASE_N) -> np.ndarray:
+                  onset: float = ONSET_N, release: float = RELEASE_N,
+                  armed: bool = True) -> np.ndarray:
     """The impact force (N) of each contact onset, shape (k,).
 
     ``max(ft_peak[i : i + n])`` with ``n = round(window / dt)`` samples for each onset
@@ -138,7 +148,7 @@ def impact_forces(ft_peak: np.ndarray, dt: float, window: float = IMPACT_WINDOW_
     """
     f = np.asarray(ft_peak, dtype=np.float64)
     n = max(1, round(window / dt))
-    return np.array([f[i:i + n].max() for i in contact_onsets(f, onset, release)])
+    return np.array([f[i:i + n].max() for i in contact_onsets(f, onset, release, armed)])
 
 
 def unintended_summary(unintended: np.ndarray, dt: float) -> dict[str, float]:
@@ -180,11 +190,12 @@ def excess_summary(trace: ForceTrace, need: ObjectNeed) -> dict[str, float]:
     return {"peak_excess_force": float(e.max()), "mean_excess_force": float(e.mean())}
 
 
-def episode_metrics(trace: ForceTrace, need: ObjectNeed) -> dict[str, float]:
+def episode_metrics(trace: ForceTrace, need: ObjectNeed, armed: bool = True
+                    ) -> dict[str, float]:
     """The compliance metrics of one trace: ``impact_force`` (the largest impact, N; 0
     without a contact onset), ``impacts`` (onsets), the unintended-contact and the
-    excess-force summaries."""
-    hits = impact_forces(trace.ft_peak, trace.dt)
+    excess-force summaries; ``armed`` False: the trace starts inside a contact."""
+    hits = impact_forces(trace.ft_peak, trace.dt, armed=armed)
     return {"impact_force": float(hits.max()) if hits.size else 0.0,
             "impacts": int(hits.size),
             **unintended_summary(trace.unintended, trace.dt),
@@ -206,9 +217,10 @@ def window_metrics(trace: ForceTrace, need: ObjectNeed, onset_time: float | None
     if start is None or start >= len(trace):
         return {f"disturbed_{k}": float("nan") for k in keys}
     w = trace.window(start, start + max(1, round(length / trace.dt)))
+    # A contact under way when the disturbance starts is no impact of the disturbance.
     out = {"peak_force": float(w.ft_peak.max()),
            "mean_force": float(np.linalg.norm(w.ft, axis=1).mean()),
-           **episode_metrics(w, need)}
+           **episode_metrics(w, need, armed=armed_after(trace.ft_peak[:start]))}
     return {f"disturbed_{k}": float(v) for k, v in out.items()}
 
 
