@@ -308,14 +308,12 @@ def eval_run(
     success rate, return, primitive usage, mean stiffness, contact force and controller
     energy, and the force metrics of compliance (impact, unintended contact, object force
     beyond need), optionally under a disturbance."""
-    _rl_or_exit()
     _check_video_path(video)
     if (run is None) == (pretrained is None):
         _exit_with("give either RUN or --pretrained TASK")
-    from vistiff.backends.policy import policy_env
     from vistiff.rl.disturb import disturbed_env, from_options
 
-    try:
+    try:  # bad options are named before the PyTorch check: they need no torch to judge
         disturbance = from_options(disturb, disturb_range, disturb_seed)
     except ValueError as exc:
         _exit_with(str(exc))
@@ -324,6 +322,9 @@ def eval_run(
     episodes_file = None if record is None else record / "episodes.h5"
     if episodes_file is not None and episodes_file.exists() and not force:
         _exit_with(f"{episodes_file} exists; pass --force to replace it")
+    _rl_or_exit()
+    from vistiff.backends.policy import policy_env
+
     settings, agent, run = _policy(run, pretrained, method)
     env = disturbed_env(policy_env(settings), disturbance, **settings["task_options"])
     policy = lambda o: agent.act(o, deterministic=True)  # noqa: E731
