@@ -14,7 +14,6 @@ from typer.testing import CliRunner
 
 from vistiff.analysis import success_table as st
 from vistiff.cli import app
-from vistiff.experiments import hrl
 from vistiff.experiments._hrl_arms import arms
 from vistiff.rl.recipes import RECIPES, load_recipe
 
@@ -114,6 +113,9 @@ KNOWN = {"door-maple-oracle-bootstrapped-bc": {"bc_stiffness": (False, True)},
 @pytest.mark.parametrize(("base", "label", "name"), ARMS,
                          ids=[f"{b}:{lab}" for b, lab, _ in ARMS])
 def test_the_experiments_arms_are_the_rows_recipes(base: str, label: str, name: str) -> None:
+    pytest.importorskip("torch")  # the hrl experiment's module trains with it
+    from vistiff.experiments import hrl
+
     task = load_recipe(base).task
     arm = {a.label: a for a in arms(task, quick=False)}[label]
     got = _flat(hrl._config(task, arm, 0, None, False, recipe=base).to_dict())

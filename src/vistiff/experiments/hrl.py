@@ -28,10 +28,10 @@ from vistiff._checks import positive_int
 from vistiff.experiments import output
 from vistiff.experiments._films import Films
 from vistiff.experiments._hrl_arms import Arm, arms, pick_maple
+from vistiff.rl.config import SAC_PRESETS
 from vistiff.rl.evaluate import EVAL_SEED, evaluate, run_episode
 from vistiff.rl.pamdp import METHODS, make_env
 from vistiff.rl.recipes import Recipe, load_recipe
-from vistiff.rl.sac import SAC_PRESETS
 from vistiff.rl.spec import TASKS
 from vistiff.rl.train import TrainConfig, load_agent, train
 
