@@ -98,6 +98,8 @@ def _run(task: str, out: Path, config, resume: bool, force: bool, steps: int | N
          max_wall_s: float | None) -> None:
     """Train (or resume) and print where the run stopped."""
     _rl_or_exit()
+    if config is not None:
+        _check_workers(config.workers or None)
     from vistiff.errors import VistiffError
     from vistiff.rl.train import train as run_training
 
@@ -130,7 +132,6 @@ def _config(task: str, recipe: str | None, legacy: list[str], settings: list[str
     from vistiff.rl.recipes import DEFAULTS, default_recipe, load_recipe
     from vistiff.rl.spec import TASKS
 
-    _check_workers(workers)
     for name, value, allowed in (("task", task, TASKS), ("--method", method, METHODS)):
         if value is not None and value not in allowed:
             raise InvalidArgumentError(f"{name} must be one of {', '.join(allowed)}, got "
