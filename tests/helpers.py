@@ -126,3 +126,30 @@ def check_verdicts(m: dict, axes, reference: str = "learned") -> None:
             s = m["profiles"][name][n]
             assert s["mean"] == pytest.approx(v.mean())
             assert v.min() - 1e-9 <= s["low"] <= s["mean"] <= s["high"] <= v.max() + 1e-9
+
+
+#: Observation layout of lift: TCP (3), gripper width (1), wrench force (3), cube (3), ...
+LIFT_CUBE = slice(7, 10)
+
+
+def check_lift_labels(state: dict) -> None:
+    """A lift run's checkpoint ``state``: every call after the demonstrations is labelled,
+    at its own state, and each grasp label aims 5 mm below the cube the observation
+    shows."""
+    import numpy as np
+
+    from vistiff._scaling import unit_to_range
+    from vistiff.rl.pamdp import make_env
+
+    buf, labels = state["buffer"], state["labels"]
+    kept, size = int(buf["kept"]), int(buf["size"])
+    assert int(labels["size"]) == size - kept > 0
+    np.testing.assert_array_equal(labels["obs"].numpy(), buf["obs"].numpy()[kept:size])
+    env = make_env("lift")
+    lib, grasp = env.library, env.names.index("grasp")
+    k, params, obs = labels["k"].numpy(), labels["params"].numpy(), labels["obs"].numpy()
+    grasps = k == grasp
+    assert grasps.mean() > 0.5  # random and early calls rarely hold the cube
+    target = unit_to_range(params[grasps, :3], lib.low, lib.high)
+    np.testing.assert_allclose(target, obs[grasps][:, LIFT_CUBE] + [0.0, 0.0, -0.005],
+                               atol=1e-5)

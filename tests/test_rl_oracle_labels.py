@@ -7,21 +7,17 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from helpers import TINY
+from helpers import TINY, check_lift_labels
 
 torch = pytest.importorskip("torch")
 
-from vistiff._scaling import unit_to_range  # noqa: E402
 from vistiff.errors import InvalidArgumentError  # noqa: E402
 from vistiff.rl.labels import LabelBuffer  # noqa: E402
-from vistiff.rl.pamdp import make_env  # noqa: E402
 from vistiff.rl.replay import ReplayBuffer  # noqa: E402
 from vistiff.rl.sac import HybridSAC, SACConfig  # noqa: E402
 from vistiff.rl.train import TrainConfig, load_checkpoint, train  # noqa: E402
 
 LABEL_TINY = {**TINY, "bc_weight": 1.0}
-#: Observation layout of lift: TCP (3), gripper width (1), wrench force (3), cube (3), ...
-CUBE = slice(7, 10)
 
 
 def _config(steps: int = 300, **kw) -> TrainConfig:
@@ -31,27 +27,10 @@ def _config(steps: int = 300, **kw) -> TrainConfig:
     return TrainConfig(**{**base, **kw})
 
 
-def _check_labels(run) -> None:
-    """Every call after the demonstrations is labelled, at its own state, and each grasp
-    label aims 5 mm below the cube the observation shows."""
-    state = load_checkpoint(run / "checkpoint.pt")
-    buf, labels = state["buffer"], state["labels"]
-    kept, size = int(buf["kept"]), int(buf["size"])
-    assert int(labels["size"]) == size - kept > 0
-    np.testing.assert_array_equal(labels["obs"].numpy(), buf["obs"].numpy()[kept:size])
-    env = make_env("lift")
-    lib, grasp = env.library, env.names.index("grasp")
-    k, params, obs = labels["k"].numpy(), labels["params"].numpy(), labels["obs"].numpy()
-    grasps = k == grasp
-    assert grasps.mean() > 0.5  # random and early calls rarely hold the cube
-    target = unit_to_range(params[grasps, :3], lib.low, lib.high)
-    np.testing.assert_allclose(target, obs[grasps][:, CUBE] + [0.0, 0.0, -0.005], atol=1e-5)
-
-
 @pytest.mark.slow
 def test_worker_episodes_bring_their_labels(tmp_path) -> None:
     train(tmp_path / "run", _config(workers=1), show_progress=False)
-    _check_labels(tmp_path / "run")
+    check_lift_labels(load_checkpoint(tmp_path / "run" / "checkpoint.pt"))
 
 
 def _clone_updates(with_labels: bool) -> tuple[float, float]:

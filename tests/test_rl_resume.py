@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from helpers import TINY
+from helpers import TINY, check_lift_labels
 
 torch = pytest.importorskip("torch")
 
@@ -28,8 +28,6 @@ pytestmark = pytest.mark.slow
 
 FEATURES = {"demo_episodes": 1, "demo_fraction": 0.5, "oracle_labels": 0.25,
             "sac": {**TINY, "critic_layer_norm": True, "bc_weight": 1.0, "actor_ema": 0.1}}
-#: Observation layout of lift: TCP (3), gripper width (1), wrench force (3), cube (3), ...
-CUBE = slice(7, 10)
 
 
 def _config(**kw) -> TrainConfig:
@@ -158,20 +156,7 @@ def test_the_labels_change_what_is_learned(runs) -> None:
 def test_every_own_call_is_labelled_at_its_state(runs) -> None:
     """Every call after the demonstrations is labelled, at its own state, and each grasp
     label aims 5 mm below the cube the observation shows."""
-    from vistiff._scaling import unit_to_range
-
-    state = load_checkpoint(runs["split"] / "checkpoint.pt")
-    buf, labels = state["buffer"], state["labels"]
-    kept, size = int(buf["kept"]), int(buf["size"])
-    assert int(labels["size"]) == size - kept > 0
-    np.testing.assert_array_equal(labels["obs"].numpy(), buf["obs"].numpy()[kept:size])
-    env = make_env("lift")
-    lib, grasp = env.library, env.names.index("grasp")
-    k, params, obs = labels["k"].numpy(), labels["params"].numpy(), labels["obs"].numpy()
-    grasps = k == grasp
-    assert grasps.mean() > 0.5  # random and early calls rarely hold the cube
-    target = unit_to_range(params[grasps, :3], lib.low, lib.high)
-    np.testing.assert_allclose(target, obs[grasps][:, CUBE] + [0.0, 0.0, -0.005], atol=1e-5)
+    check_lift_labels(load_checkpoint(runs["split"] / "checkpoint.pt"))
 
 
 def test_bad_resume_limits_are_refused_before_anything_changes(runs) -> None:

@@ -23,6 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
+from vistiff.analysis._markers import between, replace_between
 from vistiff.errors import InvalidArgumentError
 from vistiff.experiments.verdicts import (
     LEVEL,
@@ -242,16 +243,9 @@ def read_record(path: Path) -> dict:
 
 def replace_section(text: str, body: str) -> str:
     """``text`` with what lies between :data:`START` and :data:`END` replaced by ``body``."""
-    head, start, rest = text.partition(START)
-    _, end, tail = rest.partition(END)
-    if not (start and end):
-        raise InvalidArgumentError(f"the file must hold the markers {START} and then {END}")
-    return f"{head}{START}\n{body}\n{END}{tail}"
+    return replace_between(text, body, START, END)
 
 
 def section(text: str) -> str:
-    """The body between the markers in ``text``."""
-    rest = text.partition(START)[2]
-    if END not in rest:
-        raise InvalidArgumentError(f"the file must hold the markers {START} and then {END}")
-    return rest.partition(END)[0].removeprefix("\n").removesuffix("\n")
+    """The body between the markers in ``text`` (:func:`replace_section`'s ``body``)."""
+    return between(text, START, END)

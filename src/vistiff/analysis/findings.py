@@ -23,6 +23,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from vistiff.analysis import success_table
+from vistiff.analysis._markers import between, replace_between
 from vistiff.errors import InvalidArgumentError
 
 START = "<!-- findings:start -->"
@@ -200,17 +201,9 @@ def render(data: Path) -> str:
 
 def replace_section(text: str, body: str) -> str:
     """``text`` with what lies between :data:`START` and :data:`END` replaced by ``body``."""
-    head, start, rest = text.partition(START)
-    _, end, tail = rest.partition(END)
-    if not (start and end):
-        raise InvalidArgumentError(f"the file must hold the markers {START} and then {END}, "
-                                   "around the section to rewrite")
-    return f"{head}{START}\n{body}\n{END}{tail}"
+    return replace_between(text, body, START, END)
 
 
 def section(text: str) -> str:
     """The body between the markers in ``text`` (:func:`replace_section`'s ``body``)."""
-    rest = text.partition(START)[2]
-    if END not in rest:
-        raise InvalidArgumentError(f"the file must hold the markers {START} and then {END}")
-    return rest.partition(END)[0].removeprefix("\n").removesuffix("\n")
+    return between(text, START, END)
