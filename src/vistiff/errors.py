@@ -114,3 +114,27 @@ class UnsupportedCommandError(BackendError, ValueError):
 
 class RenderError(VistiffError, RuntimeError):
     """Offscreen rendering is unavailable (no EGL or OSMesa) or a video cannot be written."""
+
+
+class StreamNotFoundError(InvalidArgumentError):
+    """No live stream (e.g. an LSL outlet) of the requested type answered in time."""
+
+
+class StreamLostError(VistiffError, RuntimeError):
+    """A live stream stopped delivering for longer than its loss limit, or its source
+    went away.
+
+    Attributes
+    ----------
+    silent_for : float
+        Wall-clock seconds since its last sample when it was declared lost.
+    """
+
+    def __init__(self, message: str, silent_for: float) -> None:
+        super().__init__(message)
+        self.silent_for = silent_for
+
+
+class CalibrationError(InvalidArgumentError):
+    """An sEMG calibration cannot be used: MVC not above rest, a saturated or dead channel,
+    or a calibration made for another channel layout."""

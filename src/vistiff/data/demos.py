@@ -23,6 +23,10 @@ Layout (robomimic-like, plus stiffness)::
                        space holds them, in [-1, 1]; zero beyond the primitive's own
                        attrs["param_dims"]), first_step, atomic_steps, affordance,
                        primitive_success, reward
+      optional side streams at their own rate (``DemoRecorder.start(streams=...)``), each a
+      subgroup with ``attrs["kind"] = "stream"`` of equal-length float columns, e.g.
+        emg/           the live sEMG of ``vistiff teach --stiffness emg``
+                       (:mod:`vistiff.teach.emg_live`)
 
 Each demonstration is recorded with the file in SWMR mode and flushed at least
 every ``flush_every`` s: a process killed mid-demonstration leaves a readable
@@ -42,7 +46,7 @@ from __future__ import annotations
 
 import time as _time
 import warnings
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -50,6 +54,7 @@ import h5py
 import numpy as np
 
 from vistiff._checks import positive_int
+from vistiff.data import _streams
 from vistiff.data._hdf5 import open_for_reading
 from vistiff.errors import (
     DamagedDataWarning,
@@ -95,6 +100,8 @@ class Demo:
     attrs: dict[str, Any]
     #: The per-call table (:data:`CALL_FIELDS`), for demos that hold one.
     calls: dict[str, np.ndarray] | None = None
+    #: Side streams: stream name → column → (N, …) array (e.g. ``streams["emg"]["raw"]``).
+    streams: dict[str, dict[str, np.ndarray]] = field(default_factory=dict)
 
     def __getitem__(self, key: str) -> np.ndarray:
         return self.fields[key]
@@ -129,12 +136,21 @@ class DemoRecorder:
         self._last_flush = 0.0
         self._last_time = -np.inf
         self._group: str | None = None
+        self._streams: _streams.StreamSpec = {}
+        self._stream_sets: dict[str, dict[str, h5py.Dataset]] = {}
+        self._stream_buffer: dict[str, list[dict[str, np.ndarray]]] = {}
         if not self.path.exists():
             _create_file(self.path)
 
     def start(self, task: str, seed: int | None, device: str, control_hz: float,
-              record_hz: float) -> str:
-        """Open a new demonstration group; returns its name (``demo_<i>``)."""
+              record_hz: float, streams: _streams.StreamSpec | None = None,
+              attrs: dict[str, Any] | None = None) -> str:
+        """Open a new demonstration group; returns its name (``demo_<i>``).
+
+        ``streams`` declares side streams (name → column → per-row shape), filled with
+        :meth:`append_stream`; ``attrs`` are further group attributes (str, numbers),
+        stored at the start so that an interrupted recording keeps them.
+        """
         if self._file is not None:
             raise InvalidArgumentError("a demonstration is already being recorded; stop() it")
         for name, value in (("task", task), ("device", device)):
@@ -145,6 +161,11 @@ class DemoRecorder:
         for name, value in (("control_hz", control_hz), ("record_hz", record_hz)):
             if isinstance(value, bool) or not np.isfinite(value) or value <= 0:
                 raise InvalidArgumentError(f"{name} must be a positive rate (Hz), got {value!r}")
+        spec = _streams.check_spec(streams or {}, FIELDS)
+        extra = dict(attrs or {})
+        clash = sorted(set(extra) & {*REQUIRED_ATTRS, "complete"})
+        if clash:
+            raise InvalidArgumentError(f"attrs must not set the recorder's own {clash}")
         try:
             f = h5py.File(self.path, "a", libver="latest")
         except OSError as exc:
@@ -166,6 +187,8 @@ class DemoRecorder:
                                       fletcher32=True)
                 for key, shape in FIELDS.items()
             }
+            g.attrs.update(extra)
+            self._stream_sets = _streams.create(g, spec, self.chunk)
             self._complete = g.create_dataset("complete", data=np.zeros(1, dtype="i1"))
             f.swmr_mode = True  # from here on a crash leaves the file readable
         except Exception:
@@ -176,9 +199,21 @@ class DemoRecorder:
         self._file, self._group = f, name
         self._last_time = -np.inf
         self._buffer = {k: [] for k in FIELDS}
+        self._streams, self._stream_buffer = spec, {n: [] for n in spec}
         self._count = 0
         self._last_flush = _time.monotonic()
         return name
+
+    def append_stream(self, stream: str, **rows: Any) -> None:
+        """Add rows (n, …) to every column of side stream ``stream`` (declared at
+        :meth:`start`); finite, all columns, the same n."""
+        if self._file is None:
+            raise InvalidArgumentError("call start() before append_stream()")
+        if stream not in self._streams:
+            raise InvalidArgumentError(f"unknown stream {stream!r}; this demonstration "
+                                       f"declared {sorted(self._streams)}")
+        self._stream_buffer[stream].append(
+            _streams.check_rows(stream, self._streams[stream], rows))
 
     def append(self, **sample: Any) -> None:
         """Add one sample; every field of :data:`FIELDS` must be given, finite."""
@@ -226,11 +261,22 @@ class DemoRecorder:
                 ds[self._count:self._count + n] = np.asarray(self._buffer[key])
                 self._buffer[key].clear()
             self._count += n
+        for name, blocks in self._stream_buffer.items():
+            if blocks:
+                for col, ds in self._stream_sets[name].items():
+                    rows = np.concatenate([b[col] for b in blocks])
+                    ds.resize(ds.shape[0] + rows.shape[0], axis=0)
+                    ds[-rows.shape[0]:] = rows
+                blocks.clear()
         self._file.flush()
         self._last_flush = _time.monotonic()
 
-    def stop(self, complete: bool = True) -> None:
-        """Flush and close the demonstration; ``complete`` marks it as recorded to its end."""
+    def stop(self, complete: bool = True, attrs: dict[str, Any] | None = None) -> None:
+        """Flush and close the demonstration; ``complete`` marks it as recorded to its end.
+
+        ``attrs`` (e.g. the outcome, known only at the end) are added to the group once the
+        SWMR writer is closed; a crash before that loses them, never the samples.
+        """
         if self._file is None:
             return
         self.flush()
@@ -238,7 +284,10 @@ class DemoRecorder:
             self._complete[0] = 1
         self._file.flush()
         self._file.close()
-        self._file = self._group = None
+        group, self._file, self._group = self._group, None, None
+        if attrs:
+            with h5py.File(self.path, "a", libver="latest") as f:
+                f["data"][group].attrs.update(attrs)
 
     def abort(self) -> None:
         """Flush what was recorded and close, leaving the demonstration marked incomplete."""
@@ -440,7 +489,9 @@ def _read_demo(data: h5py.Group, name: str, path: Path, allow_incomplete: bool,
             raise InvalidArgumentError(f"{where} holds no samples")
         return None  # interrupted before its first flush: nothing to keep
     calls = _read_calls(where, g, fields, unchecked)
-    return Demo(name, fields, {**attrs, "complete": complete}, calls)
+    streams = _streams.read(where, g, lambda at, ds, key, rows: _read_dataset(
+        at, ds, key, "f8", unchecked, rows), complete)
+    return Demo(name, fields, {**attrs, "complete": complete}, calls, streams)
 
 
 def _dataset(where: str, g: h5py.Group, key: str) -> h5py.Dataset:

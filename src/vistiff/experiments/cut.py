@@ -42,6 +42,7 @@ from vistiff.teach import (
     TutorPhase,
     cut_instructions,
 )
+from vistiff.teach.emg_live import emg_interface
 
 K_MIN, K_MAX = 300.0, 2500.0  # the paper's stiffness range, N/m
 K_ROT = trials.K_ROT
@@ -59,9 +60,7 @@ PAPER = "constant 300 N/m (the paper's constant impedance)"
 
 def _interface() -> StiffnessInterface:
     # Channel = calibrated activation in [0, 1]; linear map onto the stiffness range.
-    return StiffnessInterface(v_max=1.0, k_min=(K_MIN,) * 3 + (0.0,) * 3,
-                              k_max=(K_MAX,) * 3 + (0.0,) * 3,
-                              offset=(0, 0, 0, K_ROT, K_ROT, K_ROT), mapping="linear")
+    return emg_interface(K_MIN, K_MAX, K_ROT)
 
 
 def cut_path(task) -> list[TutorPhase]:

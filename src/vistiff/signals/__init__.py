@@ -8,11 +8,13 @@ from vistiff.signals.calibration import (
 )
 from vistiff.signals.dropouts import bridge_dropouts
 from vistiff.signals.emg import EMGStream, emg_activation, rms_length, windowed_rms
+from vistiff.signals.emg_calibration import EMGCalibration, calibrate
 from vistiff.signals.readers import read_c3d, read_csv, read_edf
 from vistiff.signals.sources import FileReplaySource, LSLSource
 from vistiff.signals.synthetic import SyntheticEMGStream, synthetic_emg
 
 __all__ = [
+    "EMGCalibration",
     "EMGStream",
     "FileReplaySource",
     "LSLSource",
@@ -20,6 +22,7 @@ __all__ = [
     "SyntheticEMGStream",
     "antagonist_activation",
     "bridge_dropouts",
+    "calibrate",
     "emg_activation",
     "read_c3d",
     "read_csv",

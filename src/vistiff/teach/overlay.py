@@ -44,14 +44,21 @@ def teach_overlay(task: Task, device: object, elapsed: float,
     """``vistiff teach``: the device's keys, recording progress, stiffness and force.
 
     ``device`` is any :class:`~vistiff.teach.Device`; a :class:`KeyboardDevice` adds its
-    keys and its stiffness channel (V).
+    keys and its stiffness channel (V); a device with live sEMG
+    (:class:`~vistiff.teach.emg_live.EMGStiffnessDevice`) adds the activation, the
+    commanded stiffness and the stream's health.
     """
     name = getattr(device, "name", "device")
     rows = [(f"vistiff teach {task.name} ({name})",
              f"recording {elapsed:5.1f} / {seconds:g} s")]
-    if isinstance(device, KeyboardDevice):
-        rows += list(KeyboardDevice.HELP)
-        rows.append(("stiffness channel", f"{device.channel:.2f} V"))
+    emg = getattr(device, "emg", None)
+    inner = getattr(device, "device", device)
+    if isinstance(inner, KeyboardDevice):
+        rows += [r for r in KeyboardDevice.HELP if emg is None or "stiffness" not in r[1]]
+        if emg is None:
+            rows.append(("stiffness channel", f"{inner.channel:.2f} V"))
+    if emg is not None:
+        rows.append(("sEMG", emg.status_line()))
     return _columns(rows + _state_rows(task) + list(VIEWER_KEYS[:1]))
 
 

@@ -64,8 +64,12 @@ class TeleopLoop:
         gripper = None
         rec = self.recorder
         observe = getattr(dev, "observe", None)  # a device that also watches the robot
-        if rec is not None:
-            rec.start(task.name, task.seed, dev.name, 1.0 / dt, 1.0 / (dt * self.record_every))
+        if rec is not None:  # a device with side streams (live sEMG) declares and writes them
+            streams, attrs = dev.record_spec() if hasattr(dev, "record_spec") else ({}, {})
+            rec.start(task.name, task.seed, dev.name, 1.0 / dt, 1.0 / (dt * self.record_every),
+                      streams=streams, attrs=attrs)
+            if hasattr(dev, "record_to"):
+                dev.record_to(rec)
         t0 = task.time
         n = int(round(seconds / dt))
         ok = False
@@ -98,5 +102,8 @@ class TeleopLoop:
                     break
             ok = True
         finally:
-            if rec is not None:
-                rec.stop(complete=ok)  # an interrupted demonstration stays marked incomplete
+            if rec is not None:  # an interrupted demonstration stays marked incomplete
+                end = {"outcome_success": int(bool(task.success()))}
+                if hasattr(dev, "record_end"):
+                    end |= dev.record_end()
+                rec.stop(complete=ok, attrs=end)
