@@ -198,6 +198,8 @@ class LiveEMG:
                                          stamps))
         self._last_stamp = float(stamps[-1])
         nan = np.isnan(x).any(axis=1)
+        if nan.any() and self.state == HOLD:  # still inside the long dropout: settle after it
+            self._hold(sim_time, self.source.now(), "dropout")
         self.n_samples += x.shape[0]
         self.n_bridged += int(nan.sum())
         try:
