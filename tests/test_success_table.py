@@ -32,37 +32,57 @@ def test_mean_sd_is_the_sample_statistics():
     assert st.mean_sd([]) == ""
 
 
-@pytest.mark.parametrize("imp_force, holds", [(1.0, True), (1.3, False)])
-def test_claim_needs_equal_success_and_lower_force(imp_force, holds):
-    imp = _row("door", "impedance", "main", [0.9, 1.0], [imp_force, imp_force])
-    maple = _row("door", "MAPLE", "maple", [1.0, 0.9], [1.2, 1.2])
+@pytest.mark.parametrize("imp_force, holds", [(1.0, True), (1.3, False), (1.2, None)])
+def test_claim_needs_success_not_lower_and_force_lower_beyond_the_interval(imp_force, holds):
+    imp = _row("door", "impedance", "main", [0.9, 1.0], [imp_force, imp_force + 0.01])
+    maple = _row("door", "MAPLE", "maple", [1.0, 0.9], [1.2, 1.21])
     sentence, got = st.claim(imp, maple)
     assert got is holds
-    assert "95.0 % against 95.0 % (equal)" in sentence
+    assert "95.0 % against 95.0 % (+0.0 [" in sentence and "points, within noise)" in sentence
 
 
-def test_force_gap_is_weighed_against_the_seeds_spread():
+def test_the_success_interval_is_over_seeds_and_episodes():
+    # Two seeds at 0.9 and 1.0 against two at 1.0: by hand, the seed means alone would
+    # allow a difference of 0 (both resampled seeds at 1.0); the episodes' binomial
+    # spread widens it below the seeds' own -10 points.
+    imp = _row("lift", "impedance", "main", [0.9, 1.0], [1.0, 1.0])
+    maple = _row("lift", "MAPLE", "maple", [1.0, 1.0], [1.0, 1.0])
+    lo, hi = st.success_interval(imp, maple)
+    assert lo < -0.1 and hi == pytest.approx(0.0)
+    # Far apart, the interval excludes 0: "lower", and the claim does not hold.
+    weak = _row("lift", "impedance", "main", [0.5, 0.52, 0.48], [0.5, 0.5, 0.5])
+    sentence, holds = st.claim(weak, maple)
+    assert "points, lower)" in sentence and holds is False
+
+
+def test_the_force_gap_needs_its_interval_to_exclude_zero():
     maple = _row("wipe", "MAPLE", "maple", [1.0, 1.0, 1.0], [5.75, 5.82, 5.94])
     close = _row("wipe", "impedance", "main", [1.0, 1.0, 1.0], [6.0, 6.0, 5.58])
     far = _row("wipe", "impedance", "main", [1.0, 1.0, 1.0], [4.0, 4.1, 4.2])
-    sd = np.std([6.0, 6.0, 5.58], ddof=1)
-    assert f"a gap of +0.02 N, inside the seeds' sd of {sd:.2f} N" in st.claim(close, maple)[0]
-    assert "a gap of -1.74 N, outside the seeds' sd of 0.10 N" in st.claim(far, maple)[0]
+    sentence, holds = st.claim(close, maple)
+    assert "(+0.02 [" in sentence and "N, within noise)" in sentence and holds is None
+    lo, hi = st.force_interval(far, maple)
+    assert hi < 0 and lo >= (4.0 - 5.94) - 1e-9  # bounded by the extreme seed pairs
+    assert "N, lower): the claim holds" in st.claim(far, maple)[0]
     one = _row("wipe", "impedance", "main", [1.0], [6.0])
-    assert "seeds' sd" in st.claim(one, maple)[0]
-    assert "seeds' sd" not in st.claim(one, _row("wipe", "M", "maple", [1.0], [5.0]))[0]
+    assert st.force_interval(one, maple) is None
+    assert "one seed: no interval, within noise" in st.claim(one, maple)[0]
 
 
 def test_only_like_for_like_pairs_are_counted():
-    rows = [_row("push", "impedance", "main", [0.8], [1.3]),
-            _row("push", "impedance + labels", "variant", [0.96], [1.0], learner="--labels"),
-            _row("push", "MAPLE", "maple", [0.85], [1.2])]
+    rows = [_row("push", "impedance", "main", [0.8, 0.8], [1.3, 1.31]),
+            _row("push", "impedance + labels", "variant", [0.96, 0.96], [1.0, 1.01],
+                 learner="--labels"),
+            _row("push", "MAPLE", "maple", [0.85, 0.85], [1.2, 1.21])]
     text = st.render(rows)
     assert "not like for like, MAPLE ran without `--labels`" in text
     # the labelled arm would satisfy the claim, but its MAPLE pair lacks its options
     assert "Like for like, it holds on 0 of 1 tasks." in text
-    rows.append(_row("push", "MAPLE + labels", "maple", [0.9], [1.1], learner="--labels"))
+    rows.append(_row("push", "MAPLE + labels", "maple", [0.9, 0.9], [1.1, 1.11],
+                     learner="--labels"))
     assert "Like for like, it holds on 1 of 1 tasks (push)." in st.render(rows)
+    rows[-1]["seeds"] = rows[-1]["seeds"][:1]  # one seed: no force interval
+    assert "it holds on 0 of 1 tasks; within noise on 1 (push)." in st.render(rows)
 
 
 def test_the_shipped_records_are_well_formed():

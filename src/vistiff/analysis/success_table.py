@@ -22,11 +22,15 @@ each of at least 3 seeds meets issue 10's target for the task.
 The claim (equal or better success with lower mean contact force) is tested for each
 impedance arm against the task's MAPLE row trained with the same learner options
 (``learner``: what the arm adds to the task's recipe, such as ``--actor-ema 0.01``),
-else against the MAPLE row without any, marked as not like for like: it holds when the
-impedance arm's mean success is at least MAPLE's and its mean contact force is below
-MAPLE's. The force gap is set against the larger seed-to-seed standard deviation of the
-two rows. The closing count is over like-for-like pairs of the method's arms only; the
-ablations' sentences follow it, uncounted.
+else against the MAPLE row without any, marked as not like for like. Both differences
+(impedance − MAPLE) get a 95 % percentile-bootstrap interval (:data:`BOOTSTRAP`
+resamples, seeded): success over seeds × episodes (seeds resampled, then each seed's
+:data:`EPISODES` evaluation episodes, from its success rate), mean contact force over
+seeds. A difference is "higher" or "lower" only when its interval excludes 0, else
+"within noise"; a row with one seed has no force interval. The claim **holds** when
+success is not lower and force is lower, **does not hold** when success is lower or
+force higher, and is **within noise** otherwise. The closing count is over like-for-like
+pairs of the method's arms only; the ablations' sentences follow it, uncounted.
 """
 
 from __future__ import annotations
@@ -116,33 +120,64 @@ def _seeds(row: dict) -> str:
     return f"{n} seed" + ("" if n == 1 else "s")
 
 
-def _spread(imp: dict, maple: dict, gap: float) -> str:
-    """The force gap set against the larger seed-to-seed sd of the two rows, so that a
-    verdict decided by less than the seeds' own scatter reads as such."""
-    forces = (values(r, "mean_force_N") for r in (imp, maple))
-    sds = [float(np.std(v, ddof=1)) for v in forces if len(v) >= 2]
-    if not sds:
-        return ""
-    where = "inside" if abs(gap) < max(sds) else "outside"
-    return f"; a gap of {gap:+.2f} N, {where} the seeds' sd of {max(sds):.2f} N"
+EPISODES = 50  # each seed's evaluation: 50 fresh seeds
+BOOTSTRAP, LEVEL = 4000, 0.95
 
 
-def claim(imp: dict, maple: dict) -> tuple[str, bool]:
-    """The paper's claim for one impedance arm against MAPLE: a sentence, and whether
-    it holds."""
-    # rounded so that equal rates from different seed lists compare equal
-    s_i, s_m = (round(float(np.mean(values(r, "success"))), 9) for r in (imp, maple))
+def _interval(diff: np.ndarray) -> tuple[float, float]:
+    lo, hi = np.percentile(diff, [50 * (1 - LEVEL), 50 * (1 + LEVEL)])
+    return float(lo), float(hi)
+
+
+def success_interval(imp: dict, maple: dict, seed: int = 0) -> tuple[float, float]:
+    """95 % interval of the success difference (imp − maple, fraction) over seeds ×
+    episodes: seeds resampled, then each resampled seed's episodes (binomial at its rate)."""
+    rng = np.random.default_rng(seed)
+    means = []
+    for row in (imp, maple):
+        p = np.asarray(values(row, "success"), dtype=float)
+        pick = p[rng.integers(0, p.size, (BOOTSTRAP, p.size))]
+        means.append((rng.binomial(EPISODES, pick) / EPISODES).mean(axis=1))
+    return _interval(means[0] - means[1])
+
+
+def force_interval(imp: dict, maple: dict, seed: int = 0) -> tuple[float, float] | None:
+    """95 % interval of the mean-force difference (imp − maple, N) over seeds; None when a
+    row has fewer than 2 seeds with a force."""
+    rng = np.random.default_rng(seed)
+    forces = [np.asarray(values(r, "mean_force_N"), dtype=float) for r in (imp, maple)]
+    if min(f.size for f in forces) < 2:
+        return None
+    means = [f[rng.integers(0, f.size, (BOOTSTRAP, f.size))].mean(axis=1) for f in forces]
+    return _interval(means[0] - means[1])
+
+
+def _side(iv: tuple[float, float] | None, up: str, down: str) -> str:
+    if iv is None or iv[0] <= 0 <= iv[1]:
+        return "within noise"
+    return up if iv[0] > 0 else down
+
+
+def claim(imp: dict, maple: dict) -> tuple[str, bool | None]:
+    """The paper's claim for one impedance arm against MAPLE: a sentence, and whether it
+    holds (True), does not (False), or is within noise (None)."""
+    s_i, s_m = (float(np.mean(values(r, "success"))) for r in (imp, maple))
     f_i, f_m = (float(np.mean(values(r, "mean_force_N"))) for r in (imp, maple))
-    success = ("higher" if s_i > s_m else "equal" if s_i == s_m else "lower")
-    force = ("lower" if f_i < f_m else "not lower") + _spread(imp, maple, f_i - f_m)
-    holds = s_i >= s_m and f_i < f_m
-    extras = imp.get("learner", "")
-    fair = extras == maple.get("learner", "")
+    s_iv, f_iv = success_interval(imp, maple), force_interval(imp, maple)
+    success, force = _side(s_iv, "higher", "lower"), _side(f_iv, "higher", "lower")
+    holds = (False if success == "lower" or force == "higher"
+             else True if force == "lower" else None)
+    f_text = (f"{f_i - f_m:+.2f} [{f_iv[0]:+.2f}, {f_iv[1]:+.2f}] N" if f_iv is not None
+              else f"{f_i - f_m:+.2f} N, one seed: no interval")
+    word = {True: "holds", False: "does not hold", None: "is within noise"}[holds]
+    fair = imp.get("learner", "") == maple.get("learner", "")
     return (f"- {imp['task']}, {imp['arm']} ({_seeds(imp)}) against "
             f"{maple['arm']} ({_seeds(maple)}): success {100 * s_i:.1f} % against "
-            f"{100 * s_m:.1f} % ({success}), mean contact force {f_i:.2f} N against "
-            f"{f_m:.2f} N ({force}): the claim {'holds' if holds else 'does not hold'}"
-            + ("." if fair else f"; not like for like, MAPLE ran without `{extras}`.")), holds
+            f"{100 * s_m:.1f} % ({100 * (s_i - s_m):+.1f} [{100 * s_iv[0]:+.1f}, "
+            f"{100 * s_iv[1]:+.1f}] points, {success}), mean contact force {f_i:.2f} N "
+            f"against {f_m:.2f} N ({f_text}, {force}): the claim {word}"
+            + ("." if fair else f"; not like for like, MAPLE ran without "
+               f"`{imp.get('learner', '')}`.")), holds
 
 
 def _maple_for(imp: dict, rows: list[dict]) -> dict | None:
@@ -156,11 +191,11 @@ def _maple_for(imp: dict, rows: list[dict]) -> dict | None:
     return None
 
 
-def _claims(rows: list[dict]) -> tuple[list[str], dict[str, list[bool]]]:
+def _claims(rows: list[dict]) -> tuple[list[str], dict[str, list[bool | None]]]:
     """The claim's sentence for each arm of the method that has a MAPLE row, and per
-    task whether it holds for each like-for-like pair (tasks in the rows' order)."""
+    task its outcome for each like-for-like pair (tasks in the rows' order)."""
     sentences: list[str] = []
-    fair: dict[str, list[bool]] = {}
+    fair: dict[str, list[bool | None]] = {}
     for imp in (r for r in rows if r["role"] in ("main", "variant")):
         maple = _maple_for(imp, rows)
         if maple is None:
@@ -173,11 +208,16 @@ def _claims(rows: list[dict]) -> tuple[list[str], dict[str, list[bool]]]:
 
 
 def verdict(rows: list[dict]) -> str:
-    """The closing count: "Like for like, it holds on N of M tasks (...)."."""
+    """The closing count: "Like for like, it holds on N of M tasks (...); within noise on
+    K (...)."."""
     fair = _claims(rows)[1]
-    tasks_held = [t for t, h in fair.items() if any(h)]
-    return (f"Like for like, it holds on {len(tasks_held)} of {len(fair)} tasks"
-            + (f" ({', '.join(tasks_held)})." if tasks_held else "."))
+    held = [t for t, h in fair.items() if True in h]
+    noise = [t for t, h in fair.items() if True not in h and None in h]
+    text = (f"Like for like, it holds on {len(held)} of {len(fair)} tasks"
+            + (f" ({', '.join(held)})" if held else ""))
+    if noise:
+        text += f"; within noise on {len(noise)} ({', '.join(noise)})"
+    return text + "."
 
 
 def render(rows: list[dict]) -> str:

@@ -48,6 +48,9 @@ def experiment(
     force: Annotated[bool, typer.Option(
         "--force", help="Replace an existing OUT (groove, screw, force, cut: each run writes "
         "into a staging folder beside OUT and renames it when done).")] = False,
+    demos: Annotated[Path | None, typer.Option(
+        help="cut: learn from these recorded demonstrations (e.g. `vistiff teach cut "
+             "--stiffness emg`) instead of the simulated teacher.")] = None,
 ) -> None:
     """Run one of the papers' experiments end to end.
 
@@ -88,8 +91,14 @@ def experiment(
         _experiment_hrl(out, quick, seed, tasks, seeds, steps, minutes, video, workers, ray,
                         recipe)
     else:
+        if demos is not None and name != "cut":
+            console.print(f"[red]error:[/red] --demos is for the cut experiment, not {name}")
+            raise typer.Exit(2)
         try:
-            _EXPERIMENT_SUMMARIES[name](out, quick, seed, video, force)
+            if name == "cut":
+                _experiment_cut(out, quick, seed, video, force, demos)
+            else:
+                _EXPERIMENT_SUMMARIES[name](out, quick, seed, video, force)
         except VistiffError as exc:
             console.print(f"[red]error:[/red] {escape(str(exc))}")
             raise typer.Exit(2) from None
@@ -144,11 +153,11 @@ def _experiment_force(out: Path, quick: bool, seed: int, video: bool,
 
 
 def _experiment_cut(out: Path, quick: bool, seed: int, video: bool,
-                    force: bool = False) -> None:
+                    force: bool = False, demos: Path | None = None) -> None:
     """Run ``vistiff experiment cut`` and print every axis and the paper's comparison."""
     from vistiff.experiments import cut, verdicts
 
-    metrics = cut.run(out, quick=quick, seed=seed, video=video, force=force)
+    metrics = cut.run(out, quick=quick, seed=seed, video=video, force=force, demos=demos)
     _print_profiles(metrics)
     for label, d in metrics["paper_baseline"].items():
         console.print(f"  vs {label}: {verdicts.axes_sentence(d)}")

@@ -70,7 +70,10 @@ def draw(out: Path, demos, origins, teacher, skill, logs: dict, m: dict, k_min: 
 
     _stage_one(out, demos, origins, skill, plt)
     _stage_two(out, demos, origins, skill, k_min, k_max, plt)
-    _emg(out, teacher, plt)
+    if teacher is not None:
+        _emg(out, teacher, plt)
+    else:
+        _emg_recorded(out, demos[0], plt)
     _reproduction(out, {name.replace("_", " ") + ("" if name == "learned" else " N/m"): log
                         for name, log in logs.items()}, plt)
     _trials(out, m, plt)
@@ -138,6 +141,32 @@ def _emg(out: Path, teacher, plt) -> None:
     for a in ax[:3]:
         a.legend(fontsize=7)
     fig.suptitle("Demonstration 1: the teacher's muscles and the sEMG chain")
+    fig.tight_layout()
+    fig.savefig(out / "cut_emg.png", dpi=110)
+    plt.close(fig)
+
+
+def _emg_recorded(out: Path, demo, plt) -> None:
+    """A recorded demonstration's sEMG chain (``emg_raw`` and ``emg`` streams), or its
+    commanded stiffness alone when it has none."""
+    raw, emg = demo.streams.get("emg_raw"), demo.streams.get("emg")
+    fig, ax = plt.subplots(3 if emg is not None else 1, 1, figsize=(9, 7), sharex=True,
+                           squeeze=False)
+    ax = ax[:, 0]
+    if emg is not None and raw is not None:
+        for c in range(raw["raw"].shape[1]):
+            ax[0].plot(raw["time"], raw["raw"][:, c], lw=0.3, label=f"channel {c}")
+            ax[1].plot(emg["time"], emg["rms"][:, c], label=f"channel {c} RMS (MVC)")
+        ax[2].plot(emg["time"], emg["stiffness"], label="stiffness from the muscles")
+        ax[0].set_ylabel("raw sEMG")
+        ax[1].set_ylabel("activation")
+        ax[0].legend(fontsize=7)
+        ax[1].legend(fontsize=7)
+    ax[-1].plot(demo["time"], demo["cmd_stiffness"][:, 2], lw=0.8, label="commanded K_z")
+    ax[-1].set_ylabel("stiffness [N/m]")
+    ax[-1].set_xlabel("time [s]")
+    ax[-1].legend(fontsize=7)
+    fig.suptitle(f"Recorded demonstration {demo.name}: the stiffness channel")
     fig.tight_layout()
     fig.savefig(out / "cut_emg.png", dpi=110)
     plt.close(fig)

@@ -13,8 +13,8 @@ def demo_sentence(m: dict) -> str:
     """How many demonstrations cut through (from the material's state), and their force."""
     d = m["demo_outcomes"]
     cut = [o for o in d if o["cut_through"]]
-    when = (f", severed {np.mean([o['severed_at'] for o in cut]):.2f} s into the demonstration "
-            "on average" if cut else "")
+    at = [o["severed_at"] for o in cut if np.isfinite(o["severed_at"])]  # unknown if recorded
+    when = (f", severed {np.mean(at):.2f} s into the demonstration on average" if at else "")
     f = m["demo_cutting_force"]
     lo, hi = f["paper_range"]
     med = [x for x in f["median"] if np.isfinite(x)]

@@ -19,6 +19,7 @@ verdicts from :mod:`vistiff.experiments.verdicts`).
 from __future__ import annotations
 
 import copy
+import shutil
 from contextlib import nullcontext
 from pathlib import Path
 
@@ -31,6 +32,7 @@ from vistiff.experiments import _cut_figures, output, verdicts
 from vistiff.experiments import _cut_trials as trials
 from vistiff.experiments._cut_report import report
 from vistiff.experiments._films import Films
+from vistiff.errors import InvalidArgumentError
 from vistiff.experiments._options import check_options
 from vistiff.skills import DualStageSkill, save_skill
 from vistiff.tasks.cut import BOARD_TOP
@@ -121,6 +123,38 @@ def _demonstrate(out: Path, n: int, seed: int, progress, bar, films: Films,
     return load_demos(path), origins, teachers, outcomes
 
 
+def _recorded(out: Path, path: Path, progress, bar) -> tuple:
+    """Recorded demonstrations of cut (e.g. taught with live sEMG): the demos, their bars'
+    origins (rebuilt from each demo's scene seed), no teacher, and their outcomes."""
+    demos = [d for d in load_demos(path) if d.attrs["complete"]]
+    if len(demos) < 2:
+        raise InvalidArgumentError(f"{path} holds {len(demos)} complete demonstration(s); "
+                                   "the dual-stage model needs at least 2")
+    origins, outcomes = [], []
+    for d in demos:
+        where = f"{path}:{d.name}"
+        if d.attrs["task"] != "cut" or int(d.attrs["seed"]) < 0:
+            raise InvalidArgumentError(f"{where} is a demonstration of {d.attrs['task']!r} "
+                                       f"with seed {d.attrs['seed']}; cut with its scene's "
+                                       "seed is needed")
+        k = d["cmd_stiffness"][:, 2]
+        if k.min() < K_MIN - 1e-6 or k.max() > K_MAX + 1e-6:
+            raise InvalidArgumentError(f"{where} commands {k.min():.0f}-{k.max():.0f} N/m; the "
+                                       f"model maps the paper's {K_MIN:.0f}-{K_MAX:.0f} N/m")
+        task = vistiff.make("cut", seed=int(d.attrs["seed"]))
+        origins.append(trials.origin(task))
+        # The material's state at the end was recorded as the outcome; when it was severed
+        # is not, so the demonstrations' cutting force counts the whole time in the bar.
+        outcomes.append({"seed": int(d.attrs["seed"]),
+                         "cut_through": bool(d.attrs.get("outcome_success", False)),
+                         "severed_at": float("nan"), "thickness": task.thickness,
+                         "threshold": task.threshold, "viscosity": task.viscosity,
+                         "segments": []})
+        progress.advance(bar)
+    shutil.copyfile(path, out / "demos.h5")
+    return demos, origins, [None] * len(demos), outcomes
+
+
 def _learn(demos, origins) -> DualStageSkill:
     """The dual-stage model in the frame of the cut (demos shifted by their bar's origin)."""
     data = [{"time": d["time"], "cmd_pos": d["cmd_pos"] - o, "tcp_pos": d["tcp_pos"] - o,
@@ -165,7 +199,8 @@ def _evaluate(skill: DualStageSkill, seeds: list[int], sweep: tuple[float, ...],
 
 @output.staged_output
 def run(out: Path | str, quick: bool = False, seed: int = 0, show_progress: bool = True,
-        video: bool = False, teacher: str = "instructed", workers: int | None = None) -> dict:
+        video: bool = False, teacher: str = "instructed", workers: int | None = None,
+        demos: Path | str | None = None) -> dict:
     """Demonstrate, learn the dual-stage model, cut unseen bars with it and with the sweep.
 
     Parameters
@@ -188,17 +223,28 @@ def run(out: Path | str, quick: bool = False, seed: int = 0, show_progress: bool
     workers : int, optional
         Processes for the trials (1-64); default: the cores this process may use, at
         most 2. The outcomes do not depend on it.
+    demos : path, optional
+        Learn from these recorded demonstrations of cut (a demo file, e.g. from
+        ``vistiff teach cut --stiffness emg``; the complete ones, ≥ 2) instead of the
+        simulated teacher; the trials are the same.
     """
     workers = check_options(workers, teacher, TEACHERS, seed)
     films = Films(out, video)
     n_demos, n_trials = COUNTS["quick" if quick else "full"]
+    if demos is not None:
+        demos = Path(demos)
+        n_demos = len([d for d in load_demos(demos) if d.attrs["complete"]])
+        teacher = f"recorded ({demos.name})"
     sweep = QUICK_SWEEP if quick else SWEEP
     seeds = [trial_seed(seed, j) for j in range(n_trials)]
     with progress_bar(show_progress) as progress:
         bar = progress.add_task("cut: demonstrations", total=n_demos + n_trials * (1 + len(sweep)))
-        demos, origins, teachers, demo_outcomes = _demonstrate(out, n_demos, seed, progress, bar,
-                                                               films, teacher)
-        skill = _learn(demos, origins)
+        if demos is None:
+            recorded, origins, teachers, demo_outcomes = _demonstrate(
+                out, n_demos, seed, progress, bar, films, teacher)
+        else:
+            recorded, origins, teachers, demo_outcomes = _recorded(out, demos, progress, bar)
+        skill = _learn(recorded, origins)
         verdict, logs = _evaluate(skill, seeds, sweep, seed, films, progress, bar, workers)
     learned = verdict["outcomes"]["learned"]
     metrics = {**verdict,
@@ -206,10 +252,10 @@ def run(out: Path | str, quick: bool = False, seed: int = 0, show_progress: bool
                                      for key in ("max", "final")},
                "demonstrations": n_demos, "teacher": teacher, "demo_outcomes": demo_outcomes,
                "demo_cut_through": [o["cut_through"] for o in demo_outcomes],
-               "demo_cutting_force": _cut_figures.cutting_force(demos, demo_outcomes),
-               "stage1": _cut_figures.stage1_fit(demos, origins, skill),
+               "demo_cutting_force": _cut_figures.cutting_force(recorded, demo_outcomes),
+               "stage1": _cut_figures.stage1_fit(recorded, origins, skill),
                "trial_seeds": seeds, "seed": seed, "quick": quick}
-    _cut_figures.draw(out, demos, origins, teachers[0], skill, logs, metrics, K_MIN, K_MAX)
+    _cut_figures.draw(out, recorded, origins, teachers[0], skill, logs, metrics, K_MIN, K_MAX)
     world = in_world(skill, trials.origin(vistiff.make("cut", seed=seeds[0])))
     save_skill(out / "skill.npz", world, task="cut", seed=seeds[0],
                source="cut experiment: the dual-stage skill moved onto the first trial bar")
