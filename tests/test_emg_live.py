@@ -159,3 +159,23 @@ def test_a_calibration_of_another_layout_is_refused():
 
     with pytest.raises(CalibrationError, match="3 channels, not its 2"):
         LiveEMG(ThreeChannels(np.zeros((10, 3))), calibration_for())
+
+
+def test_the_teach_overlay_shows_activation_stiffness_and_health():
+    import vistiff
+    from vistiff.teach import KeyboardDevice
+    from vistiff.teach.emg_live import EMGStiffnessDevice
+    from vistiff.teach.overlay import teach_overlay
+
+    src = ClockSource(_raw(0.5, 2.0))
+    live = LiveEMG(src, calibration_for())
+    live.start(0.0)
+    _drive(live, src, 0.5)
+    dev = EMGStiffnessDevice(KeyboardDevice(), live)
+    labels, values = teach_overlay(vistiff.make("cut", seed=0), dev, 0.5, 5.0)
+    row = values.splitlines()[labels.splitlines().index("sEMG")]
+    k = 300.0 + 2200.0 * live.channel
+    assert f"a = {live.channel:.2f}" in row and f"K = {k:.0f} N/m" in row
+    rate = float(row.split("|")[1].split("Hz")[0])
+    assert 990 <= rate <= 1000 and row.endswith("ok")  # 0.5 s of 2 kHz in the last second
+    assert "stiffness channel" not in labels and "stiffness up / down" not in values

@@ -28,11 +28,11 @@ import numpy as np
 import vistiff
 from vistiff._progress import progress as progress_bar
 from vistiff.data import DemoRecorder, load_demos
+from vistiff.errors import InvalidArgumentError
 from vistiff.experiments import _cut_figures, output, verdicts
 from vistiff.experiments import _cut_trials as trials
 from vistiff.experiments._cut_report import report
 from vistiff.experiments._films import Films
-from vistiff.errors import InvalidArgumentError
 from vistiff.experiments._options import check_options
 from vistiff.skills import DualStageSkill, save_skill
 from vistiff.tasks.cut import BOARD_TOP
