@@ -179,3 +179,33 @@ def test_the_teach_overlay_shows_activation_stiffness_and_health():
     rate = float(row.split("|")[1].split("Hz")[0])
     assert 990 <= rate <= 1000 and row.endswith("ok")  # 0.5 s of 2 kHz in the last second
     assert "stiffness channel" not in labels and "stiffness up / down" not in values
+
+
+@pytest.mark.slow
+def test_teach_from_a_recording_replayed_at_real_time(tmp_path):
+    from typer.testing import CliRunner
+
+    from vistiff.cli import app
+
+    raw = _raw(0.5, 4.0)
+    t = np.arange(raw.shape[0]) / FS
+    np.savetxt(tmp_path / "emg.csv", np.column_stack((t, raw)), delimiter=",",
+               header="time,flexor,extensor", comments="")
+    calibration_for().save(tmp_path / "cal.json")
+    result = CliRunner().invoke(app, [
+        "teach", "cut", "--device", "scripted", "--stiffness", "emg", "--emg",
+        f"file:{tmp_path / 'emg.csv'}", "--calibration", str(tmp_path / "cal.json"),
+        "--headless", "--seconds", "2", "--out", str(tmp_path / "d.h5")])
+    assert result.exit_code == 0, result.output
+    demo = load_demos(tmp_path / "d.h5")[0]
+    assert demo.attrs["complete"] and demo.attrs["emg_source"] == "file:emg.csv"
+    e = demo.streams["emg"]
+    assert abs(np.mean(e["activation"][e["time"] > 0.5]) - 0.5) < 0.06
+    # A recording shorter than the demonstration ends it, kept: the stream is lost.
+    result = CliRunner().invoke(app, [
+        "teach", "cut", "--device", "scripted", "--stiffness", "emg", "--emg",
+        f"file:{tmp_path / 'emg.csv'}", "--calibration", str(tmp_path / "cal.json"),
+        "--headless", "--seconds", "6", "--out", str(tmp_path / "d.h5")])
+    assert result.exit_code == 0 and "recording ended" in " ".join(result.output.split())
+    last = load_demos(tmp_path / "d.h5")[-1]
+    assert not last.attrs["complete"] and 3.5 < last["time"][-1] < 4.1
