@@ -132,3 +132,40 @@ def data_info(
     console.print(f"  stiffness: {r['translational_N_per_m'][0]:.0f}–"
                   f"{r['translational_N_per_m'][1]:.0f} N/m, {r['rotational_Nm_per_rad'][0]:.0f}–"
                   f"{r['rotational_Nm_per_rad'][1]:.0f} Nm/rad")
+
+
+@data_app.command("view")
+def data_view(
+    path: Annotated[Path, typer.Argument(help="Demo file, eval --record folder, experiment "
+                                              "output folder or LeRobot folder.")],
+    episode: Annotated[int, typer.Option(help="Which episode (0 = the first).")] = 0,
+    out: Annotated[Path | None, typer.Option(help="Rerun recording to write (.rrd); default "
+                                                  "PATH's name + -<episode>.rrd.")] = None,
+    spawn: Annotated[bool, typer.Option(help="Open the Rerun viewer instead of writing a "
+                                             "file (needs a display).")] = False,
+    force: Annotated[bool, typer.Option(help="Replace an existing OUT.")] = False,
+) -> None:
+    """One episode in Rerun: the scene moving, the commanded and actual TCP, the stiffness
+    ellipsoid, the wrench, the primitive calls and the sEMG on one timeline (needs
+    pip install 'vistiff\\[viz]'; open the file with `rerun FILE.rrd`)."""
+    from vistiff.errors import VistiffError
+    from vistiff.viz import files
+
+    if out is None and not spawn:
+        out = Path(f"{path.stem if path.is_file() else path.name}-{episode}.rrd")
+    if out is not None and out.exists() and not force:
+        console.print(f"[red]error:[/red] {escape(str(out))} exists; pass --force to replace it")
+        raise typer.Exit(2)
+    try:
+        with _warnings_shown():
+            chosen = files.pick(files.load_episodes(path), episode, path)
+            stats = files.write_recording(chosen, None if spawn else out, spawn, str(path))
+    except (VistiffError, ValueError, ImportError) as exc:
+        console.print(f"[red]error:[/red] {escape(str(exc))}")
+        raise typer.Exit(2) from None
+    scene = {"moving": "the scene moving (recorded joint positions)",
+             "static": "the scene at its start (this file has no joint positions)",
+             "none": "no scene (a task vistiff does not know)"}[stats["scene"]]
+    where = "the viewer" if spawn else f"[bold]{out}[/bold] ({stats['bytes'] / 1e6:.2f} MB)"
+    console.print(f"{chosen.name}: {stats['steps']} steps, {stats['geoms']} geoms, {scene} → "
+                  f"{where} in {stats['seconds']:.2f} s")

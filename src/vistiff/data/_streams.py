@@ -56,7 +56,7 @@ def check_rows(name: str, spec: dict[str, tuple[int, ...]],
     if set(rows) != set(spec):
         raise InvalidArgumentError(f"stream {name!r} takes exactly the columns {sorted(spec)}, "
                                    f"got {sorted(rows)}")
-    out = {c: np.asarray(v, dtype=np.float64) for c, v in rows.items()}
+    out = {c: np.array(v, dtype=np.float64) for c, v in rows.items()}  # a copy: rows are buffered
     n = {c: v.shape[0] if v.ndim else -1 for c, v in out.items()}
     for c, v in out.items():
         if v.shape[1:] != spec[c] or v.ndim != 1 + len(spec[c]):

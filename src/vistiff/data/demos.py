@@ -25,7 +25,9 @@ Layout (robomimic-like, plus stiffness)::
                        primitive_success, reward
       optional side streams at their own rate (``DemoRecorder.start(streams=...)``), each a
       subgroup with ``attrs["kind"] = "stream"`` of equal-length float columns, e.g.
-        emg/           the live sEMG of ``vistiff teach --stiffness emg``
+        sim/           time, qpos (N, nq): the simulation's whole state at each sample
+                       (teleoperation and ``eval --record``), for redrawing the scene
+        emg_raw/, emg/ the live sEMG of ``vistiff teach --stiffness emg``
                        (:mod:`vistiff.teach.emg_live`)
 
 Each demonstration is recorded with the file in SWMR mode and flushed at least
@@ -319,7 +321,8 @@ def _next_name(f: h5py.File) -> str:
 
 
 def write_demo(path: str | Path, attrs: dict[str, Any], fields: dict[str, np.ndarray],
-               calls: dict[str, np.ndarray] | None = None, complete: bool = True) -> str:
+               calls: dict[str, np.ndarray] | None = None, complete: bool = True,
+               streams: dict[str, dict[str, np.ndarray]] | None = None) -> str:
     """Append one complete demonstration held in memory (e.g. an HRL evaluation episode).
 
     Parameters
@@ -334,6 +337,8 @@ def write_demo(path: str | Path, attrs: dict[str, Any], fields: dict[str, np.nda
         The per-call table, every column of :data:`CALL_FIELDS`.
     complete : bool
         Whether the recording ran to its end (an episode cut short stores False).
+    streams : dict, optional
+        Side streams: name → column → (N, …) array (all columns of a stream the same N).
 
     Returns
     -------
@@ -363,6 +368,9 @@ def write_demo(path: str | Path, attrs: dict[str, Any], fields: dict[str, np.nda
                                        f"{list(CALL_FIELDS)}, got {sorted(calls)}")
         calls = {k: np.asarray(v, dtype=CALL_FIELDS[k]) for k, v in calls.items()}
         _check_calls(str(path), calls, arrays)
+    spec = _streams.check_spec({n: {c: np.shape(v)[1:] for c, v in cols.items()}
+                                for n, cols in (streams or {}).items()}, FIELDS)
+    blocks = {n: _streams.check_rows(n, spec[n], cols) for n, cols in (streams or {}).items()}
     if not path.exists():
         _create_file(path)
     with h5py.File(path, "a", libver="latest") as f:
@@ -375,6 +383,10 @@ def write_demo(path: str | Path, attrs: dict[str, Any], fields: dict[str, np.nda
             g.create_dataset(key, data=value, fletcher32=True)
         for key, value in (calls or {}).items():
             g.create_dataset(f"calls/{key}", data=value, fletcher32=True)
+        for name, cols in blocks.items():
+            g.create_group(name).attrs["kind"] = "stream"
+            for key, value in cols.items():
+                g.create_dataset(f"{name}/{key}", data=value, fletcher32=True)
         # Last: a write cut short leaves a demo marked incomplete.
         g.create_dataset("complete", data=np.full(1, int(complete), dtype="i1"))
     return name

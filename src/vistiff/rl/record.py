@@ -58,7 +58,7 @@ class EpisodeRecorder:
 
     def on_reset(self, env: PrimitiveEnv) -> None:
         self._write(complete=False)
-        self._steps = {k: [] for k in _STEP_KEYS}
+        self._steps = {k: [] for k in (*_STEP_KEYS, "qpos")}
         self._calls = {k: [] for k in _CALL_KEYS}
         # Read now: the attributes are written after the episode, perhaps after a reset.
         self._summary = {"seed": -1 if env.task.seed is None else int(env.task.seed),
@@ -76,7 +76,7 @@ class EpisodeRecorder:
                   "wrench": robot.wrench(), "gripper": robot.gripper_width(),
                   "cmd_gripper": robot.gripper_command(),
                   "primitive": env.names.index(step.primitive), "primitive_call": step.call,
-                  "reward": step.reward}
+                  "reward": step.reward, "qpos": task.data.qpos.copy()}
         for key, value in sample.items():
             self._steps[key].append(value)
 
@@ -125,9 +125,13 @@ class EpisodeRecorder:
                  "record_hz": 1.0 / (env.library.physics_steps * env.task.timestep),
                  "primitive_names": list(env.names), "param_dims": list(env.param_dims),
                  **self._summary, **self.attrs}
+        qpos = np.asarray(steps.pop("qpos"))
         fields = {k: np.asarray(v) for k, v in steps.items()}
         calls = {k: np.asarray(v) for k, v in self._calls.items()}
-        self.written.append(write_demo(self.path, attrs, fields, calls, complete=complete))
+        # The whole state per step, so that a viewer can redraw the scene (vistiff.viz).
+        sim = {"sim": {"time": fields["time"], "qpos": qpos}}
+        self.written.append(write_demo(self.path, attrs, fields, calls, complete=complete,
+                                       streams=sim))
 
 
 def record_evaluation(env: PrimitiveEnv, policy: Policy, episodes: int, seed: int,

@@ -66,6 +66,7 @@ class TeleopLoop:
         observe = getattr(dev, "observe", None)  # a device that also watches the robot
         if rec is not None:  # a device with side streams (live sEMG) declares and writes them
             streams, attrs = dev.record_spec() if hasattr(dev, "record_spec") else ({}, {})
+            streams = {"sim": {"time": (), "qpos": (task.model.nq,)}, **streams}
             rec.start(task.name, task.seed, dev.name, 1.0 / dt, 1.0 / (dt * self.record_every),
                       streams=streams, attrs=attrs)
             if hasattr(dev, "record_to"):
@@ -98,6 +99,8 @@ class TeleopLoop:
                                cmd_stiffness=k, tcp_pos=tcp_pos, tcp_quat=tcp_quat,
                                tcp_twist=task.robot.tcp_twist(), wrench=task.robot.wrench(),
                                gripper=task.robot.gripper_width())
+                    # The whole state, so that a viewer can redraw the scene (vistiff.viz).
+                    rec.append_stream("sim", time=[task.time - t0], qpos=task.data.qpos[None])
                 if until is not None and until(task.time - t0):
                     break
             ok = True

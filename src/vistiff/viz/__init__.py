@@ -1,0 +1,24 @@
+"""Episodes in Rerun: the scene, the TCP, the stiffness ellipsoid, the wrench, the calls and
+the sEMG on one timeline (``rerun-sdk``, the ``vistiff[viz]`` extra).
+
+* :func:`~vistiff.viz.episode.log_episode` writes one recorded episode (a demo file's
+  ``demo_<i>``, an ``eval --record`` episode, a LeRobot episode);
+* :class:`~vistiff.viz.live.LiveRerun` streams a running loop at a lower rate;
+* the maps from physics to pictures are in :mod:`vistiff.viz.maps`.
+"""
+
+from __future__ import annotations
+
+from vistiff.errors import InvalidArgumentError
+
+VIZ_EXTRA = 'pip install "vistiff[viz]"'
+
+
+def require_rerun():
+    """The ``rerun`` module, or an error naming the extra that installs it."""
+    try:
+        import rerun as rr
+    except ImportError as exc:
+        raise InvalidArgumentError(f"Rerun recordings need the optional package rerun-sdk: "
+                                   f"{VIZ_EXTRA} ({exc})") from exc
+    return rr
