@@ -142,3 +142,46 @@ def test_without_rerun_the_error_names_the_extra(monkeypatch):
     monkeypatch.setitem(sys.modules, "rerun", None)
     with pytest.raises(ValueError, match=r'pip install "vistiff\[viz\]"'):
         require_rerun()
+
+
+def test_teach_streams_live_at_the_documented_rate(tmp_path):
+    out = tmp_path / "live.rrd"
+    result = CliRunner().invoke(app, ["teach", "cut", "--device", "scripted", "--headless",
+                                      "--seconds", "2", "--out", str(tmp_path / "d.h5"),
+                                      "--rerun", str(out)])
+    assert result.exit_code == 0, result.output
+    t, tcp = read(out, "/world/tcp/actual", "Points3D:positions")
+    assert len(tcp) == round(2.0 * 30)  # 30 Hz of simulated time, every 33rd tick
+    np.testing.assert_allclose(np.diff(t), 0.033, atol=1e-6)
+    demo = load_demos(tmp_path / "d.h5")[0]
+    # Where a log and a 100 Hz demo sample fall on the same tick (every 10th log, from the
+    # 7th: 0.231 s, 0.561 s, …), the logged TCP and ellipsoid are the recorded ones.
+    _, half = read(out, "/world/stiffness", "Ellipsoids3D:half_sizes")
+    same = [(n, int(np.argmin(np.abs(demo["time"] - tn)))) for n, tn in enumerate(t)]
+    same = [(n, i) for n, i in same if abs(demo["time"][i] - t[n]) < 1e-6]
+    assert len(same) >= 5
+    for n, i in same:
+        np.testing.assert_allclose(tcp[n][0], demo["tcp_pos"][i], atol=1e-6)
+        np.testing.assert_allclose(sorted(half[n][0]),
+                                   sorted(1e-3 * np.sqrt(demo["cmd_stiffness"][i, :3])),
+                                   rtol=1e-5)
+
+
+def test_eval_records_view_with_the_calls(tmp_path):
+    pytest.importorskip("torch", reason="the shipped policies need PyTorch (vistiff[rl])")
+    result = CliRunner().invoke(app, ["eval", "--pretrained", "lift", "--episodes", "1",
+                                      "--record", str(tmp_path / "ev"), "--rerun",
+                                      str(tmp_path / "live.rrd")])
+    assert result.exit_code == 0, result.output
+    demo = load_demos(tmp_path / "ev" / "episodes.h5")[0]
+    _, live_events = read(tmp_path / "live.rrd", "/events", "TextLog:text")
+    assert len(live_events) == len(demo.calls["primitive"])
+    out = tmp_path / "rec.rrd"
+    result = CliRunner().invoke(app, ["data", "view", str(tmp_path / "ev"), "--out", str(out)])
+    assert result.exit_code == 0 and "scene moving" in " ".join(result.output.split())
+    _, events = read(out, "/events", "TextLog:text")
+    names = list(demo.attrs["primitive_names"])
+    assert [e[0].split(":")[1].split("(")[0].strip() for e in events] == \
+        [names[p] for p in demo.calls["primitive"]]
+    t, ret = read(out, "/plots/return", "Scalars:scalars")
+    np.testing.assert_allclose(ret[-1][0], demo["reward"].sum(), rtol=1e-6)

@@ -135,11 +135,14 @@ def dry_run(skill: Any, backend: Backend, n: int = 5,
 
 
 def play(path: Path | str, backend: Backend, duration: float,
-         limits: SafetyLimits | None = None, calibrate: bool = False) -> dict:
+         limits: SafetyLimits | None = None, calibrate: bool = False,
+         observe: Callable[[RobotState, Command | None], None] | None = None) -> dict:
     """Run the skill file ``path`` on a connected ``backend`` for ``duration`` s.
 
     ``calibrate`` first measures the static load the model does not know and shifts
     the skill's targets for it (:class:`SkillProducer`); ``duration`` includes it.
+    ``observe(state, cmd)``, if given, sees every tick's measured state and the Command
+    produced at it (e.g. :meth:`vistiff.viz.live.LiveRerun.log_state`).
 
     Returns
     -------
@@ -151,7 +154,13 @@ def play(path: Path | str, backend: Backend, duration: float,
     skill = load_skill(path)
     layer = SafetyLayer(backend, limits)
     make = producer(skill, backend.control_period, calibrate)
-    counts = layer.run(make, duration)
+
+    def watched(state: RobotState) -> Command | None:
+        cmd = make(state)
+        observe(state, cmd)  # type: ignore[misc]  # only installed with an observer
+        return cmd
+
+    counts = layer.run(make if observe is None else watched, duration)
     return {"ticks": max(1, round(duration / backend.control_period)), "limits": counts,
             "tcp_position": backend.state().position.tolist(),
             "load_offset_n": None if make.offset is None else make.offset.force.tolist()}

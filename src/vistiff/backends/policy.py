@@ -152,7 +152,7 @@ def policy_env(settings: dict) -> Any:
 
 
 def play_run(source: Path | str, backend: str = "sim", episodes: int = 1, seed: int = 10_000,
-             limits: SafetyLimits | None = None) -> dict:
+             limits: SafetyLimits | None = None, rerun: str | Path | None = None) -> dict:
     """Play a trained policy's deterministic actions for ``episodes`` episodes, every
     Command through the safety layer.
 
@@ -167,6 +167,9 @@ def play_run(source: Path | str, backend: str = "sim", episodes: int = 1, seed: 
         Episodes to play, and the seed of the first.
     limits : SafetyLimits, optional
         The safety layer's limits (default the Panda's).
+    rerun : str or Path, optional
+        Also stream every atomic step to Rerun: ``"spawn"`` or a ``.rrd`` file
+        (:class:`vistiff.viz.live.LiveRerun`, needs ``vistiff[viz]``).
 
     Returns
     -------
@@ -181,7 +184,16 @@ def play_run(source: Path | str, backend: str = "sim", episodes: int = 1, seed: 
     settings, agent = load_policy(source)
     env = policy_env(settings)
     layer = through_backend(env, limits)
-    result = evaluate(env, lambda o: agent.act(o, deterministic=True), episodes, seed=seed)
+    live = None
+    if rerun is not None:
+        from vistiff.viz.live import LiveRerun
+
+        live = LiveRerun(env.task, rerun).attach_env(env)
+    try:
+        result = evaluate(env, lambda o: agent.act(o, deterministic=True), episodes, seed=seed)
+    finally:
+        if live is not None:
+            live.close()
     result.pop("episodes")
     return {"task": settings["task"], "method": settings["method"], **result,
             "limits": layer.counts}

@@ -76,6 +76,28 @@ VideoOption = Annotated[Path | None, typer.Option(
     "force drawn in) of the first episode to this file (needs vistiff\\[video]).")]
 
 
+RerunOption = Annotated[str | None, typer.Option(
+    "--rerun", metavar="spawn|FILE.rrd", help="Also stream the run to Rerun at 30 Hz of "
+    "simulated time (or each atomic step): spawn a viewer, or write FILE.rrd (needs "
+    "vistiff\\[viz]).")]
+
+
+def _live_rerun(task, target: str | None, env=None, emg=None):
+    """A :class:`~vistiff.viz.live.LiveRerun` of ``task`` (on ``env``'s atomic steps when
+    given, else a step hook), or None without ``target``; exit 2 when it cannot start."""
+    if target is None:
+        return None
+    from vistiff.errors import VistiffError
+    from vistiff.viz.live import LiveRerun
+
+    try:
+        live = LiveRerun(task, target, emg=emg)
+    except (VistiffError, ValueError, OSError) as exc:
+        console.print(f"[red]error:[/red] {escape(str(exc))}")
+        raise typer.Exit(2) from None
+    return live.attach_env(env) if env is not None else live.attach()
+
+
 WorkersOption = Annotated[int | None, typer.Option(
     help="Collect experience in N worker processes beside the learner (default: in the "
          "learner's own process). One per free core; the learner needs one too.")]

@@ -12,6 +12,7 @@ from rich.markup import escape
 
 import vistiff
 from vistiff.cli._app import (
+    RerunOption,
     VideoOption,
     _check_video_path,
     _finite,
@@ -44,6 +45,7 @@ def play(
     = 10_000,
     json_out: Annotated[bool, typer.Option("--json", help="Print JSON.")] = False,
     video: VideoOption = None,
+    rerun: RerunOption = None,
 ) -> None:
     """Replay a saved skill on a backend, every Command through the safety layer.
 
@@ -58,14 +60,14 @@ def play(
             console.print("[red]--video films a skill; for a policy use vistiff eval RUN "
                           "--video[/red]")
             raise typer.Exit(2)
-        _play_policy(skill, backend, episodes, seed, dry_run, json_out)
+        _play_policy(skill, backend, episodes, seed, dry_run, json_out, rerun)
         return
     if video is not None and (backend != "sim" or dry_run):
         console.print("[red]--video films the simulation: use it with --backend sim and "
                       "without --dry-run[/red]")
         raise typer.Exit(2)
     result = _play_skill(skill, backend, host, duration, dry_run, task, calibrate, json_out,
-                         video)
+                         video, rerun)
     if result is None:
         return
     if json_out:
@@ -82,7 +84,7 @@ def play(
 
 def _play_skill(skill: Path, backend: str, host: str | None, duration: float, dry_run: bool,
                 task: str | None, calibrate: bool, json_out: bool,
-                video: Path | None) -> dict | None:
+                video: Path | None, rerun: str | None = None) -> dict | None:
     """Play (or dry-run: print and return None) a skill file; exit 2 on bad input."""
     from vistiff.backends.factory import make_backend
     from vistiff.backends.play import dry_run as preview
@@ -105,7 +107,13 @@ def _play_skill(skill: Path, backend: str, host: str | None, duration: float, dr
                 from vistiff.video import VideoRecorder
 
                 recorder = VideoRecorder(robot.task).attach()
-            result = run(skill, robot, duration, calibrate=calibrate)
+            live = _live_for(robot, rerun) if rerun is not None else None
+            try:
+                result = run(skill, robot, duration, calibrate=calibrate,
+                             observe=None if live is None else live.log_state)
+            finally:
+                if live is not None:
+                    live.close()
     except (VistiffError, ValueError, ImportError, OSError) as exc:
         console.print(f"[red]{escape(str(exc))}[/red]")
         raise typer.Exit(2) from None
@@ -113,6 +121,15 @@ def _play_skill(skill: Path, backend: str, host: str | None, duration: float, dr
         recorder.detach()
         _write_video(recorder, video)
     return result
+
+
+def _live_for(robot, target: str):
+    """A live Rerun recording of any backend: the simulation's own scene, else the Panda
+    alone (drawn from the measured joints)."""
+    from vistiff.viz.live import LiveRerun
+
+    scene = getattr(robot, "task", None) or vistiff.make("empty")
+    return LiveRerun(scene, target)
 
 
 def _is_policy(path: Path) -> bool:
@@ -128,7 +145,7 @@ def _is_policy(path: Path) -> bool:
 
 
 def _play_policy(source: Path, backend: str, episodes: int, seed: int, dry_run: bool,
-                 json_out: bool) -> None:
+                 json_out: bool, rerun: str | None = None) -> None:
     _rl_or_exit()
     from vistiff.backends.policy import dry_run_policy, play_run
     from vistiff.errors import VistiffError
@@ -144,7 +161,7 @@ def _play_policy(source: Path, backend: str, episodes: int, seed: int, dry_run: 
             console.print(f"first call: {first['primitive']} {np.round(first['params'], 3)}")
             _print_preview([(first["requested"], first["sent"])], json_out)
             return
-        result = play_run(source, backend, episodes, seed)
+        result = play_run(source, backend, episodes, seed, rerun=rerun)
     except (VistiffError, ValueError, OSError) as exc:
         console.print(f"[red]{escape(str(exc))}[/red]")
         raise typer.Exit(2) from None

@@ -11,7 +11,7 @@ from rich.markup import escape
 
 import vistiff
 from vistiff.cli import _emg
-from vistiff.cli._app import _check_task, app, console
+from vistiff.cli._app import RerunOption, _check_task, _live_rerun, app, console
 from vistiff.cli._viewer import _open_viewer, _paced, _require_display, _ViewerClosed
 from vistiff.errors import StreamLostError, VistiffError
 
@@ -52,6 +52,7 @@ def teach(
                                                "outlet.")] = 5.0,
     headless: Annotated[bool, typer.Option(help="No viewer: real time, the state printed "
                                            "every second (not with the keyboard).")] = False,
+    rerun: RerunOption = None,
 ) -> None:
     """Teleoperate TASK and record a demonstration (motion + stiffness).
 
@@ -81,11 +82,15 @@ def teach(
     from vistiff.teach import TeleopLoop
 
     loop = TeleopLoop(t, dev, interface, recorder=DemoRecorder(out), record_every=10)
+    live = _live_rerun(t, rerun, emg=getattr(dev, "emg", None))
     try:
         (_run_headless if headless else _run_viewer)(loop, t, dev, task, seconds, out)
     except StreamLostError as exc:
         console.print(f"[red]{escape(str(exc))}[/red]: the demonstration ended after "
                       f"{t.time:.1f} s and is kept in [bold]{out}[/bold], marked incomplete")
+    finally:
+        if live is not None:
+            live.close()
     _closing(dev, out)
 
 

@@ -12,11 +12,13 @@ from rich.markup import escape
 from rich.table import Table
 
 from vistiff.cli._app import (
+    RerunOption,
     VideoOption,
     WorkersOption,
     _check_video_path,
     _check_workers,
     _finite,
+    _live_rerun,
     _rl_or_exit,
     _write_video,
     app,
@@ -304,6 +306,7 @@ def eval_run(
         "N for arm-push within 1:60).")] = None,
     disturb_seed: Annotated[int, typer.Option(
         min=0, help="With --disturb: seed of the disturbances' stream.")] = 0,
+    rerun: RerunOption = None,
 ) -> None:
     """Evaluate a trained policy's deterministic actions (a run, or --pretrained TASK):
     success rate, return, primitive usage, mean stiffness, contact force and controller
@@ -331,16 +334,13 @@ def eval_run(
     policy = lambda o: agent.act(o, deterministic=True)  # noqa: E731
     if video is not None:
         _film(env, policy, seed, video)
-    if episodes_file is None:
-        from vistiff.rl.evaluate import evaluate
-
-        res = evaluate(env, policy, episodes, seed=seed, disturbance=disturbance)
-    else:
-        from vistiff.rl.record import record_evaluation
-
-        res = record_evaluation(env, policy, episodes, seed, episodes_file, force=force,
-                                device=f"policy:{settings['method']}",
-                                attrs={"run": str(run)})
+    live = _live_rerun(env.task, rerun, env=env)
+    try:
+        res = _evaluate_or_record(env, policy, episodes, seed, disturbance, episodes_file,
+                                  force, settings, run)
+    finally:
+        if live is not None:
+            live.close()
     res.pop("episodes")
     if episodes_file is not None:
         (episodes_file.parent / "eval.json").write_text(json.dumps(_finite(res), indent=2))
@@ -352,6 +352,19 @@ def eval_run(
                       f"`vistiff data export {escape(str(episodes_file))} --format lerobot`)")
     console.print(_eval_table(res, f"{settings['task']} ({settings['method']}), mean over "
                                    f"{episodes} episodes from seed {seed}"))
+
+
+def _evaluate_or_record(env, policy, episodes: int, seed: int, disturbance, episodes_file,
+                        force: bool, settings: dict, run) -> dict:
+    """:func:`~vistiff.rl.evaluate.evaluate`, or with ``episodes_file`` the same recorded."""
+    if episodes_file is None:
+        from vistiff.rl.evaluate import evaluate
+
+        return evaluate(env, policy, episodes, seed=seed, disturbance=disturbance)
+    from vistiff.rl.record import record_evaluation
+
+    return record_evaluation(env, policy, episodes, seed, episodes_file, force=force,
+                             device=f"policy:{settings['method']}", attrs={"run": str(run)})
 
 
 def _exit_with(message: str) -> NoReturn:
