@@ -185,3 +185,19 @@ def test_eval_records_view_with_the_calls(tmp_path):
         [names[p] for p in demo.calls["primitive"]]
     t, ret = read(out, "/plots/return", "Scalars:scalars")
     np.testing.assert_allclose(ret[-1][0], demo["reward"].sum(), rtol=1e-6)
+
+
+def test_a_lerobot_folder_views_without_joint_positions(taught, tmp_path):
+    pytest.importorskip("pyarrow", reason="LeRobot datasets need pyarrow (vistiff[data])")
+    path, demo, _ = taught
+    ds = tmp_path / "ds"
+    result = CliRunner().invoke(app, ["data", "export", str(path), "--format", "lerobot",
+                                      "--out", str(ds)])
+    assert result.exit_code == 0, result.output
+    out = tmp_path / "rec.rrd"
+    result = CliRunner().invoke(app, ["data", "view", str(ds), "--out", str(out)])
+    said = " ".join(result.output.split())
+    assert result.exit_code == 0 and "the scene at its start" in said, said
+    _, tcp = read(out, "/world/tcp/actual", "Points3D:positions")
+    assert len(tcp) == len(demo)
+    np.testing.assert_allclose(tcp[100][0], demo["tcp_pos"][100], atol=1e-5)  # float32
