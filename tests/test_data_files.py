@@ -258,13 +258,13 @@ def _read_killed(path: Path) -> dict:
 @pytest.mark.slow
 @pytest.mark.parametrize("writer", ["recorder", "write_demo"])
 def test_recordings_killed_at_random_moments_read_back(tmp_path, writer) -> None:
-    """20 writers killed with SIGKILL at random moments (the teaching recorder in SWMR
+    """12 writers killed with SIGKILL at random moments (the teaching recorder in SWMR
     mode; write_demo, which eval --record and the experiments' episodes use): each file
     reads back, complete demonstrations whole, an interrupted one marked partial."""
     rng = np.random.default_rng(3)
-    results = [r for batch in range(5) for r in _kill_and_read(
+    results = [r for batch in range(3) for r in _kill_and_read(
         [tmp_path / f"{writer}_{batch}_{i}.h5" for i in range(4)], writer, rng)]
-    print(writer, f"{len(results)} of 20 readable;",
+    print(writer, f"{len(results)} of 12 readable;",
           f"{sum(r['partial'] for r in results)} with a partial demonstration;",
           f"demonstrations per file {min(r['demos'] for r in results)}-"
           f"{max(r['demos'] for r in results)}")

@@ -383,10 +383,10 @@ def write_demo(path: str | Path, attrs: dict[str, Any], fields: dict[str, np.nda
             g.create_dataset(key, data=value, fletcher32=True)
         for key, value in (calls or {}).items():
             g.create_dataset(f"calls/{key}", data=value, fletcher32=True)
-        for name, cols in blocks.items():
-            g.create_group(name).attrs["kind"] = "stream"
+        for stream, cols in blocks.items():
+            g.create_group(stream).attrs["kind"] = "stream"
             for key, value in cols.items():
-                g.create_dataset(f"{name}/{key}", data=value, fletcher32=True)
+                g.create_dataset(f"{stream}/{key}", data=value, fletcher32=True)
         # Last: a write cut short leaves a demo marked incomplete.
         g.create_dataset("complete", data=np.full(1, int(complete), dtype="i1"))
     return name

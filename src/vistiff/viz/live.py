@@ -96,6 +96,9 @@ class LiveRerun:
         tcp, _ = task.robot.tcp_pose()
         self._log_robot(tcp, task.controller.target[0], task.controller.stiffness[:3, :3],
                         task.robot.wrench(), float(task.robot.gripper_width()))
+        if task.controller.energy_tank:  # the passivity tank's level, where one is on
+            self.rec.log("plots/energy_tank_J",
+                         self.rr.Scalars(float(task.controller.tank_energy)))
 
     def log_state(self, state, cmd=None) -> None:
         """Log a backend's measured state (:class:`~vistiff.backends.RobotState`) and the
