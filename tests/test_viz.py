@@ -201,3 +201,14 @@ def test_a_lerobot_folder_views_without_joint_positions(taught, tmp_path):
     _, tcp = read(out, "/world/tcp/actual", "Points3D:positions")
     assert len(tcp) == len(demo)
     np.testing.assert_allclose(tcp[100][0], demo["tcp_pos"][100], atol=1e-5)  # float32
+
+
+def test_plots_hold_a_series_per_column(taught, tmp_path):
+    path, demo, _ = taught
+    out = tmp_path / "rec.rrd"
+    assert CliRunner().invoke(app, ["data", "view", str(path), "--out", str(out)]).exit_code == 0
+    _, k = read(out, "/plots/stiffness", "Scalars:scalars")
+    np.testing.assert_allclose(np.asarray(k), demo["cmd_stiffness"][:, :3], rtol=1e-6)
+    _, f = read(out, "/plots/force", "Scalars:scalars")
+    np.testing.assert_allclose(np.asarray(f)[:, 3], np.linalg.norm(demo["wrench"][:, :3], axis=1),
+                               rtol=1e-5, atol=1e-6)

@@ -169,3 +169,8 @@ def data_view(
     where = "the viewer" if spawn else f"[bold]{out}[/bold] ({stats['bytes'] / 1e6:.2f} MB)"
     console.print(f"{chosen.name}: {stats['steps']} steps, {stats['geoms']} geoms, {scene} → "
                   f"{where} in {stats['seconds']:.2f} s")
+    from vistiff.robot.panda import MESHES_ENV, meshes_on
+
+    if stats["scene"] != "none" and not meshes_on():
+        console.print(f"the arm is drawn as its collision capsules; {MESHES_ENV}=1 draws the "
+                      "Panda's meshes")

@@ -4,11 +4,19 @@ The arm is seven revolute joints driven by torque motors (gear 1, the real
 torque limits) with capsule collision geometry, so contacts stay cheap. A
 6-axis force/torque sensor sits at the flange; everything mounted below it
 (the tool) is what the sensor weighs. The TCP is the site ``tcp``.
+
+With ``VISTIFF_PANDA_MESHES=1`` in the environment, each link also carries the Panda's
+own mesh (``vistiff/robot/meshes``, see its NOTICE) as a visual-only geom: group 2, no
+contact (contype and conaffinity 0), no mass (density 0; the links' inertias are
+explicit anyway). The capsules then move to group 3, hidden by default in viewers,
+videos and Rerun recordings, and still collide: the physics is unchanged.
 """
 
 from __future__ import annotations
 
+import os
 from collections.abc import Sequence
+from pathlib import Path
 
 import mujoco
 import numpy as np
@@ -35,6 +43,10 @@ TOOL_ONLY_CONAFFINITY = 2
 #: edge (contype ``EDGE_CONTYPE``) and by nothing else.
 EDGE_CONAFFINITY = EDGE_CONTYPE
 
+MESHES_ENV = "VISTIFF_PANDA_MESHES"
+MESH_DIR = Path(__file__).parent / "meshes"
+VISUAL_GROUP, HIDDEN_GROUP = 2, 3
+
 _WHITE = [0.95, 0.95, 0.95, 1.0]
 _DARK = [0.25, 0.25, 0.27, 1.0]
 
@@ -48,6 +60,20 @@ _LINK_CAPSULES: tuple[tuple[tuple[float, ...], tuple[float, ...], float], ...] =
     ((0.0, 0.0, -0.05), (0.088, 0.0, 0.0), 0.05),          # link6: wrist
     ((0.0, 0.0, -0.03), (0.0, 0.0, 0.09), 0.045),          # link7: flange stub
 )
+
+
+def meshes_on() -> bool:
+    """Whether the Panda's visual meshes are attached (``VISTIFF_PANDA_MESHES=1``)."""
+    return os.environ.get(MESHES_ENV, "0") not in ("", "0")
+
+
+def _add_mesh(spec: mujoco.MjSpec, body: mujoco.MjsBody, link: int) -> None:
+    """The Panda's own mesh on ``body`` (link ``link``), visual only."""
+    name = f"panda_link{link}"
+    spec.add_mesh(name=name, file=str(MESH_DIR / f"link{link}.stl"))
+    body.add_geom(name=f"link{link}_visual", type=mujoco.mjtGeom.mjGEOM_MESH, meshname=name,
+                  contype=0, conaffinity=0, group=VISUAL_GROUP, density=0.0,
+                  rgba=_DARK if link == 7 else _WHITE)
 
 
 def configure_options(spec: mujoco.MjSpec, timestep: float = 0.001) -> None:
@@ -89,12 +115,16 @@ def add_panda(
         raise ValueError(f"tool must be one of {sorted(TOOLS)}, got {tool!r}")
     if spec.compiler.degree:
         raise ValueError("add_panda needs spec.compiler.degree = False (see configure_options)")
+    meshes = meshes_on()
+    group = HIDDEN_GROUP if meshes else 0
     base = spec.worldbody.add_body(name="link0", pos=list(map(float, base_pos)))
     base.add_geom(
         name="link0_collision", type=mujoco.mjtGeom.mjGEOM_CYLINDER, size=[0.09, 0.07, 0],
-        pos=[-0.03, 0, 0.07],
+        pos=[-0.03, 0, 0.07], group=group,
         rgba=_WHITE, contype=ROBOT_CONTYPE, conaffinity=ROBOT_CONAFFINITY,
     )
+    if meshes:
+        _add_mesh(spec, base, 0)
     parent = base
     for i in range(7):
         a, d, alpha = panda_params.DH[i]
@@ -117,9 +147,11 @@ def add_panda(
         body.add_geom(
             name=f"link{i + 1}_collision",
             type=mujoco.mjtGeom.mjGEOM_CAPSULE, fromto=[*start, *end], size=[radius, 0, 0],
-            rgba=_DARK if i == 6 else _WHITE,
+            rgba=_DARK if i == 6 else _WHITE, group=group,
             contype=ROBOT_CONTYPE, conaffinity=ROBOT_CONAFFINITY,
         )
+        if meshes:
+            _add_mesh(spec, body, i + 1)
         spec.add_actuator(
             name=ACTUATORS[i], target=JOINTS[i], trntype=mujoco.mjtTrn.mjTRN_JOINT,
             gear=[1, 0, 0, 0, 0, 0], ctrllimited=mujoco.mjtLimited.mjLIMITED_TRUE,

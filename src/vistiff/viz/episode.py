@@ -59,13 +59,13 @@ def log_tcp(rec, rr, t: np.ndarray, f: dict[str, np.ndarray]) -> None:
 
 def log_plots(rec, rr, t: np.ndarray, f: dict[str, np.ndarray]) -> None:
     """Stiffness, force, tracking error, gripper, and reward and return where present."""
-    for i, axis in enumerate("xyz"):
-        _scalars(rec, rr, f"plots/stiffness/k_{axis}", t, f["cmd_stiffness"][:, i])
-        _scalars(rec, rr, f"plots/force/f_{axis}", t, f["wrench"][:, i])
-    _scalars(rec, rr, "plots/force/norm", t, np.linalg.norm(f["wrench"][:, :3], axis=1))
-    _scalars(rec, rr, "plots/tracking_error_mm", t,
-             1000 * np.linalg.norm(f["cmd_pos"] - f["tcp_pos"], axis=1))
-    _scalars(rec, rr, "plots/gripper_mm", t, 1000 * f["gripper"])
+    # The same entities as the live log (vistiff.viz.live), a series per column.
+    _scalars(rec, rr, "plots/stiffness", t, f["cmd_stiffness"][:, :3])
+    force = f["wrench"][:, :3]
+    _scalars(rec, rr, "plots/force", t,
+             np.column_stack((force, np.linalg.norm(force, axis=1))))
+    _scalars(rec, rr, "plots/tracking_gripper_mm", t, 1000 * np.column_stack((
+        np.linalg.norm(f["cmd_pos"] - f["tcp_pos"], axis=1), f["gripper"])))
     if "reward" in f:
         _scalars(rec, rr, "plots/reward", t, f["reward"])
         _scalars(rec, rr, "plots/return", t, np.cumsum(f["reward"]))

@@ -115,14 +115,18 @@ def log_body_poses(rec, model: mujoco.MjModel, times: np.ndarray, qpos: np.ndarr
                                                         quaternion=quat[:, b]))
 
 
-def log_body_poses_now(rec, model: mujoco.MjModel, data: mujoco.MjData,
-                       bodies: list[int]) -> None:
-    """The bodies' current world poses (the caller has set the time)."""
+def log_body_poses_now(rec, model: mujoco.MjModel, data: mujoco.MjData, bodies: list[int],
+                       last: np.ndarray | None = None) -> np.ndarray:
+    """The bodies' current world poses (the caller has set the time); with ``last`` (the
+    poses this returned before, (nbody, 7)), only the bodies that moved since. Each log
+    call costs about 0.1 ms: a still table or base is not worth repeating."""
     rr = _rr()
-    quat = wxyz_to_xyzw(data.xquat)
+    now = np.hstack((data.xpos, wxyz_to_xyzw(data.xquat)))
     for b in bodies:
-        rec.log(body_entity(model, b), rr.Transform3D(translation=data.xpos[b],
-                                                      quaternion=quat[b]))
+        if last is None or not np.array_equal(now[b], last[b]):
+            rec.log(body_entity(model, b), rr.Transform3D(translation=now[b, :3],
+                                                          quaternion=now[b, 3:]))
+    return now
 
 
 def _rr():

@@ -51,6 +51,7 @@ class LiveRerun:
         geometry.log_geometry(self.rec, task.model)
         self.bodies = geometry.moving_bodies(task.model)
         self._kin = mujoco.MjData(task.model)  # for drawing a backend's arm from its joints
+        self._poses: np.ndarray | None = None  # the bodies' poses at the last log
         self.logged, self._count, self._hooked, self._env = 0, 0, False, None
 
     def attach(self) -> LiveRerun:
@@ -92,7 +93,8 @@ class LiveRerun:
         """Log the task's current state at its simulated time."""
         task = self.task
         self.rec.set_time("sim_time", duration=float(task.time))
-        geometry.log_body_poses_now(self.rec, task.model, task.data, self.bodies)
+        self._poses = geometry.log_body_poses_now(self.rec, task.model, task.data, self.bodies,
+                                                  self._poses)
         tcp, _ = task.robot.tcp_pose()
         self._log_robot(tcp, task.controller.target[0], task.controller.stiffness[:3, :3],
                         task.robot.wrench(), float(task.robot.gripper_width()))
@@ -111,7 +113,8 @@ class LiveRerun:
         data.qpos[:7] = state.q
         mujoco.mj_kinematics(model, data)
         self.rec.set_time("sim_time", duration=float(state.time))
-        geometry.log_body_poses_now(self.rec, model, data, self.bodies)
+        self._poses = geometry.log_body_poses_now(self.rec, model, data, self.bodies,
+                                                  self._poses)
         target = state.position if cmd is None else cmd.position
         self._log_robot(state.position, target, state.stiffness[:3, :3], state.wrench, None)
 
@@ -129,14 +132,12 @@ class LiveRerun:
                                                   vectors=[maps.FORCE_SCALE * wrench[:3]]))
         rec.log("world/wrench/torque", rr.Arrows3D(origins=[tcp],
                                                    vectors=[maps.TORQUE_SCALE * wrench[3:]]))
-        diag = np.diag(k)
-        for i, axis in enumerate("xyz"):
-            rec.log(f"plots/stiffness/k_{axis}", rr.Scalars(float(diag[i])))
-        rec.log("plots/force/norm", rr.Scalars(float(np.linalg.norm(wrench[:3]))))
-        rec.log("plots/tracking_error_mm",
-                rr.Scalars(1000 * float(np.linalg.norm(np.asarray(target) - tcp))))
-        if gripper is not None:
-            rec.log("plots/gripper_mm", rr.Scalars(1000 * gripper))
+        # Series batched per entity: one log call each (a call costs about 0.1 ms).
+        rec.log("plots/stiffness", rr.Scalars(np.diag(k)))
+        rec.log("plots/force", rr.Scalars([*wrench[:3], float(np.linalg.norm(wrench[:3]))]))
+        tracking = 1000 * float(np.linalg.norm(np.asarray(target) - tcp))
+        rec.log("plots/tracking_gripper_mm",
+                rr.Scalars([tracking, 1000 * (gripper if gripper is not None else np.nan)]))
         if self.emg is not None:
             rec.log("plots/emg/activation", rr.Scalars(float(self.emg.channel)))
         self.logged += 1
