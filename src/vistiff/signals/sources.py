@@ -8,6 +8,7 @@ from collections.abc import Iterator
 import numpy as np
 
 from vistiff._checks import finite_scalar, positive_int
+from vistiff._extras import require
 from vistiff.errors import InvalidArgumentError, StreamLostError, StreamNotFoundError
 
 
@@ -82,18 +83,12 @@ class FileReplaySource:
             yield self.data[i:i + self.chunk]
 
 
-EMG_EXTRA = 'pip install "vistiff[emg]"'
 PULL_MAX = 16384  # samples per pull: 8 s at 2 kHz, more than a stall can leave waiting
 
 
 def require_pylsl():
     """The ``pylsl`` module, or an error naming the extra that installs it."""
-    try:
-        import pylsl  # type: ignore[import-not-found]
-    except ImportError as exc:
-        raise InvalidArgumentError(f"LSL streaming needs the optional package pylsl: "
-                                   f"{EMG_EXTRA} ({exc})") from exc
-    return pylsl
+    return require("pylsl", "pylsl", "emg", "LSL streaming")
 
 
 def _describe(info) -> str:

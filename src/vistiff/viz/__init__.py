@@ -9,16 +9,9 @@ the sEMG on one timeline (``rerun-sdk``, the ``vistiff[viz]`` extra).
 
 from __future__ import annotations
 
-from vistiff.errors import InvalidArgumentError
-
-VIZ_EXTRA = 'pip install "vistiff[viz]"'
+from vistiff._extras import require
 
 
 def require_rerun():
     """The ``rerun`` module, or an error naming the extra that installs it."""
-    try:
-        import rerun as rr
-    except ImportError as exc:
-        raise InvalidArgumentError(f"Rerun recordings need the optional package rerun-sdk: "
-                                   f"{VIZ_EXTRA} ({exc})") from exc
-    return rr
+    return require("rerun", "rerun-sdk", "viz", "Rerun recordings")
