@@ -138,3 +138,19 @@ class StreamLostError(VistiffError, RuntimeError):
 class CalibrationError(InvalidArgumentError):
     """An sEMG calibration cannot be used: MVC not above rest, a saturated or dead channel,
     or a calibration made for another channel layout."""
+
+
+class StalePoseError(VistiffError, RuntimeError):
+    """An object's pose is missing or older than allowed: the policy must hold, not act.
+
+    Attributes
+    ----------
+    name : str
+        The object.
+    age : float
+        Its pose's age, s (inf if none ever arrived).
+    """
+
+    def __init__(self, message: str, name: str, age: float) -> None:
+        super().__init__(message)
+        self.name, self.age = name, age

@@ -132,9 +132,19 @@ class Task:
         """Task-specific metrics added to :meth:`metrics`."""
         return {}
 
+    #: Objects a tracker must deliver for :meth:`object_state_from`: name → body.
+    tracked: dict[str, str] = {}
+
     def object_state(self) -> np.ndarray:
         """Task state a policy observes besides the robot, shape (n,) (n ≥ 1)."""
         return np.zeros(1)
+
+    def object_state_from(self, poses: dict) -> np.ndarray:
+        """:meth:`object_state` from tracked poses (name → ``ObjectPose`` of
+        :mod:`vistiff.backends.objects`, the names of :attr:`tracked`) instead of the
+        simulation's own state: what a policy observes on a robot."""
+        raise NotImplementedError(f"{self.name} has no object state from tracked poses yet "
+                                  "(lift and push have)")
 
     def progress(self) -> float:
         """Progress towards success in [0, 1], for shaped rewards."""

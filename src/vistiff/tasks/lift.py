@@ -55,9 +55,15 @@ class Lift(Task):
     def task_metrics(self) -> dict[str, float]:
         return {"cube_height": float(self.cube_pos()[2] - CUBE_HALF)}
 
+    tracked = {"cube": "cube"}
+
     def object_state(self) -> np.ndarray:
         """Cube position (3) and quaternion (4)."""
         return np.concatenate((self.cube_pos(), self.data.xquat[self._cube_body]))
+
+    def object_state_from(self, poses: dict) -> np.ndarray:
+        """The tracked cube's position (3) and quaternion (4)."""
+        return np.concatenate((poses["cube"].position, poses["cube"].quaternion))
 
     def on_compiled(self) -> None:
         m = self.model

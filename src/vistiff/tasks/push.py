@@ -84,9 +84,17 @@ class Push(Task):
     def task_metrics(self) -> dict[str, float]:
         return {"distance_to_goal": self.distance()}
 
+    tracked = {"block": "block"}
+
     def object_state(self) -> np.ndarray:
         """Block position (3), block quaternion (4), target position (3)."""
         return np.concatenate((self.block_pos(), self.data.xquat[self._block_body],
+                               self.goal_pos()))
+
+    def object_state_from(self, poses: dict) -> np.ndarray:
+        """The tracked block's position (3) and quaternion (4), and the target (3), which
+        the experimenter sets (the scene's own)."""
+        return np.concatenate((poses["block"].position, poses["block"].quaternion,
                                self.goal_pos()))
 
     def progress(self) -> float:
