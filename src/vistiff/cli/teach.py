@@ -15,7 +15,7 @@ from vistiff.cli._app import RerunOption, _check_task, _live_rerun, app, console
 from vistiff.cli._viewer import _open_viewer, _paced, _require_display, _ViewerClosed
 from vistiff.errors import StreamLostError, VistiffError
 
-DEVICES = ("keyboard", "spacemouse", "gamepad", "scripted")
+DEVICES = ("keyboard", "spacemouse", "gamepad", "scripted", "tracker")
 STIFFNESS = ("channel", "emg")
 SCRIPTED_TASKS = ("cut",)
 
@@ -50,6 +50,13 @@ def teach(
     = 2500.0,
     emg_timeout: Annotated[float, typer.Option(min=0.1, help="Seconds to wait for the LSL "
                                                "outlet.")] = 5.0,
+    tracker: Annotated[str | None, typer.Option(help="With --device tracker: the hand's "
+                                                "poses, udp:PORT (docs/robot.md's format, "
+                                                "object 'hand') or file:PATH (JSONL).")]
+    = None,
+    motion_calibration: Annotated[Path | None, typer.Option(
+        help="With --device tracker: reuse this motion calibration instead of the strokes.")]
+    = None,
     headless: Annotated[bool, typer.Option(help="No viewer: real time, the state printed "
                                            "every second (not with the keyboard).")] = False,
     rerun: RerunOption = None,
@@ -67,9 +74,15 @@ def teach(
     'vistiff\\[emg]' for LSL.
     """
     _check_options(task, device, stiffness, emg, headless, k_min, k_max)
+    if (device == "tracker") != (tracker is not None):
+        console.print("[red]--device tracker and --tracker udp:PORT|file:PATH go together[/red]")
+        raise typer.Exit(2)
     t = vistiff.make(task, seed=seed)
     try:
-        dev, interface = _device(device, t, seed, k_min, k_max)
+        if device == "tracker":
+            dev, interface = _tracked_hand(tracker, motion_calibration, out), None
+        else:
+            dev, interface = _device(device, t, seed, k_min, k_max)
         if stiffness == "emg":
             dev = _with_emg(dev, emg, emg_channels, calibration, out, rest_s, mvc_s, k_min,
                             k_max, emg_timeout)
@@ -143,6 +156,41 @@ def _device(device: str, task, seed: int, k_min: float, k_max: float):
         raise typer.Exit(1) from exc
 
 
+def _tracked_hand(spec: str, reuse: Path | None, out: Path):
+    """The tracked-hand device: its pose stream and the paper's motion calibration (reused,
+    or from two strokes along the robot's x and y, saved beside OUT)."""
+    from vistiff.signals.poses import RecordedObjectSource, UDPObjectSource
+    from vistiff.teach.tracked_hand import (
+        TrackedHandDevice,
+        load_motion,
+        record_stroke,
+        save_motion,
+        stroke_calibration,
+    )
+
+    kind, _, arg = spec.partition(":")
+    if kind == "udp" and arg.isdigit():
+        source = UDPObjectSource(int(arg))
+    elif kind == "file" and arg:
+        source = RecordedObjectSource(arg)
+    else:
+        from vistiff.errors import InvalidArgumentError
+
+        raise InvalidArgumentError(f"--tracker must be udp:PORT or file:PATH, got {spec!r}")
+    if reuse is not None:
+        cal = load_motion(reuse)
+    else:
+        strokes = {}
+        for axis in ("x", "y"):
+            console.print(f"[bold]motion calibration: move your hand 10-20 cm along the "
+                          f"robot's +{axis} within 3 s, now[/bold]")
+            strokes[axis] = record_stroke(source, 3.0)
+        cal = stroke_calibration(strokes)
+        save_motion(cal, out.with_suffix(".motion.json"))
+        console.print(f"motion calibration saved to {out.with_suffix('.motion.json')}")
+    return TrackedHandDevice(source, cal)
+
+
 def _with_emg(dev, spec, channels, reuse, out, rest_s, mvc_s, k_min, k_max, timeout):
     """``dev`` with its stiffness channel from the live sEMG: source, calibration, chain."""
     from vistiff.teach.emg_live import EMGStiffnessDevice, LiveEMG
@@ -196,6 +244,8 @@ def _run_headless(loop, t, dev, task: str, seconds: float, out: Path) -> None:
 
 
 def _closing(dev, out: Path) -> None:
+    for when, why in getattr(getattr(dev, "device", dev), "holds", []):
+        console.print(f"  tracker at {when:.2f} s: target held ({escape(why)})")
     emg = getattr(dev, "emg", None)
     if emg is not None:
         console.print(_emg.latency_summary(emg))
