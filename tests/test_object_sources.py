@@ -7,6 +7,7 @@ import json
 import socket
 import time
 
+import mujoco
 import numpy as np
 import pytest
 
@@ -114,3 +115,25 @@ def test_the_velocity_filter_tracks_a_constant_velocity_and_ignores_repeats():
     np.testing.assert_allclose(first, v * dt / (0.05 + dt), rtol=1e-9)
     np.testing.assert_allclose(out, v, rtol=1e-9)
     np.testing.assert_array_equal(f.update(np.zeros(3), 199 * dt), out)  # a repeated stamp
+
+
+def test_the_door_seen_by_a_perfect_tracker_is_the_door():
+    task = vistiff.make("door", seed=2)
+    expert = task.expert()
+    src = SimObjectSource(task, task.tracked)
+    agree, n = 0, 0
+    for i in range(6000):
+        if i % task.logic_every == 0:
+            task.controller.command(expert(task))
+        task.step()
+        if i % task.logic_every == task.logic_every - 1:
+            # After a step, MuJoCo's body poses are those before its integration, its qpos
+            # after: bring the poses up to the joints, as a tracker at this instant sees.
+            mujoco.mj_kinematics(task.model, task.data)
+            seen = task.object_state_from(fresh_poses(src, tuple(task.tracked), 0.0))
+            truth = task.object_state()
+            np.testing.assert_allclose(seen[[0, 1, 3, 4, 5]], truth[[0, 1, 3, 4, 5]],
+                                       atol=1e-9)
+            agree += seen[2] == truth[2]
+            n += 1
+    assert task.success() and agree == n  # the latch inferred tick by tick, the door opened

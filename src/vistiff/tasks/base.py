@@ -144,7 +144,7 @@ class Task:
         :mod:`vistiff.backends.objects`, the names of :attr:`tracked`) instead of the
         simulation's own state: what a policy observes on a robot."""
         raise NotImplementedError(f"{self.name} has no object state from tracked poses yet "
-                                  "(lift and push have)")
+                                  "(lift, push and door have)")
 
     def progress(self) -> float:
         """Progress towards success in [0, 1], for shaped rewards."""

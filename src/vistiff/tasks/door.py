@@ -82,6 +82,7 @@ class Door(Task):
         self.friction = fr
         self.data.eq_active[m.equality("latch").id] = 1
         self._was_open = False
+        self._seen_latched, self._seen_open = True, False  # the latch as tracking sees it
 
     def on_compiled(self) -> None:
         m = self.model
@@ -131,6 +132,33 @@ class Door(Task):
         """Hinge angle, handle angle, latched flag, lever point (3)."""
         return np.array([self.hinge_angle(), self.handle_angle(), float(self.latched),
                          *self.lever_point()])
+
+    tracked = {"door": "door", "handle": "handle"}
+
+    def object_state_from(self, poses: dict) -> np.ndarray:
+        """:meth:`object_state` from the tracked door panel and lever (their body frames):
+        the hinge angle is the panel's turn about the frame's vertical axis, the handle's
+        its lever's turn about the panel's −x, the lever point 7 cm along the lever, and
+        the latch is inferred from those angles with the latch's own rule (released past
+        :data:`LATCH_ANGLE`, re-engaged once the door is back and the handle up): call it
+        once per logic tick, as the task's own latch updates."""
+        door, handle = poses["door"], poses["handle"]
+        hinge = 2.0 * np.arctan2(door.quaternion[3], door.quaternion[0])  # about world z
+        rel = np.empty(4)
+        mujoco.mju_negQuat(rel, door.quaternion)
+        mujoco.mju_mulQuat(rel, rel, handle.quaternion)
+        turn = 2.0 * np.arctan2(-rel[1], rel[0])  # about the panel's −x
+        if self._seen_latched and turn > LATCH_ANGLE:
+            self._seen_latched = False
+        elif not self._seen_latched:
+            if hinge > 0.05:
+                self._seen_open = True
+            elif self._seen_open and hinge < 0.01 and turn < 0.1:
+                self._seen_latched, self._seen_open = True, False
+        r = np.empty(9)
+        mujoco.mju_quat2Mat(r, handle.quaternion)
+        lever = handle.position + r.reshape(3, 3) @ np.array([0.0, 0.07, 0.0])
+        return np.array([hinge, turn, float(self._seen_latched), *lever])
 
     def progress(self) -> float:
         """robosuite Door-like staged reward: 0.25 reach (1 − tanh(10 · distance to the lever
