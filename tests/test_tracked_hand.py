@@ -110,6 +110,6 @@ def test_bad_tracker_options_are_named(tmp_path):
     assert result.exit_code == 1 and "udp:PORT or file:PATH" in " ".join(result.output.split())
     (tmp_path / "m.json").write_text('{"format": "x"}')
     result = CliRunner().invoke(app, ["teach", "lift", "--device", "tracker", "--tracker",
-                                      "udp:0", "--motion-calibration", str(tmp_path / "m.json"),
+                                      "udp:0", "--motion", str(tmp_path / "m.json"),
                                       "--headless", "--out", str(tmp_path / "d.h5")])
     assert result.exit_code == 1 and "not a motion calibration" in " ".join(result.output.split())

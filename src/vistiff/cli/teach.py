@@ -54,11 +54,12 @@ def teach(
                                                 "poses, udp:PORT (docs/robot.md's format, "
                                                 "object 'hand') or file:PATH (JSONL).")]
     = None,
-    motion_calibration: Annotated[Path | None, typer.Option(
+    motion: Annotated[Path | None, typer.Option(
         help="With --device tracker: reuse this motion calibration instead of the strokes.")]
     = None,
-    headless: Annotated[bool, typer.Option(help="No viewer: real time, the state printed "
-                                           "every second (not with the keyboard).")] = False,
+    headless: Annotated[bool, typer.Option("--headless", help="No viewer: real time, the "
+                                           "state printed every second (not with the "
+                                           "keyboard).")] = False,
     rerun: RerunOption = None,
 ) -> None:
     """Teleoperate TASK and record a demonstration (motion + stiffness).
@@ -80,7 +81,7 @@ def teach(
     t = vistiff.make(task, seed=seed)
     try:
         if device == "tracker":
-            dev, interface = _tracked_hand(tracker, motion_calibration, out), None
+            dev, interface = _tracked_hand(tracker, motion, out), None
         else:
             dev, interface = _device(device, t, seed, k_min, k_max)
         if stiffness == "emg":
