@@ -117,6 +117,7 @@ def test_the_velocity_filter_tracks_a_constant_velocity_and_ignores_repeats():
     np.testing.assert_array_equal(f.update(np.zeros(3), 199 * dt), out)  # a repeated stamp
 
 
+@pytest.mark.slow
 def test_the_door_seen_by_a_perfect_tracker_is_the_door():
     task = vistiff.make("door", seed=2)
     expert = task.expert()

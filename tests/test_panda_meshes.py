@@ -23,6 +23,7 @@ def _rollout(monkeypatch, meshes: bool, task_name: str, ticks: int = 1500):
     return task.model, np.asarray(rows)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("task_name", ["lift", "door"])
 def test_the_meshes_leave_the_rollout_bit_for_bit(monkeypatch, task_name):
     plain_model, plain = _rollout(monkeypatch, False, task_name)

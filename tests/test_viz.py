@@ -144,6 +144,7 @@ def test_without_rerun_the_error_names_the_extra(monkeypatch):
         require_rerun()
 
 
+@pytest.mark.slow
 def test_teach_streams_live_at_the_documented_rate(tmp_path):
     out = tmp_path / "live.rrd"
     result = CliRunner().invoke(app, ["teach", "cut", "--device", "scripted", "--headless",
@@ -167,6 +168,7 @@ def test_teach_streams_live_at_the_documented_rate(tmp_path):
                                    rtol=1e-5)
 
 
+@pytest.mark.slow
 def test_eval_records_view_with_the_calls(tmp_path):
     pytest.importorskip("torch", reason="the shipped policies need PyTorch (vistiff[rl])")
     result = CliRunner().invoke(app, ["eval", "--pretrained", "lift", "--episodes", "1",
@@ -187,6 +189,7 @@ def test_eval_records_view_with_the_calls(tmp_path):
     np.testing.assert_allclose(ret[-1][0], demo["reward"].sum(), rtol=1e-6)
 
 
+@pytest.mark.slow
 def test_a_lerobot_folder_views_without_joint_positions(taught, tmp_path):
     pytest.importorskip("pyarrow", reason="LeRobot datasets need pyarrow (vistiff[data])")
     path, demo, _ = taught
