@@ -46,6 +46,8 @@ truncated or damaged file raises at once instead of waiting for a writer.
 
 from __future__ import annotations
 
+import os
+import shutil
 import time as _time
 import warnings
 from dataclasses import dataclass, field
@@ -340,6 +342,9 @@ def write_demo(path: str | Path, attrs: dict[str, Any], fields: dict[str, np.nda
     streams : dict, optional
         Side streams: name → column → (N, …) array (all columns of a stream the same N).
 
+    The file is copied, extended and put back in one rename: a process killed meanwhile
+    leaves it as it was (each call costs a copy of the file).
+
     Returns
     -------
     str
@@ -371,9 +376,31 @@ def write_demo(path: str | Path, attrs: dict[str, Any], fields: dict[str, np.nda
     spec = _streams.check_spec({n: {c: np.shape(v)[1:] for c, v in cols.items()}
                                 for n, cols in (streams or {}).items()}, FIELDS)
     blocks = {n: _streams.check_rows(n, spec[n], cols) for n, cols in (streams or {}).items()}
-    if not path.exists():
-        _create_file(path)
-    with h5py.File(path, "a", libver="latest") as f:
+    # Into a copy that replaces the file only once whole: HDF5 rewrites a group's header
+    # as links are added, and a process killed in that write left /data unreadable, every
+    # earlier demonstration with it (1 file in 40 SIGKILLs under load).
+    for stale in path.parent.glob(f".{path.name}.*.part"):  # left by a killed writer
+        stale.unlink(missing_ok=True)
+    part = path.with_name(f".{path.name}.{os.getpid()}.part")
+    try:
+        if path.exists():
+            shutil.copyfile(path, part)
+        else:
+            _create_file(part)
+        name = _append_demo(part, path, attrs, arrays, calls, blocks, complete)
+        with open(part, "rb+") as fh:
+            os.fsync(fh.fileno())
+        os.replace(part, path)
+    finally:
+        part.unlink(missing_ok=True)
+    return name
+
+
+def _append_demo(part: Path, path: Path, attrs: dict[str, Any], arrays: dict[str, np.ndarray],
+                 calls: dict[str, np.ndarray] | None, blocks: dict[str, dict[str, np.ndarray]],
+                 complete: bool) -> str:
+    """Write one demo group into the file ``part`` (the copy of ``path``); its name."""
+    with h5py.File(part, "a", libver="latest") as f:
         if f.get("data") is None or f["data"].attrs.get("format") != FORMAT:
             raise InvalidArgumentError(f"{path} is not a vistiff demonstration file")
         name = _next_name(f)
@@ -387,7 +414,6 @@ def write_demo(path: str | Path, attrs: dict[str, Any], fields: dict[str, np.nda
             g.create_group(stream).attrs["kind"] = "stream"
             for key, value in cols.items():
                 g.create_dataset(f"{stream}/{key}", data=value, fletcher32=True)
-        # Last: a write cut short leaves a demo marked incomplete.
         g.create_dataset("complete", data=np.full(1, int(complete), dtype="i1"))
     return name
 
