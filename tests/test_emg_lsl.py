@@ -68,9 +68,9 @@ def test_recorded_stiffness_follows_the_known_profile(tmp_path):
           f"{1000 * demo.attrs['emg_latency_p95_s']:.1f} ms")
     assert delay <= MAX_DELAY and error <= MAX_RMS_ERROR
     np.testing.assert_allclose(e["stiffness"], K_MIN + e["activation"] * (K_MAX - K_MIN))
-    # On the robot's time axis: the Commands carried that stiffness (z, N/m).
-    offset = np.median(e["time"] - e["lsl_time"])
-    t_profile = demo["time"] - offset - outlet.start_stamp
+    # On the robot's time axis: the Commands carried that stiffness (z, N/m). Robot time
+    # maps to LSL time through the recorded pairs: a loaded machine's loop may lag.
+    t_profile = np.interp(demo["time"], e["time"], e["lsl_time"]) - outlet.start_stamp
     expect = K_MIN + (K_MAX - K_MIN) * co_contraction(PROFILE, t_profile - delay)
     settled = demo["time"] > 0.3
     rms = np.sqrt(np.mean((demo["cmd_stiffness"][settled, 2] - expect[settled]) ** 2))
@@ -92,20 +92,24 @@ def test_a_stall_holds_and_a_killed_outlet_ends_the_demonstration_kept(tmp_path)
     demo = load_demos(path)[-1]
     assert not demo.attrs["complete"]
     e = demo.streams["emg"]
-    offset = np.median(e["time"] - e["lsl_time"]) + outlet.start_stamp  # sim − profile
+    def profile_time(sim_t):  # robot time → the profile's, through the recorded pairs
+        return np.interp(sim_t, e["time"], e["lsl_time"]) - outlet.start_stamp
+
     events = eval(demo.attrs["emg_events"])  # a repr'd list of (time, text)
     texts = [text for _, text in events]
     assert texts[0].startswith("hold at k_min") and "healthy again" in texts[1]
     assert texts[-1] == "lost: the source went away"
-    hold_at = events[0][0] - offset
+    hold_at = float(profile_time(events[0][0]))
     # Silent for 0.1 s after the stall began at 2.2 s; the margins are for a loaded machine,
     # where the outlet's thread and the loop share the cores (it was 2.30 s on a quiet one).
     assert 2.0 <= hold_at <= 2.5
-    t = demo["time"] - offset
+    t = profile_time(demo["time"])
     k = demo["cmd_stiffness"][:, 2]
     assert np.all(k[(t > hold_at + 0.05) & (t < 2.55)] == K_MIN)  # held while silent
     assert np.mean(k[(t > 3.0) & (t < 3.4)]) > 1200  # following the muscles again
-    assert 3.3 <= demo["time"][-1] - offset <= 3.8  # ended at the kill, kept up to it
+    # Ended at the kill, kept up to it (the last robot sample within 0.3 s of it).
+    assert 3.3 <= e["lsl_time"][-1] - outlet.start_stamp <= 3.8
+    assert abs(demo["time"][-1] - e["time"][-1]) < 0.3
 
 
 def test_an_unknown_stream_type_is_refused_in_time_listing_the_found():
