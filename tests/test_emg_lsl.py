@@ -67,12 +67,17 @@ def test_recorded_stiffness_follows_the_known_profile(tmp_path):
           f"{1000 * demo.attrs['emg_latency_median_s']:.1f} ms, p95 "
           f"{1000 * demo.attrs['emg_latency_p95_s']:.1f} ms")
     assert delay <= MAX_DELAY and error <= MAX_RMS_ERROR
-    np.testing.assert_allclose(e["stiffness"], K_MIN + e["activation"] * (K_MAX - K_MIN))
+    # A loaded machine may starve the outlet's thread past 100 ms: those rows hold k_min.
+    held = e["state"] == 2
+    np.testing.assert_allclose(e["stiffness"][~held],
+                               K_MIN + e["activation"][~held] * (K_MAX - K_MIN))
+    assert np.all(e["stiffness"][held] == K_MIN) and held.mean() < 0.2
     # On the robot's time axis: the Commands carried that stiffness (z, N/m). Robot time
     # maps to LSL time through the recorded pairs: a loaded machine's loop may lag.
     t_profile = np.interp(demo["time"], e["time"], e["lsl_time"]) - outlet.start_stamp
     expect = K_MIN + (K_MAX - K_MIN) * co_contraction(PROFILE, t_profile - delay)
-    settled = demo["time"] > 0.3
+    row = np.clip(np.searchsorted(e["time"], demo["time"]), 0, len(e["time"]) - 1)
+    settled = (demo["time"] > 0.3) & ~held[row]
     rms = np.sqrt(np.mean((demo["cmd_stiffness"][settled, 2] - expect[settled]) ** 2))
     assert rms <= 1.5 * MAX_RMS_ERROR * (K_MAX - K_MIN)
     assert demo.attrs["emg_latency_p95_s"] < 0.05
