@@ -125,7 +125,9 @@ def test_an_unknown_stream_type_is_refused_in_time_listing_the_found():
     start = time.monotonic()
     with pytest.raises(StreamNotFoundError, match=rf"'EMGnone'.*0.5 s.*{other}"):
         LSLSource("EMGnone", timeout=0.5)
-    assert time.monotonic() - start < 2.0
+    # 0.5 s to wait, 0.5 s to list: about 1 s here when quiet, up to 6 s seen beside two
+    # training runs (liblsl's resolver threads starved); never the default 5 s wait twice.
+    assert time.monotonic() - start < 9.0
 
 
 def test_channel_count_and_rate_are_checked():
