@@ -92,7 +92,7 @@ def test_a_run_plays_in_simulation_and_hardware_backends_refuse_it(run) -> None:
     direct = evaluate(env, lambda o: agent.act(o, deterministic=True), episodes=2, seed=10_000)
     assert result["mean_return"] == pytest.approx(direct["mean_return"], abs=1e-6)
     assert result["peak_force"] == pytest.approx(direct["peak_force"], abs=1e-6)
-    with pytest.raises(UnsupportedCommandError, match="object's state"):
+    with pytest.raises(UnsupportedCommandError, match="--objects udp:PORT"):
         play_run(run, "franky")
 
 
@@ -105,7 +105,7 @@ def test_cli_plays_a_policy_file_and_dry_runs_its_first_command(run) -> None:
     assert res.exit_code == 0, res.output
     assert json.loads(res.output)["task"] == "lift"
     res = runner.invoke(app, ["play", str(run), "--backend", "panda-py", "--host", "1.2.3.4"])
-    assert res.exit_code == 2 and "object's state" in res.output
+    assert res.exit_code == 2 and "--objects udp:PORT" in res.output
 
 
 def test_view_refuses_a_policy_of_another_task_or_a_skill_file(run, tmp_path) -> None:

@@ -65,6 +65,9 @@ class RobotState:
     time : float
         Timestamp, s, on a monotonic clock of the backend (simulated time for the
         simulation); the safety layer measures command intervals on it.
+    tau : array_like, shape (7,), optional
+        Measured joint torques, Nm (libfranka's ``tau_J``; the simulation's commanded
+        ones); None where a backend does not measure them.
     """
 
     q: np.ndarray
@@ -75,10 +78,13 @@ class RobotState:
     wrench: np.ndarray
     stiffness: np.ndarray
     time: float
+    tau: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         shapes = {"q": (7,), "dq": (7,), "position": (3,), "orientation": (4,),
                   "twist": (6,), "wrench": (6,), "stiffness": (6, 6)}
+        if self.tau is not None:
+            shapes["tau"] = (7,)
         for name, shape in shapes.items():
             arr = finite_array(name, getattr(self, name), (shape,))
             arr.flags.writeable = False
@@ -229,6 +235,20 @@ class Backend(ABC):
                 f"seconds must be a positive multiple of the control period {period} s, "
                 f"got {seconds}")
         self._linked("advance()", self._wait, ticks)
+
+    def gripper_width(self) -> float:
+        """The measured finger opening, m (a policy's mirror reads it every 10 ms).
+
+        Raises
+        ------
+        UnsupportedCommandError
+            If the backend does not measure a gripper.
+        """
+        self._require("gripper_width()")
+        return float(self._linked("gripper_width()", self._read_gripper_width))
+
+    def _read_gripper_width(self) -> float:
+        raise UnsupportedCommandError(f"the {self.name} backend does not measure a gripper")
 
     def _linked(self, action: str, fn: Callable[..., _T], *args: Any) -> _T:
         """``fn(*args)``, with the library's link errors raised as BackendError."""

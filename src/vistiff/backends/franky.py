@@ -40,7 +40,7 @@ from vistiff._quat import about
 from vistiff.backends._libfranka import LibfrankaBackend, to_xyzw, wrench_at_tcp
 from vistiff.backends.base import Capabilities, RobotState
 from vistiff.command import Command
-from vistiff.control.damping import unit_mass_damping
+from vistiff.control.damping import double_diagonalization_damping, unit_mass_damping
 from vistiff.errors import BackendError, InvalidArgumentError
 from vistiff.robot import panda_params
 
@@ -186,6 +186,13 @@ class FrankyBackend(LibfrankaBackend):
         safety layer already rate-limits stiffness, so a short one keeps the lag small).
     gripper_speed, gripper_force : float
         m/s of gripper moves, N of a ``"close"`` (a grasp that holds whatever it meets).
+    damping : {"unit", "inertia"}
+        ``"unit"``: D = 2ζ√K, as franka_ros. ``"inertia"``: each mode of the arm's
+        Cartesian inertia Λ(q) critically damped (double diagonalisation, vistiff's
+        controller with ``damping="inertia"``, the one HRL policies train with),
+        recomputed from libfranka's model at most every ``inertia_period`` s.
+    inertia_period : float
+        s between two updates of the inertia-shaped damping.
     """
 
     name = "franky"
@@ -193,8 +200,14 @@ class FrankyBackend(LibfrankaBackend):
     def __init__(self, host: str, *, tcp: tuple[Sequence[float], Sequence[float]] = HAND_TCP,
                  gripper: bool = True, realtime: bool | None = None, timeout: float = 8.0,
                  gains_time_constant: float = 0.02, gripper_speed: float = 0.05,
-                 gripper_force: float = panda_params.HAND_FORCE) -> None:
+                 gripper_force: float = panda_params.HAND_FORCE, damping: str = "unit",
+                 inertia_period: float = 0.01) -> None:
         super().__init__()
+        if damping not in ("unit", "inertia"):
+            raise InvalidArgumentError(f"damping must be 'unit' or 'inertia', got {damping!r}")
+        self._damping = damping
+        self._inertia_period = finite_scalar("inertia_period", inertia_period, 0.0)
+        self._damped_at = -np.inf
         if not isinstance(host, str) or not host:
             raise InvalidArgumentError(f"host must be the robot's address, got {host!r}")
         self.host = host
@@ -220,6 +233,9 @@ class FrankyBackend(LibfrankaBackend):
         self._k = np.diag(START_STIFFNESS).astype(float)
         self._zeta = 1.0
         self._width: float | None = None
+        self._grip_wanted = threading.Condition()
+        self._grip_next: float | None = None
+        self._grip_worker: threading.Thread | None = None
         self._due = 0.0
 
     # ------------------------------------------------------------- properties
@@ -293,7 +309,13 @@ class FrankyBackend(LibfrankaBackend):
         wrench = wrench_at_tcp(s.O_F_ext_hat_K, o_t_k, pos)
         return RobotState(q=np.asarray(s.q, dtype=float), dq=dq, position=pos,
                           orientation=quat, twist=jac @ dq, wrench=wrench,
-                          stiffness=self._k, time=s.time.to_sec())
+                          stiffness=self._k, time=s.time.to_sec(),
+                          tau=np.asarray(s.tau_J, dtype=float))
+
+    def _read_gripper_width(self) -> float:
+        if self._gripper is None:
+            return super()._read_gripper_width()
+        return float(self._gripper.width)
 
     def _apply(self, cmd: Command) -> None:
         self._raise_if_stopped()
@@ -301,7 +323,10 @@ class FrankyBackend(LibfrankaBackend):
         k = self._k if cmd.stiffness is None else stiffness_matrix(
             "cmd.stiffness", np.asarray(cmd.stiffness, dtype=float), self._k)
         zeta = self._zeta if cmd.damping_ratio is None else float(cmd.damping_ratio)
-        if zeta != self._zeta or not np.array_equal(k, self._k):
+        # Inertia-shaped damping follows the arm's pose, so it is renewed as it moves too.
+        due = (self._damping == "inertia"
+               and self._clock() - self._damped_at >= self._inertia_period)
+        if due or zeta != self._zeta or not np.array_equal(k, self._k):
             self._k, self._zeta = k, zeta
             self._tracker.set_gains(gains=self._gains())
         twist = None
@@ -320,18 +345,54 @@ class FrankyBackend(LibfrankaBackend):
         """franky gains of the present stiffness, damping 2ζ√K pinned."""
         gains = self._franky.CartesianImpedanceGains.diagonal(np.diag(self._k).copy())
         gains.stiffness = self._k
-        gains.damping = unit_mass_damping(self._k, self._zeta)
+        gains.damping = self._damping_matrix()
         return gains
 
+    def _damping_matrix(self) -> np.ndarray:
+        """D (6, 6) for the present stiffness: unit-mass, or shaped by Λ(q) at this pose."""
+        if self._damping == "unit":
+            return unit_mass_damping(self._k, self._zeta)
+        state = self._robot.state
+        jac = np.asarray(self._robot.model.zero_jacobian(self._franky.Frame.EndEffector, state))
+        mass = np.asarray(self._robot.model.mass(state))
+        inertia = np.linalg.inv(jac @ np.linalg.solve(mass, jac.T))
+        self._damped_at = float(state.time.to_sec())
+        return double_diagonalization_damping(self._k, inertia, self._zeta)
+
     def _grip(self, width: float) -> None:
-        """Start a gripper move (a grasp for ``"close"``, width 0) without waiting for it."""
-        if width <= 0.0:
-            # A grasp succeeds at any width in [0, 0.08] m and holds with gripper_force.
-            self._gripper.grasp_async(0.0, self._grip_speed, self._grip_force,
-                                      epsilon_inner=0.0, epsilon_outer=0.08)
-        else:
-            self._gripper.move_async(width, self._grip_speed)
+        """Ask for a gripper opening (a grasp for ``"close"``, width 0); never waits.
+
+        The Franka Hand runs one move at a time, and a second call blocks until the first
+        has settled (seconds at 0.05 m/s): the control loop must not wait on it. A worker
+        thread runs the moves in order, skipping to the latest width asked for.
+        """
         self._width = width
+        with self._grip_wanted:
+            self._grip_next = width
+            self._grip_wanted.notify()
+        if self._grip_worker is None or not self._grip_worker.is_alive():
+            self._grip_worker = threading.Thread(target=self._grip_loop, name="vistiff-gripper",
+                                                 daemon=True)
+            self._grip_worker.start()
+
+    def _grip_loop(self) -> None:
+        """Run the latest asked-for gripper move until the backend closes."""
+        while True:
+            with self._grip_wanted:
+                while self._grip_next is None and self._gripper is not None:
+                    self._grip_wanted.wait(0.1)
+                gripper, width, self._grip_next = self._gripper, self._grip_next, None
+            if gripper is None:
+                return
+            try:
+                if width <= 0.0:
+                    # A grasp succeeds at any width in [0, 0.08] m and holds with the force.
+                    gripper.grasp(0.0, self._grip_speed, self._grip_force,
+                                  epsilon_inner=0.0, epsilon_outer=0.08)
+                else:
+                    gripper.move(width, self._grip_speed)
+            except RuntimeError as exc:  # a grasp that closes on nothing fails: logged
+                logger.warning("gripper move to %.3f m failed: %s", width, exc)
 
     def _raise_if_stopped(self) -> None:
         """Raise if franky's control loop ended (a reflex, an error, a lost connection)."""

@@ -22,7 +22,29 @@ from vistiff.signals.poses import (
 )
 
 __all__ = ["ObjectPose", "ObjectSource", "PoseFilter", "RecordedObjectSource",
-           "SimObjectSource", "UDPObjectSource", "fresh_poses", "message", "parse_message"]
+           "SimObjectSource", "UDPObjectSource", "fresh_poses", "message", "object_source",
+           "parse_message"]
+
+
+def object_source(spec: str) -> ObjectSource:
+    """The source that ``--objects`` names: ``udp:PORT`` (a tracker's stream on this
+    machine, :class:`UDPObjectSource`) or ``file:PATH`` (a JSONL recording replayed by
+    its stamps, :class:`RecordedObjectSource`).
+
+    Raises
+    ------
+    InvalidArgumentError
+        Another form, a port outside 1–65535 or one in use, or a missing file.
+    """
+    from vistiff.errors import InvalidArgumentError
+
+    kind, _, arg = str(spec).partition(":")
+    if kind == "udp" and arg.isdigit() and 0 < int(arg) < 65536:
+        return UDPObjectSource(port=int(arg))
+    if kind == "file" and arg:
+        return RecordedObjectSource(arg)
+    raise InvalidArgumentError(f"--objects must be udp:PORT (1-65535, a tracker's stream on "
+                               f"this machine) or file:PATH (a JSONL recording), got {spec!r}")
 
 
 class SimObjectSource:

@@ -1,11 +1,13 @@
 """Play a primitive policy (a trained HRL run, or the oracle) through the safety layer.
 
 The impedance primitives (:mod:`vistiff.rl.primitives`) send their Commands through a
-:class:`~vistiff.rl.primitives.Drive`. :class:`SafetyDrive` is the one ``vistiff play``
-uses: every Command goes through a :class:`~vistiff.backends.SafetyLayer` to a
+:class:`~vistiff.rl.primitives.Drive`. In simulation that is :class:`SafetyDrive`: every
+Command goes through a :class:`~vistiff.backends.SafetyLayer` to a
 :class:`~vistiff.backends.SimBackend`, re-filtered at every control period (1 kHz), as
-the skills are. Only the simulation can play a policy: the policy observes the object's
-state (the cube, the door, the block, the markers), which no robot backend measures.
+the skills are. On a robot (:func:`play_on_robot`) it is
+:class:`~vistiff.backends.mirror.MirrorDrive`: the policy observes the objects through an
+:class:`~vistiff.signals.poses.ObjectSource` (a tracker), and its task mirrors the robot
+and the tracked objects (:mod:`vistiff.backends.mirror`).
 """
 
 from __future__ import annotations
@@ -17,10 +19,17 @@ from typing import Any
 import numpy as np
 
 from vistiff._checks import positive_int, stiffness_matrix
+from vistiff.backends.base import Backend
+from vistiff.backends.mirror import HOLD_TIMEOUT, MAX_POSE_AGE, Mirror, MirrorDrive
 from vistiff.backends.safety import SafetyLayer, SafetyLimits
 from vistiff.backends.sim import SimBackend
 from vistiff.command import Command
-from vistiff.errors import SkillFileError, UnsupportedCommandError
+from vistiff.errors import (
+    InvalidArgumentError,
+    SkillFileError,
+    StalePoseError,
+    UnsupportedCommandError,
+)
 
 
 class SafetyDrive:
@@ -89,12 +98,13 @@ def through_backend(env: Any, limits: SafetyLimits | None = None) -> SafetyLayer
 
 
 def refuse_on_hardware(backend: str, what: str) -> None:
-    """Raise unless ``backend`` is ``"sim"``: a primitive policy needs the object's state."""
+    """Raise unless ``backend`` is ``"sim"``: without an object source (``--objects``), a
+    primitive policy has no object state on a robot."""
     if backend != "sim":
         raise UnsupportedCommandError(
-            f"{what} observes the object's state (its pose, from the simulation), which the "
-            f"{backend!r} backend does not measure: vistiff has no perception for a real "
-            "robot yet. Play it with --backend sim.")
+            f"{what} observes the objects' state, which the {backend!r} backend does not "
+            "measure: give their poses from a tracker with --objects udp:PORT or "
+            "--objects file:POSES.jsonl (docs/robot.md), or play it with --backend sim.")
 
 
 def load_policy(source: Path | str) -> tuple[dict, Any]:
@@ -241,3 +251,207 @@ def dry_run_policy(source: Path | str, backend: str = "sim", seed: int = 10_000,
         raise UnsupportedCommandError(f"the policy's first primitive ({name}) sent no Command")
     return {"primitive": name, "params": params.tolist(), "requested": cmd,
             "sent": layer.filter(cmd, env.task.time)}
+
+
+def check_robot_for(settings: dict, backend: Backend) -> None:
+    """Refuse a backend that cannot realise the policy's task: a gripper task on a robot
+    without a measured, driven gripper (panda-py), or a task without tracked objects."""
+    import vistiff
+
+    task_cls = type(vistiff.make(settings["task"]))
+    if not task_cls.tracked:
+        raise UnsupportedCommandError(
+            f"{settings['task']}: its state has no tracked form yet (Task.tracked), so its "
+            "policy cannot take its objects from a tracker; lift, push and door can")
+    if task_cls.tool == "gripper" and not backend.capabilities.gripper:
+        raise UnsupportedCommandError(
+            f"the {backend.name} backend does not drive the gripper, which every "
+            f"{settings['task']} policy opens and closes; use --backend franky")
+
+
+def go_home(backend: Backend, layer: SafetyLayer, pose: tuple[np.ndarray, np.ndarray],
+            stiffness: np.ndarray, gripper: float | None = 0.08, tolerance: float = 0.005,
+            timeout: float = 10.0) -> float:
+    """Bring the TCP to ``pose`` (position (3,) m, quaternion (4,)) at ``stiffness``
+    ((6, 6) or (6,), N/m and Nm/rad) through ``layer``, the gripper opening to ``gripper``
+    m, until within ``tolerance`` m and at rest, or ``timeout`` s.
+
+    Returns
+    -------
+    float
+        The distance left, m.
+    """
+    cmd = Command(position=pose[0], orientation=pose[1], stiffness=stiffness, gripper=gripper)
+    k = stiffness_matrix("stiffness", cmd.stiffness, np.zeros((6, 6)))
+    layer.start()
+    t0 = backend.state().time
+    while True:
+        state = backend.state()
+        left = float(np.linalg.norm(state.position - pose[0]))
+        # Arrived, at rest, the rate-limited stiffness ramped to the start's, the fingers
+        # open (the policy observes their opening).
+        if (left <= tolerance and np.linalg.norm(state.twist[:3]) < 0.01
+                and np.allclose(state.stiffness, k, atol=1e-6)
+                and (gripper is None or backend.gripper_width() >= gripper - 0.001)
+                ) or state.time - t0 >= timeout:
+            return left
+        layer.send(cmd, state.time)
+        backend.advance()
+
+
+def play_on_robot(source: Path | str, backend: Backend, objects: Any, episodes: int = 1,
+                  seed: int = 10_000, limits: SafetyLimits | None = None,
+                  max_pose_age: float = MAX_POSE_AGE, hold_timeout: float = HOLD_TIMEOUT,
+                  before_episode: Any = None, after_episode: Any = None) -> dict:
+    """Play a trained policy on a connected robot ``backend``, its objects from a tracker.
+
+    Each episode: the TCP goes to the task's start pose with the gripper open
+    (:func:`go_home`); ``before_episode(seed)`` runs (a scene reset, or a prompt to place
+    the object); the policy's calls run to the task's budget, every Command through the
+    safety layer, the task mirrored from the robot and ``objects``
+    (:mod:`vistiff.backends.mirror`). The robot is left holding compliantly.
+
+    Parameters
+    ----------
+    source : path
+        A run folder or ``policy.npz`` (needs PyTorch).
+    backend : Backend
+        Connected; it must drive a gripper for gripper tasks.
+    objects : ObjectSource
+        The tracked objects' poses (``Task.tracked`` names).
+    episodes, seed : int
+        Episodes to play; the first one's seed (the task's randomised settings, e.g.
+        push's target, follow it).
+    limits : SafetyLimits, optional
+        The safety layer's limits (default the Panda's).
+    max_pose_age, hold_timeout : float
+        s: a pose older holds the robot; a hold longer ends the episode.
+    before_episode : callable, optional
+        Called with the episode's seed once the robot is home.
+    after_episode : callable, optional
+        Called with the episode's seed at its end; what it returns is kept as the
+        episode's ``scene`` (e.g. a simulated plant's own success test).
+
+    Returns
+    -------
+    dict
+        ``task``, ``method``, ``success_rate`` (the task's test on the mirrored state at
+        the end: what the robot believes), ``episodes`` (per episode: ``seed``,
+        ``success``, ``calls``, ``atomic_steps``, ``sequence``, ``held`` (the reason an
+        episode ended on stale poses, or None), ``holds`` (holds it recovered from),
+        ``home_error`` m), and ``limits``: how often each safety limit acted.
+    """
+    settings, agent = load_policy(source)
+    check_robot_for(settings, backend)
+    episodes = positive_int("episodes", episodes)
+    for name, hook in (("before_episode", before_episode), ("after_episode", after_episode)):
+        if hook is not None and not callable(hook):
+            raise InvalidArgumentError(f"{name} must be callable, got {hook!r}")
+    env = policy_env(settings)
+    env.task.reset(seed=seed)
+    env.library.reset()
+    # Where and how stiff an episode starts in simulation: the arm at home, holding it
+    # at the library's starting stiffness.
+    home = (*env.task.robot.tcp_pose(), env.task.controller.stiffness.copy())
+    layer = SafetyLayer(backend, limits)
+    drive = MirrorDrive(backend, layer, Mirror(env.task, objects, max_pose_age), hold_timeout)
+    env.library.drive = drive
+    rows = []
+    try:
+        for i in range(episodes):
+            rows.append(_robot_episode(env, agent, drive, layer, home, seed + i,
+                                       before_episode))
+            if after_episode is not None:
+                rows[-1]["scene"] = after_episode(seed + i)
+    finally:
+        if backend.connected:
+            layer.hold()
+    return {"task": settings["task"], "method": settings["method"],
+            "success_rate": float(np.mean([r["success"] for r in rows])),
+            "episodes": rows, "limits": layer.counts}
+
+
+def _await_new_poses(mirror: Mirror, backend: Backend, timeout: float = 2.0) -> None:
+    """Wait (the robot holding its pose) until every tracked object has a pose measured
+    after now: the scene was just set up, and the poses from before are of the last one.
+
+    Raises
+    ------
+    StalePoseError
+        If one does not come within ``timeout`` s of the robot's clock.
+    """
+    source, since = mirror.source, mirror.source.now()
+    t0 = backend.state().time
+    while True:
+        poses = source.latest()
+        old = [n for n in mirror.names if n not in poses or poses[n].stamp <= since]
+        if not old:
+            return
+        if backend.state().time - t0 > timeout:
+            raise StalePoseError(f"no pose of {old[0]!r} measured since the scene was set up, "
+                                 f"{timeout:g} s ago", old[0], np.inf)
+        backend.advance()
+
+
+def _robot_episode(env: Any, agent: Any, drive: MirrorDrive, layer: SafetyLayer,
+                   home: tuple[np.ndarray, np.ndarray, np.ndarray], seed: int,
+                   before: Any) -> dict:
+    """One episode of :func:`play_on_robot`."""
+    backend = layer.backend
+    home_error = go_home(backend, layer, home[:2], home[2])
+    if before is not None:
+        before(seed)
+        _await_new_poses(drive.mirror, backend)
+    drive.holds = []
+    held = None
+    sequence: list[str] = []
+    try:
+        obs, _ = env.reset(seed=seed)
+        done = False
+        while not done:
+            action = agent.act(obs, deterministic=True)
+            sequence.append(env.split_action(action)[0])
+            obs, _, terminated, truncated, _ = env.step(action)
+            done = terminated or truncated
+    except StalePoseError as exc:
+        held = str(exc)
+    success = held is None and bool(env.task.success())
+    return {"seed": seed, "success": success, "calls": len(sequence),
+            "atomic_steps": env.steps, "sequence": sequence, "held": held,
+            "holds": list(drive.holds), "home_error": home_error}
+
+
+class _CaptureMirrorDrive(MirrorDrive):
+    """Stops the primitive at its first Command: nothing moves."""
+
+    def command(self, cmd: Command) -> None:
+        raise _Captured(cmd)
+
+
+def dry_run_on_robot(source: Path | str, backend: Backend, objects: Any, seed: int = 10_000,
+                     limits: SafetyLimits | None = None,
+                     max_pose_age: float = MAX_POSE_AGE) -> dict:
+    """The policy's first call on the robot as it stands, its objects from ``objects``: its
+    first Command and what the safety layer would send; nothing is sent.
+
+    Returns
+    -------
+    dict
+        As :func:`dry_run_policy`, plus ``observation`` (the policy's input, (n,)).
+    """
+    settings, agent = load_policy(source)
+    check_robot_for(settings, backend)
+    env = policy_env(settings)
+    layer = SafetyLayer(backend, limits)
+    env.library.drive = _CaptureMirrorDrive(backend, layer,
+                                            Mirror(env.task, objects, max_pose_age))
+    obs, _ = env.reset(seed=seed)
+    name, params = env.split_action(agent.act(obs, deterministic=True))
+    try:
+        env.library.execute(name, params)
+    except _Captured as got:
+        cmd = got.cmd
+    else:
+        raise UnsupportedCommandError(f"the policy's first primitive ({name}) sent no Command")
+    return {"primitive": name, "params": params.tolist(), "requested": cmd,
+            "sent": layer.filter(cmd, backend.state().time), "observation": obs.tolist()}

@@ -94,7 +94,13 @@ class SimBackend(Backend):
         return RobotState(q=robot.joint_positions(), dq=robot.joint_velocities(),
                           position=pos, orientation=quat, twist=robot.tcp_twist(),
                           wrench=wrench, stiffness=self._task.controller.stiffness,
-                          time=self._task.time)
+                          time=self._task.time, tau=robot.joint_torques())
+
+    def _read_gripper_width(self) -> float:
+        robot = self._task.robot
+        if not robot.has_gripper:
+            return super()._read_gripper_width()
+        return robot.gripper_width()
 
     def _apply(self, cmd: Command) -> None:
         self._task.controller.command(cmd)

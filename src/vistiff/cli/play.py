@@ -43,6 +43,12 @@ def play(
     episodes: Annotated[int, typer.Option(min=1, help="Policies: episodes to play.")] = 1,
     seed: Annotated[int, typer.Option(min=0, help="Policies: seed of the first episode.")]
     = 10_000,
+    objects: Annotated[str | None, typer.Option(
+        help="Policies on a robot: where the objects' poses come from, udp:PORT (a "
+        "tracker's stream, docs/robot.md) or file:POSES.jsonl.")] = None,
+    max_pose_age: Annotated[float, typer.Option(
+        min=0.001, help="Policies on a robot: s; an older object pose holds the robot.")]
+    = 0.1,
     json_out: Annotated[bool, typer.Option("--json", help="Print JSON.")] = False,
     video: VideoOption = None,
     rerun: RerunOption = None,
@@ -51,8 +57,8 @@ def play(
 
     The robot is first brought to the skill's start pose, paced by the safety limits
     (docs/robot.md), then the skill runs at the backend's control rate. A trained HRL
-    policy (a run folder or its policy.npz) plays --episodes episodes in simulation:
-    it observes the object's state, which no robot backend measures.
+    policy (a run folder or its policy.npz) plays --episodes episodes; on a robot its
+    objects come from a tracker (--objects), and a stale pose holds the robot.
     """
     _check_video_path(video)
     if _is_policy(skill):
@@ -60,7 +66,11 @@ def play(
             console.print("[red]--video films a skill; for a policy use vistiff eval RUN "
                           "--video[/red]")
             raise typer.Exit(2)
-        _play_policy(skill, backend, episodes, seed, dry_run, json_out, rerun)
+        if backend == "sim":
+            _play_policy(skill, backend, episodes, seed, dry_run, json_out, rerun)
+        else:
+            _play_policy_on_robot(skill, backend, host, objects, max_pose_age, episodes, seed,
+                                  dry_run, json_out)
         return
     if video is not None and (backend != "sim" or dry_run):
         console.print("[red]--video films the simulation: use it with --backend sim and "
@@ -152,14 +162,7 @@ def _play_policy(source: Path, backend: str, episodes: int, seed: int, dry_run: 
 
     try:
         if dry_run:
-            first = dry_run_policy(source, backend, seed)
-            if json_out:
-                typer.echo(json.dumps({"primitive": first["primitive"], "params": first["params"],
-                                       "requested": _command_dict(first["requested"]),
-                                       "sent": _command_dict(first["sent"])}, indent=2))
-                return
-            console.print(f"first call: {first['primitive']} {np.round(first['params'], 3)}")
-            _print_preview([(first["requested"], first["sent"])], json_out)
+            _print_first(dry_run_policy(source, backend, seed), json_out)
             return
         result = play_run(source, backend, episodes, seed, rerun=rerun)
     except (VistiffError, ValueError, OSError) as exc:
@@ -172,6 +175,62 @@ def _play_policy(source: Path, backend: str, episodes: int, seed: int, dry_run: 
     console.print(f"played {result['task']} ({result['method']}) for {episodes} episode(s) "
                   f"from seed {seed}: success {100 * result['success_rate']:.0f} %, peak force "
                   f"{result['peak_force']:.1f} N; limits that acted: {acted or 'none'}")
+
+
+def _play_policy_on_robot(source: Path, backend: str, host: str | None, objects: str | None,
+                          max_pose_age: float, episodes: int, seed: int, dry_run: bool,
+                          json_out: bool) -> None:
+    """A policy on franky (or panda-py, which refuses gripper tasks), objects tracked."""
+    _rl_or_exit()
+    import sys
+
+    from vistiff.backends.factory import make_backend
+    from vistiff.backends.objects import object_source
+    from vistiff.backends.policy import (
+        dry_run_on_robot,
+        play_on_robot,
+        refuse_on_hardware,
+    )
+    from vistiff.errors import VistiffError
+
+    def place(episode_seed: int) -> None:
+        if sys.stdin.isatty():
+            input(f"episode of seed {episode_seed}: set the scene up, then press Enter ")
+
+    try:
+        if objects is None:
+            refuse_on_hardware(backend, "an HRL policy")
+        tracker = object_source(objects)
+        with make_backend(backend, host) as robot:
+            if dry_run:
+                first = dry_run_on_robot(source, robot, tracker, seed,
+                                         max_pose_age=max_pose_age)
+                _print_first(first, json_out)
+                return
+            result = play_on_robot(source, robot, tracker, episodes, seed,
+                                   max_pose_age=max_pose_age, before_episode=place)
+    except (VistiffError, ValueError, OSError, ImportError) as exc:
+        console.print(f"[red]{escape(str(exc))}[/red]")
+        raise typer.Exit(2) from None
+    if json_out:
+        typer.echo(json.dumps(_finite(result), indent=2))
+        return
+    held = sum(e["held"] is not None for e in result["episodes"])
+    acted = {k: v for k, v in result["limits"].items() if v}
+    console.print(f"played {result['task']} ({result['method']}) on {backend} for {episodes} "
+                  f"episode(s): success {100 * result['success_rate']:.0f} % (the task's test "
+                  f"on the tracked state), {held} ended on stale poses; limits that acted: "
+                  f"{acted or 'none'}")
+
+
+def _print_first(first: dict, json_out: bool) -> None:
+    if json_out:
+        typer.echo(json.dumps({"primitive": first["primitive"], "params": first["params"],
+                               "requested": _command_dict(first["requested"]),
+                               "sent": _command_dict(first["sent"])}, indent=2))
+        return
+    console.print(f"first call: {first['primitive']} {np.round(first['params'], 3)}")
+    _print_preview([(first["requested"], first["sent"])], json_out)
 
 
 def _print_preview(pairs: list, json_out: bool) -> None:

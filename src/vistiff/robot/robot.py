@@ -6,7 +6,7 @@ import mujoco
 import numpy as np
 from numba import njit
 
-from vistiff._checks import finite_array
+from vistiff._checks import finite_array, finite_scalar
 from vistiff.command import gripper_width
 from vistiff.robot import panda_params
 from vistiff.robot.panda import (
@@ -192,6 +192,12 @@ class Robot:
         if self._gripper_act is not None:
             self.data.qpos[self._finger_qadr] = 0.5 * width
             self.data.ctrl[self._gripper_act] = 0.5 * width
+
+    def place_fingers(self, width: float) -> None:
+        """Put the fingers at a measured opening ``width`` (m, finite; may lie a little
+        outside [0, 0.08], e.g. fingers pressed shut), leaving the command as it is."""
+        if self._gripper_act is not None:
+            self.data.qpos[self._finger_qadr] = 0.5 * finite_scalar("width", width)
 
     def gripper_command(self) -> float:
         """Commanded finger opening in m (0 without a gripper)."""

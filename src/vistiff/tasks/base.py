@@ -146,6 +146,26 @@ class Task:
         raise NotImplementedError(f"{self.name} has no object state from tracked poses yet "
                                   "(lift, push and door have)")
 
+    def place_tracked(self, poses: dict, velocities: dict | None = None) -> None:
+        """Put the :attr:`tracked` objects where ``poses`` (name → ``ObjectPose``) say,
+        moving at ``velocities`` (name → (3,) m/s; default at rest): how a mirror of a
+        robot's scene (:mod:`vistiff.backends.mirror`) follows a tracker. Free bodies set
+        their free joint; tasks whose objects hang on other joints override this. Call
+        ``mj_forward`` afterwards."""
+        m, d = self.model, self.data
+        for name, body in self.tracked.items():
+            b = m.body(body).id
+            j = int(m.body_jntadr[b])
+            if m.body_jntnum[b] != 1 or m.jnt_type[j] != mujoco.mjtJoint.mjJNT_FREE:
+                raise NotImplementedError(f"{self.name}: {body!r} is not a free body; the task "
+                                          "must place its tracked objects itself")
+            q, v = int(m.jnt_qposadr[j]), int(m.jnt_dofadr[j])
+            d.qpos[q:q + 3] = poses[name].position
+            d.qpos[q + 3:q + 7] = poses[name].quaternion
+            d.qvel[v:v + 6] = 0.0
+            if velocities is not None and name in velocities:
+                d.qvel[v:v + 3] = velocities[name]
+
     def progress(self) -> float:
         """Progress towards success in [0, 1], for shaped rewards."""
         return float(self.success())
