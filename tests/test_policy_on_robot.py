@@ -158,3 +158,29 @@ def test_backends_that_cannot_play_the_task_are_refused() -> None:
 def test_an_object_source_spec_names_the_forms_it_allows(spec) -> None:
     with pytest.raises(InvalidArgumentError, match="udp:PORT"):
         object_source(spec)
+
+
+def test_a_tracker_of_another_tasks_scene_is_refused_before_anything_moves(tmp_path) -> None:
+    from vistiff.backends.policy import check_scene
+
+    env, plant = make_env("push"), make_task("lift")  # a push policy, the lift scene
+    robot = SimBackend(plant).connect()
+    mirror = Mirror(env.task, SimObjectSource(plant, plant.tracked))
+    with pytest.raises(UnsupportedCommandError, match=r"poses of \['cube'\].*needs \['block'\]"):
+        check_scene(mirror, robot, timeout=0.05)
+    assert plant.time == pytest.approx(0.051, abs=0.002)  # it waited, holding, then refused
+
+
+def test_the_door_mirror_follows_an_expert_opening_hinge_handle_and_latch() -> None:
+    env, plant, robot, drive = _rig("door")
+    _place_like(plant, 20_000)
+    obs, _ = env.reset(seed=20_000)
+    oracle, done = PrimitiveOracle(env), False
+    # The tracker sees the bodies' poses, which after a MuJoCo step are one step (1 ms)
+    # behind the joints the plant's own state reads: 3e-4 rad seen, the lever turning fast.
+    while not done:
+        np.testing.assert_allclose(obs[7:10], plant.object_state()[:3], atol=1e-3)
+        obs, _, terminated, truncated, _ = env.step(oracle(obs))
+        done = terminated or truncated
+    assert plant.hinge_angle() > 0.1 and not plant.latched  # it did open, unlatched
+    np.testing.assert_allclose(obs[7:10], plant.object_state()[:3], atol=1e-3)

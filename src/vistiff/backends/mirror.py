@@ -194,14 +194,19 @@ class MirrorDrive:
 
 
 def copy_objects(task, model: mujoco.MjModel, data: mujoco.MjData) -> None:
-    """Copy ``task``'s scene state (every joint that is not the robot's, the mocap markers
-    and the equality switches, by name) into another model's ``data``, at rest, and run
-    ``mj_forward``: a scene reset on a plant (a vistiff task used as the robot, or
+    """Copy ``task``'s scene (every body and joint that is not the robot's: body poses,
+    joint positions, friction and damping; the mocap markers; the equality switches; by
+    name) into another ``model`` and its ``data``, at rest, and run ``mj_forward``: a scene reset on a plant (a vistiff task used as the robot, or
     franky-sim's scene), the robot left where it is.
 
     ``task`` is typically a scratch copy just reset with an episode's seed.
     """
     src_m, src_d = task.model, task.data
+    # Randomisation may move bodies and change joint friction in the model (door's frame).
+    for b in range(1, src_m.nbody):
+        if not task.robot.owns_body(b):
+            dst = model.body(src_m.body(b).name).id
+            model.body_pos[dst], model.body_quat[dst] = src_m.body_pos[b], src_m.body_quat[b]
     sizes = {int(mujoco.mjtJoint.mjJNT_FREE): (7, 6), int(mujoco.mjtJoint.mjJNT_BALL): (4, 3)}
     for j in range(src_m.njnt):
         if task.robot.owns_body(int(src_m.jnt_bodyid[j])):
@@ -211,6 +216,9 @@ def copy_objects(task, model: mujoco.MjModel, data: mujoco.MjData) -> None:
         q, v = int(dst.qposadr[0]), int(dst.dofadr[0])
         data.qpos[q:q + nq] = src_d.qpos[src.qposadr[0]:src.qposadr[0] + nq]
         data.qvel[v:v + nv] = 0.0
+        sv = int(src.dofadr[0])
+        model.dof_frictionloss[v:v + nv] = src_m.dof_frictionloss[sv:sv + nv]
+        model.dof_damping[v:v + nv] = src_m.dof_damping[sv:sv + nv]
     for b in range(src_m.nbody):
         mocap = int(src_m.body_mocapid[b])
         if mocap >= 0:

@@ -12,6 +12,7 @@ and the tracked objects (:mod:`vistiff.backends.mirror`).
 
 from __future__ import annotations
 
+import logging
 from dataclasses import asdict
 from pathlib import Path
 from typing import Any
@@ -30,6 +31,8 @@ from vistiff.errors import (
     StalePoseError,
     UnsupportedCommandError,
 )
+
+logger = logging.getLogger(__name__)
 
 
 class SafetyDrive:
@@ -356,6 +359,7 @@ def play_on_robot(source: Path | str, backend: Backend, objects: Any, episodes: 
     layer = SafetyLayer(backend, limits)
     drive = MirrorDrive(backend, layer, Mirror(env.task, objects, max_pose_age), hold_timeout)
     env.library.drive = drive
+    check_scene(drive.mirror, backend)
     rows = []
     try:
         for i in range(episodes):
@@ -364,11 +368,35 @@ def play_on_robot(source: Path | str, backend: Backend, objects: Any, episodes: 
             if after_episode is not None:
                 rows[-1]["scene"] = after_episode(seed + i)
     finally:
-        if backend.connected:
+        try:
             layer.hold()
+        except Exception as exc:  # the link is gone: the robot's own reflex holds it
+            logger.error("could not hold the robot after the episodes: %s", exc)
     return {"task": settings["task"], "method": settings["method"],
             "success_rate": float(np.mean([r["success"] for r in rows])),
             "episodes": rows, "limits": layer.counts}
+
+
+def check_scene(mirror: Mirror, backend: Backend, timeout: float = 2.0) -> None:
+    """Refuse a tracker that does not deliver the policy's objects within ``timeout`` s
+    (the robot's clock): another task's scene, or a tracker that sends nothing.
+
+    Raises
+    ------
+    UnsupportedCommandError
+        Naming the objects heard and the ones the policy's task needs.
+    """
+    t0 = backend.state().time
+    while True:
+        heard = mirror.source.latest()
+        if all(n in heard for n in mirror.names):
+            return
+        if backend.state().time - t0 > timeout:
+            raise UnsupportedCommandError(
+                f"the tracker sends poses of {sorted(heard) or 'nothing'} in {timeout:g} s; a "
+                f"{mirror.task.name} policy needs {list(mirror.names)} (is it the scene of "
+                "another task, or is the tracker off?)")
+        backend.advance()
 
 
 def _await_new_poses(mirror: Mirror, backend: Backend, timeout: float = 2.0) -> None:

@@ -160,6 +160,16 @@ class Door(Task):
         lever = handle.position + r.reshape(3, 3) @ np.array([0.0, 0.07, 0.0])
         return np.array([hinge, turn, float(self._seen_latched), *lever])
 
+    def place_tracked(self, poses: dict, velocities: dict | None = None) -> None:
+        """The hinge and handle at the tracked panel's and lever's angles, at rest, and the
+        latch as :meth:`object_state_from` infers it (call it once per logic tick)."""
+        hinge, turn, latched = self.object_state_from(poses)[:3]
+        m, d = self.model, self.data
+        d.qpos[self._hinge_qadr], d.qpos[self._handle_qadr] = hinge, turn
+        for joint in ("door_hinge", "handle_hinge"):
+            d.qvel[m.jnt_dofadr[m.joint(joint).id]] = 0.0
+        d.eq_active[self._latch] = int(latched)
+
     def progress(self) -> float:
         """robosuite Door-like staged reward: 0.25 reach (1 − tanh(10 · distance to the lever
         end)) + 0.25 handle turned (share of the latch angle) + 0.5 hinge share; 1 on
