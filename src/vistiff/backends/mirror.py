@@ -196,8 +196,9 @@ class MirrorDrive:
 def copy_objects(task, model: mujoco.MjModel, data: mujoco.MjData) -> None:
     """Copy ``task``'s scene (every body and joint that is not the robot's: body poses,
     joint positions, friction and damping; the mocap markers; the equality switches; by
-    name) into another ``model`` and its ``data``, at rest, and run ``mj_forward``: a scene reset on a plant (a vistiff task used as the robot, or
-    franky-sim's scene), the robot left where it is.
+    name) into another ``model`` and its ``data``, at rest, and run ``mj_forward``: a
+    scene reset on a plant (a vistiff task used as the robot, or franky-sim's scene), the
+    robot left where it is.
 
     ``task`` is typically a scratch copy just reset with an episode's seed.
     """
