@@ -174,6 +174,8 @@ def main() -> None:
     parser.add_argument("--where", nargs="+", default=["vistiff", "mirror", "franky-sim",
                                                        "franky-sim x2", "franky-sim unit"])
     parser.add_argument("--out", type=Path, default=Path("bench-out/transfer"))
+    parser.add_argument("--resume", action="store_true",
+                        help="keep the rows of OUT/metrics.json and run only the others")
     args = parser.parse_args()
     args.out.mkdir(parents=True, exist_ok=True)
     tracker = {"period": args.period, "latency": args.latency, "noise": args.noise,
@@ -181,15 +183,23 @@ def main() -> None:
     doubled = {**tracker, "latency": 2 * args.latency, "noise": 2 * args.noise,
                "angle_noise": 2 * args.angle_noise}
     hosts = iter([f"127.0.{i}.{j}" for i in range(50, 60) for j in range(1, 255)])
-    t0 = time.perf_counter()
     commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True,
                             text=True, check=False).stdout.strip() or "unknown"
     metrics: dict = {"episodes": args.episodes, "tracker": tracker, "rows": {},
                      "commit": commit}
+    if args.resume and (args.out / "metrics.json").exists():
+        metrics = json.loads((args.out / "metrics.json").read_text())
+        if metrics["episodes"] != args.episodes or metrics["tracker"] != tracker:
+            raise SystemExit(f"{args.out}/metrics.json ran {metrics['episodes']} episodes with "
+                             f"tracker {metrics['tracker']}: resume it with the same")
+        metrics["commit"] = commit
     for task in args.tasks:
         for method in args.methods:
             for where in args.where:
+                if f"{task}/{method}/{where}" in metrics["rows"]:
+                    continue
                 print(f"{task}/{method}/{where} …", flush=True)
+                t_row = time.perf_counter()
                 if where == "vistiff":
                     row = in_vistiff(task, method, args.episodes)
                 elif where == "mirror":
@@ -199,8 +209,9 @@ def main() -> None:
                                         doubled if where.endswith("x2") else tracker,
                                         [next(hosts) for _ in range(8)],
                                         "unit" if where.endswith("unit") else "inertia")
+                row["wall_s"] = time.perf_counter() - t_row
                 metrics["rows"][f"{task}/{method}/{where}"] = row
-                metrics["wall_s"] = time.perf_counter() - t0
+                metrics["wall_s"] = sum(r.get("wall_s", 0.0) for r in metrics["rows"].values())
                 metrics["load_average"] = os.getloadavg()
                 (args.out / "metrics.json").write_text(json.dumps(metrics, indent=2,
                                                                   default=float))

@@ -184,3 +184,24 @@ def test_the_door_mirror_follows_an_expert_opening_hinge_handle_and_latch() -> N
         done = terminated or truncated
     assert plant.hinge_angle() > 0.1 and not plant.latched  # it did open, unlatched
     np.testing.assert_allclose(obs[7:10], plant.object_state()[:3], atol=1e-3)
+
+
+def test_a_link_lost_mid_episode_ends_the_play_with_the_backends_reason(monkeypatch) -> None:
+    from vistiff.backends.policy import play_on_robot
+    from vistiff.errors import BackendError
+    from vistiff.rl.pretrained import pretrained_policy
+
+    plant = make_task("lift")
+    robot = SimBackend(plant).connect()
+    advance = robot.advance
+
+    def lossy(seconds=None):
+        if plant.time > 1.0:
+            raise BackendError("the link to the robot is lost (test)")
+        advance(seconds)
+
+    monkeypatch.setattr(robot, "advance", lossy)
+    with pytest.raises(BackendError, match="lost \\(test\\)"):
+        play_on_robot(pretrained_policy("lift"), robot, SimObjectSource(plant, plant.tracked),
+                      episodes=1, seed=20_000)
+    assert 1.0 < plant.time < 1.01  # it stopped at once, not after the episode
