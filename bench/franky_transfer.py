@@ -70,6 +70,8 @@ def through_mirror(task: str, method: str, episodes: int, tracker: dict) -> dict
     plant.add_step_hook(lambda _task: source.capture())  # the tracker runs all the time
 
     def place(seed: int) -> None:
+        # As franky_scene's reset: the arm at its start joints, the objects for the seed.
+        plant.robot.set_joint_positions(plant.home)
         scratch.reset(seed=seed)
         copy_objects(scratch, plant.model, plant.data)
         plant.reset_metrics()

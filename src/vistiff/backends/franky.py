@@ -382,7 +382,7 @@ class FrankyBackend(LibfrankaBackend):
                 while self._grip_next is None and self._gripper is not None:
                     self._grip_wanted.wait(0.1)
                 gripper, width, self._grip_next = self._gripper, self._grip_next, None
-            if gripper is None:
+            if gripper is None or width is None:  # the backend closed
                 return
             try:
                 if width <= 0.0:
@@ -391,7 +391,9 @@ class FrankyBackend(LibfrankaBackend):
                                   epsilon_inner=0.0, epsilon_outer=0.08)
                 else:
                     gripper.move(width, self._grip_speed)
-            except RuntimeError as exc:  # a grasp that closes on nothing fails: logged
+            except Exception as exc:  # franky's CommandException is no RuntimeError
+                # A grasp the Hand reports failed (it closed on nothing, or was cut short):
+                # logged; the next width asked for is tried as usual.
                 logger.warning("gripper move to %.3f m failed: %s", width, exc)
 
     def _raise_if_stopped(self) -> None:

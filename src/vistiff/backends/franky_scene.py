@@ -15,8 +15,9 @@ Run it as a process, one robot per process, as :class:`SceneProcess` does::
 It prints ``READY <host>`` and serves at 1 kHz of wall clock. Lines on stdin drive it:
 
 ``reset SEED``
-    Place the objects as the vistiff task places them for ``SEED``, at rest. It answers
-    ``RESET SEED`` and restarts the force records.
+    Put the arm at the task's start joints and the objects where the vistiff task places
+    them for ``SEED``, all at rest. It answers ``RESET SEED`` and restarts the force
+    records.
 ``truth``
     One JSON line: ``success`` (the vistiff task's own test on the served objects'
     exact state), ``objects`` (positions, m), ``object_force_peak`` and
@@ -59,6 +60,7 @@ def scene_elements(task) -> tuple[list[ET.Element], list[ET.Element]]:
     """
     root = ET.fromstring(task.spec.to_xml())
     world = root.find("worldbody")
+    assert world is not None, "every MJCF that MjSpec writes has a worldbody"
     robot_root = task.model.body(int(task.robot.base_id)).name
     bodies = [e for e in world if e.tag == "geom" and e.get("name") == "table"]
     bodies += [e for e in world if e.tag == "body" and e.get("name") != robot_root]
@@ -97,6 +99,10 @@ class _Served:
                              .startswith(ROBOT_PREFIX)}
         self.tracked = {n: m.body(b).id for n, b in task.tracked.items()}
         self.object_bodies = _subtree_bodies(m, set(self.tracked.values()))
+        self._maps = _state_maps(task, m)
+        from vistiff.tasks.base import Task
+
+        self._has_logic = type(task).on_logic_tick is not Task.on_logic_tick
         self.commands: queue.Queue[str] = queue.Queue()
         self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         self.rng = np.random.default_rng(args.tracker_seed)
@@ -116,12 +122,29 @@ class _Served:
         self.steps += 1
         if self.steps % self.task.logic_every == 0:
             self._forces()
+            if self._has_logic:
+                self._logic()
         t = float(self.sim.data.time)
         if t >= self.next_capture:
             self.next_capture = t + self.args.period
             self.pending.append((t + self.args.latency, self._capture(t)))
         while self.pending and self.pending[0][0] <= t:
             self.sock.sendto(self.pending.popleft()[1], ("127.0.0.1", self.args.port))
+
+    def _logic(self) -> None:
+        """The task's own logic (door: its latch) on the served scene: the scene's joints
+        and switches into the task, its rule, and back."""
+        td, d = self.task.data, self.sim.data
+        joints, eqs = self._maps
+        for src, dst, n in joints:
+            td.qpos[src:src + n] = d.qpos[dst:dst + n]
+        for src, dst in eqs:
+            td.eq_active[src] = d.eq_active[dst]
+        self.task.on_logic_tick()
+        for src, dst, n in joints:
+            d.qpos[dst:dst + n] = td.qpos[src:src + n]
+        for src, dst in eqs:
+            d.eq_active[dst] = td.eq_active[src]
 
     def _capture(self, t: float) -> bytes:
         from vistiff.backends.objects import _perturbed
@@ -170,8 +193,14 @@ class _Served:
         """The objects where the vistiff task puts them for ``seed``, at rest."""
         from vistiff.backends.mirror import copy_objects
 
+        m, d = self.sim.model, self.sim.data
+        # A simulator's reset puts the arm back at its start joints, as vistiff's does: a
+        # Cartesian move home cannot unwind a wrist that an episode turned far.
+        for i, q in enumerate(self.task.home):
+            joint = m.joint(f"{ROBOT_PREFIX}fr3_joint{i + 1}")
+            d.qpos[joint.qposadr[0]], d.qvel[joint.dofadr[0]] = q, 0.0
         self.task.reset(seed=seed)
-        copy_objects(self.task, self.sim.model, self.sim.data)
+        copy_objects(self.task, m, d)
         self.forces_reset()
 
     def _truth(self) -> dict:
@@ -191,6 +220,19 @@ class _Served:
                 "object_force_peak": self.peak,
                 "object_force_mean": self.sum / max(self.samples, 1),
                 "unintended_force_peak": self.unintended, "time": float(d.time)}
+
+
+def _state_maps(task, model: mujoco.MjModel) -> tuple[list[tuple[int, int, int]],
+                                                      list[tuple[int, int]]]:
+    """(task qpos address, served qpos address, size) of every scene joint that is not a
+    free body's, and (task, served) ids of the named equality constraints."""
+    tm = task.model
+    joints = [(int(tm.jnt_qposadr[j]), int(model.joint(tm.joint(j).name).qposadr[0]), 1)
+              for j in range(tm.njnt) if not task.robot.owns_body(int(tm.jnt_bodyid[j]))
+              and int(tm.jnt_type[j]) in (int(mujoco.mjtJoint.mjJNT_HINGE),
+                                          int(mujoco.mjtJoint.mjJNT_SLIDE))]
+    eqs = [(e, int(model.eq(tm.eq(e).name).id)) for e in range(tm.neq) if tm.eq(e).name]
+    return joints, eqs
 
 
 def _subtree_bodies(model: mujoco.MjModel, roots: set[int]) -> set[int]:

@@ -26,6 +26,7 @@ from vistiff.backends.safety import SafetyLayer, SafetyLimits
 from vistiff.backends.sim import SimBackend
 from vistiff.command import Command
 from vistiff.errors import (
+    BackendError,
     InvalidArgumentError,
     SkillFileError,
     StalePoseError,
@@ -33,6 +34,9 @@ from vistiff.errors import (
 )
 
 logger = logging.getLogger(__name__)
+
+#: m: an episode starts only this close to the task's start pose.
+HOME_TOLERANCE = 0.02
 
 
 class SafetyDrive:
@@ -285,7 +289,7 @@ def go_home(backend: Backend, layer: SafetyLayer, pose: tuple[np.ndarray, np.nda
         The distance left, m.
     """
     cmd = Command(position=pose[0], orientation=pose[1], stiffness=stiffness, gripper=gripper)
-    k = stiffness_matrix("stiffness", cmd.stiffness, np.zeros((6, 6)))
+    k = stiffness_matrix("stiffness", np.asarray(stiffness, dtype=float), np.zeros((6, 6)))
     layer.start()
     t0 = backend.state().time
     while True:
@@ -430,6 +434,13 @@ def _robot_episode(env: Any, agent: Any, drive: MirrorDrive, layer: SafetyLayer,
     if before is not None:
         before(seed)
         _await_new_poses(drive.mirror, backend)
+    left = float(np.linalg.norm(backend.state().position - home[0]))
+    if left > HOME_TOLERANCE:
+        raise BackendError(
+            f"the TCP is {100 * left:.1f} cm from the task's start pose after the move home "
+            f"(a wrist turned far cannot be unwound by a Cartesian move): bring the arm to "
+            f"its start joints {np.round(env.task.home, 3).tolist()} rad (Desk, or franky's "
+            "JointMotion), then start again")
     drive.holds = []
     held = None
     sequence: list[str] = []

@@ -156,7 +156,7 @@ class Task:
         for name, body in self.tracked.items():
             b = m.body(body).id
             j = int(m.body_jntadr[b])
-            if m.body_jntnum[b] != 1 or m.jnt_type[j] != mujoco.mjtJoint.mjJNT_FREE:
+            if m.body_jntnum[b] != 1 or int(m.jnt_type[j]) != int(mujoco.mjtJoint.mjJNT_FREE):
                 raise NotImplementedError(f"{self.name}: {body!r} is not a free body; the task "
                                           "must place its tracked objects itself")
             q, v = int(m.jnt_qposadr[j]), int(m.jnt_dofadr[j])
