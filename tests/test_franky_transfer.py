@@ -48,7 +48,8 @@ def test_the_lift_policy_goes_for_the_tracked_cube_in_franky_sim() -> None:
         scene.reset(SEEDS[0])
         cube = np.array(scene.truth()["objects"]["cube"])
         deadline = time.monotonic() + 5.0  # until the tracker's datagrams show the new scene
-        while np.linalg.norm(source.latest()["cube"].position - cube) > 0.005:
+        while ("cube" not in source.latest()
+               or np.linalg.norm(source.latest()["cube"].position - cube) > 0.005):
             assert time.monotonic() < deadline, "the tracker never showed the placed cube"
             time.sleep(0.01)
         dry = dry_run_on_robot(pretrained_policy("lift"), robot, source, seed=SEEDS[0])

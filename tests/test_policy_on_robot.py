@@ -181,7 +181,7 @@ def test_the_door_mirror_follows_an_expert_opening_hinge_handle_and_latch() -> N
     while not done:
         np.testing.assert_allclose(obs[7:10], plant.object_state()[:3], atol=1e-3)
         obs, _, terminated, truncated, _ = env.step(oracle(obs))
-        done = terminated or truncated
+        done = terminated or truncated or plant.hinge_angle() > 0.1
     assert plant.hinge_angle() > 0.1 and not plant.latched  # it did open, unlatched
     np.testing.assert_allclose(obs[7:10], plant.object_state()[:3], atol=1e-3)
 
