@@ -249,15 +249,20 @@ def dry_run_policy(source: Path | str, backend: str = "sim", seed: int = 10_000,
     backend_ = SimBackend(env.task).connect()
     layer = SafetyLayer(backend_, limits)
     env.library.drive = _CaptureDrive(backend_, layer)
+    name, params, cmd = _first_command(env, agent, obs)
+    return {"primitive": name, "params": params.tolist(), "requested": cmd,
+            "sent": layer.filter(cmd, env.task.time)}
+
+
+def _first_command(env: Any, agent: Any, obs: np.ndarray) -> tuple[str, np.ndarray, Command]:
+    """The policy's first call on ``obs`` and its first Command, caught by a capturing
+    drive before anything steps."""
     name, params = env.split_action(agent.act(obs, deterministic=True))
     try:
         env.library.execute(name, params)
     except _Captured as got:
-        cmd = got.cmd
-    else:
-        raise UnsupportedCommandError(f"the policy's first primitive ({name}) sent no Command")
-    return {"primitive": name, "params": params.tolist(), "requested": cmd,
-            "sent": layer.filter(cmd, env.task.time)}
+        return name, params, got.cmd
+    raise UnsupportedCommandError(f"the policy's first primitive ({name}) sent no Command")
 
 
 def check_robot_for(settings: dict, backend: Backend) -> None:
@@ -485,12 +490,6 @@ def dry_run_on_robot(source: Path | str, backend: Backend, objects: Any, seed: i
     env.library.drive = _CaptureMirrorDrive(backend, layer,
                                             Mirror(env.task, objects, max_pose_age))
     obs, _ = env.reset(seed=seed)
-    name, params = env.split_action(agent.act(obs, deterministic=True))
-    try:
-        env.library.execute(name, params)
-    except _Captured as got:
-        cmd = got.cmd
-    else:
-        raise UnsupportedCommandError(f"the policy's first primitive ({name}) sent no Command")
+    name, params, cmd = _first_command(env, agent, obs)
     return {"primitive": name, "params": params.tolist(), "requested": cmd,
             "sent": layer.filter(cmd, backend.state().time), "observation": obs.tolist()}
