@@ -205,3 +205,18 @@ def test_a_link_lost_mid_episode_ends_the_play_with_the_backends_reason(monkeypa
         play_on_robot(pretrained_policy("lift"), robot, SimObjectSource(plant, plant.tracked),
                       episodes=1, seed=20_000)
     assert 1.0 < plant.time < 1.01  # it stopped at once, not after the episode
+
+
+def test_the_cli_refuses_a_robot_play_without_a_usable_object_source() -> None:
+    from typer.testing import CliRunner
+
+    from vistiff.cli import app
+    from vistiff.rl.pretrained import pretrained_policy
+
+    runner = CliRunner()
+    policy = str(pretrained_policy("lift"))
+    res = runner.invoke(app, ["play", policy, "--backend", "franky", "--host", "127.0.0.250"])
+    assert res.exit_code == 2 and "--objects udp:PORT" in res.output
+    res = runner.invoke(app, ["play", policy, "--backend", "franky", "--host", "127.0.0.250",
+                              "--objects", "tcp:9870"])
+    assert res.exit_code == 2 and "got 'tcp:9870'" in res.output

@@ -16,8 +16,9 @@ Conventions (vistiff ↔ franky):
   identity and nothing changes), so franky's pose, Jacobian and stiffness all refer to
   vistiff's TCP;
 - stiffness: world (base) frame, (6, 6) SPD or diagonal, as franky's
-  ``CartesianImpedanceGains.stiffness``; damping is vistiff's unit-mass design
-  ``D = 2ζ√K`` (matrix square root), pinned explicitly (never franky's own default);
+  ``CartesianImpedanceGains.stiffness``; damping pinned explicitly (never franky's own
+  default): vistiff's unit-mass design ``D = 2ζ√K`` (matrix square root), or with
+  ``damping="inertia"`` the arm's Cartesian inertia Λ(q) critically damped per mode;
 - wrench: ``O_F_ext_hat_K``, its torque moved from the stiffness frame K to the TCP.
 
 What franky cannot realise is refused, never dropped (:attr:`FrankyBackend.capabilities`):
@@ -342,7 +343,7 @@ class FrankyBackend(LibfrankaBackend):
         return float(self._robot.state.time.to_sec())
 
     def _gains(self) -> Any:
-        """franky gains of the present stiffness, damping 2ζ√K pinned."""
+        """franky gains of the present stiffness, damping pinned (:meth:`_damping_matrix`)."""
         gains = self._franky.CartesianImpedanceGains.diagonal(np.diag(self._k).copy())
         gains.stiffness = self._k
         gains.damping = self._damping_matrix()
