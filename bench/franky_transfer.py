@@ -151,7 +151,14 @@ def report(metrics: dict) -> str:
         "| episodes held | holds |",
         "|---|---|---|---|---|---|---|---|---|",
     ]
-    for key, row in metrics["rows"].items():
+    order = ["vistiff", "mirror", "franky-sim", "franky-sim x2", "franky-sim unit"]
+
+    def place(key: str) -> tuple:
+        task, method, where = key.split("/")
+        return task, method, order.index(where) if where in order else len(order)
+
+    for key in sorted(metrics["rows"], key=place):
+        row = metrics["rows"][key]
         task, method, where = key.split("/")
         lines.append(
             f"| {task} | {method} | {where} | {100 * row['success_rate']:.0f} | "

@@ -190,7 +190,8 @@ class _Served:
             print("ERROR unknown command", repr(line), flush=True)
 
     def _place(self, seed: int) -> None:
-        """The objects where the vistiff task puts them for ``seed``, at rest."""
+        """The arm at its start joints, the objects where the vistiff task puts them for
+        ``seed``, all at rest."""
         from vistiff.backends.mirror import copy_objects
 
         m, d = self.sim.model, self.sim.data
