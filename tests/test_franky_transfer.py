@@ -22,10 +22,11 @@ from vistiff.signals.poses import UDPObjectSource  # noqa: E402
 
 pytestmark = pytest.mark.slow
 
-#: Episodes of the transfer check. In bench/franky_transfer.py's run (10 episodes from
-#: 50000) the shipped lift policy touched the cube in all 10 and lifted it in 1 (50002):
-#: what is asserted is that it perceives the cube through the tracker and goes for it.
-SEEDS = (50_000, 50_001)
+#: Episodes of the transfer check. In bench/franky_transfer.py's runs the shipped lift policy
+#: touched the cube in every episode and lifted it in 1 of 10; from seed 50000 its peak
+#: force on the cube was 53-167 N in all four runs. What is asserted is that it perceives
+#: the cube through the tracker and goes for it (one episode: CI's time).
+SEEDS = (50_000,)
 
 
 def _hosts(first: int) -> list[str]:
