@@ -37,6 +37,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+from scipy.stats import binomtest
 
 from vistiff.backends.franky import FrankyBackend
 from vistiff.backends.franky_scene import SceneProcess
@@ -127,10 +128,8 @@ def summary(res: dict) -> dict:
 
 def interval(rate: float, n: int) -> str:
     """Wilson 95 % interval of a success rate over ``n`` episodes, in percent."""
-    z = 1.96
-    centre = (rate + z * z / (2 * n)) / (1 + z * z / n)
-    half = z * np.sqrt(rate * (1 - rate) / n + z * z / (4 * n * n)) / (1 + z * z / n)
-    return f"[{100 * max(0.0, centre - half):.0f}, {100 * min(1.0, centre + half):.0f}]"
+    ci = binomtest(round(rate * n), n).proportion_ci(0.95, method="wilson")
+    return f"[{100 * ci.low:.0f}, {100 * ci.high:.0f}]"
 
 
 def report(metrics: dict) -> str:

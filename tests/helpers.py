@@ -153,3 +153,21 @@ def check_lift_labels(state: dict) -> None:
     target = unit_to_range(params[grasps, :3], lib.low, lib.high)
     np.testing.assert_allclose(target, obs[grasps][:, LIFT_CUBE] + [0.0, 0.0, -0.005],
                                atol=1e-5)
+
+
+def free_loopback_hosts(network: str = "127.0.0", first: int = 1,
+                        count: int = 39) -> list[str]:
+    """Loopback addresses ``network.first`` on, whose libfranka port 1337 is free (a
+    franky-sim server binds the first of them)."""
+    import socket
+
+    hosts = []
+    for last in range(first, first + count):
+        host = f"{network}.{last}"
+        with socket.socket() as sock:
+            try:
+                sock.bind((host, 1337))
+            except OSError:
+                continue
+        hosts.append(host)
+    return hosts

@@ -28,6 +28,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from helpers import free_loopback_hosts
 
 pytest.importorskip("franky", reason="franky-control is not installed (pip install "
                     "'vistiff[franky]'); no wheel for this platform?")
@@ -65,25 +66,11 @@ SKILL_PERIOD = 2.0
 FRANKY_SIM_PROTOCOL = 10
 
 
-def _free_hosts() -> list[str]:
-    """Loopback addresses, 127.0.0.1 first, whose libfranka port 1337 is free."""
-    hosts = []
-    for last in range(1, 40):
-        host = f"127.0.0.{last}"
-        with socket.socket() as sock:
-            try:
-                sock.bind((host, 1337))
-            except OSError:
-                continue
-        hosts.append(host)
-    return hosts
-
-
 class SimServer:
     """The franky-sim subprocess: its host, and the external force it applies."""
 
     def __init__(self) -> None:
-        self.proc = subprocess.Popen([sys.executable, str(SERVER), *_free_hosts()],
+        self.proc = subprocess.Popen([sys.executable, str(SERVER), *free_loopback_hosts()],
                                      stdin=subprocess.PIPE, stdout=subprocess.PIPE,
                                      stderr=subprocess.STDOUT, text=True)
         line: list[str] = []

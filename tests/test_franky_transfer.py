@@ -4,11 +4,11 @@ bench/franky_transfer.py on a few episodes (slow; franky-sim runs in real time).
 
 from __future__ import annotations
 
-import socket
 import time
 
 import numpy as np
 import pytest
+from helpers import free_loopback_hosts
 
 pytest.importorskip("franky")
 pytest.importorskip("franky_sim")
@@ -29,22 +29,9 @@ pytestmark = pytest.mark.slow
 SEEDS = (50_000,)
 
 
-def _hosts(first: int) -> list[str]:
-    """Loopback addresses whose libfranka port 1337 is free."""
-    hosts = []
-    for last in range(first, first + 30):
-        with socket.socket() as sock:
-            try:
-                sock.bind((f"127.0.1.{last}", 1337))
-            except OSError:
-                continue
-        hosts.append(f"127.0.1.{last}")
-    return hosts
-
-
 def test_the_lift_policy_goes_for_the_tracked_cube_in_franky_sim() -> None:
     source = UDPObjectSource(port=0)
-    scene = SceneProcess("lift", source.port, _hosts(1))
+    scene = SceneProcess("lift", source.port, free_loopback_hosts("127.0.1", 1, 30))
     with scene, FrankyBackend(scene.host, gripper_speed=0.1, damping="inertia") as robot:
         scene.reset(SEEDS[0])
         cube = np.array(scene.truth()["objects"]["cube"])

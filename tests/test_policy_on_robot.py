@@ -220,3 +220,9 @@ def test_the_cli_refuses_a_robot_play_without_a_usable_object_source() -> None:
     res = runner.invoke(app, ["play", policy, "--backend", "franky", "--host", "127.0.0.250",
                               "--objects", "tcp:9870"])
     assert res.exit_code == 2 and "got 'tcp:9870'" in res.output
+
+
+def test_a_backends_clock_is_the_time_of_its_state() -> None:
+    robot = SimBackend(make_task("lift")).connect()
+    robot.advance(0.037)
+    assert robot.now() == robot.state().time == pytest.approx(0.037)

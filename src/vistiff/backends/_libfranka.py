@@ -45,6 +45,9 @@ class LibfrankaBackend(Backend):
         """The robot's own clock, s."""
         raise NotImplementedError
 
+    def _read_time(self) -> float:
+        return self._clock()
+
     def _raise_if_stopped(self) -> None:
         """Raise if the client's control loop ended (a reflex, an error, a lost link)."""
         raise NotImplementedError

@@ -236,6 +236,15 @@ class Backend(ABC):
                 f"got {seconds}")
         self._linked("advance()", self._wait, ticks)
 
+    def now(self) -> float:
+        """The backend's clock, s: ``state().time`` without measuring the rest (franky's
+        state also computes the Jacobian), for loops that only need the time."""
+        self._require("now()")
+        return float(self._linked("now()", self._read_time))
+
+    def _read_time(self) -> float:
+        return self._read_state().time
+
     def gripper_width(self) -> float:
         """The measured finger opening, m (a policy's mirror reads it every 10 ms).
 

@@ -237,20 +237,10 @@ def _state_maps(task, model: mujoco.MjModel) -> tuple[list[tuple[int, int, int]]
 
 
 def _subtree_bodies(model: mujoco.MjModel, roots: set[int]) -> set[int]:
-    """Ids of ``roots`` and all their descendants, and of their top-level ancestors' trees."""
-    tops = set()
-    for b in roots:
-        while int(model.body_parentid[b]) != 0:
-            b = int(model.body_parentid[b])
-        tops.add(b)
-    out = set()
-    for b in range(1, model.nbody):
-        top = b
-        while int(model.body_parentid[top]) != 0:
-            top = int(model.body_parentid[top])
-        if top in tops:
-            out.add(b)
-    return out
+    """Ids of every body in the top-level trees that hold ``roots`` (MuJoCo's
+    ``body_rootid``: a door's panel and lever with its frame)."""
+    tops = {int(model.body_rootid[b]) for b in roots}
+    return {b for b in range(1, model.nbody) if int(model.body_rootid[b]) in tops}
 
 
 def _linear_velocity(model: mujoco.MjModel, data: mujoco.MjData, body: int) -> np.ndarray:

@@ -139,7 +139,7 @@ class MirrorDrive:
         """``n`` control periods on the robot, each through the layer; then sync."""
         backend = self._backend
         for _ in range(n):
-            now = backend.state().time
+            now = backend.now()
             if self._pending:
                 assert self._goal is not None, "command() sets the goal it marks pending"
                 self._layer.send(self._goal, now)
@@ -161,19 +161,19 @@ class MirrorDrive:
         self.holds.append(reason)
         logger.warning("object poses stale, holding: %s", reason)
         self._layer.hold()
-        t0 = backend.state().time
+        t0 = backend.now()
         while True:
             backend.advance()
             try:
                 self.mirror.sync(backend.state(), width)
             except StalePoseError as exc:
-                if backend.state().time - t0 >= self.hold_timeout:
+                if backend.now() - t0 >= self.hold_timeout:
                     raise StalePoseError(
                         f"held {self.hold_timeout:g} s on stale object poses ({exc}); the "
                         "episode ends with the robot holding", exc.name, exc.age) from None
                 continue
             logger.info("object poses fresh again after %.3f s of hold",
-                        backend.state().time - t0)
+                        backend.now() - t0)
             self._pending = self._goal is not None  # resume towards the last goal
             return
 

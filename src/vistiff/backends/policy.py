@@ -296,7 +296,7 @@ def go_home(backend: Backend, layer: SafetyLayer, pose: tuple[np.ndarray, np.nda
     cmd = Command(position=pose[0], orientation=pose[1], stiffness=stiffness, gripper=gripper)
     k = stiffness_matrix("stiffness", np.asarray(stiffness, dtype=float), np.zeros((6, 6)))
     layer.start()
-    t0 = backend.state().time
+    t0 = backend.now()
     while True:
         state = backend.state()
         left = float(np.linalg.norm(state.position - pose[0]))
@@ -395,17 +395,12 @@ def check_scene(mirror: Mirror, backend: Backend, timeout: float = 2.0) -> None:
     UnsupportedCommandError
         Naming the objects heard and the ones the policy's task needs.
     """
-    t0 = backend.state().time
-    while True:
-        heard = mirror.source.latest()
-        if all(n in heard for n in mirror.names):
-            return
-        if backend.state().time - t0 > timeout:
-            raise UnsupportedCommandError(
-                f"the tracker sends poses of {sorted(heard) or 'nothing'} in {timeout:g} s; a "
-                f"{mirror.task.name} policy needs {list(mirror.names)} (is it the scene of "
-                "another task, or is the tracker off?)")
-        backend.advance()
+    heard = _await_poses(mirror, backend, -np.inf, timeout)
+    if heard is not None:
+        raise UnsupportedCommandError(
+            f"the tracker sends poses of {heard or 'nothing'} in {timeout:g} s; a "
+            f"{mirror.task.name} policy needs {list(mirror.names)} (is it the scene of "
+            "another task, or is the tracker off?)")
 
 
 def _await_new_poses(mirror: Mirror, backend: Backend, timeout: float = 2.0) -> None:
@@ -417,16 +412,25 @@ def _await_new_poses(mirror: Mirror, backend: Backend, timeout: float = 2.0) -> 
     StalePoseError
         If one does not come within ``timeout`` s of the robot's clock.
     """
-    source, since = mirror.source, mirror.source.now()
-    t0 = backend.state().time
+    fresh = _await_poses(mirror, backend, mirror.source.now(), timeout)
+    if fresh is not None:
+        name = next(n for n in mirror.names if n not in fresh)
+        raise StalePoseError(f"no pose of {name!r} measured since the scene was set up, "
+                             f"{timeout:g} s ago", name, np.inf)
+
+
+def _await_poses(mirror: Mirror, backend: Backend, since: float,
+                 timeout: float) -> list[str] | None:
+    """Advance the robot until every tracked object has a pose stamped after ``since``;
+    None once they have, else (after ``timeout`` s) the sorted names whose poses did."""
+    t0 = backend.now()
     while True:
-        poses = source.latest()
-        old = [n for n in mirror.names if n not in poses or poses[n].stamp <= since]
-        if not old:
-            return
-        if backend.state().time - t0 > timeout:
-            raise StalePoseError(f"no pose of {old[0]!r} measured since the scene was set up, "
-                                 f"{timeout:g} s ago", old[0], np.inf)
+        poses = mirror.source.latest()
+        fresh = sorted(n for n, p in poses.items() if p.stamp > since)
+        if all(n in fresh for n in mirror.names):
+            return None
+        if backend.now() - t0 > timeout:
+            return fresh
         backend.advance()
 
 
@@ -492,4 +496,4 @@ def dry_run_on_robot(source: Path | str, backend: Backend, objects: Any, seed: i
     obs, _ = env.reset(seed=seed)
     name, params, cmd = _first_command(env, agent, obs)
     return {"primitive": name, "params": params.tolist(), "requested": cmd,
-            "sent": layer.filter(cmd, backend.state().time), "observation": obs.tolist()}
+            "sent": layer.filter(cmd, backend.now()), "observation": obs.tolist()}

@@ -96,6 +96,9 @@ class SimBackend(Backend):
                           wrench=wrench, stiffness=self._task.controller.stiffness,
                           time=self._task.time, tau=robot.joint_torques())
 
+    def _read_time(self) -> float:
+        return self._task.time
+
     def _read_gripper_width(self) -> float:
         robot = self._task.robot
         if not robot.has_gripper:
