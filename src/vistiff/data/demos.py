@@ -46,10 +46,12 @@ truncated or damaged file raises at once instead of waiting for a writer.
 
 from __future__ import annotations
 
+import contextlib
 import os
 import shutil
 import time as _time
 import warnings
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -144,7 +146,8 @@ class DemoRecorder:
         self._stream_sets: dict[str, dict[str, h5py.Dataset]] = {}
         self._stream_buffer: dict[str, list[dict[str, np.ndarray]]] = {}
         if not self.path.exists():
-            _create_file(self.path)
+            with _replaced_copy(self.path):
+                pass
 
     def start(self, task: str, seed: int | None, device: str, control_hz: float,
               record_hz: float, streams: _streams.StreamSpec | None = None,
@@ -170,36 +173,19 @@ class DemoRecorder:
         clash = sorted(set(extra) & {*REQUIRED_ATTRS, "complete"})
         if clash:
             raise InvalidArgumentError(f"attrs must not set the recorder's own {clash}")
+        with _replaced_copy(self.path) as part:
+            name = _new_group(part, self.path, task, seed, device, control_hz, record_hz,
+                              extra, spec, self.chunk)
         try:
-            f = h5py.File(self.path, "a", libver="latest")
+            f = _open_swmr_writer(self.path)
         except OSError as exc:
             raise InvalidArgumentError(
                 f"cannot open {self.path} for recording ({exc}); if a recorder was killed, "
                 f"clear its SWMR flag with `h5clear -s {self.path}` (hdf5-tools)") from exc
-        g = None
-        try:
-            if f.get("data") is None or f["data"].attrs.get("format") != FORMAT:
-                raise InvalidArgumentError(f"{self.path} is not a vistiff demonstration file")
-            name = _next_name(f)
-            g = f["data"].create_group(name)
-            g.attrs.update({"task": task, "seed": -1 if seed is None else int(seed),
-                            "device": device, "control_hz": float(control_hz),
-                            "record_hz": float(record_hz)})
-            self._sets = {
-                key: g.create_dataset(key, shape=(0, *shape), maxshape=(None, *shape),
-                                      chunks=(self.chunk, *shape), dtype="f8",
-                                      fletcher32=True)
-                for key, shape in FIELDS.items()
-            }
-            g.attrs.update(extra)
-            self._stream_sets = _streams.create(g, spec, self.chunk)
-            self._complete = g.create_dataset("complete", data=np.zeros(1, dtype="i1"))
-            f.swmr_mode = True  # from here on a crash leaves the file readable
-        except Exception:
-            if g is not None:
-                del f[g.name]
-            f.close()
-            raise
+        g = f["data"][name]
+        self._sets = {key: g[key] for key in FIELDS}
+        self._stream_sets = {s: {col: g[s][col] for col in cols} for s, cols in spec.items()}
+        self._complete = g["complete"]
         self._file, self._group = f, name
         self._last_time = -np.inf
         self._buffer = {k: [] for k in FIELDS}
@@ -290,7 +276,7 @@ class DemoRecorder:
         self._file.close()
         group, self._file, self._group = self._group, None, None
         if attrs:
-            with h5py.File(self.path, "a", libver="latest") as f:
+            with _replaced_copy(self.path) as part, h5py.File(part, "a", libver="latest") as f:
                 f["data"][group].attrs.update(attrs)
 
     def abort(self) -> None:
@@ -315,6 +301,61 @@ def _create_file(path: Path) -> None:
 
         data.attrs["vistiff_version"] = __version__
         data.attrs["format"] = FORMAT
+
+
+@contextlib.contextmanager
+def _replaced_copy(path: Path) -> Iterator[Path]:
+    """A copy of ``path`` (a new demo file if there is none) to change, put in its place in
+    one rename once the block exits whole: HDF5 rewrites a group's header as links are
+    added, and a process killed in that write left /data unreadable, every earlier
+    demonstration with it (1 file in 40 SIGKILLs under load). Killed meanwhile, the file
+    stays as it was."""
+    for stale in path.parent.glob(f".{path.name}.*.part"):  # left by a killed writer
+        stale.unlink(missing_ok=True)
+    part = path.with_name(f".{path.name}.{os.getpid()}.part")
+    try:
+        if path.exists():
+            shutil.copyfile(path, part)
+        else:
+            _create_file(part)
+        yield part
+        with open(part, "rb+") as fh:
+            os.fsync(fh.fileno())
+        os.replace(part, path)
+    finally:
+        part.unlink(missing_ok=True)
+
+
+def _open_swmr_writer(path: Path) -> h5py.File:
+    """``path`` opened straight into SWMR writing: no moment of plain writing, in which a
+    kill could leave the file's metadata half flushed."""
+    fapl = h5py.h5p.create(h5py.h5p.FILE_ACCESS)
+    fapl.set_libver_bounds(h5py.h5f.LIBVER_LATEST, h5py.h5f.LIBVER_LATEST)
+    fid = h5py.h5f.open(os.fsencode(path), h5py.h5f.ACC_RDWR | h5py.h5f.ACC_SWMR_WRITE,
+                        fapl=fapl)
+    return h5py.File(fid)
+
+
+def _new_group(part: Path, path: Path, task: str, seed: int | None, device: str,
+               control_hz: float, record_hz: float, extra: dict[str, Any],
+               spec: _streams.StreamSpec, chunk: int) -> str:
+    """Create a recorder's empty, extendable demonstration group in ``part`` (the copy of
+    ``path``); its name."""
+    with h5py.File(part, "a", libver="latest") as f:
+        if f.get("data") is None or f["data"].attrs.get("format") != FORMAT:
+            raise InvalidArgumentError(f"{path} is not a vistiff demonstration file")
+        name = _next_name(f)
+        g = f["data"].create_group(name)
+        g.attrs.update({"task": task, "seed": -1 if seed is None else int(seed),
+                        "device": device, "control_hz": float(control_hz),
+                        "record_hz": float(record_hz)})
+        for key, shape in FIELDS.items():
+            g.create_dataset(key, shape=(0, *shape), maxshape=(None, *shape),
+                             chunks=(chunk, *shape), dtype="f8", fletcher32=True)
+        g.attrs.update(extra)
+        _streams.create(g, spec, chunk)
+        g.create_dataset("complete", data=np.zeros(1, dtype="i1"))
+    return name
 
 
 def _next_name(f: h5py.File) -> str:
@@ -376,23 +417,8 @@ def write_demo(path: str | Path, attrs: dict[str, Any], fields: dict[str, np.nda
     spec = _streams.check_spec({n: {c: np.shape(v)[1:] for c, v in cols.items()}
                                 for n, cols in (streams or {}).items()}, FIELDS)
     blocks = {n: _streams.check_rows(n, spec[n], cols) for n, cols in (streams or {}).items()}
-    # Into a copy that replaces the file only once whole: HDF5 rewrites a group's header
-    # as links are added, and a process killed in that write left /data unreadable, every
-    # earlier demonstration with it (1 file in 40 SIGKILLs under load).
-    for stale in path.parent.glob(f".{path.name}.*.part"):  # left by a killed writer
-        stale.unlink(missing_ok=True)
-    part = path.with_name(f".{path.name}.{os.getpid()}.part")
-    try:
-        if path.exists():
-            shutil.copyfile(path, part)
-        else:
-            _create_file(part)
+    with _replaced_copy(path) as part:
         name = _append_demo(part, path, attrs, arrays, calls, blocks, complete)
-        with open(part, "rb+") as fh:
-            os.fsync(fh.fileno())
-        os.replace(part, path)
-    finally:
-        part.unlink(missing_ok=True)
     return name
 
 
