@@ -141,7 +141,7 @@ def test_settings_parse_as_toml_and_find_their_section() -> None:
         apply_settings({}, ["lr"])
     keys = setting_keys()
     assert keys["sac.lr"] == ("float", 3e-5) and keys["env_options.budget"][0] == "int | None"
-    assert "task" not in keys and len(keys) == 20 + 15 + 7 + 4
+    assert "task" not in keys and len(keys) == 20 + 15 + 7 + 4 + 7
 
 
 @pytest.mark.parametrize(("settings", "says"), [

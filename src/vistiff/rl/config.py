@@ -20,6 +20,7 @@ from typing import Any, Union
 from vistiff._checks import finite_scalar, known_keys, positive_int
 from vistiff.envs.primitive_env import AFFORDANCE_PENALTY
 from vistiff.errors import InvalidArgumentError
+from vistiff.rl.plants import PlantRanges
 from vistiff.rl.spec import TASKS
 from vistiff.tasks.registry import task_class
 
@@ -395,6 +396,10 @@ class TrainConfig:
         Passed to :func:`vistiff.make` (a dict is accepted).
     env_options : EnvOptions
         Passed to :func:`vistiff.rl.pamdp.make_env` (a dict is accepted).
+    plant : PlantRanges
+        Training episodes run on plants drawn from these ranges
+        (:mod:`vistiff.rl.plants`; a dict is accepted); evaluation always runs on the
+        model. The defaults draw nothing.
     """
 
     task: str
@@ -421,6 +426,7 @@ class TrainConfig:
     sac: SACConfig = field(default_factory=SACConfig)
     task_options: TaskOptions = field(default_factory=TaskOptions)
     env_options: EnvOptions = field(default_factory=EnvOptions)
+    plant: PlantRanges = field(default_factory=PlantRanges)
 
     def __post_init__(self) -> None:
         if self.task not in TASKS:
@@ -428,6 +434,7 @@ class TrainConfig:
         self.sac = _section(SACConfig, self.sac, "sac")
         self.task_options = _section(TaskOptions, self.task_options, "task_options")
         self.env_options = _section(EnvOptions, self.env_options, "env_options")
+        self.plant = _section(PlantRanges, self.plant, "plant")
         self.adaptive = resolve_adaptive(self.method, self.adaptive)
         self.steps = positive_int("steps", self.steps)
         self.seed = positive_int("seed", self.seed, zero=True)
@@ -513,6 +520,13 @@ class TrainConfig:
         return {"task": self.task, "method": self.method, "adaptive": self.adaptive,
                 **asdict(self.env_options), **self.task_options.to_kwargs()}
 
+    def train_env_kwargs(self) -> dict:
+        """Arguments of :func:`vistiff.rl.pamdp.make_env` for the training episodes: those
+        of :meth:`env_kwargs`, and the plant ranges when they draw anything."""
+        if not self.plant.varies:
+            return self.env_kwargs()
+        return {**self.env_kwargs(), "plant_ranges": asdict(self.plant)}
+
     def to_dict(self) -> dict:
         """Every field, sections as dicts (what ``config.json`` holds)."""
         return asdict(self)
@@ -526,7 +540,7 @@ class TrainConfig:
 
 #: The sections of :class:`TrainConfig`, by field name.
 SECTIONS: dict[str, type] = {"sac": SACConfig, "env_options": EnvOptions,
-                             "task_options": TaskOptions}
+                             "task_options": TaskOptions, "plant": PlantRanges}
 
 
 def setting_keys() -> dict[str, tuple[str, Any]]:

@@ -9,7 +9,9 @@ import gymnasium as gym
 
 from vistiff.envs import primitive_env_id
 from vistiff.envs.primitive_env import PrimitiveEnv
+from vistiff.errors import InvalidArgumentError
 from vistiff.rl.config import METHODS, EnvOptions, resolve_adaptive
+from vistiff.rl.plants import PlantRanges, RandomPlantEnv
 from vistiff.rl.primitives import ImpedancePrimitives
 from vistiff.rl.spec import TASKS, make_task, spec_for
 
@@ -26,6 +28,7 @@ def make_env(task: str, method: str = "impedance", adaptive: bool | None = None,
              potential_shaping: float | None = _DEFAULT.potential_shaping,
              terminate_on_success: bool = _DEFAULT.terminate_on_success,
              success_bonus: float = _DEFAULT.success_bonus,
+             plant_ranges: PlantRanges | dict | None = None,
              **task_options: Any) -> PrimitiveEnv:
     """The PAMDP environment of ``task`` (one of :data:`TASKS`) for ``method``.
 
@@ -59,9 +62,27 @@ def make_env(task: str, method: str = "impedance", adaptive: bool | None = None,
     success_bonus : float
         Reward paid once, by the call that ends the episode on success (needs
         ``terminate_on_success``; 0 by default).
+    plant_ranges : PlantRanges or dict, optional
+        Run every episode on a plant drawn from these ranges
+        (:class:`~vistiff.rl.plants.RandomPlantEnv`); None or no range: the plant is the
+        model (or ``task_options["plant"]``).
     **task_options
         Passed to :func:`vistiff.make`.
     """
+    if plant_ranges is not None:
+        ranges = (plant_ranges if isinstance(plant_ranges, PlantRanges)
+                  else PlantRanges.from_dict(plant_ranges))
+        if ranges.varies:
+            if "plant" in task_options:
+                raise InvalidArgumentError("give plant_ranges or a plant, not both")
+            options = {"method": method, "adaptive": adaptive, "budget": budget,
+                       "aff_penalty": aff_penalty, "static_stiffness": static_stiffness,
+                       "coupled_affordance": coupled_affordance,
+                       "potential_shaping": potential_shaping,
+                       "terminate_on_success": terminate_on_success,
+                       "success_bonus": success_bonus, **task_options}
+            return RandomPlantEnv(  # type: ignore[return-value]  # it acts as one
+                lambda plant: make_env(task, plant=plant, **options), ranges, seed)
     task_spec = spec_for(task)
     adaptive = resolve_adaptive(method, adaptive)
     t = make_task(task, seed=seed, **task_options)

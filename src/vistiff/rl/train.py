@@ -295,7 +295,7 @@ def _episode_source(env: PrimitiveEnv, learning: _Learning
         oracle = PrimitiveOracle(env, config.demo_stiffness) if labelling else None
         yield lambda: _train_episode(env, learning, oracle)
         return
-    env_kwargs = config.env_kwargs()
+    env_kwargs = config.train_env_kwargs()
     dims = (agent.obs_dim, agent.n, agent.p, agent.config.hidden)
     with RolloutWorkers(config.workers, env_kwargs, dims, config.seed,
                         learning.counters.episodes,
@@ -347,10 +347,10 @@ def train(out: Path | str, config: TrainConfig | None = None, resume: bool = Fal
     """
     out = Path(out)
     # A new run's environment options are checked by building it, before any file is written.
-    env = make_env(**config.env_kwargs()) if config is not None and not resume else None
+    env = make_env(**config.train_env_kwargs()) if config is not None and not resume else None
     config, state = _open_run(out, config, resume, force, steps, max_wall_s)
     torch.set_num_threads(config.threads)
-    env, eval_env = env or make_env(**config.env_kwargs()), make_env(**config.env_kwargs())
+    env, eval_env = env or make_env(**config.train_env_kwargs()), make_env(**config.env_kwargs())
     learning, rows = _start(env, config, state)
     agent, counters = learning.agent, learning.counters
     log = RunLog(out, rows, counters.atomic)

@@ -4,7 +4,8 @@ A recipe holds a ``[recipe]`` table (``description``; ``imitates``, what the lea
 imitates, "nothing: reward alone" for none; optionally ``base``, a recipe it starts
 from, ``task``, the one task it is for, and ``shipped``, the pretrained policy it made)
 and a ``[train]`` table of :class:`~vistiff.rl.config.TrainConfig` fields, with the
-sections ``[train.sac]``, ``[train.env_options]`` and ``[train.task_options]``. Fields a
+sections ``[train.sac]``, ``[train.env_options]``, ``[train.task_options]`` and
+``[train.plant]``. Fields a
 recipe leaves out keep their defaults (MAPLE's). The shipped recipes are the files of
 this package (:data:`RECIPES`); any other TOML file of the same form works too::
 

@@ -1,0 +1,93 @@
+"""Training on randomly drawn plants: every episode's plant is a fresh draw in range, the
+physics it steps is that plant's, and evaluation stays on the model."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from vistiff.errors import InvalidArgumentError
+from vistiff.rl.config import TrainConfig
+from vistiff.rl.pamdp import make_env
+from vistiff.rl.plants import PlantRanges, RandomPlantEnv
+from vistiff.rl.recipes import load_recipe
+
+RANGES = PlantRanges(mass_scale_low=0.8, mass_scale_high=1.25, payload_kg_max=0.5,
+                     joint_friction_nm_max=1.5, latency_steps_max=2, ft_noise_n_max=1.0,
+                     ft_bias_n_max=2.0)
+
+
+def test_draws_cover_the_ranges_and_nothing_outside() -> None:
+    rng = np.random.default_rng(0)
+    plants = [RANGES.sample(rng) for _ in range(400)]
+    scale = np.array([p.link_scale for p in plants])
+    assert scale.min() >= 0.8 and scale.max() <= 1.25
+    assert scale.min() < 0.81 and scale.max() > 1.24  # each link drawn on its own
+    assert np.corrcoef(scale[:, 0], scale[:, 1])[0, 1] == pytest.approx(0.0, abs=0.15)
+    friction = np.array([p.joint_friction_nm for p in plants])
+    assert 0.0 <= friction.min() < 0.05 and 1.45 < friction.max() <= 1.5
+    assert {p.latency_steps for p in plants} == {0, 1, 2}
+    bias = np.array([p.force_bias for p in plants])
+    assert np.abs(bias).max() <= 2.0 and bias.min() < -1.9 and bias.max() > 1.9
+    assert all(0.0 <= p.payload_kg <= 0.5 and 0.0 <= p.ft_noise_n <= 1.0 for p in plants)
+
+
+def test_each_episode_steps_its_own_plant() -> None:
+    env = make_env("lift", method="impedance", plant_ranges=RANGES)
+    assert isinstance(env, RandomPlantEnv)
+    seen = []
+    for seed in (1, 2, 1):
+        env.reset(seed=seed)
+        task, plant = env.task, env.plant
+        nominal = task.physics.coupling.model  # the controller's model
+        for i, factor in enumerate(plant.link_scale):
+            name = f"link{i + 1}"
+            assert task.model.body(name).mass == pytest.approx(
+                factor * nominal.body(name).mass)
+        assert task.model.dof_frictionloss[task.robot.dof_slice] == pytest.approx(
+            nominal.dof_frictionloss[task.robot.dof_slice] + plant.joint_friction_nm)
+        seen.append(plant)
+    assert seen[0] == seen[2] and seen[0] != seen[1]  # the seed fixes the plant
+
+
+def test_the_plant_changes_what_a_call_does() -> None:
+    """Same seed, same call: heavier, stiffer-jointed arms end the call elsewhere."""
+    ends = []
+    for ranges in (PlantRanges(), PlantRanges(mass_scale_low=1.25, mass_scale_high=1.25,
+                                              joint_friction_nm_max=1.5)):
+        env = make_env("lift", method="impedance", plant_ranges=ranges)
+        env.reset(seed=3)
+        obs, *_ = env.step((env.names.index("reach"), np.full(env.max_params, 0.3)))
+        ends.append(obs[:3])
+    assert np.linalg.norm(ends[0] - ends[1]) > 1e-3
+
+
+def test_training_draws_plants_and_evaluation_keeps_the_model() -> None:
+    config = load_recipe("lift-oracle-bootstrapped-randomised-plant").config("lift", seed=0)
+    assert config.plant == RANGES
+    assert config.train_env_kwargs()["plant_ranges"]["joint_friction_nm_max"] == 1.5
+    assert "plant_ranges" not in config.env_kwargs()
+    assert "plant_ranges" not in TrainConfig("lift").train_env_kwargs()
+    again = TrainConfig.from_dict(config.to_dict())  # config.json round trip
+    assert again.plant == config.plant
+
+
+@pytest.mark.parametrize(("key", "value"), [
+    ("mass_scale_low", 0.0), ("mass_scale_high", 0.5), ("payload_kg_max", -1.0),
+    ("joint_friction_nm_max", float("nan")), ("latency_steps_max", 3),
+    ("latency_steps_max", 1.5), ("ft_bias_n_max", float("inf")),
+])
+def test_bad_ranges_are_refused_by_name(key: str, value: object) -> None:
+    with pytest.raises(InvalidArgumentError, match=key):
+        PlantRanges(**{key: value})
+    with pytest.raises(InvalidArgumentError, match=key):
+        TrainConfig("lift", plant={key: value})
+
+
+def test_unknown_range_and_plant_twice_are_refused() -> None:
+    with pytest.raises(InvalidArgumentError, match="mass_scale"):
+        TrainConfig("lift", plant={"mass_scale": 1.1})
+    from vistiff.tasks.mismatch import DEFAULT
+
+    with pytest.raises(InvalidArgumentError, match="plant_ranges or a plant"):
+        make_env("lift", plant_ranges=RANGES, plant=DEFAULT)
