@@ -23,6 +23,9 @@ objects in the plant, N, sampled every 10 ms.
 
     python bench/franky_transfer.py --tasks lift push --episodes 20 --out bench-out/transfer
 
+``--policy lift/impedance-randomised=RUN/policy.npz`` adds a policy of your own (e.g. one
+trained with plant randomisation) as a further method of its task.
+
 writes ``metrics.json`` (every episode) and ``report.md`` (the table, computed from it).
 franky-sim runs in real time: about 20 s per episode.
 """
@@ -54,9 +57,18 @@ SEED = 50_000
 GRIPPER_SPEED = 0.1
 
 
+#: Policies played beside the shipped ones: (task, name) → policy file (``--policy``).
+EXTRA: dict[tuple[str, str], Path] = {}
+
+
+def policy_of(task: str, method: str) -> Path:
+    """The policy file of row ``task``/``method``: an ``--policy`` one, else the shipped."""
+    return EXTRA.get((task, method)) or pretrained_policy(task, method)
+
+
 def in_vistiff(task: str, method: str, episodes: int) -> dict:
     """Row 1: the policy in vistiff's simulation, through the safety layer."""
-    res = play_run(pretrained_policy(task, method), "sim", episodes, SEED)
+    res = play_run(policy_of(task, method), "sim", episodes, SEED)
     return {"success_rate": res["success_rate"], "believed_rate": res["success_rate"],
             "object_force_peak": res["peak_object_force"], "episodes": []}
 
@@ -82,7 +94,7 @@ def through_mirror(task: str, method: str, episodes: int, tracker: dict) -> dict
                 "object_force_peak": plant.metrics()["peak_object_force"]}
 
     with SimBackend(plant) as robot:
-        res = play_on_robot(pretrained_policy(task, method), robot, source, episodes, SEED,
+        res = play_on_robot(policy_of(task, method), robot, source, episodes, SEED,
                             before_episode=place, after_episode=judge)
     return summary(res)
 
@@ -106,7 +118,7 @@ def in_franky_sim(task: str, method: str, episodes: int, tracker: dict, hosts: l
 
         with scene, FrankyBackend(scene.host, gripper_speed=GRIPPER_SPEED,
                                   damping=damping) as robot:
-            res = play_on_robot(pretrained_policy(task, method), robot, source, episodes,
+            res = play_on_robot(policy_of(task, method), robot, source, episodes,
                                 SEED, before_episode=scene.reset, after_episode=after)
     finally:
         source.close()
@@ -182,6 +194,9 @@ def main() -> None:
     parser.add_argument("--where", nargs="+", default=["vistiff", "mirror", "franky-sim",
                                                        "franky-sim x2", "franky-sim unit"])
     parser.add_argument("--out", type=Path, default=Path("bench-out/transfer"))
+    parser.add_argument("--policy", action="append", default=[], metavar="TASK/NAME=FILE",
+                        help="also play this policy file as method NAME of TASK (e.g. "
+                             "lift/impedance-randomised=RUN/policy.npz)")
     parser.add_argument("--resume", action="store_true",
                         help="keep the rows of OUT/metrics.json and run only the others")
     args = parser.parse_args()
@@ -201,8 +216,14 @@ def main() -> None:
             raise SystemExit(f"{args.out}/metrics.json ran {metrics['episodes']} episodes with "
                              f"tracker {metrics['tracker']}: resume it with the same")
         metrics["commit"] = commit
+    for spec in args.policy:
+        key, _, file = spec.partition("=")
+        task, _, name = key.partition("/")
+        if not (task and name and file) or not Path(file).is_file():
+            raise SystemExit(f"--policy {spec!r}: give TASK/NAME=FILE with an existing FILE")
+        EXTRA[task, name] = Path(file)
     for task in args.tasks:
-        for method in args.methods:
+        for method in [*args.methods, *(n for t, n in EXTRA if t == task)]:
             for where in args.where:
                 if f"{task}/{method}/{where}" in metrics["rows"]:
                     continue

@@ -255,3 +255,47 @@ def runs_disturbances(
             return
         write.write_text(ds.replace_section(write.read_text(), body))
     typer.echo(f"wrote the disturbances section of {write}")
+
+
+@runs_app.command("reward-only")
+def runs_reward_only(
+    runs: Annotated[list[Path] | None, typer.Argument(
+        help="The reward-only run folders (runs/reward-only/*/).", show_default=False)] = None,
+    out: Annotated[Path, typer.Option(help="The record to write (or read with --render).")]
+    = Path("docs/data/reward_only.json"),
+    figure: Annotated[Path, typer.Option(help="The curves' figure (PNG).")]
+    = Path("docs/figures/reward_only.png"),
+    write: Annotated[Path | None, typer.Option(
+        metavar="FILE", help="Also rewrite the section between the reward-only markers of "
+                             "FILE (docs/results.md).")] = None,
+    evaluate: Annotated[bool, typer.Option(
+        help="Evaluate finished runs that lack RUN-eval50.json on the 50 fresh seeds "
+             "(about a minute each).")] = True,
+    render_only: Annotated[bool, typer.Option(
+        "--render", help="Read no run: render the section and figure from the record.")]
+    = False,
+) -> None:
+    """The reward-only HRL runs of issue 37: curves, end success on 50 fresh seeds, and
+    whether each run's configuration is its recipe's (paper-impedance, paper-maple).
+
+    Reads each run folder and its RUN-eval50.json (made here for finished runs that lack
+    one), writes the record to OUT and the curves to FIGURE, and prints (or, with --write,
+    rewrites) the section of docs/results.md.
+    """
+    from vistiff.analysis import reward_only as ro
+
+    with _errors_exit():
+        if render_only:
+            record = ro.read_record(out)
+        else:
+            if evaluate:
+                _rl_or_exit()
+            record = ro.collect(runs or [], evaluate=evaluate)
+            ro.write_record(record, out)
+        ro.plot(record, figure)
+        body = ro.render(record)
+        if write is None:
+            typer.echo(body)
+            return
+        write.write_text(ro.replace_section(write.read_text(), body))
+    typer.echo(f"wrote the reward-only section of {write} and {figure}")

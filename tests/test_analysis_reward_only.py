@@ -1,0 +1,94 @@
+"""vistiff.analysis.reward_only: a run folder's entry, the pooled interval, the verdict's
+margin, and the results section is the one the committed record gives."""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import pytest
+
+from vistiff.analysis import reward_only as ro
+from vistiff.rl.recipes import load_recipe
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _run(folder: Path, method: str, seed: int, final: float | None, **override) -> Path:
+    """A run folder as `vistiff train` leaves it: the recipe's config, the logs, and once
+    finished metrics.json and the 50-seed evaluation beside it."""
+    folder.mkdir(parents=True)
+    config = load_recipe(ro.RECIPE_OF[method]).config("lift", seed=seed).to_dict()
+    config["sac"].update(override)
+    (folder / "config.json").write_text(json.dumps(config))
+    (folder / "eval.csv").write_text("atomic_steps,wall_s,success_rate\n0,1,0\n"
+                                     "10000,600,0.1\n20000,1200,0.3\n")
+    (folder / "train.csv").write_text("episode,atomic_steps,wall_s,success\n0,150,2,0\n"
+                                      "1,21000,1260,1\n")
+    if final is not None:
+        (folder / "metrics.json").write_text("{}")
+        ro.eval50_path(folder).write_text(json.dumps({
+            "success_rate": final, "mean_return": 1.0,
+            "primitive_usage": {"atomic": 0.5, "reach": 0.5}}))
+    return folder
+
+
+def test_a_run_folder_reads_back_with_its_curve_and_result(tmp_path):
+    e = ro.read_run(_run(tmp_path / "lift-maple-s1", "maple", 1, 0.2))
+    assert (e["task"], e["method"], e["seed"], e["recipe"]) == ("lift", "maple", 1,
+                                                              "paper-maple")
+    assert e["config_is_recipe"] and e["finished"]
+    assert e["curve"]["success_rate"] == [0.0, 0.1, 0.3]
+    assert (e["atomic_steps"], e["wall_s"]) == (21000.0, 1260.0)  # train.csv's last row
+    assert e["final"]["success_rate"] == 0.2
+    running = ro.read_run(_run(tmp_path / "lift-maple-s2", "maple", 2, None))
+    assert not running["finished"] and running["final"] is None
+
+
+def test_a_configuration_off_its_recipe_is_flagged(tmp_path):
+    assert not ro.read_run(_run(tmp_path / "r", "impedance", 0, 0.0, lr=1e-3))[
+        "config_is_recipe"]
+
+
+def _wilson(k: int, n: int, z: float = 1.959964) -> tuple[float, float]:
+    """The Wilson score interval by its formula."""
+    p = k / n
+    centre = (p + z * z / (2 * n)) / (1 + z * z / n)
+    half = z / (1 + z * z / n) * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n))
+    return centre - half, centre + half
+
+
+def test_success_pools_seeds_and_episodes(tmp_path):
+    runs = [_run(tmp_path / f"lift-impedance-s{s}", "impedance", s, r)
+            for s, r in ((0, 0.1), (1, 0.3), (2, None))]
+    (row,) = ro.summarise(ro.collect(runs))
+    low, high = _wilson(20, 100)  # 5 + 15 successes of 2 × 50 episodes
+    assert row["seeds"] == 2 and row["runs"] == 3
+    assert row["mean"] == pytest.approx(20.0) and row["sd"] == pytest.approx(
+        100 * math.sqrt(((0.1 - 0.2) ** 2 + (0.3 - 0.2) ** 2) / 1))
+    assert (row["low"], row["high"]) == pytest.approx((100 * low, 100 * high), abs=1e-3)
+
+
+@pytest.mark.parametrize(("impedance", "maple", "verdict"), [
+    (0.9, 0.1, "holds"), (0.1, 0.9, "does not hold"), (0.3, 0.2, "within noise")])
+def test_the_verdict_needs_the_intervals_apart(tmp_path, impedance, maple, verdict):
+    runs = [_run(tmp_path / f"lift-{m}-s{s}", m, s, r)
+            for m, r in (("impedance", impedance), ("maple", maple)) for s in (0, 1)]
+    text = ro.render(ro.collect(runs))
+    assert f"impedance better: {verdict}" in text
+    assert "Not finished yet: lift-impedance-s2, lift-maple-s2, door-impedance-s0" in text
+
+
+def test_the_results_section_is_the_one_the_record_gives():
+    record = ro.read_record(ROOT / "docs" / "data" / "reward_only.json")
+    text = (ROOT / "docs" / "results.md").read_text()
+    assert ro.section(text) == ro.render(record), (
+        f"docs/results.md's reward-only section is stale: run `{ro.COMMAND}`")
+
+
+def test_a_folder_that_is_no_run_is_refused(tmp_path):
+    with pytest.raises(ValueError, match="no config.json"):
+        ro.read_run(tmp_path)
+    with pytest.raises(ValueError, match="at least one"):
+        ro.collect([])
