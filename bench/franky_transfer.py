@@ -66,6 +66,25 @@ def policy_of(task: str, method: str) -> Path:
     return EXTRA.get((task, method)) or pretrained_policy(task, method)
 
 
+def extra_policy(spec: str, tasks: list[str], methods: list[str]) -> tuple[tuple[str, str],
+                                                                         Path]:
+    """``--policy TASK/NAME=FILE`` as ((TASK, NAME), FILE), FILE's task checked."""
+    from vistiff.backends.policy import load_policy
+
+    key, _, file = spec.partition("=")
+    task, _, name = key.partition("/")
+    if not (task and name and file) or "/" in name or not Path(file).is_file():
+        raise SystemExit(f"--policy {spec!r}: give TASK/NAME=FILE, NAME without '/', with "
+                         "an existing FILE")
+    if task not in tasks or name in methods:
+        raise SystemExit(f"--policy {spec!r}: TASK must be one of --tasks {tasks} and NAME "
+                         f"none of --methods {methods}")
+    trained_on = load_policy(Path(file))[0]["task"]
+    if trained_on != task:
+        raise SystemExit(f"--policy {spec!r}: {file} is a {trained_on} policy")
+    return (task, name), Path(file)
+
+
 def in_vistiff(task: str, method: str, episodes: int) -> dict:
     """Row 1: the policy in vistiff's simulation, through the safety layer."""
     res = play_run(policy_of(task, method), "sim", episodes, SEED)
@@ -149,7 +168,7 @@ def report(metrics: dict) -> str:
     n = metrics["episodes"]
     t = metrics["tracker"]
     lines = [
-        "# Shipped policies in vistiff and in franky-sim",
+        "# Policies in vistiff and in franky-sim",
         "",
         f"{n} episodes per row, seeds {SEED}–{SEED + n - 1}, every Command through the safety "
         f"layer. Tracker: period {1000 * t['period']:.0f} ms, latency "
@@ -217,15 +236,16 @@ def main() -> None:
                              f"tracker {metrics['tracker']}: resume it with the same")
         metrics["commit"] = commit
     for spec in args.policy:
-        key, _, file = spec.partition("=")
-        task, _, name = key.partition("/")
-        if not (task and name and file) or not Path(file).is_file():
-            raise SystemExit(f"--policy {spec!r}: give TASK/NAME=FILE with an existing FILE")
-        EXTRA[task, name] = Path(file)
+        EXTRA.update([extra_policy(spec, args.tasks, args.methods)])
     for task in args.tasks:
         for method in [*args.methods, *(n for t, n in EXTRA if t == task)]:
             for where in args.where:
-                if f"{task}/{method}/{where}" in metrics["rows"]:
+                done = metrics["rows"].get(f"{task}/{method}/{where}")
+                if done is not None:
+                    if done.get("policy", str(policy_of(task, method))) != str(
+                            policy_of(task, method)):
+                        raise SystemExit(f"{task}/{method}/{where} in {args.out} played "
+                                         f"{done['policy']}: resume with the same file")
                     continue
                 print(f"{task}/{method}/{where} …", flush=True)
                 t_row = time.perf_counter()
@@ -239,6 +259,7 @@ def main() -> None:
                                         [next(hosts) for _ in range(8)],
                                         "unit" if where.endswith("unit") else "inertia")
                 row["wall_s"] = time.perf_counter() - t_row
+                row["policy"] = str(policy_of(task, method))
                 metrics["rows"][f"{task}/{method}/{where}"] = row
                 metrics["wall_s"] = sum(r.get("wall_s", 0.0) for r in metrics["rows"].values())
                 metrics["load_average"] = os.getloadavg()

@@ -42,8 +42,12 @@ def test_a_run_folder_reads_back_with_its_curve_and_result(tmp_path):
     assert e["curve"]["success_rate"] == [0.0, 0.1, 0.3]
     assert (e["atomic_steps"], e["wall_s"]) == (21000.0, 1260.0)  # train.csv's last row
     assert e["final"]["success_rate"] == 0.2
-    running = ro.read_run(_run(tmp_path / "lift-maple-s2", "maple", 2, None))
-    assert not running["finished"] and running["final"] is None
+    running = _run(tmp_path / "lift-maple-s2", "maple", 2, None)
+    with open(running / "train.csv", "a") as f:
+        f.write("2,22500,13")  # the line being written as it is read
+    entry = ro.read_run(running)
+    assert not entry["finished"] and entry["final"] is None
+    assert entry["atomic_steps"] == 21000.0  # the last whole row
 
 
 def test_a_configuration_off_its_recipe_is_flagged(tmp_path):

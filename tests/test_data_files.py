@@ -22,6 +22,7 @@ from vistiff.data._hdf5 import lookup3
 from vistiff.errors import (
     DamagedDataWarning,
     DamagedFileError,
+    InvalidArgumentError,
     UncheckedDataWarning,
     VistiffError,
 )
@@ -269,6 +270,30 @@ def test_recordings_killed_at_random_moments_read_back(tmp_path, writer) -> None
           f"demonstrations per file {min(r['demos'] for r in results)}-"
           f"{max(r['demos'] for r in results)}")
 
+
+
+def test_recording_again_after_a_killed_recorder_is_refused_with_the_remedy(tmp_path):
+    """A recorder killed mid-demonstration leaves the file flagged as being written: a new
+    recorder on it says so, with the remedy, and the file still reads back."""
+    import signal
+
+    path = tmp_path / "killed.h5"
+    # Killed while a demonstration is open (SWMR writing), after two whole ones.
+    mid_demo = _CHILD.replace('print("recording", flush=True)',
+                              'rec.start("cut", 0, "virtual", 1000, 1000); '
+                              'rec.append(**sample(2, 0)); rec.flush(); '
+                              'print("recording", flush=True); time.sleep(60)')
+    child = subprocess.Popen([sys.executable, "-c", mid_demo, str(path), "recorder"],
+                             stdout=subprocess.PIPE, text=True)
+    try:
+        assert child.stdout.readline().strip() == "recording"
+        os.kill(child.pid, signal.SIGKILL)
+    finally:
+        child.wait()
+    with pytest.raises(InvalidArgumentError, match=r"h5clear -s .*killed\.h5"):
+        DemoRecorder(path).start("cut", 0, "virtual", 1000, 1000)
+    assert not list(tmp_path.glob(".killed.h5.*.part"))  # the refused copy is gone
+    assert _read_killed(path)["demos"] >= 2
 
 def _matrix(source: Path, load, same, tmp: Path, n_per_kind: int, seed: int,
             errors=(VistiffError,), checked: bool = True, on_refused=None) -> dict:

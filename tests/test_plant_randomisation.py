@@ -6,6 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from vistiff.envs.primitive_env import PrimitiveEnv
 from vistiff.errors import InvalidArgumentError
 from vistiff.rl.config import TrainConfig
 from vistiff.rl.pamdp import make_env
@@ -62,20 +63,76 @@ def test_the_plant_changes_what_a_call_does() -> None:
     assert np.linalg.norm(ends[0] - ends[1]) > 1e-3
 
 
-def test_training_draws_plants_and_evaluation_keeps_the_model() -> None:
+def test_the_recipe_draws_plants_and_survives_config_json() -> None:
     config = load_recipe("lift-oracle-bootstrapped-randomised-plant").config("lift", seed=0)
     assert config.plant == RANGES
     assert config.train_env_kwargs()["plant_ranges"]["joint_friction_nm_max"] == 1.5
-    assert "plant_ranges" not in config.env_kwargs()
     assert "plant_ranges" not in TrainConfig("lift").train_env_kwargs()
     again = TrainConfig.from_dict(config.to_dict())  # config.json round trip
     assert again.plant == config.plant
 
 
+def test_a_run_trains_on_drawn_plants_and_evaluates_on_the_model(tmp_path, monkeypatch):
+    """Every environment a short run builds: the training one draws plants, the
+    evaluation one is the model's."""
+    pytest.importorskip("torch")
+    from vistiff.rl import train as train_module
+
+    built = []
+
+    def spy(**kwargs):
+        env = make_env(**kwargs)
+        built.append(type(env))
+        return env
+
+    monkeypatch.setattr(train_module, "make_env", spy)
+    config = TrainConfig("lift", steps=400, random_steps=200, eval_episodes=1,
+                         demo_episodes=1, plant=RANGES, sac={"batch_size": 16, "hidden": 16})
+    train_module.train(tmp_path / "run", config, show_progress=False)
+    assert built == [RandomPlantEnv, PrimitiveEnv]
+
+
+def test_resets_without_a_seed_repeat_from_the_first_seed() -> None:
+    runs = []
+    for _ in range(2):
+        env = make_env("lift", method="impedance", plant_ranges=RANGES, seed=7)
+        runs.append([(env.reset()[0], env.plant) for _ in range(3)])
+    for (obs_a, plant_a), (obs_b, plant_b) in zip(*runs, strict=True):
+        np.testing.assert_array_equal(obs_a, obs_b)
+        assert plant_a == plant_b
+    assert runs[0][0][1] != runs[0][1][1]
+
+
+def test_the_oracle_starts_each_episode_afresh() -> None:
+    """The oracle's memory of an episode (lift: where to hold the cube once grasped) is
+    cleared at the next reset, as its documentation says, though each episode has a task
+    of its own."""
+    from vistiff.rl.oracle import PrimitiveOracle
+
+    env = make_env("lift", method="impedance", plant_ranges=RANGES)
+    oracle = PrimitiveOracle(env)
+    obs, _ = env.reset(seed=1)
+    for _ in range(4):  # grasp, then reach up: the hold point is remembered
+        obs, *_ = env.step(oracle(obs))
+        if "top" in oracle.memory:
+            break
+    assert "top" in oracle.memory
+    obs, _ = env.reset(seed=2)
+    oracle(obs)
+    assert "top" not in oracle.memory
+
+
+def test_setting_an_episode_attribute_is_refused() -> None:
+    env = make_env("lift", method="impedance", plant_ranges=RANGES)
+    with pytest.raises(InvalidArgumentError, match="budget"):
+        env.budget = 5
+
+
 @pytest.mark.parametrize(("key", "value"), [
     ("mass_scale_low", 0.0), ("mass_scale_high", 0.5), ("payload_kg_max", -1.0),
     ("joint_friction_nm_max", float("nan")), ("latency_steps_max", 3),
-    ("latency_steps_max", 1.5), ("ft_bias_n_max", float("inf")),
+    ("latency_steps_max", 1.5), ("ft_bias_n_max", float("inf")), ("payload_kg_max", 60.0),
+    ("joint_friction_nm_max", 101.0), ("mass_scale_high", 11.0),
 ])
 def test_bad_ranges_are_refused_by_name(key: str, value: object) -> None:
     with pytest.raises(InvalidArgumentError, match=key):
@@ -85,8 +142,10 @@ def test_bad_ranges_are_refused_by_name(key: str, value: object) -> None:
 
 
 def test_unknown_range_and_plant_twice_are_refused() -> None:
-    with pytest.raises(InvalidArgumentError, match="mass_scale"):
+    with pytest.raises(InvalidArgumentError, match="unknown plant option"):
         TrainConfig("lift", plant={"mass_scale": 1.1})
+    with pytest.raises(InvalidArgumentError, match="plant_ranges must be"):
+        make_env("lift", plant_ranges="wide")
     from vistiff.tasks.mismatch import DEFAULT
 
     with pytest.raises(InvalidArgumentError, match="plant_ranges or a plant"):

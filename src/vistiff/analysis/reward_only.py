@@ -85,7 +85,7 @@ def read_run(run: Path, evaluate: bool = False) -> dict:
             final = json.loads(eval50_path(run).read_text())
         elif evaluate:
             final = evaluate_final(run)
-    train = read_last_row(run / "train.csv")
+    train = _last_row(run / "train.csv")
     return {"run": run.name, "task": config["task"], "method": config["method"],
             "seed": int(config["seed"]), "recipe": RECIPE_OF[config["method"]],
             "config_is_recipe": _recipe_matches(config), "finished": finished,
@@ -97,12 +97,21 @@ def read_run(run: Path, evaluate: bool = False) -> dict:
                 "primitive_usage": final["primitive_usage"]}}
 
 
-def read_last_row(path: Path) -> dict[str, float]:
-    """The last row of a CSV log as column → value ({} for a log without rows)."""
-    lines = [ln for ln in path.read_text().splitlines() if ln.strip()] if path.is_file() else []
-    if len(lines) < 2:
+def _last_row(path: Path) -> dict[str, float]:
+    """The last whole row of a CSV log as column → value ({} for a log without rows): a
+    running run may be writing its last line, which is then skipped."""
+    lines = path.read_text().splitlines() if path.is_file() else []
+    if not lines:
         return {}
-    return dict(zip(lines[0].split(","), map(float, lines[-1].split(",")), strict=True))
+    header = lines[0].split(",")
+    for line in reversed(lines[1:]):
+        cells = line.split(",")
+        try:
+            if len(cells) == len(header):
+                return dict(zip(header, map(float, cells), strict=True))
+        except ValueError:
+            continue
+    return {}
 
 
 def collect(runs: Sequence[Path], evaluate: bool = False) -> dict:

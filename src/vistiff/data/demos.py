@@ -34,8 +34,11 @@ Each demonstration is recorded with the file in SWMR mode and flushed at least
 every ``flush_every`` s: a process killed mid-demonstration leaves a readable
 file holding everything up to the last flush. A one-element dataset
 ``complete`` (written in SWMR mode, so no structural change is needed at the
-end) turns 1 only when the demonstration ended normally. Only creating a new
-demonstration group happens outside SWMR mode.
+end) turns 1 only when the demonstration ended normally. The structural changes
+(a new demonstration's group and datasets at :meth:`DemoRecorder.start`, attributes
+added at :meth:`DemoRecorder.stop`, each :func:`write_demo`) are made in a copy of
+the file that replaces it in one rename: a kill meanwhile leaves the file as it was.
+Each costs a copy of the file (and as much free disk for a moment).
 
 Every dataset carries HDF5's Fletcher-32 checksum per chunk, and the reader
 verifies it: damaged data is refused with its demonstration and field named
@@ -173,15 +176,16 @@ class DemoRecorder:
         clash = sorted(set(extra) & {*REQUIRED_ATTRS, "complete"})
         if clash:
             raise InvalidArgumentError(f"attrs must not set the recorder's own {clash}")
-        with _replaced_copy(self.path) as part:
-            name = _new_group(part, self.path, task, seed, device, control_hz, record_hz,
-                              extra, spec, self.chunk)
         try:
+            with _replaced_copy(self.path) as part:
+                name = _new_group(part, self.path, task, seed, device, control_hz,
+                                  record_hz, extra, spec, self.chunk)
             f = _open_swmr_writer(self.path)
         except OSError as exc:
             raise InvalidArgumentError(
-                f"cannot open {self.path} for recording ({exc}); if a recorder was killed, "
-                f"clear its SWMR flag with `h5clear -s {self.path}` (hdf5-tools)") from exc
+                f"cannot open {self.path} for recording ({exc}); if another process is "
+                "recording to it, stop that one; if a recorder was killed, clear its SWMR "
+                f"flag with `h5clear -s {self.path}` (hdf5-tools)") from exc
         g = f["data"][name]
         self._sets = {key: g[key] for key in FIELDS}
         self._stream_sets = {s: {col: g[s][col] for col in cols} for s, cols in spec.items()}

@@ -70,6 +70,9 @@ def make_env(task: str, method: str = "impedance", adaptive: bool | None = None,
         Passed to :func:`vistiff.make`.
     """
     if plant_ranges is not None:
+        if not isinstance(plant_ranges, (PlantRanges, dict)):
+            raise InvalidArgumentError(f"plant_ranges must be PlantRanges, a dict of its "
+                                       f"fields or None, got {plant_ranges!r}")
         ranges = (plant_ranges if isinstance(plant_ranges, PlantRanges)
                   else PlantRanges.from_dict(plant_ranges))
         if ranges.varies:

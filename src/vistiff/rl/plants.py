@@ -17,13 +17,15 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-from vistiff._checks import finite_scalar
+from vistiff._checks import finite_scalar, positive_int
 from vistiff.envs.primitive_env import PrimitiveEnv
 from vistiff.errors import InvalidArgumentError
 from vistiff.tasks.mismatch import PlantMismatch
 
 __all__ = ["PlantRanges", "RandomPlantEnv"]
 
+#: Largest link mass factor a range may reach (a plant 10x the model is no Panda).
+MAX_MASS_SCALE = 10.0
 #: Builds the environment of one episode on the given plant.
 EnvFactory = Callable[[PlantMismatch], PrimitiveEnv]
 
@@ -63,11 +65,13 @@ class PlantRanges:
 
         for key, value in check_types(PlantRanges, asdict(self), "plant").items():
             setattr(self, key, value)
-        low = finite_scalar("plant.mass_scale_low", self.mass_scale_low, 0.0, low_open=True)
-        finite_scalar("plant.mass_scale_high", self.mass_scale_high, low)
-        for name in ("payload_kg_max", "joint_friction_nm_max", "ft_noise_n_max",
-                     "ft_bias_n_max"):
-            finite_scalar(f"plant.{name}", getattr(self, name), 0.0)
+        low = finite_scalar("plant.mass_scale_low", self.mass_scale_low, 0.0,
+                            MAX_MASS_SCALE, low_open=True)
+        finite_scalar("plant.mass_scale_high", self.mass_scale_high, low, MAX_MASS_SCALE)
+        # PlantMismatch's own bounds, here so that a run is refused before it starts.
+        for name, high in (("payload_kg_max", 50.0), ("joint_friction_nm_max", 100.0),
+                           ("ft_noise_n_max", np.inf), ("ft_bias_n_max", np.inf)):
+            finite_scalar(f"plant.{name}", getattr(self, name), 0.0, high)
         if not 0 <= self.latency_steps_max <= 2:
             raise InvalidArgumentError(f"plant.latency_steps_max must be 0, 1 or 2, got "
                                        f"{self.latency_steps_max!r}")
@@ -109,20 +113,27 @@ class RandomPlantEnv(gym.Env):
     ranges : PlantRanges
         Where the plants are drawn from.
     seed : int, optional
-        Seed of the first reset (as :class:`~vistiff.envs.PrimitiveEnv`'s); a reset with a
-        seed draws its plant from that seed, so an episode's seed fixes its plant too.
+        Seed of the first reset, as :class:`~vistiff.envs.PrimitiveEnv`'s. Each reset
+        draws its plant from its seed (a reset without one draws a seed from the
+        environment's stream first), so an episode's seed fixes its plant and scene.
 
-    Every attribute but the spaces is the current episode's environment's
-    (:attr:`current`): read ``env.task`` after ``reset``.
+    Reading an attribute this class does not own (``task``, ``library``, ``steps``,
+    ``names``, ...) reads the current episode's environment's (:attr:`current`), so read
+    them after ``reset``; a change made to that environment lasts for its episode only.
+    Setting such an attribute here is refused: give it to ``make`` instead.
     """
 
     metadata = {"render_modes": []}
+    _OWN = frozenset({"ranges", "plant", "current", "action_space", "observation_space",
+                      "observers", "spec"})  # gymnasium.make sets spec
 
     def __init__(self, make: EnvFactory, ranges: PlantRanges, seed: int | None = None
                  ) -> None:
         if not isinstance(ranges, PlantRanges):
             raise InvalidArgumentError(f"ranges must be PlantRanges, got "
                                        f"{type(ranges).__name__}")
+        if seed is not None:
+            positive_int("seed", seed, zero=True)
         self._make, self.ranges = make, ranges
         self._rng = np.random.default_rng(seed)
         self._seed_next = seed
@@ -136,14 +147,20 @@ class RandomPlantEnv(gym.Env):
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None
               ) -> tuple[np.ndarray, dict[str, Any]]:
-        """Draw a plant (from ``seed``'s own stream when given), build the episode's
-        environment on it and reset that."""
-        if seed is None and self._seed_next is not None:
+        """Draw a plant from the episode's seed, build the episode's environment on it and
+        reset that."""
+        if seed is None:
             seed = self._seed_next
         self._seed_next = None
-        rng = self._rng if seed is None else np.random.default_rng([seed, 0x91A7])
-        self.plant = self.ranges.sample(rng)
+        if seed is None:
+            seed = int(self._rng.integers(2**31))
+        positive_int("seed", seed, zero=True)
+        self.plant = self.ranges.sample(np.random.default_rng([seed, 0x91A7]))
+        episodes = self.current.task.episode
         self.current = self._make(self.plant)
+        # A new task counts from 0; carried on, the count tells policies (the oracle's
+        # memory) that a new episode began, as one task's own resets do.
+        self.current.task.episode = episodes
         self.current.observers = self.observers
         return self.current.reset(seed=seed, options=options)
 
@@ -153,6 +170,13 @@ class RandomPlantEnv(gym.Env):
         return self.current.step(action)
 
     def __getattr__(self, name: str) -> Any:
-        if name.startswith("__") or name in ("current", "_make"):
-            raise AttributeError(name)
+        if name.startswith("__") or name in self._OWN or name == "_make":
+            raise AttributeError(name)  # not set yet: no forwarding during __init__
         return getattr(self.current, name)
+
+    def __setattr__(self, name: str, value: Any) -> None:
+        if not (name.startswith("_") or name in self._OWN):
+            raise InvalidArgumentError(
+                f"RandomPlantEnv builds a new environment every episode: setting {name!r} "
+                "here would last one episode; give it to the environment's factory")
+        super().__setattr__(name, value)
