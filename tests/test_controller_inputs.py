@@ -124,6 +124,36 @@ def test_strict_controller_rejects_excess_stiffness() -> None:
     np.testing.assert_array_equal(task.controller.stiffness, before)
 
 
+@pytest.mark.parametrize("k_x", [500.0, 8000.0])
+def test_the_envs_trusted_setter_leaves_the_state_the_checked_setters_do(k_x: float) -> None:
+    """``_set_checked`` (the Gymnasium env's per-step path) against ``set_stiffness``,
+    ``set_target`` and ``set_wrench(None)``: the same controller state, a stiffness above
+    the maximum clipped with the same warning; a strict controller refuses it."""
+    pos, quat = np.array([0.45, 0.05, 0.3]), np.array([0.0, 1.0, 0.0, 0.0])
+    k = np.array([k_x, 300.0, 200.0, 30.0, 20.0, 10.0])
+    states = []
+    for trusted in (False, True):
+        task = make_empty()
+        ctrl = task.controller
+        ctrl.set_wrench([1.0, 2, 3, 0, 0, 0])
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            if trusted:
+                ctrl._set_checked(pos, quat, k)
+            else:
+                ctrl.set_stiffness(k)
+                ctrl.set_target(pos, quat)
+                ctrl.set_wrench(None)
+        states.append((_snapshot(ctrl), [str(w.message) for w in caught]))
+    (a, warned_a), (b, warned_b) = states
+    for key in a:
+        np.testing.assert_array_equal(a[key], b[key], err_msg=key)
+    assert warned_a == warned_b and len(warned_a) == (k_x > 7000)
+    if k_x > 7000:
+        with pytest.raises(ValueError, match="strict"):
+            make_empty(strict=True).controller._set_checked(pos, quat, k)
+
+
 @pytest.mark.parametrize(
     ("option", "value"),
     [("damping", "critical"), ("law", "osc"), ("target_filter", 0.0), ("stiffness_filter", 2.0),

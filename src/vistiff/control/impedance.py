@@ -263,6 +263,25 @@ class CartesianImpedance:
         """
         self._kcmd[:] = self._prepare_stiffness(k)
 
+    def _set_checked(self, pos: np.ndarray, quat: np.ndarray, k: np.ndarray) -> None:
+        """Target pose and diagonal stiffness from a caller whose values are valid by
+        construction (the Gymnasium env's action mapping: ``pos`` (3,) finite m, ``quat``
+        (4,) unit, ``k`` (6,) finite and non-negative): what :meth:`set_stiffness`,
+        :meth:`set_target` and ``set_wrench(None)`` do, without checking again, every
+        20 Hz step. A ``k`` above ``max_stiffness`` takes :meth:`set_stiffness`'s path."""
+        if (k <= self.max_stiffness).all():
+            kcmd = self._kcmd
+            kcmd.fill(0.0)
+            kcmd.flat[::7] = k
+        else:
+            self.set_stiffness(k)
+        st = self._st
+        st.x_cmd[:] = pos
+        st.q_cmd[:] = quat
+        st.v_d.fill(0.0)
+        st.a_d.fill(0.0)
+        st.w_ff.fill(0.0)
+
     def set_damping_ratio(self, zeta: float) -> None:
         """Set the damping ratio ζ > 0 used by the damping design."""
         self._prm[PRM.zeta] = finite_scalar("damping_ratio", zeta, 0.0, np.inf, low_open=True)

@@ -230,13 +230,12 @@ class TaskEnv(gym.Env):
 
     def _apply(self, action: np.ndarray) -> None:
         """Send ``action`` to the controller: what ``controller.command`` does with
-        :meth:`action_to_command`'s Command, field by field, so that each value is
-        checked once rather than by the Command and again by the controller."""
+        :meth:`action_to_command`'s Command, each value checked once, here, rather than
+        by the Command and again by the controller."""
         pos, quat, stiffness, gripper = self._targets(self._checked_action(action))
-        controller = self.task.controller
-        controller.set_stiffness(stiffness)  # first: it alone can refuse (strict=True)
-        controller.set_target(pos, quat)
-        controller.set_wrench(None)
+        # Valid by construction (clipped, unit, in the task's range): checked once here.
+        # The quaternion is normalised as set_target's unit_quaternion does, bit for bit.
+        self.task.controller._set_checked(pos, quat / math.sqrt(quat.dot(quat)), stiffness)
         if gripper is not None:
             self.task.robot.set_gripper(gripper)
 
