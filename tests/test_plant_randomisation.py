@@ -150,3 +150,36 @@ def test_unknown_range_and_plant_twice_are_refused() -> None:
 
     with pytest.raises(InvalidArgumentError, match="plant_ranges or a plant"):
         make_env("lift", plant_ranges=RANGES, plant=DEFAULT)
+
+
+def test_eval_on_a_plant_that_is_not_the_model() -> None:
+    """``vistiff eval --plant FIELD=VALUE``: the policy's environment steps that plant."""
+    from vistiff.backends.policy import policy_env
+    from vistiff.cli.train import _plant
+    from vistiff.tasks.mismatch import PlantMismatch
+
+    plant = _plant(["joint_friction_nm=1.14", "mass_scale=1.1", "latency_steps=1",
+                    "ft_bias_n=1,0,-1"])
+    assert plant == PlantMismatch(joint_friction_nm=1.14, mass_scale=1.1, latency_steps=1,
+                                  ft_bias_n=(1.0, 0.0, -1.0))
+    assert _plant([]) is None
+    settings = {"task": "lift", "method": "impedance", "adaptive": True, "task_options": {}}
+    task = policy_env(settings, plant=plant).task
+    nominal = task.physics.coupling.model
+    dofs = task.robot.dof_slice
+    np.testing.assert_allclose(task.model.dof_frictionloss[dofs],
+                               nominal.dof_frictionloss[dofs] + 1.14)
+    assert task.model.body("link4").mass == pytest.approx(1.1 * nominal.body("link4").mass)
+
+
+@pytest.mark.parametrize(("item", "needle"), [
+    ("friction=1", "FIELD one of"), ("latency_steps=1.5", "whole number"),
+    ("payload_kg=heavy", "numbers"), ("payload_kg=nan", "payload_kg must be finite"),
+    ("payload_kg", "FIELD=VALUE")])
+def test_eval_refuses_a_bad_plant_by_name(item: str, needle: str) -> None:
+    from typer.testing import CliRunner
+
+    from vistiff.cli import app
+
+    result = CliRunner().invoke(app, ["eval", "--pretrained", "lift", "--plant", item])
+    assert result.exit_code == 2 and needle in " ".join(result.output.split()), result.output

@@ -158,14 +158,16 @@ def load_policy(source: Path | str) -> tuple[dict, Any]:
     return settings, load_skill(source)
 
 
-def policy_env(settings: dict) -> Any:
+def policy_env(settings: dict, plant: Any = None) -> Any:
     """The :class:`~vistiff.envs.PrimitiveEnv` a policy acts in, from :func:`load_policy`'s
-    ``settings``."""
+    ``settings``; with ``plant`` (a :class:`~vistiff.tasks.mismatch.PlantMismatch`) its
+    task steps that plant under the nominal-model controller."""
     from vistiff.rl.pamdp import make_env
 
+    extra = {} if plant is None else {"plant": plant}
     return make_env(settings["task"], method=settings["method"],
                     adaptive=settings["adaptive"], **settings.get("env_options", {}),
-                    **settings["task_options"])
+                    **settings["task_options"], **extra)
 
 
 def play_run(source: Path | str, backend: str = "sim", episodes: int = 1, seed: int = 10_000,

@@ -306,6 +306,11 @@ def eval_run(
         "N for arm-push within 1:60).")] = None,
     disturb_seed: Annotated[int, typer.Option(
         min=0, help="With --disturb: seed of the disturbances' stream.")] = 0,
+    plant: Annotated[list[str] | None, typer.Option(
+        "--plant", metavar="FIELD=VALUE", show_default=False,
+        help="Evaluate on a plant that is not the model (repeat per field): mass_scale, "
+        "payload_kg, joint_friction_nm, ft_noise_n, ft_bias_n (one value, or 3 or 7 "
+        "comma-separated), latency_steps (vistiff.tasks.mismatch.PlantMismatch).")] = None,
     rerun: RerunOption = None,
 ) -> None:
     """Evaluate a trained policy's deterministic actions (a run, or --pretrained TASK):
@@ -329,8 +334,13 @@ def eval_run(
     _rl_or_exit()
     from vistiff.backends.policy import policy_env
 
+    try:
+        mismatch = _plant(plant or [])
+    except ValueError as exc:
+        _exit_with(str(exc))
     settings, agent, run = _policy(run, pretrained, method)
-    env = disturbed_env(policy_env(settings), disturbance, **settings["task_options"])
+    env = disturbed_env(policy_env(settings, plant=mismatch), disturbance,
+                        **settings["task_options"])
     policy = lambda o: agent.act(o, deterministic=True)  # noqa: E731
     if video is not None:
         _film(env, policy, seed, video)
@@ -365,6 +375,36 @@ def _evaluate_or_record(env, policy, episodes: int, seed: int, disturbance, epis
 
     return record_evaluation(env, policy, episodes, seed, episodes_file, force=force,
                              device=f"policy:{settings['method']}", attrs={"run": str(run)})
+
+
+def _plant(fields: list[str]):
+    """``--plant FIELD=VALUE`` options as a PlantMismatch (None for none)."""
+    if not fields:
+        return None
+    from dataclasses import fields as dataclass_fields
+
+    from vistiff.errors import InvalidArgumentError
+    from vistiff.tasks.mismatch import PlantMismatch
+
+    known = [f.name for f in dataclass_fields(PlantMismatch) if not f.name.startswith("_")]
+    given: dict[str, Any] = {}
+    for item in fields:
+        key, sep, value = item.partition("=")
+        if not sep or key not in known:
+            raise InvalidArgumentError(f"--plant {item!r}: give FIELD=VALUE with FIELD one "
+                                       f"of {known}")
+        try:
+            numbers = [float(v) for v in value.split(",")]
+        except ValueError:
+            raise InvalidArgumentError(f"--plant {item!r}: VALUE must be numbers, "
+                                       "comma-separated") from None
+        if key in ("latency_steps", "seed"):
+            if len(numbers) != 1 or not numbers[0].is_integer():
+                raise InvalidArgumentError(f"--plant {item!r}: {key} is a whole number")
+            given[key] = int(numbers[0])
+        else:
+            given[key] = numbers[0] if len(numbers) == 1 else tuple(numbers)
+    return PlantMismatch(**given)
 
 
 def _exit_with(message: str) -> NoReturn:
