@@ -310,7 +310,7 @@ def eval_run(
         "--plant", metavar="FIELD=VALUE", show_default=False,
         help="Evaluate on a plant that is not the model (repeat per field): mass_scale, "
         "payload_kg, joint_friction_nm, ft_noise_n, ft_bias_n (one value, or 3 or 7 "
-        "comma-separated), latency_steps (vistiff.tasks.mismatch.PlantMismatch).")] = None,
+        "comma-separated), latency_steps; see PlantMismatch.")] = None,
     rerun: RerunOption = None,
 ) -> None:
     """Evaluate a trained policy's deterministic actions (a run, or --pretrained TASK):
