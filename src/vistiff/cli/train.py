@@ -339,8 +339,9 @@ def eval_run(
     except ValueError as exc:
         _exit_with(str(exc))
     settings, agent, run = _policy(run, pretrained, method)
+    on_plant = {} if mismatch is None else {"plant": mismatch}  # the obstacle twin's too
     env = disturbed_env(policy_env(settings, plant=mismatch), disturbance,
-                        **settings["task_options"])
+                        **settings["task_options"], **on_plant)
     policy = lambda o: agent.act(o, deterministic=True)  # noqa: E731
     if video is not None:
         _film(env, policy, seed, video)
