@@ -3,7 +3,7 @@
 
 from __future__ import annotations
 
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from pathlib import Path
 from typing import Annotated
@@ -37,6 +37,16 @@ def _errors_exit() -> Iterator[None]:
     except (VistiffError, ValueError, KeyError, OSError) as exc:
         console.print(f"[red]error:[/red] {escape(str(exc))}")
         raise typer.Exit(2) from None
+
+
+def _echo_or_write(body: str, write: Path | None, replace: Callable[[str, str], str],
+                   name: str) -> None:
+    """Print a generated section, or rewrite it between its markers in ``write``."""
+    if write is None:
+        typer.echo(body)
+        return
+    write.write_text(replace(write.read_text(), body))
+    typer.echo(f"wrote the {name} section of {write}")
 
 
 @runs_app.command("table")
@@ -202,12 +212,7 @@ def runs_findings(
     from vistiff.analysis.findings import render, replace_section
 
     with _errors_exit():
-        body = render(data)
-        if write is None:
-            typer.echo(body)
-            return
-        write.write_text(replace_section(write.read_text(), body))
-    typer.echo(f"wrote the findings section of {write}")
+        _echo_or_write(render(data), write, replace_section, "findings")
 
 
 @runs_app.command("disturbances")
@@ -249,12 +254,7 @@ def runs_disturbances(
                                          on_done=lambda what: status.update(f"done: {what}"))
             ds.write_record(record, out)
             record = ds.read_record(out)
-        body = ds.render(record)
-        if write is None:
-            typer.echo(body)
-            return
-        write.write_text(ds.replace_section(write.read_text(), body))
-    typer.echo(f"wrote the disturbances section of {write}")
+        _echo_or_write(ds.render(record), write, ds.replace_section, "disturbances")
 
 
 @runs_app.command("reward-only")
@@ -293,9 +293,5 @@ def runs_reward_only(
             record = ro.collect(runs or [], evaluate=evaluate)
             ro.write_record(record, out)
         ro.plot(record, figure)
-        body = ro.render(record)
-        if write is None:
-            typer.echo(body)
-            return
-        write.write_text(ro.replace_section(write.read_text(), body))
-    typer.echo(f"wrote the reward-only section of {write} and {figure}")
+        _echo_or_write(ro.render(record), write, ro.replace_section, "reward-only")
+    typer.echo(f"wrote {figure}")
