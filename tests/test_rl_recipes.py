@@ -217,3 +217,15 @@ def test_an_earlier_option_may_carry_its_value_after_an_equals_sign() -> None:
         "lift", "--out", "x", "--recipe", "paper-impedance",
         "--set", "steps=100000", "--set", "max_wall_s=none", "--set", "sac.bc_weight=0.5",
         "--set", "demo_episodes=3")
+
+
+@pytest.mark.parametrize("name", sorted(n for n in RECIPES if "-maple150-" in n))
+def test_the_paper_baseline_recipes_are_the_shipped_maple_ones_at_150(name) -> None:
+    """Each task's paper's baseline differs from its shipped MAPLE recipe (the sweep's best)
+    only in the fixed stiffness, robosuite OSC's default kp of 150 N/m."""
+    task = name.split("-")[0]
+    shipped = SHIPPED[f"{task}-maple"]
+    got, want = (load_recipe(n).config(task, seed=0).to_dict() for n in (name, shipped))
+    assert got["env_options"].pop("static_stiffness") == 150.0
+    assert want["env_options"].pop("static_stiffness") > 150.0
+    assert got == want and load_recipe(name).shipped is None

@@ -56,9 +56,6 @@ AXES = (
 _BY_NAME = {a.name: a for a in AXES}
 #: What the record keeps of each episode: the axes' outcomes and whether it was disturbed.
 OUTCOMES = (*_BY_NAME, "disturbed")
-#: The arms of the issue that ship no policy, so are not here.
-NOT_SHIPPED = ("MAPLE at the paper's fixed 150 N/m", "impedance without the adaptive law",
-               "impedance with the uncoupled affordance")
 _CLAIM = {"learned better": "holds", "constant better": "does not hold",
           "tie": "within noise"}
 
@@ -75,12 +72,21 @@ def evaluate_policy(task: str, method: str, condition: str, episodes: int, seed:
                     disturb_seed: int) -> list[dict[str, float]]:
     """Per-episode outcomes of the shipped policy of ``task`` and ``method`` under
     ``condition`` ("none" or a disturbance kind), episodes from ``seed``."""
+    from vistiff.rl.pretrained import pretrained_policy
+
+    return evaluate_source(pretrained_policy(task, method), condition, episodes, seed,
+                           disturb_seed)
+
+
+def evaluate_source(source: Path, condition: str, episodes: int, seed: int,
+                    disturb_seed: int) -> list[dict[str, float]]:
+    """Per-episode outcomes of the policy in ``source`` (a run folder or a policy file)
+    under ``condition``, episodes from ``seed``, disturbance stream ``disturb_seed``."""
     from vistiff.backends.policy import load_policy, policy_env
     from vistiff.rl.disturb import Disturbance, disturbed_env
     from vistiff.rl.evaluate import evaluate
-    from vistiff.rl.pretrained import pretrained_policy
 
-    settings, agent = load_policy(pretrained_policy(task, method))
+    settings, agent = load_policy(source)
     disturbance = None if condition == "none" else Disturbance(condition, seed=disturb_seed)
     env = disturbed_env(policy_env(settings), disturbance, **settings["task_options"])
     res = evaluate(env, lambda o: agent.act(o, deterministic=True), episodes, seed=seed,
@@ -106,7 +112,7 @@ def evaluate_all(episodes: int = 30, seed: int = FRESH_SEED, disturb_seed: int =
     command = COMMAND.format(episodes=episodes, seed=seed, disturb_seed=disturb_seed)
     record = {"command": command, "commit": _commit(), "episodes": episodes, "seed": seed,
               "disturb_seed": disturb_seed, "axes": [a.as_dict() for a in AXES],
-              "not_shipped": list(NOT_SHIPPED), "results": results}
+              "results": results}
     record["comparisons"] = compare(record)
     record["minutes"] = (time.perf_counter() - start) / 60.0
     return record
@@ -129,19 +135,25 @@ def _finite_pairs(a: Sequence[float], b: Sequence[float]) -> tuple[np.ndarray, n
 
 
 def compare_axis(impedance: Sequence[float], maple: Sequence[float], axis: Axis,
-                 rng: np.random.Generator) -> dict | None:
+                 rng: np.random.Generator, other: str = "maple") -> dict | None:
     """Both arms' means and intervals on ``axis`` over the episodes where both are defined,
     impedance's paired advantage (positive: impedance better; its 95 % interval) and the
-    claim's verdict; None where fewer than 2 such episodes."""
+    claim's verdict; None where fewer than 2 such episodes. ``other`` keys the second
+    arm's summary."""
     imp, mpl = _finite_pairs(impedance, maple)
     if imp.size < 2:
         return None
     # verdicts' "learned" is impedance; its advantage is MAPLE's (the constant's) negated.
     adv = paired_advantage(mpl, imp, axis, rng)
     return {"n": int(imp.size), "impedance": mean_interval(imp, rng),
-            "maple": mean_interval(mpl, rng),
+            other: mean_interval(mpl, rng),
             "advantage": {"mean": -adv["mean"], "low": -adv["high"], "high": -adv["low"]},
             "claim": _CLAIM[adv["verdict"]]}
+
+
+def _axes(condition: str) -> list[Axis]:
+    """The axes scored under ``condition`` (undisturbed: none after a disturbance)."""
+    return [a for a in AXES if condition != "none" or a.name != "disturbed_peak_force"]
 
 
 def compare(record: dict) -> dict:
@@ -150,16 +162,21 @@ def compare(record: dict) -> dict:
     out: dict = {}
     for task, conditions in record["results"].items():
         for condition, arms in conditions.items():
-            axes = [a for a in AXES if condition != "none" or a.name != "disturbed_peak_force"]
             out.setdefault(task, {})[condition] = {
                 a.name: compare_axis(arms["impedance"][a.name], arms["maple"][a.name], a, rng)
-                for a in axes}
+                for a in _axes(condition)}
     return {"comparisons": out, "interval": {"level": LEVEL,
                                              "method": "paired percentile bootstrap",
                                              "resamples": RESAMPLES}}
 
 
-def _cell(c: dict | None, unit: str) -> str:
+def unit(axis: str) -> str:
+    """The unit of the axis named ``axis`` ("rate" or "N")."""
+    return _BY_NAME[axis].unit
+
+
+def cell(c: dict | None, unit: str, other: str = "maple") -> str:
+    """One table cell: impedance vs ``other`` (mean [interval]) and the claim's verdict."""
     if c is None:
         return "–"
 
@@ -167,7 +184,7 @@ def _cell(c: dict | None, unit: str) -> str:
         if unit == "rate":
             return f"{100 * s['mean']:.0f} [{100 * s['low']:.0f}, {100 * s['high']:.0f}] %"
         return f"{s['mean']:.1f} [{s['low']:.1f}, {s['high']:.1f}]"
-    return f"{fmt(c['impedance'])} vs {fmt(c['maple'])}: {c['claim']}"
+    return f"{fmt(c['impedance'])} vs {fmt(c[other])}: {c['claim']}"
 
 
 def render(record: dict) -> str:
@@ -183,8 +200,7 @@ def render(record: dict) -> str:
         "MAPLE (the best of its stiffness sweep), mean [95 % bootstrap interval], then "
         "whether \"impedance is better\" holds beyond the margin (paired over the same "
         "episodes) or is within noise. Margins: "
-        + ", ".join(f"{a.name} {a.margin:g} {a.unit}" for a in AXES) + ". "
-        "Not here, because no policy ships for them: " + "; ".join(NOT_SHIPPED) + ".",
+        + ", ".join(f"{a.name} {a.margin:g} {a.unit}" for a in AXES) + ".",
         "",
         "| task | disturbance | disturbed (impedance, MAPLE) | " + " | ".join(names) + " |",
         "|---|---|---|" + "---|" * len(names),
@@ -195,9 +211,11 @@ def render(record: dict) -> str:
             hit = ("–" if condition == "none" else ", ".join(
                 f"{int(np.nansum(arms[m]['disturbed']))}/{len(arms[m]['disturbed'])}"
                 for m in METHODS))
-            cells = [_cell(axes.get(n), _BY_NAME[n].unit) for n in names]
+            cells = [cell(axes.get(n), unit(n)) for n in names]
             lines.append(f"| {task} | {condition} | {hit} | " + " | ".join(cells) + " |")
-    return "\n".join([*lines, "", *tally(comps)])
+    from vistiff.analysis.disturbance_arms import render as render_arms
+
+    return "\n".join([*lines, "", *tally(comps), "", *render_arms(record)])
 
 
 def tally(comps: dict) -> list[str]:
@@ -233,11 +251,12 @@ def read_record(path: Path) -> dict:
         if key not in record:
             raise InvalidArgumentError(f"record {path} lacks {key!r}: rebuild it with "
                                        "`vistiff runs disturbances`")
-    for conditions in record["results"].values():
-        for arms in conditions.values():
-            for arm in arms.values():
-                for k, v in arm.items():
-                    arm[k] = [float("nan") if x is None else x for x in v]
+    outcomes = [arm for conditions in record["results"].values()
+                for arms in conditions.values() for arm in arms.values()]
+    outcomes += [o for arm in record.get("arms", {}).values() for o in arm["results"].values()]
+    for arm in outcomes:
+        for k, v in arm.items():
+            arm[k] = [float("nan") if x is None else x for x in v]
     return record
 
 

@@ -57,14 +57,10 @@ def evaluate_final(run: Path) -> dict:
 
 
 def _recipe_matches(config: dict) -> bool:
-    """Whether ``config`` (a run's ``config.json``) is its method's protocol recipe's,
-    but for the steps a resume may extend."""
-    from vistiff.rl.config import TrainConfig
+    """Whether ``config`` (a run's ``config.json``) is its method's protocol recipe's."""
     from vistiff.rl.recipes import load_recipe
 
-    want = load_recipe(RECIPE_OF[config["method"]]).config(config["task"], seed=config["seed"])
-    got = TrainConfig.from_dict(config).to_dict()
-    return {**got, "steps": 0} == {**want.to_dict(), "steps": 0}
+    return load_recipe(RECIPE_OF[config["method"]]).made(config)
 
 
 def read_run(run: Path, evaluate: bool = False) -> dict:

@@ -12,6 +12,7 @@ import typer
 from rich.markup import escape
 
 from vistiff.cli._app import _rl_or_exit, console, runs_app
+from vistiff.errors import InvalidArgumentError
 from vistiff.rl.evaluate import FRESH_SEED
 
 RunsArgument = Annotated[list[Path] | None, typer.Argument(
@@ -230,6 +231,13 @@ def runs_disturbances(
     seed: SeedOption = FRESH_SEED,
     disturb_seed: Annotated[int, typer.Option(
         min=0, help="Seed of the disturbances' stream.")] = 0,
+    arm: Annotated[list[str] | None, typer.Option(
+        metavar="RECIPE=RUN", help="Also play an arm that ships no policy: the finished run "
+        "folder RUN trained with RECIPE (the paper's baseline, e.g. "
+        "door-maple150-oracle-bootstrapped-bc, or an ablation); repeat for more.")] = None,
+    add: Annotated[bool, typer.Option(
+        "--add", help="Keep OUT's record (its shipped rows and arms) and play only the "
+        "--arm arms, on its episodes.")] = False,
 ) -> None:
     """The shipped HRL policies with and without each disturbance, impedance against MAPLE.
 
@@ -237,24 +245,45 @@ def runs_disturbances(
     under object-shift, arm-push and obstacle on the same evaluation seeds (one process,
     about 13 minutes at 30 episodes on this machine), writes the per-episode outcomes and
     the paired comparisons with margins to OUT, and prints (or, with --write, rewrites)
-    the section of docs/results.md.
+    the section of docs/results.md. Each --arm plays the same episodes and is compared
+    with the shipped impedance policy.
     """
+    from vistiff.analysis import disturbance_arms as da
     from vistiff.analysis import disturbances as ds
 
     with _errors_exit():
-        if render_only:
-            # The comparisons derive from the stored outcomes: recompute, then render.
+        specs = [_arm_spec(a) for a in arm or []]
+        if (add and not specs) or (render_only and (add or specs)):
+            raise InvalidArgumentError("--add keeps OUT's record to play the --arm arms (give "
+                                       "at least one); --render plays nothing (no --arm)")
+        for recipe, run in specs:  # every arm checked before anything plays
+            da.read_arm(recipe, run)
+        if render_only or add:
             record = ds.read_record(out)
-            record["comparisons"] = ds.compare(record)
-            ds.write_record(record, out)
         else:
             _rl_or_exit()
             with console.status("playing the shipped policies") as status:
                 record = ds.evaluate_all(episodes, seed, disturb_seed,
                                          on_done=lambda what: status.update(f"done: {what}"))
-            ds.write_record(record, out)
-            record = ds.read_record(out)
+            record = ds.read_record(ds.write_record(record, out))
+        if specs:
+            _rl_or_exit()
+            with console.status("playing the arms") as status:
+                da.add_arms(record, specs, on_done=lambda what: status.update(f"done: {what}"))
+        # The comparisons derive from the stored outcomes: recompute, then render.
+        record["comparisons"] = ds.compare(record)
+        record["arm_comparisons"] = da.compare_arms(record)
+        record = ds.read_record(ds.write_record(record, out))
         _echo_or_write(ds.render(record), write, ds.replace_section, "disturbances")
+
+
+def _arm_spec(spec: str) -> tuple[str, Path]:
+    """``--arm RECIPE=RUN`` as (RECIPE, RUN)."""
+    recipe, sep, run = spec.partition("=")
+    if not (sep and recipe and run):
+        raise InvalidArgumentError(f"--arm {spec!r}: give RECIPE=RUN, e.g. "
+                                   "door-maple150-oracle-bootstrapped-bc=runs/door-maple150-s0")
+    return recipe, Path(run)
 
 
 @runs_app.command("reward-only")

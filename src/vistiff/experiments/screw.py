@@ -47,7 +47,7 @@ from vistiff.teach import (
 
 SWEEP = tuple(float(k) for k in np.geomspace(0.5, K_ROT[1], 6))  # constant k_rz, Nm/rad
 SEATING = (0.0, 0.3, 1.0, 3.0, 10.0, 50.0)  # seating-stage k_rz of the ablation, Nm/rad
-MODES = {"quick": {"trials": 3, "trial_cycles": 8, "seeds": 3},
+MODES = {"quick": {"trials": 2, "trial_cycles": 6, "seeds": 3},
          "full": {"trials": 20, "trial_cycles": 10, "seeds": 20}}
 REPRODUCTION_CYCLES = 16
 TEACHERS = ("instructed", "reactive", "scripted")

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import numpy as np
-from sklearn.mixture import GaussianMixture
 
 from vistiff.errors import InvalidArgumentError
 
@@ -65,6 +64,9 @@ class GMR:
         if data.shape[0] < max(counts):
             raise InvalidArgumentError(
                 f"{data.shape[0]} samples are fewer than the {max(counts)} Gaussians asked for")
+        # scikit-learn takes most of `import vistiff` (about 2 s); only fitting needs it.
+        from sklearn.mixture import GaussianMixture
+
         best, best_bic = None, np.inf
         for k in counts:
             gm = GaussianMixture(k, covariance_type="full", init_params="kmeans",

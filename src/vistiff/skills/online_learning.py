@@ -10,7 +10,6 @@ not differentiated raw), and fed in order to :meth:`PeriodicDMP.update`.
 from __future__ import annotations
 
 import numpy as np
-from scipy.signal import savgol_filter
 
 from vistiff._checks import finite_array, finite_scalar
 from vistiff.errors import InvalidArgumentError
@@ -65,6 +64,8 @@ class OnlineCycleLearner:
         step = float(np.median(np.diff(tau)))
         window = min(max(5, int(round(self.smoothing / step))), len(tau))
         window -= 1 - window % 2  # savgol needs an odd window
+        from scipy.signal import savgol_filter  # about 1 s of `import vistiff` otherwise
+
         ys = savgol_filter(y, window, 3, axis=0, mode="interp")
         yd = savgol_filter(y, window, 3, deriv=1, delta=step, axis=0, mode="interp")
         ydd = savgol_filter(y, window, 3, deriv=2, delta=step, axis=0, mode="interp")

@@ -91,6 +91,12 @@ class Recipe:
         except InvalidArgumentError as exc:
             raise RecipeError(f"recipe {self.name!r}: {exc}") from None
 
+    def made(self, config: dict) -> bool:
+        """Whether a run's ``config.json`` (as a dict) is this recipe's configuration
+        for its task and seed, but for ``steps``, which a resume may extend."""
+        want = self.config(config["task"], seed=config["seed"]).to_dict()
+        return {**TrainConfig.from_dict(config).to_dict(), "steps": 0} == {**want, "steps": 0}
+
 
 def load_recipe(recipe: str | Path) -> Recipe:
     """A shipped recipe by name (:data:`RECIPES`), or a recipe file by path.
