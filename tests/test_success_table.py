@@ -18,7 +18,8 @@ RECORDS = ROOT / "docs" / "data" / "success_table.json"
 
 
 def _row(task, arm, role, successes, forces, learner=""):
-    return {"task": task, "arm": arm, "method": "maple" if role == "maple" else "impedance",
+    return {"task": task, "arm": arm,
+            "method": "maple" if role in ("maple", "paper") else "impedance",
             "role": role, "pass": "x", "budget": "x", "learner": learner,
             "seeds": [{"seed": i, "success": s, "mean_force_N": f}
                       for i, (s, f) in enumerate(zip(successes, forces, strict=True))]}
@@ -89,8 +90,8 @@ def test_the_shipped_records_are_well_formed():
     rows = json.loads(RECORDS.read_text())
     assert {r["task"] for r in rows} == {"lift", "door", "push", "wipe"}
     for r in rows:
-        assert r["role"] in ("main", "variant", "ablation", "maple")
-        assert (r["method"] == "maple") == (r["role"] == "maple")
+        assert r["role"] in ("main", "variant", "ablation", "maple", "paper")
+        assert (r["method"] == "maple") == (r["role"] in ("maple", "paper"))
         seeds = [s["seed"] for s in r["seeds"]]
         assert len(seeds) == len(set(seeds)) > 0, r["arm"]
         for s in r["seeds"]:
@@ -139,3 +140,83 @@ def test_records_that_are_not_a_list_are_refused(tmp_path):
 def test_the_results_page_names_the_command_that_builds_the_table():
     assert "vistiff runs success-table docs/data/success_table.json" in \
         (ROOT / "docs" / "results.md").read_text()
+
+
+def test_the_paper_s_baseline_is_weighed_apart_from_the_sweep_s_best():
+    rows = [_row("door", "impedance", "main", [1.0, 1.0], [2.5, 2.6]),
+            _row("door", "MAPLE 200 N/m", "maple", [1.0, 1.0], [2.0, 2.1]),
+            _row("door", "MAPLE 150 N/m", "paper", [0.6, 0.7], [3.0, 3.1])]
+    text = st.render(rows)
+    assert "Like for like, it holds on 0 of 1 tasks." in text  # against the sweep's best
+    head, paper = text.split("rows of role \"paper\"):")
+    assert "against MAPLE 150 N/m" not in head  # its table row, but no sentence
+    assert "door, impedance (2 seeds) against MAPLE 150 N/m (2 seeds)" in paper
+    assert "Against the paper's baseline, like for like, it holds on 1 of 1 tasks (door)." \
+        in paper
+    assert paper.rstrip().endswith("No row yet for the paper's baseline on lift, push, wipe "
+                                   "(the recipes `TASK-maple150-…` train it).")
+
+
+def test_the_results_section_is_the_one_the_records_give():
+    text = (ROOT / "docs" / "results.md").read_text()
+    assert st.section(text) == st.render(st.read_records(RECORDS)), (
+        "docs/results.md's success table is stale: run `vistiff runs success-table "
+        "docs/data/success_table.json --write docs/results.md`")
+
+
+def _finished_run(tmp_path, seed, success, **change):
+    from vistiff.rl.recipes import load_recipe
+
+    run = tmp_path / f"door-maple150-s{seed}"
+    run.mkdir()
+    config = load_recipe("door-maple150-oracle-bootstrapped-bc").config("door", seed=seed)
+    (run / "config.json").write_text(json.dumps({**config.to_dict(), **change}))
+    (run / "metrics.json").write_text("{}")
+    (run / "eval.csv").write_text("atomic_steps,wall_s,success_rate\n10000,50,0.5\n"
+                                  "20000,90,0.9\n30000,130,1.0\n")
+    (run / "train.csv").write_text("atomic_steps,wall_s,success\n500,3,0\n700000,1801,1\n")
+    (tmp_path / f"{run.name}-eval50.json").write_text(json.dumps({
+        "success_rate": success, "success_rate_any_step": success, "mean_force": 3.0 + seed,
+        "peak_force": 20.0, "peak_object_force": 15.0, "controller_energy": 56.0}))
+    return run
+
+
+def test_a_row_is_built_from_its_runs_evaluations_and_logs(tmp_path):
+    from vistiff.analysis import success_rows as sr
+
+    runs = [_finished_run(tmp_path, s, x) for s, x in ((1, 0.9), (0, 1.0))]
+    row = sr.build_row(runs, "door-maple150-oracle-bootstrapped-bc", "MAPLE 150 N/m",
+                       "paper", "issue 37")
+    assert (row["task"], row["method"], row["role"], row["budget"]) == (
+        "door", "maple", "paper", "30 min, 1 core")
+    assert [s["seed"] for s in row["seeds"]] == [0, 1]
+    first = row["seeds"][0]
+    assert (first["success"], first["mean_force_N"], first["energy_J"]) == (1.0, 3.0, 56.0)
+    assert (first["first90_steps"], first["first90_s"]) == (20000.0, 90.0)
+    assert (first["trained_steps"], first["trained_s"]) == (700000.0, 1801.0)
+    rows = json.loads(RECORDS.read_text())
+    placed = sr.put_row(rows, row)
+    at = placed.index(row)
+    assert placed[at - 1]["task"] == "door" and placed[at + 1]["task"] != "door"
+    assert sr.put_row(placed, {**row, "pass": "again"})[at]["pass"] == "again"
+    assert len(sr.put_row(placed, row)) == len(rows) + 1
+    st.render(placed)
+
+
+def test_a_row_refuses_runs_not_of_its_recipe_or_unfinished(tmp_path):
+    from vistiff.analysis import success_rows as sr
+    from vistiff.errors import InvalidArgumentError
+
+    recipe = "door-maple150-oracle-bootstrapped-bc"
+    odd = _finished_run(tmp_path, 0, 1.0, env_options={"static_stiffness": 200.0})
+    with pytest.raises(InvalidArgumentError, match="not recipe"):
+        sr.build_row([odd], recipe, "x", "paper", "x")
+    (odd / "metrics.json").unlink()
+    with pytest.raises(InvalidArgumentError, match="not a finished run"):
+        sr.build_row([odd], recipe, "x", "paper", "x")
+    with pytest.raises(InvalidArgumentError, match="--role 'best'"):
+        sr.build_row([odd], recipe, "x", "best", "x")
+    same = [_finished_run(tmp_path / str(i), 0, 1.0) for i in range(2) if
+            (tmp_path / str(i)).mkdir() is None]
+    with pytest.raises(InvalidArgumentError, match="one seed each"):
+        sr.build_row(same, recipe, "x", "paper", "x")

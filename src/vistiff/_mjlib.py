@@ -53,6 +53,11 @@ if AVAILABLE:
     mj_jacSite.argtypes, mj_jacSite.restype = [_ptr, _ptr, _ptr, _ptr, _int], None
     mj_solveM = _lib.mj_solveM
     mj_solveM.argtypes, mj_solveM.restype = [_ptr, _ptr, _ptr, _ptr, _int], None
+    #: The four functions' entry addresses, for loops that take them as arguments (a
+    #: loop that calls the ctypes functions above bakes their addresses into its machine
+    #: code, so numba cannot cache it on disk).
+    ENTRIES = tuple(int(ctypes.cast(f, ctypes.c_void_p).value or 0)
+                    for f in (mj_step1, mj_step2, mj_jacSite, mj_solveM))
 
 
 def address(obj: mujoco.MjModel | mujoco.MjData) -> int:

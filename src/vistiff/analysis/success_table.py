@@ -3,7 +3,7 @@
     vistiff runs success-table docs/data/success_table.json > table.md
 
 The JSON is a list of rows (one per task and arm), each with ``task``, ``arm``,
-``method``, ``role`` ("main", "variant", "ablation" or "maple"), ``pass``, ``budget``
+``method``, ``role`` ("main", "variant", "ablation", "maple" or "paper"), ``pass``, ``budget``
 and ``seeds``: one record per training seed with its evaluation on the 50 fresh seeds
 (``success``, ``best_policy``, ``mean_force_N``, ``peak_force_N``,
 ``peak_object_force_N``, ``energy_J``, ``first90_steps``, ``first90_s``; null where the
@@ -22,7 +22,8 @@ each of at least 3 seeds meets issue 10's target for the task.
 The claim (equal or better success with lower mean contact force) is tested for each
 impedance arm against the task's MAPLE row trained with the same learner options
 (``learner``: what the arm adds to the task's recipe, such as ``--actor-ema 0.01``),
-else against the MAPLE row without any, marked as not like for like. Both differences
+else against the MAPLE row without any, marked as not like for like; then again against
+the rows of role "paper", MAPLE at the paper's fixed 150 N/m. Both differences
 (impedance − MAPLE) get a 95 % percentile-bootstrap interval (:data:`BOOTSTRAP`
 resamples, seeded): success over seeds × episodes (seeds resampled, then each seed's
 :data:`EPISODES` evaluation episodes, from its success rate), mean contact force over
@@ -40,6 +41,7 @@ from pathlib import Path
 
 import numpy as np
 
+from vistiff.analysis._markers import between, replace_between
 from vistiff.errors import InvalidArgumentError
 
 #: Issue 10's success targets per seed, at the end of the episode on 50 fresh seeds.
@@ -180,10 +182,10 @@ def claim(imp: dict, maple: dict) -> tuple[str, bool | None]:
                f"`{imp.get('learner', '')}`.")), holds
 
 
-def _maple_for(imp: dict, rows: list[dict]) -> dict | None:
-    """The task's MAPLE row with the impedance arm's learner options, else the one
-    without any."""
-    maple = [r for r in rows if r["task"] == imp["task"] and r["role"] == "maple"]
+def _maple_for(imp: dict, rows: list[dict], role: str = "maple") -> dict | None:
+    """The task's MAPLE row (``role`` "maple": the sweep's best; "paper": the paper's
+    fixed 150 N/m) with the impedance arm's learner options, else the one without any."""
+    maple = [r for r in rows if r["task"] == imp["task"] and r["role"] == role]
     for want in (imp.get("learner", ""), ""):
         match = [r for r in maple if r.get("learner", "") == want]
         if match:
@@ -191,13 +193,14 @@ def _maple_for(imp: dict, rows: list[dict]) -> dict | None:
     return None
 
 
-def _claims(rows: list[dict]) -> tuple[list[str], dict[str, list[bool | None]]]:
-    """The claim's sentence for each arm of the method that has a MAPLE row, and per
-    task its outcome for each like-for-like pair (tasks in the rows' order)."""
+def _claims(rows: list[dict], role: str = "maple"
+            ) -> tuple[list[str], dict[str, list[bool | None]]]:
+    """The claim's sentence for each arm of the method that has a MAPLE row of ``role``,
+    and per task its outcome for each like-for-like pair (tasks in the rows' order)."""
     sentences: list[str] = []
     fair: dict[str, list[bool | None]] = {}
     for imp in (r for r in rows if r["role"] in ("main", "variant")):
-        maple = _maple_for(imp, rows)
+        maple = _maple_for(imp, rows, role)
         if maple is None:
             continue
         sentence, holds = claim(imp, maple)
@@ -207,10 +210,10 @@ def _claims(rows: list[dict]) -> tuple[list[str], dict[str, list[bool | None]]]:
     return sentences, fair
 
 
-def verdict(rows: list[dict]) -> str:
+def verdict(rows: list[dict], role: str = "maple") -> str:
     """The closing count: "Like for like, it holds on N of M tasks (...); within noise on
     K (...)."."""
-    fair = _claims(rows)[1]
+    fair = _claims(rows, role)[1]
     held = [t for t, h in fair.items() if True in h]
     noise = [t for t, h in fair.items() if True not in h and None in h]
     text = (f"Like for like, it holds on {len(held)} of {len(fair)} tasks"
@@ -233,7 +236,32 @@ def render(rows: list[dict]) -> str:
     if ablations:
         lines += ["", "The ablations against the same MAPLE rows (the method without one of "
                   "its parts; not counted above):", "", *ablations]
+    lines += ["", "The same claim against the paper's baseline, MAPLE at a fixed 150 N/m "
+              "(robosuite OSC's default; rows of role \"paper\"):"]
+    paper = _claims(rows, "paper")[0]
+    if paper:
+        v = verdict(rows, "paper")
+        lines += ["", *paper, "", f"Against the paper's baseline, {v[0].lower()}{v[1:]}"]
+    missing = [t for t in TARGETS
+               if not any(r["task"] == t and r["role"] == "paper" for r in rows)]
+    if missing:
+        lines += ["", f"No row yet for the paper's baseline on {', '.join(missing)} "
+                  "(the recipes `TASK-maple150-…` train it)."]
     return "\n".join(lines)
+
+
+START = "<!-- success-table:start -->"
+END = "<!-- success-table:end -->"
+
+
+def replace_section(text: str, body: str) -> str:
+    """``text`` with what lies between :data:`START` and :data:`END` replaced by ``body``."""
+    return replace_between(text, body, START, END)
+
+
+def section(text: str) -> str:
+    """The body between the markers in ``text`` (:func:`replace_section`'s ``body``)."""
+    return between(text, START, END)
 
 
 def read_records(path: Path) -> list[dict]:

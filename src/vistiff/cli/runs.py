@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+import json
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from pathlib import Path
@@ -96,17 +97,42 @@ def runs_curves(
 def runs_success_table(
     records: Annotated[Path, typer.Argument(
         help="The per-seed records, e.g. docs/data/success_table.json.")],
+    write: Annotated[Path | None, typer.Option(
+        metavar="FILE", help="Rewrite the section between the success-table markers of "
+                             "FILE (docs/results.md) instead of printing it.")] = None,
+    add: Annotated[list[Path] | None, typer.Option(
+        metavar="RUN", help="Build a row from these finished run folders of one recipe "
+        "(one per seed; each evaluated on the 50 fresh seeds) and write it into RECORDS, "
+        "replacing the row of its task and arm. Needs --recipe, --arm, --pass.")] = None,
+    recipe: Annotated[str | None, typer.Option(help="With --add: the runs' recipe.")] = None,
+    arm: Annotated[str | None, typer.Option(help="With --add: the row's arm label.")] = None,
+    role: Annotated[str, typer.Option(
+        help="With --add: main, variant, ablation, maple (the sweep's best) or paper "
+             "(MAPLE at the paper's 150 N/m).")] = "paper",
+    pass_: Annotated[str | None, typer.Option(
+        "--pass", help="With --add: where the runs come from (a journal's name).")] = None,
 ) -> None:
     """The HRL success table and the paper's claim tested on it, as Markdown.
 
     One row per task and arm, from per-seed records of the evaluations on 50 fresh
     seeds; then, per impedance arm, whether it matches MAPLE's success with a lower mean
-    contact force, and on how many tasks that holds like for like.
+    contact force (the sweep's best, then the paper's 150 N/m), and on how many tasks
+    that holds like for like.
     """
-    from vistiff.analysis.success_table import read_records, render
+    from vistiff.analysis import success_rows
+    from vistiff.analysis.success_table import read_records, render, replace_section
 
     with _errors_exit():
-        typer.echo(render(read_records(records)))
+        rows = read_records(records)
+        if add:
+            if not (recipe and arm and pass_):
+                raise InvalidArgumentError("--add needs --recipe, --arm and --pass")
+            _rl_or_exit()
+            with console.status(f"evaluating {len(add)} runs on the 50 fresh seeds"):
+                row = success_rows.build_row(add, recipe, arm, role, pass_)
+            rows = success_rows.put_row(rows, row)
+            records.write_text(json.dumps(rows, indent=1, ensure_ascii=False) + "\n")
+        _echo_or_write(render(rows), write, replace_section, "success-table")
 
 
 def _policy(run: Path):
@@ -233,8 +259,9 @@ def runs_disturbances(
         min=0, help="Seed of the disturbances' stream.")] = 0,
     arm: Annotated[list[str] | None, typer.Option(
         metavar="RECIPE=RUN", help="Also play an arm that ships no policy: the finished run "
-        "folder RUN trained with RECIPE (the paper's baseline, e.g. "
-        "door-maple150-oracle-bootstrapped-bc, or an ablation); repeat for more.")] = None,
+        "folder RUN trained with RECIPE (the paper's baseline, a recipe named "
+        "TASK-maple150-*, or an ablation, *-nonadaptive or *-uncoupled); repeat for "
+        "more.")] = None,
     add: Annotated[bool, typer.Option(
         "--add", help="Keep OUT's record (its shipped rows and arms) and play only the "
         "--arm arms, on its episodes.")] = False,

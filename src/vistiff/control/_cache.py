@@ -5,8 +5,10 @@ stages of ``_stages.py`` and ``_linalg.py`` and freezes the offsets of ``_arrays
 into its machine code, so editing one of those would leave a stale tick in the cache,
 computing with the old law or the old layout. The locators below stamp every compiled
 function of this package with all of the package's files (and ``vistiff._layout``),
-so that any edit recompiles them. They wrap numba's own locators, keep their cache
-folders, and touch no function outside ``vistiff.control``.
+so that any edit recompiles them. The physics loop of ``vistiff/tasks/_loop.py``, which
+inlines the tick, is stamped and cached the same way (with that file and the meter's
+``tasks/metrics.py`` among the stamped ones). They wrap numba's own locators, keep their
+cache folders, and touch no function outside these.
 
 numba keeps its list of locators private (``CacheImpl._locator_classes``). Where that
 list is missing or no longer a list of locator classes, :data:`CACHE` is False and the
@@ -24,7 +26,11 @@ from typing import Any, TypeGuard
 from numba.core import caching
 
 _FOLDER = Path(__file__).resolve().parent
-_DEPENDENCIES = (*sorted(_FOLDER.glob("*.py")), _FOLDER.parent / "_layout.py")
+#: The physics loop (``tasks/_loop.py``) inlines the tick and calls the meter of
+#: ``tasks/metrics.py``: its cache is stamped, and kept, as this package's.
+_LOOP = _FOLDER.parent / "tasks" / "_loop.py"
+_DEPENDENCIES = (*sorted(_FOLDER.glob("*.py")), _FOLDER.parent / "_layout.py", _LOOP,
+                 _FOLDER.parent / "tasks" / "metrics.py")
 
 
 def dependency_stamp() -> tuple[tuple[str, float, int], ...]:
@@ -36,7 +42,8 @@ def _package_aware(base: type) -> type:
     class Locator(base):
         @classmethod
         def from_function(cls, py_func: Any, py_file: str) -> Any:
-            if Path(py_file).resolve().parent != _FOLDER:
+            path = Path(py_file).resolve()
+            if path.parent != _FOLDER and path != _LOOP:
                 return None
             return super().from_function(py_func, py_file)
 
