@@ -70,7 +70,9 @@ def test_each_experiment_record_is_well_formed(name):
 def test_the_hrl_row_carries_the_success_tables_count():
     rows = success_table.read_records(DATA / "success_table.json")
     row = fd.hrl_row(DATA)
-    assert f"| {success_table.verdict(rows)} |" in row
+    sweep, paper = (success_table.verdict(rows, role) for role in ("maple", "paper"))
+    assert f"| Against MAPLE's sweep-best, l{sweep[1:]}<br>" in row
+    assert f"<br>Against the paper's baseline, MAPLE at 150 N/m, l{paper[1:]} |" in row
     assert fd.SUCCESS_COMMAND in row
 
 
