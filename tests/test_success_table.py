@@ -220,3 +220,15 @@ def test_a_row_refuses_runs_not_of_its_recipe_or_unfinished(tmp_path):
             (tmp_path / str(i)).mkdir() is None]
     with pytest.raises(InvalidArgumentError, match="one seed each"):
         sr.build_row(same, recipe, "x", "paper", "x")
+
+
+@pytest.mark.parametrize(("args", "says"), [
+    (["--arm", "x"], "give the runs too"),
+    (["--add", "nowhere", "--arm", "x"], "--add needs --recipe, --arm and --pass")])
+def test_row_options_without_their_runs_are_refused(tmp_path, args, says):
+    records = tmp_path / "rows.json"
+    records.write_text(RECORDS.read_text())
+    result = CliRunner().invoke(app, ["runs", "success-table", str(records), *args],
+                                env={"COLUMNS": "200"})
+    assert result.exit_code == 2 and says in result.output
+    assert records.read_text() == RECORDS.read_text()

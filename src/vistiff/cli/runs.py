@@ -106,9 +106,9 @@ def runs_success_table(
         "replacing the row of its task and arm. Needs --recipe, --arm, --pass.")] = None,
     recipe: Annotated[str | None, typer.Option(help="With --add: the runs' recipe.")] = None,
     arm: Annotated[str | None, typer.Option(help="With --add: the row's arm label.")] = None,
-    role: Annotated[str, typer.Option(
+    role: Annotated[str | None, typer.Option(
         help="With --add: main, variant, ablation, maple (the sweep's best) or paper "
-             "(MAPLE at the paper's 150 N/m).")] = "paper",
+             "(MAPLE at the paper's 150 N/m; the default).")] = None,
     pass_: Annotated[str | None, typer.Option(
         "--pass", help="With --add: where the runs come from (a journal's name).")] = None,
 ) -> None:
@@ -124,12 +124,15 @@ def runs_success_table(
 
     with _errors_exit():
         rows = read_records(records)
+        if not add and any(v is not None for v in (recipe, arm, role, pass_)):
+            raise InvalidArgumentError("--recipe, --arm, --role and --pass describe the row "
+                                       "of --add RUN: give the runs too")
         if add:
             if not (recipe and arm and pass_):
                 raise InvalidArgumentError("--add needs --recipe, --arm and --pass")
             _rl_or_exit()
             with console.status(f"evaluating {len(add)} runs on the 50 fresh seeds"):
-                row = success_rows.build_row(add, recipe, arm, role, pass_)
+                row = success_rows.build_row(add, recipe, arm, role or "paper", pass_)
             rows = success_rows.put_row(rows, row)
             records.write_text(json.dumps(rows, indent=1, ensure_ascii=False) + "\n")
         _echo_or_write(render(rows), write, replace_section, "success-table")
