@@ -157,3 +157,18 @@ def test_a_run_plays_its_demonstrations_at_demo_stiffness(tmp_path) -> None:
             np.testing.assert_allclose(params[dims:dims + 3], -0.5, atol=1e-6)
             stiff += 1
     assert stiff > 0
+
+
+def test_the_maple_oracle_runs_at_the_static_stiffness_it_is_given() -> None:
+    """--stiffness with --method maple sets the environment's static stiffness: on door
+    the oracle opens at 200 N/m and its push stalls at the paper's 150 N/m."""
+    def run(k: str) -> dict:
+        result = CliRunner().invoke(app, ["expert", "door", "--primitives", "--method",
+                                          "maple", "--stiffness", k, "--episodes", "2",
+                                          "--seed", "20000", "--json"])
+        assert result.exit_code == 0, result.output
+        return json.loads(result.output)
+
+    stiff, soft = run("200"), run("150")
+    assert (stiff["stiffness"], soft["stiffness"]) == (200.0, 150.0)
+    assert stiff["success_rate"] == 1.0 and soft["success_rate"] == 0.0

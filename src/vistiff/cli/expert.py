@@ -50,8 +50,9 @@ def expert(
         help="With --primitives: impedance (stiffness in the action, the default) or "
              "maple (static).")] = None,
     stiffness: Annotated[float | None, typer.Option(
-        help="With --primitives --method impedance: the oracle's stiffness, N/m "
-             "(default: the top of the task's range).")] = None,
+        help="With --primitives: the oracle's stiffness, N/m (impedance: what it "
+             "commands, default the top of the task's range; maple: the static "
+             "stiffness, default make_env's).")] = None,
     noise: Annotated[float, typer.Option(
         min=0.0, help="With --primitives: std of the noise on the oracle's motion "
                       "parameters, in [-1, 1] action units (what --demo-noise of "
@@ -126,6 +127,10 @@ def _oracle(task: str, method: str, episodes: int, seed: int, stiffness: float |
     try:
         with console.status(f"{task}: primitive oracle, {episodes} episodes",
                             spinner="dots") if not quiet else nullcontext():
+            if method == "maple" and stiffness is not None:
+                # MAPLE's stiffness is the environment's, not the oracle's action.
+                return evaluate_oracle(task, method=method, episodes=episodes, seed=seed,
+                                       noise=noise, static_stiffness=stiffness)
             return evaluate_oracle(task, method=method, episodes=episodes, seed=seed,
                                    stiffness=stiffness, noise=noise)
     except (VistiffError, ValueError) as exc:
