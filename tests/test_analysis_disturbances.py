@@ -144,6 +144,10 @@ def test_each_arm_is_compared_with_the_shipped_impedance_policy_on_the_same_epis
     rows = [line for line in da.render(record) if line.startswith("| door |")]
     assert len(rows) == len(ds.CONDITIONS) and "25.0" in rows[0]
     assert "the paper's baseline" in rows[0]
+    assert da.render(record)[-1] == (
+        "- `door-maple150-oracle-bootstrapped-bc`: of 15 cells, holds 7, does not hold 0, "
+        "within noise 8; success: undisturbed within noise, object-shift within noise, "
+        "arm-push within noise, obstacle within noise.")
     assert da.missing(record)[0] == "the paper's baseline, MAPLE at 150 N/m on lift, push, wipe"
 
 

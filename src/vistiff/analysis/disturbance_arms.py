@@ -142,4 +142,20 @@ def render(record: dict) -> list[str]:
             cells = [ds.cell(axes.get(n), ds.unit(n), "arm") for n in names]
             lines.append(f"| {arm['task']} | {KINDS[arm['kind']]} (`{name}`, seed "
                          f"{arm['seed']}) | {condition} | {hit} | " + " | ".join(cells) + " |")
-    return lines
+    return [*lines, "", *tally(comps)]
+
+
+def tally(comps: dict) -> list[str]:
+    """One line per arm: over its conditions and axes, how often "impedance is better"
+    holds, does not hold or is within noise, and on success alone."""
+    out = []
+    for name, conditions in comps.items():
+        found = [(axis, c["claim"]) for axes in conditions.values()
+                 for axis, c in axes.items() if c is not None]
+        counts = ", ".join(f"{v} {sum(x == v for _, x in found)}"
+                           for v in ("holds", "does not hold", "within noise"))
+        success = ", ".join(f"{'undisturbed' if cond == 'none' else cond} "
+                            f"{axes['success']['claim']}"
+                            for cond, axes in conditions.items() if axes.get("success"))
+        out.append(f"- `{name}`: of {len(found)} cells, {counts}; success: {success}.")
+    return out
