@@ -14,6 +14,7 @@ removes helps".
 from __future__ import annotations
 
 import json
+import zlib
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
@@ -91,10 +92,11 @@ def add_arms(record: dict, specs: Sequence[tuple[str, Path]],
 
 
 def compare_arms(record: dict) -> dict:
-    """Per arm, condition and axis: the shipped impedance policy against the arm."""
-    rng = np.random.default_rng([int(record["seed"]), 41])
+    """Per arm, condition and axis: the shipped impedance policy against the arm (each
+    arm's bootstrap seeded by its name, so adding an arm leaves the others' intervals)."""
     out: dict = {}
     for name, arm in sorted(record.get("arms", {}).items()):
+        rng = np.random.default_rng([int(record["seed"]), 41, zlib.crc32(name.encode())])
         shipped = record["results"][arm["task"]]
         out[name] = {condition: {
             a.name: ds.compare_axis(shipped[condition]["impedance"][a.name],
