@@ -81,7 +81,7 @@ def read_run(run: Path, evaluate: bool = False) -> dict:
             final = json.loads(eval50_path(run).read_text())
         elif evaluate:
             final = evaluate_final(run)
-    train = _last_row(run / "train.csv")
+    train = last_row(run / "train.csv")
     return {"run": run.name, "task": config["task"], "method": config["method"],
             "seed": int(config["seed"]), "recipe": RECIPE_OF[config["method"]],
             "config_is_recipe": _recipe_matches(config), "finished": finished,
@@ -93,7 +93,7 @@ def read_run(run: Path, evaluate: bool = False) -> dict:
                 "primitive_usage": final["primitive_usage"]}}
 
 
-def _last_row(path: Path) -> dict[str, float]:
+def last_row(path: Path) -> dict[str, float]:
     """The last whole row of a CSV log as column → value ({} for a log without rows): a
     running run may be writing its last line, which is then skipped."""
     lines = path.read_text().splitlines() if path.is_file() else []

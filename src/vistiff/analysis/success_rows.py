@@ -18,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
-from vistiff.analysis.reward_only import _last_row, eval50_path, evaluate_final
+from vistiff.analysis.reward_only import eval50_path, evaluate_final, last_row
 from vistiff.analysis.runs import read_eval_csv
 from vistiff.errors import InvalidArgumentError
 
@@ -40,7 +40,7 @@ def seed_record(run: Path) -> dict:
              else evaluate_final(run))
     config = json.loads((run / "config.json").read_text())
     steps90, s90 = _first90(run)
-    train = _last_row(run / "train.csv")
+    train = last_row(run / "train.csv")
     return {"seed": int(config["seed"]), "success": final["success_rate"],
             "success_any_step": final["success_rate_any_step"], "best_policy": None,
             "mean_force_N": final["mean_force"], "peak_force_N": final["peak_force"],
