@@ -199,6 +199,9 @@ def test_a_row_is_built_from_its_runs_evaluations_and_logs(tmp_path):
     at = placed.index(row)
     assert placed[at - 1]["task"] == "door" and placed[at + 1]["task"] != "door"
     assert sr.put_row(placed, {**row, "pass": "again"})[at]["pass"] == "again"
+    assert "learner" not in row
+    assert sr.build_row(runs, "door-maple150-oracle-bootstrapped-bc", "x", "paper", "x",
+                        learner="--labels")["learner"] == "--labels"
     assert len(sr.put_row(placed, row)) == len(rows) + 1
     st.render(placed)
 

@@ -73,8 +73,10 @@ def _checked(runs: Sequence[Path], recipe: str) -> list[dict]:
     return configs
 
 
-def build_row(runs: Sequence[Path], recipe: str, arm: str, role: str, pass_: str) -> dict:
-    """The success-table row of ``runs`` (run folders trained with ``recipe``)."""
+def build_row(runs: Sequence[Path], recipe: str, arm: str, role: str, pass_: str,
+              learner: str = "") -> dict:
+    """The success-table row of ``runs`` (run folders trained with ``recipe``);
+    ``learner`` is what they add to the task's recipe (the table's pairing key)."""
     if role not in ROLES:
         raise InvalidArgumentError(f"--role {role!r}: one of {', '.join(ROLES)}")
     if not runs:
@@ -87,7 +89,8 @@ def build_row(runs: Sequence[Path], recipe: str, arm: str, role: str, pass_: str
             "pass": pass_, "budget": f"{first['max_wall_s'] / 60:.0f} min, {cores} core"
             + ("s" if cores > 1 else ""), "seeds": seeds, "recipe": recipe,
             "command": f"vistiff train {first['task']} --out RUN --recipe {recipe} --seed S",
-            "command_source": "the row's own runs (`vistiff runs success-table --add`)"}
+            "command_source": "the row's own runs (`vistiff runs success-table --add`)",
+            **({"learner": learner} if learner else {})}
 
 
 def put_row(rows: list[dict], row: dict) -> list[dict]:

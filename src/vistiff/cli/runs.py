@@ -111,6 +111,9 @@ def runs_success_table(
              "(MAPLE at the paper's 150 N/m; the default).")] = None,
     pass_: Annotated[str | None, typer.Option(
         "--pass", help="With --add: where the runs come from (a journal's name).")] = None,
+    learner: Annotated[str | None, typer.Option(
+        help="With --add: what the runs add to the task's recipe (the claim pairs the row "
+             "with the MAPLE row of the same, else marks it not like for like).")] = None,
 ) -> None:
     """The HRL success table and the paper's claim tested on it, as Markdown.
 
@@ -124,15 +127,16 @@ def runs_success_table(
 
     with _errors_exit():
         rows = read_records(records)
-        if not add and any(v is not None for v in (recipe, arm, role, pass_)):
-            raise InvalidArgumentError("--recipe, --arm, --role and --pass describe the row "
-                                       "of --add RUN: give the runs too")
+        if not add and any(v is not None for v in (recipe, arm, role, pass_, learner)):
+            raise InvalidArgumentError("--recipe, --arm, --role, --pass and --learner "
+                                       "describe the row of --add RUN: give the runs too")
         if add:
             if not (recipe and arm and pass_):
                 raise InvalidArgumentError("--add needs --recipe, --arm and --pass")
             _rl_or_exit()
             with console.status(f"evaluating {len(add)} runs on the 50 fresh seeds"):
-                row = success_rows.build_row(add, recipe, arm, role or "paper", pass_)
+                row = success_rows.build_row(add, recipe, arm, role or "paper", pass_,
+                                             learner or "")
             rows = success_rows.put_row(rows, row)
             records.write_text(json.dumps(rows, indent=1, ensure_ascii=False) + "\n")
         _echo_or_write(render(rows), write, replace_section, "success-table")
