@@ -202,7 +202,7 @@ def render(record: dict) -> str:
                  else f"{100 * final['primitive_usage'].get('atomic', 0):.0f} %")
         end = "–" if final is None else f"{100 * final['success_rate']:.0f}"
         best = 100 * max(e["curve"]["success_rate"], default=0)
-        lines.append(f"| {e['run']} | {'yes' if e['finished'] else 'running'} | "
+        lines.append(f"| {e['run']} | {'yes' if e['finished'] else 'not yet'} | "
                      f"{_thousands(e['atomic_steps'])} | {e['wall_s']:.0f} | {best:.0f} | "
                      f"{end} | {usage} | {'yes' if e['config_is_recipe'] else 'NO'} |")
     missing = [f"{t}-{m}-s{s}" for t in ("lift", "door") for m in RECIPE_OF for s in range(3)
