@@ -1,7 +1,7 @@
 """A success-table row built from finished run folders, rather than transcribed.
 
-``vistiff runs success-table RECORDS --add RUN… --recipe NAME --arm LABEL --role ROLE
---pass LABEL`` checks that every run's ``config.json`` is the recipe's (one task, one
+``vistiff runs success-table RECORDS --add RUN [--add RUN …] --recipe NAME --arm LABEL
+--role ROLE --pass LABEL`` checks that every run's ``config.json`` is the recipe's (one task, one
 seed each), evaluates each final policy on the 50 fresh seeds (50000–50049, as ``vistiff
 eval RUN --episodes 50 --seed 50000 --json``; ``RUN-eval50.json`` beside the folder is
 reused where it exists) and writes the row into RECORDS, replacing the row of the same

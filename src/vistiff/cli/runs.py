@@ -101,8 +101,8 @@ def runs_success_table(
         metavar="FILE", help="Rewrite the section between the success-table markers of "
                              "FILE (docs/results.md) instead of printing it.")] = None,
     add: Annotated[list[Path] | None, typer.Option(
-        metavar="RUN", help="Build a row from these finished run folders of one recipe "
-        "(one per seed; each evaluated on the 50 fresh seeds) and write it into RECORDS, "
+        metavar="RUN", help="Build a row from finished run folders of one recipe (one "
+        "--add per seed; each evaluated on the 50 fresh seeds) and write it into RECORDS, "
         "replacing the row of its task and arm. Needs --recipe, --arm, --pass.")] = None,
     recipe: Annotated[str | None, typer.Option(help="With --add: the runs' recipe.")] = None,
     arm: Annotated[str | None, typer.Option(help="With --add: the row's arm label.")] = None,
