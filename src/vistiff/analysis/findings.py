@@ -177,17 +177,19 @@ def paper_row(paper: Paper, data: Path) -> str:
     return f"| {paper.title} | {_cell(claims)} | {_cell(verdicts)} | {_cell(commands)} |"
 
 
+def _lowered(sentence: str) -> str:
+    """``sentence`` with its first letter in lower case, to follow a comma."""
+    return sentence[0].lower() + sentence[1:]
+
+
 def hrl_row(data: Path) -> str:
     """The HRL row: the success table's like-for-like count against MAPLE's sweep-best,
     then against the paper's baseline (MAPLE at 150 N/m) where a row has it."""
     rows = success_table.read_records(data / "success_table.json")
-    def lower(v: str) -> str:
-        return v[0].lower() + v[1:]
-
-    text = f"Against MAPLE's sweep-best, {lower(success_table.verdict(rows))}"
+    text = f"Against MAPLE's sweep-best, {_lowered(success_table.verdict(rows))}"
     if any(r["role"] == "paper" for r in rows):
         text += ("<br>Against the paper's baseline, MAPLE at 150 N/m, "
-                 + lower(success_table.verdict(rows, "paper")))
+                 + _lowered(success_table.verdict(rows, "paper")))
     return f"| {HRL_TITLE} | {HRL_CLAIM} | {text} | `{SUCCESS_COMMAND}` |"
 
 
