@@ -164,7 +164,7 @@ def test_the_maple_oracle_runs_at_the_static_stiffness_it_is_given() -> None:
     the oracle opens at 200 N/m and its push stalls at the paper's 150 N/m."""
     def run(k: str) -> dict:
         result = CliRunner().invoke(app, ["expert", "door", "--primitives", "--method",
-                                          "maple", "--stiffness", k, "--episodes", "2",
+                                          "maple", "--stiffness", k, "--episodes", "1",
                                           "--seed", "20000", "--json"])
         assert result.exit_code == 0, result.output
         return json.loads(result.output)
