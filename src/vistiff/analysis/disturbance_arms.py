@@ -13,7 +13,6 @@ removes helps".
 
 from __future__ import annotations
 
-import json
 import zlib
 from collections.abc import Callable, Sequence
 from pathlib import Path
@@ -21,6 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from vistiff.analysis import disturbances as ds
+from vistiff.analysis.runs import finished_config
 from vistiff.errors import InvalidArgumentError
 
 #: What each kind of arm is, and how its recipe's name says it (the shipped recipes'
@@ -54,17 +54,10 @@ def read_arm(recipe: str, run: Path) -> dict:
 
     kind, loaded = kind_of(recipe), load_recipe(recipe)
     spec = f"--arm {recipe}={run}"
-    if not (run / "config.json").is_file() or not (run / "checkpoint.pt").is_file():
-        raise InvalidArgumentError(f"{spec}: {run} is not a run folder (it needs the "
-                                   "config.json and checkpoint.pt of `vistiff train`)")
-    if not (run / "metrics.json").is_file():
-        raise InvalidArgumentError(f"{spec}: the run has not finished (no metrics.json); "
-                                   "finish it with `vistiff train TASK --out RUN --resume`")
-    config = json.loads((run / "config.json").read_text())
-    if not loaded.made(config):
-        raise InvalidArgumentError(f"{spec}: the run's config.json is not recipe "
-                                   f"{recipe!r}'s (task {config.get('task')!r}, seed "
-                                   f"{config.get('seed')!r})")
+    if (run / "config.json").is_file() and not (run / "checkpoint.pt").is_file():
+        raise InvalidArgumentError(f"{spec}: {run} is not a run folder (no checkpoint.pt of "
+                                   "`vistiff train`, which the arm plays)")
+    config = finished_config(run, recipe, spec)
     return {"recipe": loaded.name, "kind": kind, "run": str(run), "task": config["task"],
             "method": config["method"], "seed": int(config["seed"])}
 

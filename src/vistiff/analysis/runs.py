@@ -11,6 +11,7 @@ the names from that header, so reading a run needs no PyTorch.
 from __future__ import annotations
 
 import csv
+import json
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -103,3 +104,24 @@ def collect_groups(runs: Sequence[Path], groups: Sequence[str]) -> list[tuple[st
     if not out:
         raise InvalidArgumentError("give at least one RUN or --group LABEL=RUN[,RUN...]")
     return out
+
+
+def finished_config(run: Path, recipe: str, spec: str) -> dict:
+    """``run/config.json`` of a finished run (``metrics.json`` written) trained with
+    ``recipe``; refused otherwise, the message starting with ``spec`` (the option given).
+    """
+    from vistiff.rl.recipes import load_recipe
+
+    if not (run / "config.json").is_file():
+        raise InvalidArgumentError(f"{spec}: {run} is not a run folder (no config.json of "
+                                   "`vistiff train`)")
+    if not (run / "metrics.json").is_file():
+        raise InvalidArgumentError(f"{spec}: {run} is not a finished run folder: it has not "
+                                   "finished (no metrics.json); finish it with `vistiff "
+                                   "train TASK --out RUN --resume`")
+    config = json.loads((run / "config.json").read_text())
+    if not load_recipe(recipe).made(config):
+        raise InvalidArgumentError(f"{spec}: its config.json is not recipe {recipe!r}'s "
+                                   f"(task {config.get('task')!r}, seed "
+                                   f"{config.get('seed')!r})")
+    return config

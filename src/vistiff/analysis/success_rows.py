@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from vistiff.analysis.reward_only import eval50_path, evaluate_final, last_row
-from vistiff.analysis.runs import read_eval_csv
+from vistiff.analysis.runs import finished_config, read_eval_csv
 from vistiff.errors import InvalidArgumentError
 
 ROLES = ("main", "variant", "ablation", "maple", "paper")
@@ -55,18 +55,7 @@ def seed_record(run: Path) -> dict:
 def _checked(runs: Sequence[Path], recipe: str) -> list[dict]:
     """Each run's ``config.json``, refused unless it is finished and ``recipe``'s, one
     task over all and one seed each."""
-    from vistiff.rl.recipes import load_recipe
-
-    loaded, configs = load_recipe(recipe), []
-    for run in runs:
-        if not (run / "metrics.json").is_file() or not (run / "config.json").is_file():
-            raise InvalidArgumentError(f"--add {run}: not a finished run folder (it needs the "
-                                       "config.json and metrics.json of `vistiff train`)")
-        config = json.loads((run / "config.json").read_text())
-        if not loaded.made(config):
-            raise InvalidArgumentError(f"--add {run}: its config.json is not recipe "
-                                       f"{recipe!r}'s")
-        configs.append(config)
+    configs = [finished_config(run, recipe, f"--add {run}") for run in runs]
     if len({c["task"] for c in configs}) != 1 or len({c["seed"] for c in configs}) != len(runs):
         raise InvalidArgumentError(f"--add {[str(r) for r in runs]}: give runs of one task "
                                    "with one seed each")
