@@ -229,3 +229,30 @@ def test_the_paper_baseline_recipes_are_the_shipped_maple_ones_at_150(name) -> N
     assert got["env_options"].pop("static_stiffness") == 150.0
     assert want["env_options"].pop("static_stiffness") > 150.0
     assert got == want and load_recipe(name).shipped is None
+
+
+#: What each ablation recipe removes from its task's shipped impedance recipe: the key
+#: of the typed configuration and the value that removes it.
+ABLATIONS = {"nonadaptive": (("adaptive",), False),
+             "uncoupled": (("env_options", "coupled_affordance"), False)}
+
+
+@pytest.mark.parametrize("name", sorted(n for n in RECIPES
+                                        if n.rsplit("-", 1)[-1] in ABLATIONS))
+def test_the_ablation_recipes_are_the_shipped_impedance_ones_less_one_part(name) -> None:
+    """Each ablation arm differs from its task's shipped impedance recipe in the one part
+    it removes, which the shipped recipe keeps."""
+    task, kind = name.split("-")[0], name.rsplit("-", 1)[-1]
+    (*path, key), off = ABLATIONS[kind]
+    got, want = (load_recipe(n).config(task, seed=0).to_dict()
+                 for n in (name, SHIPPED[f"{task}-impedance"]))
+    section_got, section_want = got, want
+    for part in path:
+        section_got, section_want = section_got[part], section_want[part]
+    assert section_got.pop(key) is off and section_want.pop(key) is not off
+    assert got == want and load_recipe(name).shipped is None
+
+
+def test_every_task_has_both_ablation_recipes() -> None:
+    tasks = {load_recipe(n).task for n in SHIPPED.values()}
+    assert {f"{t}-oracle-bootstrapped-{k}" for t in tasks for k in ABLATIONS} <= set(RECIPES)
