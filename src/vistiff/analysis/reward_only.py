@@ -21,39 +21,24 @@ import numpy as np
 from scipy.stats import binomtest
 
 from vistiff.analysis._markers import between, replace_between
-from vistiff.analysis.runs import read_eval_csv
+from vistiff.analysis.runs import (  # noqa: F401 (FINAL_*, evaluate_final: their old home)
+    FINAL_EPISODES,
+    FINAL_SEED,
+    eval50_path,
+    evaluate_final,
+    final_evaluation,
+    last_row,
+    read_eval_csv,
+)
 from vistiff.errors import InvalidArgumentError
 
 START = "<!-- reward-only:start -->"
 END = "<!-- reward-only:end -->"
-#: The 50 fresh evaluation seeds of the protocol's readout.
-FINAL_EPISODES, FINAL_SEED = 50, 50_000
 #: The recipe of each method's runs (the protocol's).
 RECIPE_OF = {"impedance": "paper-impedance", "maple": "paper-maple"}
 PROTOCOL = "docs/journal/2026-12-24-reward-only-protocol.md"
 COMMAND = "vistiff runs reward-only runs/reward-only/*/ --write docs/results.md"
 FIGURE = "docs/figures/reward_only.png"
-
-
-def eval50_path(run: Path) -> Path:
-    """Where a run's 50-seed evaluation lives: ``RUN-eval50.json`` beside the folder."""
-    return run.parent / f"{run.name}-eval50.json"
-
-
-def evaluate_final(run: Path) -> dict:
-    """Evaluate a finished run's final policy on the protocol's 50 fresh seeds and write
-    :func:`eval50_path`; the evaluation (``vistiff eval``'s JSON)."""
-    from vistiff.backends.policy import load_policy, policy_env
-    from vistiff.rl.evaluate import evaluate
-
-    settings, agent = load_policy(run)
-    res = evaluate(policy_env(settings), lambda o: agent.act(o, deterministic=True),
-                   FINAL_EPISODES, seed=FINAL_SEED)
-    res.pop("episodes", None)
-    clean = {k: (None if isinstance(v, float) and not np.isfinite(v) else v)
-             for k, v in res.items()}
-    eval50_path(run).write_text(json.dumps(clean, indent=2) + "\n")
-    return clean
 
 
 def _recipe_matches(config: dict) -> bool:
@@ -75,12 +60,7 @@ def read_run(run: Path, evaluate: bool = False) -> dict:
                                    f"{sorted(RECIPE_OF)}")
     log = read_eval_csv(run)
     finished = (run / "metrics.json").is_file()
-    final = None
-    if finished:
-        if eval50_path(run).is_file():
-            final = json.loads(eval50_path(run).read_text())
-        elif evaluate:
-            final = evaluate_final(run)
+    final = final_evaluation(run, evaluate) if finished else None
     train = last_row(run / "train.csv")
     return {"run": run.name, "task": config["task"], "method": config["method"],
             "seed": int(config["seed"]), "recipe": RECIPE_OF[config["method"]],
@@ -91,23 +71,6 @@ def read_run(run: Path, evaluate: bool = False) -> dict:
             "final": None if final is None else {
                 "success_rate": final["success_rate"], "mean_return": final["mean_return"],
                 "primitive_usage": final["primitive_usage"]}}
-
-
-def last_row(path: Path) -> dict[str, float]:
-    """The last whole row of a CSV log as column → value ({} for a log without rows): a
-    running run may be writing its last line, which is then skipped."""
-    lines = path.read_text().splitlines() if path.is_file() else []
-    if not lines:
-        return {}
-    header = lines[0].split(",")
-    for line in reversed(lines[1:]):
-        cells = line.split(",")
-        try:
-            if len(cells) == len(header):
-                return dict(zip(header, map(float, cells), strict=True))
-        except ValueError:
-            continue
-    return {}
 
 
 def collect(runs: Sequence[Path], evaluate: bool = False) -> dict:

@@ -19,6 +19,10 @@ import numpy as np
 
 from vistiff.errors import InvalidArgumentError
 
+#: The 50 fresh seeds a finished run's final policy is evaluated on (the success table's
+#: and the reward-only protocol's readout).
+FINAL_EPISODES, FINAL_SEED = 50, 50_000
+
 #: A log: column name → its values, one per row (float64; NaN where a row has none).
 Log = dict[str, np.ndarray]
 
@@ -125,3 +129,49 @@ def finished_config(run: Path, recipe: str, spec: str) -> dict:
                                    f"(task {config.get('task')!r}, seed "
                                    f"{config.get('seed')!r})")
     return config
+
+
+def last_row(path: Path) -> dict[str, float]:
+    """The last whole row of a CSV log as column → value ({} for a log without rows): a
+    running run may be writing its last line, which is then skipped."""
+    lines = path.read_text().splitlines() if path.is_file() else []
+    if not lines:
+        return {}
+    header = lines[0].split(",")
+    for line in reversed(lines[1:]):
+        cells = line.split(",")
+        try:
+            if len(cells) == len(header):
+                return dict(zip(header, map(float, cells), strict=True))
+        except ValueError:
+            continue
+    return {}
+
+
+def eval50_path(run: Path) -> Path:
+    """Where a run's 50-seed evaluation lives: ``RUN-eval50.json`` beside the folder."""
+    return run.parent / f"{run.name}-eval50.json"
+
+
+def evaluate_final(run: Path) -> dict:
+    """Evaluate a finished run's final policy on the protocol's 50 fresh seeds and write
+    :func:`eval50_path`; the evaluation (``vistiff eval``'s JSON)."""
+    from vistiff.backends.policy import load_policy, policy_env
+    from vistiff.rl.evaluate import evaluate
+
+    settings, agent = load_policy(run)
+    res = evaluate(policy_env(settings), lambda o: agent.act(o, deterministic=True),
+                   FINAL_EPISODES, seed=FINAL_SEED)
+    res.pop("episodes", None)
+    clean = {k: (None if isinstance(v, float) and not np.isfinite(v) else v)
+             for k, v in res.items()}
+    eval50_path(run).write_text(json.dumps(clean, indent=2) + "\n")
+    return clean
+
+
+def final_evaluation(run: Path, evaluate: bool = True) -> dict | None:
+    """A finished run's evaluation on the 50 fresh seeds: :func:`eval50_path` where it
+    exists, else made by :func:`evaluate_final` when ``evaluate`` (else None)."""
+    if eval50_path(run).is_file():
+        return json.loads(eval50_path(run).read_text())
+    return evaluate_final(run) if evaluate else None

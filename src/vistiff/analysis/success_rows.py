@@ -18,8 +18,13 @@ from pathlib import Path
 
 import numpy as np
 
-from vistiff.analysis.reward_only import eval50_path, evaluate_final, last_row
-from vistiff.analysis.runs import finished_config, read_eval_csv
+from vistiff.analysis.runs import (
+    eval50_path,
+    final_evaluation,
+    finished_config,
+    last_row,
+    read_eval_csv,
+)
 from vistiff.errors import InvalidArgumentError
 
 ROLES = ("main", "variant", "ablation", "maple", "paper")
@@ -36,8 +41,7 @@ def _first90(run: Path) -> tuple[float | None, float | None]:
 def seed_record(run: Path) -> dict:
     """One training seed's entry of a row: its 50-seed evaluation, its first
     in-training evaluation ≥ 90 % and how long it trained."""
-    final = (json.loads(eval50_path(run).read_text()) if eval50_path(run).is_file()
-             else evaluate_final(run))
+    final = final_evaluation(run)
     config = json.loads((run / "config.json").read_text())
     steps90, s90 = _first90(run)
     train = last_row(run / "train.csv")
