@@ -58,6 +58,12 @@ if AVAILABLE:
     #: code, so numba cannot cache it on disk).
     ENTRIES = tuple(int(ctypes.cast(f, ctypes.c_void_p).value or 0)
                     for f in (mj_step1, mj_step2, mj_jacSite, mj_solveM))
+    #: Entry addresses of ``mju_mat2Quat``, ``mju_axisAngle2Quat``, ``mju_mulQuat`` and
+    #: ``mj_objectVelocity``, for the Gymnasium step's compiled action mapping and
+    #: observation (:mod:`vistiff.envs._kernel`).
+    ENV_ENTRIES = tuple(int(ctypes.cast(getattr(_lib, name), ctypes.c_void_p).value or 0)
+                        for name in ("mju_mat2Quat", "mju_axisAngle2Quat", "mju_mulQuat",
+                                     "mj_objectVelocity"))
 
 
 def address(obj: mujoco.MjModel | mujoco.MjData) -> int:

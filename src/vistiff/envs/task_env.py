@@ -18,8 +18,10 @@ import numpy as np
 from gymnasium import spaces
 
 import vistiff
+from vistiff import _mjlib
 from vistiff._checks import finite_scalar
-from vistiff.command import Command
+from vistiff.command import GRIPPER_MAX_WIDTH, Command
+from vistiff.envs import _kernel
 from vistiff.errors import InvalidArgumentError
 
 #: Largest TCP translation one policy step may command, m (VICES; also the atomic
@@ -169,6 +171,38 @@ class TaskEnv(gym.Env):
         r_lo, r_hi = ROT_STIFFNESS_RANGE
         self._k_low = np.array([k_lo] * 3 + [r_lo] * 3, dtype=np.float64)
         self._k_span = np.array([k_hi] * 3 + [r_hi] * 3, dtype=np.float64) - self._k_low
+        self._n_obs = sum(parts.values())
+        self._slices = {}
+        start = 0
+        for name, n in parts.items():
+            self._slices[name] = slice(start, start + n)
+            start += n
+        self._bind()
+
+    def _bind(self) -> None:
+        """Arguments of the compiled action mapping and observation
+        (:mod:`vistiff.envs._kernel`): views into this task's MjData and controller,
+        rebuilt on every reset. Without MuJoCo's C library (or with
+        ``VISTIFF_FAST_LOOP=0``) the step runs through the bindings instead."""
+        self._action_args: tuple | None = None
+        self._observe_args: tuple | None = None
+        if not _mjlib.AVAILABLE:
+            return
+        t = self.task
+        robot, ctrl, d = t.robot, t.controller, t.data
+        self._scratch = np.zeros(_kernel.SCRATCH_SIZE)
+        grip = robot._gripper_act if robot.has_gripper else -1
+        st = ctrl._st
+        self._action_args = (
+            d.site_xpos, d.site_xmat, robot.tcp_id, WORKSPACE_LOW, WORKSPACE_HIGH,
+            self._k_low, self._k_span, self._scratch, ctrl._kcmd, st.x_cmd, st.q_cmd,
+            st.v_d, st.a_d, st.w_ff, d.ctrl, int(grip), GRIPPER_MAX_WIDTH)
+        self._addresses = (_mjlib.address(t.model), _mjlib.address(d))
+        self._observe_args = (
+            d.qpos, d.qvel,
+            robot.qpos_slice.start, robot.dof_slice.start, d.site_xpos, d.site_xmat,
+            robot.tcp_id, int(mujoco.mjtObj.mjOBJ_SITE), np.zeros(6), ctrl._k,
+            robot.finger_qpos_addresses)
 
     @property
     def max_steps(self) -> int:
@@ -177,6 +211,19 @@ class TaskEnv(gym.Env):
 
     # ------------------------------------------------------------------ helpers
     def _observe(self) -> dict[str, np.ndarray] | np.ndarray:
+        if self._observe_args is None:
+            return self._observe_bindings()
+        t = self.task
+        out = np.empty(self._n_obs)
+        _kernel.observe_robot(_mjlib.ENV_ENTRIES, *self._addresses, out, *self._observe_args)
+        t.robot.wrench(out=out[self._slices["wrench"]])
+        out[self._slices["object"]] = t.object_state()
+        if self.obs_mode == "dict":
+            return {name: out[sl] for name, sl in self._slices.items()}
+        return out
+
+    def _observe_bindings(self) -> dict[str, np.ndarray] | np.ndarray:
+        """:meth:`_observe` through the Python bindings (the reference it matches)."""
         t = self.task
         robot = t.robot
         pos, quat = robot.tcp_pose()
@@ -231,7 +278,27 @@ class TaskEnv(gym.Env):
     def _apply(self, action: np.ndarray) -> None:
         """Send ``action`` to the controller: what ``controller.command`` does with
         :meth:`action_to_command`'s Command, each value checked once, here, rather than
-        by the Command and again by the controller."""
+        by the Command and again by the controller; compiled where it can be."""
+        if self._action_args is None:
+            self._apply_bindings(action)
+            return
+        a = np.asarray(action, dtype=np.float64)
+        if a.shape != self.action_space.shape:
+            raise InvalidArgumentError(
+                f"action must have shape {self.action_space.shape}, got {a.shape}")
+        code = _kernel.apply_action(_mjlib.ENV_ENTRIES, a, self.task.controller.max_stiffness,
+                                    *self._action_args)
+        if code == _kernel.NOT_FINITE:
+            raise InvalidArgumentError(f"action must be finite, got {a}")
+        if code == _kernel.ABOVE_MAX:  # the controller's own clip-or-reject path
+            s = self._scratch
+            self.task.controller._set_checked(*(s[slice(*part)].copy() for part in
+                                                (_kernel.POS, _kernel.QUAT, _kernel.STIFF)))
+            if self.has_gripper:
+                self.task.robot.set_gripper("close" if s[12] > 0.0 else "open")
+
+    def _apply_bindings(self, action: np.ndarray) -> None:
+        """:meth:`_apply` through the Python bindings (the reference it matches)."""
         pos, quat, stiffness, gripper = self._targets(self._checked_action(action))
         # Valid by construction (clipped, unit, in the task's range): checked once here.
         # The quaternion is normalised as set_target's unit_quaternion does, bit for bit.
@@ -268,6 +335,7 @@ class TaskEnv(gym.Env):
             seed = self._seed_next
         self._seed_next = None
         self.task.reset(seed=seed)
+        self._bind()
         self._steps = 0
         return self._observe(), {"success": False}
 

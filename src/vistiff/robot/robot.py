@@ -8,6 +8,7 @@ from numba import njit
 
 from vistiff._checks import finite_array, finite_scalar
 from vistiff.command import gripper_width
+from vistiff.errors import InvalidArgumentError
 from vistiff.robot import panda_params
 from vistiff.robot.panda import (
     ACTUATORS,
@@ -133,15 +134,20 @@ class Robot:
                                  self._vel, 0)
         return np.concatenate((self._vel[3:], self._vel[:3]))
 
-    def wrench(self) -> np.ndarray:
+    def wrench(self, out: np.ndarray | None = None) -> np.ndarray:
         """External wrench (6,) on the robot at the F/T sensor, world frame (N, Nm).
 
         This is the reading of a calibrated sensor with load compensation: the
         tool's own weight and inertia are removed, what remains is what the
         environment (contacts, applied disturbances, a grasped object) exerts,
-        with the torque taken about the sensor's origin.
+        with the torque taken about the sensor's origin. Written into ``out`` (a
+        contiguous float64 (6,) array) when given, which is returned.
         """
-        out = np.empty(6)
+        if out is None:
+            out = np.empty(6)
+        elif out.shape != (6,) or out.dtype != np.float64 or not out.flags.c_contiguous:
+            raise InvalidArgumentError(f"out must be a contiguous float64 array of shape (6,), "
+                                       f"got {out.dtype} {out.shape}")
         _external_wrench(self.data.cfrc_ext, self._load_bodies, self._com_ref,
                          self._ft_pos, out)
         return out
@@ -208,3 +214,9 @@ class Robot:
     def gripper_width(self) -> float:
         """Current finger opening in m (0 without a gripper)."""
         return float(self.data.qpos[self._finger_qadr].sum())
+
+    @property
+    def finger_qpos_addresses(self) -> np.ndarray:
+        """``qpos`` addresses (2,) of the two finger joints ((0,) without a gripper): the
+        opening :meth:`gripper_width` sums."""
+        return self._finger_qadr.copy()

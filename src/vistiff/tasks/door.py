@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import mujoco
 import numpy as np
 
@@ -176,10 +178,13 @@ class Door(Task):
         success."""
         if self.success():
             return 1.0
-        d = np.linalg.norm(self.robot.tcp_pose()[0] - self.lever_point())
+        # np.linalg.norm's and np.clip's formulas on one vector and one float, without
+        # their wrappers (which cost more than the reward): same values.
+        gap = self.data.site_xpos[self.robot.tcp_id] - self.lever_point()
+        d = math.sqrt(gap.dot(gap))
         turned = min(self.handle_angle() / LATCH_ANGLE, 1.0) if self.latched else 1.0
         return float(0.25 * (1.0 - np.tanh(10.0 * d)) + 0.25 * turned
-                     + 0.5 * np.clip(self.hinge_angle() / OPEN_ANGLE, 0.0, 1.0))
+                     + 0.5 * min(max(self.hinge_angle() / OPEN_ANGLE, 0.0), 1.0))
 
     def expert(self, k_press: float = 600.0, k_follow: float = 150.0) -> ScriptedExpert:
         """Press the lever end down until the latch frees, then drag it forward by friction.

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import mujoco
 import numpy as np
 
@@ -89,7 +91,9 @@ class Lift(Task):
         if self.success():
             return 1.0
         cube = self.cube_pos()
-        reach = 1.0 - np.tanh(10.0 * np.linalg.norm(self.robot.tcp_pose()[0] - cube))
+        # np.linalg.norm's formula for one vector, without its wrapper: same value.
+        gap = self.data.site_xpos[self.robot.tcp_id] - cube
+        reach = 1.0 - np.tanh(10.0 * math.sqrt(gap.dot(gap)))
         lift = min(max((cube[2] - CUBE_HALF) / self.lift_height, 0.0), 1.0)
         return float((reach + 0.25 * self.grasped() + lift) / 2.25)
 
