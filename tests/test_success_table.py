@@ -78,7 +78,7 @@ def test_only_like_for_like_pairs_are_counted():
     text = st.render(rows)
     assert "not like for like, MAPLE ran without `--labels`" in text
     # the labelled arm would satisfy the claim, but its MAPLE pair lacks its options
-    assert "Like for like, it holds on 0 of 1 tasks." in text
+    assert "Like for like, it holds on 0 of 1 tasks; does not hold on 1 (push)." in text
     rows.append(_row("push", "MAPLE + labels", "maple", [0.9, 0.9], [1.1, 1.11],
                      learner="--labels"))
     assert "Like for like, it holds on 1 of 1 tasks (push)." in st.render(rows)
@@ -115,7 +115,7 @@ def test_ablations_are_weighed_but_not_counted():
             _row("wipe", "impedance, uncoupled", "ablation", [1.0, 1.0], [5.0, 5.2]),
             _row("wipe", "MAPLE", "maple", [1.0, 1.0], [5.8, 5.9])]
     text = st.render(rows)
-    assert "Like for like, it holds on 0 of 1 tasks." in text
+    assert "Like for like, it holds on 0 of 1 tasks; does not hold on 1 (wipe)." in text
     tail = text.split("not counted above):")[1]
     assert "wipe, impedance, uncoupled (2 seeds) against MAPLE" in tail
     assert "the claim holds" in tail
@@ -147,7 +147,8 @@ def test_the_paper_s_baseline_is_weighed_apart_from_the_sweep_s_best():
             _row("door", "MAPLE 200 N/m", "maple", [1.0, 1.0], [2.0, 2.1]),
             _row("door", "MAPLE 150 N/m", "paper", [0.6, 0.7], [3.0, 3.1])]
     text = st.render(rows)
-    assert "Like for like, it holds on 0 of 1 tasks." in text  # against the sweep's best
+    # against the sweep's best
+    assert "Like for like, it holds on 0 of 1 tasks; does not hold on 1 (door)." in text
     head, paper = text.split("rows of role \"paper\"):")
     assert "against MAPLE 150 N/m" not in head  # its table row, but no sentence
     assert "door, impedance (2 seeds) against MAPLE 150 N/m (2 seeds)" in paper

@@ -212,14 +212,16 @@ def _claims(rows: list[dict], role: str = "maple"
 
 def verdict(rows: list[dict], role: str = "maple") -> str:
     """The closing count: "Like for like, it holds on N of M tasks (...); within noise on
-    K (...)."."""
+    K (...); does not hold on J (...)."; a task counts where its best arm lands."""
     fair = _claims(rows, role)[1]
     held = [t for t, h in fair.items() if True in h]
     noise = [t for t, h in fair.items() if True not in h and None in h]
+    refuted = [t for t, h in fair.items() if True not in h and None not in h]
     text = (f"Like for like, it holds on {len(held)} of {len(fair)} tasks"
             + (f" ({', '.join(held)})" if held else ""))
-    if noise:
-        text += f"; within noise on {len(noise)} ({', '.join(noise)})"
+    for label, tasks in (("within noise on", noise), ("does not hold on", refuted)):
+        if tasks:
+            text += f"; {label} {len(tasks)} ({', '.join(tasks)})"
     return text + "."
 
 
