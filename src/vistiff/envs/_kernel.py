@@ -68,7 +68,8 @@ def _call_objvel(typingctx, entry, m, d, objtype, objid, res, local):
 
 @njit(cache=True)
 def apply_action(entries: tuple, a, k_max, site_xpos, site_xmat, tcp: int,
-                 low, high, k_low, k_span, s, kcmd, x_cmd, q_cmd, v_d, a_d, w_ff,
+                 low, high, step_m: float, step_rad: float, k_low, k_span, s, kcmd,
+                 x_cmd, q_cmd, v_d, a_d, w_ff,
                  ctrl, grip_act: int, grip_open: float) -> int:
     """Map the action ``a`` and, if its stiffness is allowed, apply it.
 
@@ -84,6 +85,9 @@ def apply_action(entries: tuple, a, k_max, site_xpos, site_xmat, tcp: int,
         MjData's site positions (m) and rotation matrices; ``tcp`` is the TCP site's id.
     low, high : (3,) float64
         Workspace box the target position is kept inside, m.
+    step_m, step_rad : float
+        Translation (m) and rotation (rad, per rotation-vector component) that an action
+        of 1 commands.
     k_low, k_span : (6,) float64
         Stiffness that −1 maps to, and the span up to what +1 maps to.
     s : (:data:`SCRATCH_SIZE`,) float64
@@ -111,12 +115,12 @@ def apply_action(entries: tuple, a, k_max, site_xpos, site_xmat, tcp: int,
     for i in range(n):
         s[i] = min(max(a[i], -1.0), 1.0)
     for i in range(3):
-        s[POS[0] + i] = min(max(site_xpos[tcp, i] + 0.05 * s[i], low[i]), high[i])
+        s[POS[0] + i] = min(max(site_xpos[tcp, i] + step_m * s[i], low[i]), high[i])
     base = s.ctypes.data
     _call_pp(mat2quat, base + 8 * MEASURED[0], site_xmat.ctypes.data + 8 * 9 * tcp)
     norm2 = 0.0
     for i in range(3):
-        r = 0.3 * s[3 + i]
+        r = step_rad * s[3 + i]
         s[ROTVEC[0] + i] = r
         norm2 += r * r
     angle = math.sqrt(norm2)

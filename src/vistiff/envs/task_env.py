@@ -195,8 +195,9 @@ class TaskEnv(gym.Env):
         st = ctrl._st
         self._action_args = (
             d.site_xpos, d.site_xmat, robot.tcp_id, WORKSPACE_LOW, WORKSPACE_HIGH,
-            self._k_low, self._k_span, self._scratch, ctrl._kcmd, st.x_cmd, st.q_cmd,
-            st.v_d, st.a_d, st.w_ff, d.ctrl, int(grip), GRIPPER_MAX_WIDTH)
+            MAX_STEP_TRANSLATION_M, MAX_STEP_ROTATION_RAD, self._k_low, self._k_span,
+            self._scratch, ctrl._kcmd, st.x_cmd, st.q_cmd, st.v_d, st.a_d, st.w_ff, d.ctrl,
+            int(grip), GRIPPER_MAX_WIDTH)
         self._addresses = (_mjlib.address(t.model), _mjlib.address(d))
         self._observe_args = (
             d.qpos, d.qvel,
