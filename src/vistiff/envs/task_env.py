@@ -291,12 +291,8 @@ class TaskEnv(gym.Env):
                                     *self._action_args)
         if code == _kernel.NOT_FINITE:
             raise InvalidArgumentError(f"action must be finite, got {a}")
-        if code == _kernel.ABOVE_MAX:  # the controller's own clip-or-reject path
-            s = self._scratch
-            self.task.controller._set_checked(*(s[slice(*part)].copy() for part in
-                                                (_kernel.POS, _kernel.QUAT, _kernel.STIFF)))
-            if self.has_gripper:
-                self.task.robot.set_gripper("close" if s[12] > 0.0 else "open")
+        if code == _kernel.ABOVE_MAX:  # nothing written: the bindings' path clips or rejects
+            self._apply_bindings(a)
 
     def _apply_bindings(self, action: np.ndarray) -> None:
         """:meth:`_apply` through the Python bindings (the reference it matches)."""
