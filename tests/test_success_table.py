@@ -226,8 +226,35 @@ def test_a_row_refuses_runs_not_of_its_recipe_or_unfinished(tmp_path):
         sr.build_row(same, recipe, "x", "paper", "x")
 
 
+def test_extend_adds_a_later_seed_to_its_row_and_nothing_else(tmp_path):
+    from vistiff.analysis import success_rows as sr
+    from vistiff.errors import InvalidArgumentError
+
+    recipe = "door-maple150-oracle-bootstrapped-bc"
+    first = sr.build_row([_finished_run(tmp_path, s, 1.0) for s in (0, 1)], recipe,
+                         "MAPLE 150 N/m", "paper", "issue 37 (a)")
+    rows = sr.put_row(json.loads(RECORDS.read_text()), first)
+    later = tmp_path / "later"
+    later.mkdir()
+    third = sr.build_row([_finished_run(later, 2, 0.5)], recipe, "MAPLE 150 N/m", "paper",
+                         "issue 37 (b)")
+    merged = sr.extend_row(rows, third)
+    assert [s["seed"] for s in merged["seeds"]] == [0, 1, 2]
+    assert [s["success"] for s in merged["seeds"]] == [1.0, 1.0, 0.5]
+    assert merged["pass"] == "issue 37 (a); issue 37 (b)"
+    assert merged["budget"] == first["budget"]
+    assert len(sr.put_row(rows, merged)) == len(rows)
+    with pytest.raises(InvalidArgumentError, match=r"already has seed\(s\) \[2\]"):
+        sr.extend_row(sr.put_row(rows, merged), third)
+    with pytest.raises(InvalidArgumentError, match="no row of task 'door' and arm 'other'"):
+        sr.extend_row(rows, {**third, "arm": "other"})
+    with pytest.raises(InvalidArgumentError, match="is recipe 'door-maple150-oracle"):
+        sr.extend_row(rows, {**third, "recipe": "door-paper-maple"})
+
+
 @pytest.mark.parametrize(("args", "says"), [
     (["--arm", "x"], "give the runs too"),
+    (["--extend"], "give the runs too"),
     (["--add", "nowhere", "--arm", "x"], "--add needs --recipe, --arm and --pass")])
 def test_row_options_without_their_runs_are_refused(tmp_path, args, says):
     records = tmp_path / "rows.json"

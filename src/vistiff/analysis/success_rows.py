@@ -5,9 +5,10 @@
 seed each), evaluates each final policy on the 50 fresh seeds (50000–50049, as ``vistiff
 eval RUN --episodes 50 --seed 50000 --json``; ``RUN-eval50.json`` beside the folder is
 reused where it exists) and writes the row into RECORDS, replacing the row of the same
-task and arm. Each seed's figures come from that evaluation, its ``eval.csv`` (the first
-in-training evaluation at or above 90 %) and its ``train.csv`` (steps and seconds
-trained).
+task and arm (with ``--extend``, adding the runs' seeds to that row's instead, so a
+seed trained in a later session joins the ones before it). Each seed's figures come
+from that evaluation, its ``eval.csv`` (the first in-training evaluation at or above
+90 %) and its ``train.csv`` (steps and seconds trained).
 """
 
 from __future__ import annotations
@@ -94,3 +95,30 @@ def put_row(rows: list[dict], row: dict) -> list[dict]:
         return [row if i == same[0] else r for i, r in enumerate(rows)]
     last = max((i for i, r in enumerate(rows) if r["task"] == row["task"]), default=len(rows) - 1)
     return [*rows[:last + 1], row, *rows[last + 1:]]
+
+
+def extend_row(rows: list[dict], row: dict) -> dict:
+    """``row`` (new seeds of one recipe) merged into the row of ``rows`` with the same
+    task and arm: its seeds and the new ones, sorted; the new row's pass and budget
+    are added to the old row's where they differ.
+
+    Refused unless that row exists, was built from the same recipe, and has none of
+    the new seeds, so that a row never mixes recipes or counts a seed twice.
+    """
+    key = (row["task"], row["arm"])
+    old = next((r for r in rows if (r["task"], r["arm"]) == key), None)
+    if old is None:
+        raise InvalidArgumentError(f"--extend: no row of task {key[0]!r} and arm {key[1]!r} "
+                                   "to add seeds to; build it without --extend")
+    if old.get("recipe") != row["recipe"]:
+        raise InvalidArgumentError(f"--extend --recipe {row['recipe']!r}: the row of "
+                                   f"{key[0]!r}, {key[1]!r} is recipe {old.get('recipe')!r}")
+    twice = sorted({s["seed"] for s in old["seeds"]} & {s["seed"] for s in row["seeds"]})
+    if twice:
+        raise InvalidArgumentError(f"--extend: the row of {key[0]!r}, {key[1]!r} already "
+                                   f"has seed(s) {twice}; leave --extend out to replace it")
+    merged = {**old, "seeds": sorted([*old["seeds"], *row["seeds"]], key=lambda s: s["seed"])}
+    for field in ("pass", "budget"):
+        if row[field] not in str(old[field]).split("; "):
+            merged[field] = f"{old[field]}; {row[field]}"
+    return merged

@@ -114,6 +114,9 @@ def runs_success_table(
     learner: Annotated[str | None, typer.Option(
         help="With --add: what the runs add to the task's recipe (the claim pairs the row "
              "with the MAPLE row of the same, else marks it not like for like).")] = None,
+    extend: Annotated[bool, typer.Option(
+        "--extend", help="With --add: add the runs' seeds to the existing row of their task "
+        "and arm (same recipe, new seeds only) instead of replacing it.")] = False,
 ) -> None:
     """The HRL success table and the paper's claim tested on it, as Markdown.
 
@@ -127,9 +130,11 @@ def runs_success_table(
 
     with _errors_exit():
         rows = read_records(records)
-        if not add and any(v is not None for v in (recipe, arm, role, pass_, learner)):
-            raise InvalidArgumentError("--recipe, --arm, --role, --pass and --learner "
-                                       "describe the row of --add RUN: give the runs too")
+        if not add and (extend or any(v is not None
+                                      for v in (recipe, arm, role, pass_, learner))):
+            raise InvalidArgumentError("--recipe, --arm, --role, --pass, --learner and "
+                                       "--extend describe the row of --add RUN: give the "
+                                       "runs too")
         if add:
             if not (recipe and arm and pass_):
                 raise InvalidArgumentError("--add needs --recipe, --arm and --pass")
@@ -137,6 +142,8 @@ def runs_success_table(
             with console.status(f"evaluating {len(add)} runs on the 50 fresh seeds"):
                 row = success_rows.build_row(add, recipe, arm, role or "paper", pass_,
                                              learner or "")
+            if extend:
+                row = success_rows.extend_row(rows, row)
             rows = success_rows.put_row(rows, row)
             records.write_text(json.dumps(rows, indent=1, ensure_ascii=False) + "\n")
         _echo_or_write(render(rows), write, replace_section, "success-table")
