@@ -84,6 +84,18 @@ def test_the_verdict_needs_the_intervals_apart(tmp_path, impedance, maple, verdi
     assert "Not finished yet: lift-impedance-s2, lift-maple-s2, door-impedance-s0" in text
 
 
+def test_keep_adds_a_later_seed_and_replaces_only_the_same_run(tmp_path):
+    kept = ro.collect([_run(tmp_path / f"door-maple-s{s}", "maple", s, 0.5) for s in (0, 1)])
+    later = tmp_path / "later"
+    later.mkdir()
+    new = ro.collect([_run(later / "door-maple-s1", "maple", 1, 0.9),
+                      _run(later / "door-maple-s2", "maple", 2, 0.1)])
+    merged = ro.merge(kept, new)
+    assert [(e["seed"], e["final"]["success_rate"]) for e in merged["runs"]] == [
+        (0, 0.5), (1, 0.9), (2, 0.1)]
+    assert ro.KEEP_COMMAND in ro.render(merged)
+
+
 def test_the_results_section_is_the_one_the_record_gives():
     record = ro.read_record(ROOT / "docs" / "data" / "reward_only.json")
     text = (ROOT / "docs" / "results.md").read_text()

@@ -38,6 +38,8 @@ END = "<!-- reward-only:end -->"
 RECIPE_OF = {"impedance": "paper-impedance", "maple": "paper-maple"}
 PROTOCOL = "docs/journal/2026-12-24-reward-only-protocol.md"
 COMMAND = "vistiff runs reward-only runs/reward-only/*/ --write docs/results.md"
+#: What a record that kept earlier checkouts' runs was made with.
+KEEP_COMMAND = "vistiff runs reward-only runs/reward-only/*/ --keep --write docs/results.md"
 FIGURE = "docs/figures/reward_only.png"
 
 
@@ -81,6 +83,18 @@ def collect(runs: Sequence[Path], evaluate: bool = False) -> dict:
                      key=lambda e: (e["task"], e["method"], e["seed"]))
     return {"protocol": PROTOCOL, "command": COMMAND, "episodes": FINAL_EPISODES,
             "seed": FINAL_SEED, "runs": entries}
+
+
+def merge(kept: dict, new: dict) -> dict:
+    """``kept`` (a record) with the runs of ``new`` added, each replacing ``kept``'s run
+    of the same task, method and seed: so a seed trained in a later checkout joins the
+    record without the earlier run folders."""
+    def key(e: dict) -> tuple:
+        return e["task"], e["method"], e["seed"]
+
+    fresh = {key(e) for e in new["runs"]}
+    runs = [e for e in kept["runs"] if key(e) not in fresh] + list(new["runs"])
+    return {**new, "command": KEEP_COMMAND, "runs": sorted(runs, key=key)}
 
 
 def _wilson(successes: int, n: int) -> tuple[float, float]:

@@ -344,6 +344,9 @@ def runs_reward_only(
     render_only: Annotated[bool, typer.Option(
         "--render", help="Read no run: render the section and figure from the record.")]
     = False,
+    keep: Annotated[bool, typer.Option(
+        "--keep", help="Keep OUT's runs and add the given ones (each replacing OUT's run of "
+                       "the same task, method and seed).")] = False,
 ) -> None:
     """The reward-only HRL runs of issue 37: curves, end success on 50 fresh seeds, and
     whether each run's configuration is its recipe's (paper-impedance, paper-maple).
@@ -361,6 +364,8 @@ def runs_reward_only(
             if evaluate:
                 _rl_or_exit()
             record = ro.collect(runs or [], evaluate=evaluate)
+            if keep:
+                record = ro.merge(ro.read_record(out), record)
             ro.write_record(record, out)
         ro.plot(record, figure)
         _echo_or_write(ro.render(record), write, ro.replace_section, "reward-only")
