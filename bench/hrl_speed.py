@@ -22,6 +22,10 @@ Usage::
 
 ``--runs`` also splits finished one-process training runs' wall-clock into updates
 (their count times one update at the run's own settings, timed here) and the rest.
+``--profile`` adds, per recipe, where the update's own CPU time goes under
+``torch.profiler`` (self time of the matrix products, the layer norms, the ReLUs, Adam
+and everything else; the profiler's own cost per call falls in the last), which bounds
+what removing everything but the products could gain.
 """
 
 from __future__ import annotations
@@ -373,6 +377,49 @@ def recipe_update(name: str, repeats: int, reference: Path | None = None) -> dic
     return out
 
 
+#: The profile's groups of ATen operators (self CPU time), the rest being "other".
+PROFILE_GROUPS = {
+    "matrix_products": tuple(f"aten::{op}" for op in sorted(_MATMULS)),
+    "layer_norm": ("aten::native_layer_norm", "aten::native_layer_norm_backward"),
+    "relu": ("aten::relu", "aten::relu_", "aten::threshold_backward", "aten::clamp_min",
+             "aten::clamp_min_"),
+    "adam": ("Optimizer.step#Adam.step", "aten::_fused_adam_",
+             "Optimizer.zero_grad#Adam.zero_grad"),
+}
+
+
+def recipe_profile(name: str, updates: int = 20) -> dict:
+    """Shares of one update's self CPU time (one thread, recipe ``name``'s sizes) by
+    :data:`PROFILE_GROUPS`, plus "other", over ``updates`` profiled updates, and the
+    ATen calls per update (nested ones included)."""
+    import torch
+    from torch.profiler import ProfilerActivity, profile
+
+    from vistiff.rl.recipes import load_recipe
+    from vistiff.rl.sac import HybridSAC
+
+    torch.set_num_threads(1)
+    cfg = load_recipe(name).config(load_recipe(name).task)
+    env = make_env(**cfg.env_kwargs())
+    dims = (env.observation_space.shape[0], len(env.names), env.max_params)
+    batch = synthetic_batch(*dims, cfg.sac.batch_size,
+                            cfg.labels_per_batch(cfg.sac.batch_size), cfg.n_step > 1)
+    agent = HybridSAC(*dims, cfg.sac)
+    for _ in range(5):
+        agent.update(batch)
+    with profile(activities=[ProfilerActivity.CPU]) as prof:
+        for _ in range(updates):
+            agent.update(batch)
+    events = prof.key_averages()
+    total = sum(e.self_cpu_time_total for e in events)
+    shares = {g: sum(e.self_cpu_time_total for e in events if e.key in names) / total
+              for g, names in PROFILE_GROUPS.items()}
+    return {**shares, "other": 1.0 - sum(shares.values()),
+            "profiled_ms_per_update": total / updates / 1000,
+            "aten_calls_per_update": sum(e.count for e in events
+                                         if e.key.startswith("aten::")) / updates}
+
+
 def _print_recipe(r: dict) -> None:
     ref = (f"; reference {r['reference_ms']:.1f} ms (floor {r['reference_floor_ms']:.1f}, "
            f"{r['reference_over_floor']:.2f}x)" if "reference_ms" in r else "")
@@ -424,6 +471,8 @@ def main() -> None:
     ap.add_argument("--reference", type=Path,
                     help="a Python file whose HybridSAC is timed beside vistiff's "
                          "(e.g. tests/sac_reference.py, the unfused update)")
+    ap.add_argument("--profile", action="store_true",
+                    help="also split each recipe's update by operator under torch.profiler")
     ap.add_argument("--no-env", action="store_true",
                     help="skip the environment throughput and the MAPLE/CPU presets")
     args = ap.parse_args()
@@ -435,6 +484,11 @@ def main() -> None:
     for name in recipes:
         res["updates"][name] = r = recipe_update(name, args.repeats, args.reference)
         _print_recipe(r)
+        if args.profile:
+            r["profile"] = prof = recipe_profile(name)
+            print("  profile: " + ", ".join(
+                f"{k} {100 * prof[k]:.0f} %" for k in (*PROFILE_GROUPS, "other"))
+                + f"; {prof['aten_calls_per_update']:.0f} ATen calls per update")
     res["runs"] = [run_share(r) for r in args.runs]
     for r in res["runs"]:
         print(f"{r['run']}: {r['ms_per_update']:.1f} ms per update, "
