@@ -252,6 +252,25 @@ def test_extend_adds_a_later_seed_to_its_row_and_nothing_else(tmp_path):
         sr.extend_row(rows, {**third, "recipe": "door-paper-maple"})
 
 
+def test_the_command_extends_a_row_in_its_records(tmp_path):
+    records = tmp_path / "rows.json"
+    records.write_text(RECORDS.read_text())
+    arm = "MAPLE 150 N/m (the paper's fixed stiffness)"
+    before = next(r for r in json.loads(RECORDS.read_text())
+                  if (r["task"], r["arm"]) == ("door", arm))
+    run = _finished_run(tmp_path, 7, 0.25)
+    result = CliRunner().invoke(app, [
+        "runs", "success-table", str(records), "--add", str(run), "--extend", "--recipe",
+        "door-maple150-oracle-bootstrapped-bc", "--arm", arm, "--pass", "later"],
+        env={"COLUMNS": "200"})
+    assert result.exit_code == 0, result.output
+    after = next(r for r in json.loads(records.read_text())
+                 if (r["task"], r["arm"]) == ("door", arm))
+    assert after["seeds"][:-1] == before["seeds"]
+    assert (after["seeds"][-1]["seed"], after["seeds"][-1]["success"]) == (7, 0.25)
+    assert after["pass"] == f"{before['pass']}; later"
+
+
 @pytest.mark.parametrize(("args", "says"), [
     (["--arm", "x"], "give the runs too"),
     (["--extend"], "give the runs too"),
