@@ -96,6 +96,21 @@ def test_keep_adds_a_later_seed_and_replaces_only_the_same_run(tmp_path):
     assert ro.KEEP_COMMAND in ro.render(merged)
 
 
+def test_keep_without_a_record_is_refused_before_anything_is_written(tmp_path):
+    from typer.testing import CliRunner
+
+    from vistiff.cli import app
+
+    run = _run(tmp_path / "lift-maple-s0", "maple", 0, 0.5)
+    out = tmp_path / "none.json"
+    result = CliRunner().invoke(app, ["runs", "reward-only", str(run), "--keep", "--out",
+                                      str(out), "--figure", str(tmp_path / "f.png")],
+                                env={"COLUMNS": "200"})
+    assert result.exit_code == 2 and "--keep" in result.output and "does not exist" in \
+        result.output
+    assert not out.exists() and not (tmp_path / "f.png").exists()
+
+
 def test_the_results_section_is_the_one_the_record_gives():
     record = ro.read_record(ROOT / "docs" / "data" / "reward_only.json")
     text = (ROOT / "docs" / "results.md").read_text()
