@@ -361,13 +361,13 @@ def runs_reward_only(
         if render_only:
             record = ro.read_record(out)
         else:
+            if keep and not out.is_file():
+                raise InvalidArgumentError(f"--keep: --out {out} does not exist; there are "
+                                           "no runs to keep (leave --keep out)")
             if evaluate:
                 _rl_or_exit()
             record = ro.collect(runs or [], evaluate=evaluate)
             if keep:
-                if not out.is_file():
-                    raise InvalidArgumentError(f"--keep: --out {out} does not exist; there "
-                                               "are no runs to keep (leave --keep out)")
                 record = ro.merge(ro.read_record(out), record)
             ro.write_record(record, out)
         ro.plot(record, figure)
