@@ -337,6 +337,21 @@ def _load_reference(path: Path):
     return module.HybridSAC
 
 
+def recipe_batch(name: str) -> tuple:
+    """Recipe ``name``'s training configuration, the learner's sizes (obs_dim, K, P) on
+    its task's environment, and a synthetic batch of its batch size (with its oracle
+    labels and n-step horizons where the recipe has them)."""
+    from vistiff.rl.recipes import load_recipe
+
+    recipe = load_recipe(name)
+    cfg = recipe.config(recipe.task)
+    env = make_env(**cfg.env_kwargs())
+    dims = (env.observation_space.shape[0], len(env.names), env.max_params)
+    batch = synthetic_batch(*dims, cfg.sac.batch_size,
+                            cfg.labels_per_batch(cfg.sac.batch_size), cfg.n_step > 1)
+    return cfg, dims, batch
+
+
 def recipe_update(name: str, repeats: int, reference: Path | None = None) -> dict:
     """One hybrid-SAC update at recipe ``name``'s settings (one thread): its median
     milliseconds, its floor (its matrix products alone), a plain SAC update of the same
@@ -344,16 +359,10 @@ def recipe_update(name: str, repeats: int, reference: Path | None = None) -> dic
     floor and the floor's GFLOP."""
     import torch
 
-    from vistiff.rl.recipes import load_recipe
     from vistiff.rl.sac import HybridSAC
 
     torch.set_num_threads(1)
-    recipe = load_recipe(name)
-    cfg = recipe.config(recipe.task)
-    env = make_env(**cfg.env_kwargs())
-    dims = (env.observation_space.shape[0], len(env.names), env.max_params)
-    batch = synthetic_batch(*dims, cfg.sac.batch_size,
-                            cfg.labels_per_batch(cfg.sac.batch_size), cfg.n_step > 1)
+    cfg, dims, batch = recipe_batch(name)
     classes = {"update": HybridSAC}
     if reference is not None:
         classes["reference"] = _load_reference(reference)
@@ -367,7 +376,7 @@ def recipe_update(name: str, repeats: int, reference: Path | None = None) -> dic
     plain = PlainSAC(dims[0], dims[1] + dims[2], cfg.sac.hidden)
     fns["plain_sac"] = lambda: plain.update(batch)
     ms = race(fns, repeats)
-    out = {"recipe": name, "task": recipe.task, "dims": list(dims),
+    out = {"recipe": name, "task": cfg.task, "dims": list(dims),
            "hidden": cfg.sac.hidden, "batch_size": cfg.sac.batch_size,
            **{f"{k}_ms": v for k, v in ms.items()}}
     for key, tape in tapes.items():
@@ -395,15 +404,10 @@ def recipe_profile(name: str, updates: int = 20) -> dict:
     import torch
     from torch.profiler import ProfilerActivity, profile
 
-    from vistiff.rl.recipes import load_recipe
     from vistiff.rl.sac import HybridSAC
 
     torch.set_num_threads(1)
-    cfg = load_recipe(name).config(load_recipe(name).task)
-    env = make_env(**cfg.env_kwargs())
-    dims = (env.observation_space.shape[0], len(env.names), env.max_params)
-    batch = synthetic_batch(*dims, cfg.sac.batch_size,
-                            cfg.labels_per_batch(cfg.sac.batch_size), cfg.n_step > 1)
+    cfg, dims, batch = recipe_batch(name)
     agent = HybridSAC(*dims, cfg.sac)
     for _ in range(5):
         agent.update(batch)

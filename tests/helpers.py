@@ -2,9 +2,12 @@
 
 from __future__ import annotations
 
+import importlib.util
+import sys
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
+from types import ModuleType
 from typing import TYPE_CHECKING
 
 import vistiff
@@ -30,7 +33,21 @@ def make_empty(tool: str = "gripper", **controller: object) -> Task:
     return vistiff.make("empty", seed=0, tool=tool, controller={**UNFILTERED, **controller})
 
 
-__all__ = ["UNFILTERED", "make_empty", "measure_deflection", "push_tcp"]
+__all__ = ["UNFILTERED", "load_bench", "make_empty", "measure_deflection", "push_tcp"]
+
+#: The bench scripts' folder (no package: its scripts run as files).
+BENCH = Path(__file__).resolve().parents[1] / "bench"
+
+
+def load_bench(name: str) -> ModuleType:
+    """Import ``bench/NAME.py`` as the module ``NAME``, for tests that keep a bench
+    script runnable."""
+    spec = importlib.util.spec_from_file_location(name, BENCH / f"{name}.py")
+    assert spec is not None and spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = module
+    spec.loader.exec_module(module)
+    return module
 
 
 @contextmanager

@@ -3,28 +3,13 @@ are asserted: they depend on the machine)."""
 
 from __future__ import annotations
 
-import importlib.util
 import json
-import sys
 from pathlib import Path
-from types import ModuleType
 
 import pytest
+from helpers import load_bench
 
-BENCH = Path(__file__).resolve().parents[1] / "bench" / "gym_step.py"
-
-
-def _load_bench() -> ModuleType:
-    """Import the bench script as a module (``bench/`` is no package)."""
-    spec = importlib.util.spec_from_file_location("gym_step", BENCH)
-    assert spec is not None and spec.loader is not None
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[spec.name] = module
-    spec.loader.exec_module(module)
-    return module
-
-
-bench = _load_bench()
+bench = load_bench("gym_step")
 
 
 def test_env_level_and_task_level_come_from_the_same_steps() -> None:

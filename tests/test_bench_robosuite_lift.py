@@ -6,28 +6,13 @@ the one test that runs it skips where that venv is absent.
 
 from __future__ import annotations
 
-import importlib.util
 import json
-import sys
 from pathlib import Path
-from types import ModuleType
 
 import pytest
+from helpers import load_bench
 
-BENCH = Path(__file__).resolve().parents[1] / "bench" / "robosuite_lift.py"
-
-
-def _load_bench() -> ModuleType:
-    """Import the bench script as a module (``bench/`` is no package)."""
-    spec = importlib.util.spec_from_file_location("robosuite_lift", BENCH)
-    assert spec is not None and spec.loader is not None
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[spec.name] = module
-    spec.loader.exec_module(module)
-    return module
-
-
-bench = _load_bench()
+bench = load_bench("robosuite_lift")
 
 
 def test_arguments_default_to_both_physics_rates() -> None:

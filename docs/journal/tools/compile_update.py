@@ -16,9 +16,8 @@ from pathlib import Path
 import torch
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[3] / "bench"))
-from hrl_speed import make_env, synthetic_batch  # noqa: E402
+from hrl_speed import recipe_batch  # noqa: E402
 
-from vistiff.rl.recipes import load_recipe  # noqa: E402
 from vistiff.rl.sac import HybridSAC  # noqa: E402
 
 
@@ -31,11 +30,7 @@ def _ms_per_update(agent: HybridSAC, batch: dict, n: int = 30) -> float:
 
 def main(name: str) -> None:
     torch.set_num_threads(1)
-    cfg = load_recipe(name).config(load_recipe(name).task)
-    env = make_env(**cfg.env_kwargs())
-    dims = (env.observation_space.shape[0], len(env.names), env.max_params)
-    batch = synthetic_batch(*dims, cfg.sac.batch_size,
-                            cfg.labels_per_batch(cfg.sac.batch_size), cfg.n_step > 1)
+    cfg, dims, batch = recipe_batch(name)
     eager, compiled = HybridSAC(*dims, cfg.sac, seed=0), HybridSAC(*dims, cfg.sac, seed=0)
     eager.update(batch)
     compiled.update(batch)
