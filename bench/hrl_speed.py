@@ -11,7 +11,9 @@ Per shipped recipe (one thread, a synthetic batch of the recipe's sizes, median 
 ``--repeats`` timings after a warm-up, all contestants timed in turn so that the load
 of the machine hits them alike): the hybrid-SAC update; its floor, the matrix products
 that very update runs (forward and backward, recorded from one update and replayed
-alone); a plain two-critic SAC update of the same sizes; and, with ``--reference``, the
+alone); all of that update's operators replayed alone in the same way, which is the
+update less autograd's bookkeeping and the modules' and optimiser's Python; a plain
+two-critic SAC update of the same sizes; and, with ``--reference``, the
 update of another ``HybridSAC`` implementation (e.g. ``tests/sac_reference.py``, the
 unfused one) with its own floor.
 
@@ -169,16 +171,21 @@ _MATMULS = {"mm", "addmm", "bmm", "baddbmm", "addbmm", "mv", "addmv", "dot",
             "_addmm_activation"}
 
 
-def matmul_tape(fn: Callable[[], object]) -> list[tuple]:
-    """The matrix products (aten ``mm``, ``addmm``, ``bmm`` …, backward included) that
-    ``fn()`` runs, in order, each as (op, args, kwargs) with every tensor replaced by
-    its (size, stride, dtype)."""
+def op_tape(fn: Callable[[], object], ops: set[str] | None = None) -> list[tuple]:
+    """The aten operators that ``fn()`` dispatches below autograd (backward included), in
+    order, each as (op, args, kwargs) with every tensor replaced by its (size, stride,
+    dtype): those named in ``ops``, or all but the profiler's annotations."""
     import torch
     from torch.utils._python_dispatch import TorchDispatchMode
 
     def spec(x):
-        return ("tensor", tuple(x.shape), x.stride(), x.dtype) \
-            if isinstance(x, torch.Tensor) else x
+        if isinstance(x, list | tuple):
+            return [spec(y) for y in x]
+        if not isinstance(x, torch.Tensor):
+            return x
+        if not x.dtype.is_floating_point:  # indices and masks: shapes depend on the values
+            return ("value", x.clone())
+        return ("tensor", tuple(x.shape), x.stride(), x.dtype)
 
     class Tape(TorchDispatchMode):
         def __init__(self) -> None:
@@ -187,7 +194,8 @@ def matmul_tape(fn: Callable[[], object]) -> list[tuple]:
 
         def __torch_dispatch__(self, func, types, args=(), kwargs=None):
             kwargs = kwargs or {}
-            if func.overloadpacket.__name__ in _MATMULS:
+            name = func.overloadpacket.__name__
+            if name in ops if ops is not None else not name.startswith("_record_function"):
                 self.ops.append((func, tuple(map(spec, args)),
                                  {k: spec(v) for k, v in kwargs.items()}))
             return func(*args, **kwargs)
@@ -197,15 +205,27 @@ def matmul_tape(fn: Callable[[], object]) -> list[tuple]:
     return tape.ops
 
 
+def matmul_tape(fn: Callable[[], object]) -> list[tuple]:
+    """The matrix products (aten ``mm``, ``addmm``, ``bmm`` …, backward included) that
+    ``fn()`` runs: :func:`op_tape` of :data:`_MATMULS`."""
+    return op_tape(fn, _MATMULS)
+
+
 def replay(tape: list[tuple]) -> Callable[[], None]:
-    """A function that runs the products of :func:`matmul_tape` alone, on random
-    operands of the recorded sizes and strides (allocated once)."""
+    """A function that runs the operators of :func:`op_tape` alone, on operands of the
+    recorded sizes and strides (allocated once): floats uniform in [0.5, 1.5), so that
+    no logarithm or root meets a negative; integers and booleans (indices, masks) as
+    recorded."""
     import torch
 
     def make(x):
+        if isinstance(x, list):
+            return [make(y) for y in x]
+        if isinstance(x, tuple) and x[:1] == ("value",):
+            return x[1]
         if isinstance(x, tuple) and x[:1] == ("tensor",):
             span = 1 + sum((n - 1) * st for n, st in zip(x[1], x[2], strict=True))
-            return torch.randn(span, dtype=x[3]).as_strided(x[1], x[2])  # broadcasts too
+            return (torch.rand(span, dtype=x[3]) + 0.5).as_strided(x[1], x[2])  # broadcasts
         return x
 
     ops = [(f, [make(a) for a in args], {k: make(v) for k, v in kw.items()})
@@ -354,9 +374,10 @@ def recipe_batch(name: str) -> tuple:
 
 def recipe_update(name: str, repeats: int, reference: Path | None = None) -> dict:
     """One hybrid-SAC update at recipe ``name``'s settings (one thread): its median
-    milliseconds, its floor (its matrix products alone), a plain SAC update of the same
-    sizes, and with ``reference`` that implementation's update and floor; ratios to the
-    floor and the floor's GFLOP."""
+    milliseconds, its floor (its matrix products alone), all its operators replayed alone
+    (``update_kernels``: the update without autograd's bookkeeping, the modules' and the
+    optimiser's Python), a plain SAC update of the same sizes, and with ``reference``
+    that implementation's update and floor; ratios to the floor and the floor's GFLOP."""
     import torch
 
     from vistiff.rl.sac import HybridSAC
@@ -373,12 +394,16 @@ def recipe_update(name: str, repeats: int, reference: Path | None = None) -> dic
         agent.update(batch)  # a first update (lazy optimiser state) before recording
         tapes[key] = matmul_tape(fns[key])
         fns[f"{key}_floor"] = replay(tapes[key])
+    kernels = op_tape(fns["update"])
+    fns["update_kernels"] = replay(kernels)
     plain = PlainSAC(dims[0], dims[1] + dims[2], cfg.sac.hidden)
     fns["plain_sac"] = lambda: plain.update(batch)
     ms = race(fns, repeats)
     out = {"recipe": name, "task": cfg.task, "dims": list(dims),
            "hidden": cfg.sac.hidden, "batch_size": cfg.sac.batch_size,
            **{f"{k}_ms": v for k, v in ms.items()}}
+    out["update_ops"] = len(kernels)
+    out["update_over_kernels"] = ms["update"] / ms["update_kernels"]
     for key, tape in tapes.items():
         out[f"{key}_over_floor"] = ms[key] / ms[f"{key}_floor"]
         out[f"{key}_floor_gflop"] = tape_gflop(tape)
@@ -429,7 +454,8 @@ def _print_recipe(r: dict) -> None:
            f"{r['reference_over_floor']:.2f}x)" if "reference_ms" in r else "")
     print(f"{r['recipe']}: update {r['update_ms']:.2f} ms, floor {r['update_floor_ms']:.2f} "
           f"ms ({r['update_over_floor']:.2f}x, {r['update_floor_gflop']:.2f} GFLOP in "
-          f"{r['update_matmuls']} products), plain SAC {r['plain_sac_ms']:.2f} ms{ref}")
+          f"{r['update_matmuls']} products), its {r['update_ops']} operators alone "
+          f"{r['update_kernels_ms']:.2f} ms, plain SAC {r['plain_sac_ms']:.2f} ms{ref}")
 
 
 def run_share(run: Path, repeats: int = 30) -> dict:

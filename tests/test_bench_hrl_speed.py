@@ -33,3 +33,22 @@ def test_the_profile_counts_the_products_the_floor_replays() -> None:
     counted = sum(e.count for e in p.key_averages()
                   if e.key in bench.PROFILE_GROUPS["matrix_products"])
     assert counted == len(tape) > 0
+
+
+@pytest.mark.slow  # one environment and 4 updates: 4 s
+def test_the_operator_tape_holds_the_products_in_order_and_replays() -> None:
+    from vistiff.rl.sac import HybridSAC
+
+    cfg, dims, batch = bench.recipe_batch("wipe-oracle-bootstrapped")
+    agent = HybridSAC(*dims, cfg.sac)
+    agent.update(batch)
+    products = bench.matmul_tape(lambda: agent.update(batch))
+    ops = bench.op_tape(lambda: agent.update(batch))
+    names = [f.overloadpacket.__name__ for f, _, _ in ops]
+    assert not any(n.startswith("_record_function") for n in names)
+    assert {"native_layer_norm", "threshold_backward", "_fused_adam_"} <= set(names)
+    # The products, shapes and strides included, are a subsequence of all operators.
+    rest = iter(op for op in ops if op[0].overloadpacket.__name__ in bench._MATMULS)
+    assert all(op == next(rest) for op in products)
+    assert next(rest, None) is None
+    bench.replay(ops)()
