@@ -271,6 +271,21 @@ def test_the_command_extends_a_row_in_its_records(tmp_path):
     assert after["pass"] == f"{before['pass']}; later"
 
 
+
+def test_extend_refuses_a_seed_the_row_has_before_evaluating_anything(tmp_path):
+    records = tmp_path / "rows.json"
+    records.write_text(RECORDS.read_text())
+    arm = "MAPLE 150 N/m (the paper's fixed stiffness)"
+    run = _finished_run(tmp_path, 1, 0.25)
+    eval50 = tmp_path / f"{run.name}-eval50.json"
+    eval50.unlink()  # an evaluation would now need the run's policy, which it lacks
+    result = CliRunner().invoke(app, [
+        "runs", "success-table", str(records), "--add", str(run), "--extend", "--recipe",
+        "door-maple150-oracle-bootstrapped-bc", "--arm", arm, "--pass", "later"],
+        env={"COLUMNS": "200"})
+    assert result.exit_code == 2 and "already has seed(s) [1]" in result.output
+    assert not eval50.exists() and records.read_text() == RECORDS.read_text()
+
 @pytest.mark.parametrize(("args", "says"), [
     (["--arm", "x"], "give the runs too"),
     (["--extend"], "give the runs too"),

@@ -97,26 +97,41 @@ def put_row(rows: list[dict], row: dict) -> list[dict]:
     return [*rows[:last + 1], row, *rows[last + 1:]]
 
 
-def extend_row(rows: list[dict], row: dict) -> dict:
-    """``row`` (new seeds of one recipe) merged into the row of ``rows`` with the same
-    task and arm: its seeds and the new ones, sorted; the new row's pass and budget
-    are added to the old row's where they differ.
+def check_extend(rows: list[dict], task: str, arm: str, recipe: str,
+                 seeds: Sequence[int]) -> dict:
+    """The row of ``rows`` that ``seeds`` of ``recipe`` on ``task`` would extend under
+    ``arm``.
 
     Refused unless that row exists, was built from the same recipe, and has none of
     the new seeds, so that a row never mixes recipes or counts a seed twice.
     """
-    key = (row["task"], row["arm"])
-    old = next((r for r in rows if (r["task"], r["arm"]) == key), None)
+    old = next((r for r in rows if (r["task"], r["arm"]) == (task, arm)), None)
     if old is None:
-        raise InvalidArgumentError(f"--extend: no row of task {key[0]!r} and arm {key[1]!r} "
+        raise InvalidArgumentError(f"--extend: no row of task {task!r} and arm {arm!r} "
                                    "to add seeds to; build it without --extend")
-    if old.get("recipe") != row["recipe"]:
-        raise InvalidArgumentError(f"--extend --recipe {row['recipe']!r}: the row of "
-                                   f"{key[0]!r}, {key[1]!r} is recipe {old.get('recipe')!r}")
-    twice = sorted({s["seed"] for s in old["seeds"]} & {s["seed"] for s in row["seeds"]})
+    if old.get("recipe") != recipe:
+        raise InvalidArgumentError(f"--extend --recipe {recipe!r}: the row of {task!r}, "
+                                   f"{arm!r} is recipe {old.get('recipe')!r}")
+    twice = sorted({s["seed"] for s in old["seeds"]} & set(seeds))
     if twice:
-        raise InvalidArgumentError(f"--extend: the row of {key[0]!r}, {key[1]!r} already "
-                                   f"has seed(s) {twice}; leave --extend out to replace it")
+        raise InvalidArgumentError(f"--extend: the row of {task!r}, {arm!r} already has "
+                                   f"seed(s) {twice}; leave --extend out to replace it")
+    return old
+
+
+def precheck_extend(rows: list[dict], runs: Sequence[Path], recipe: str, arm: str) -> None:
+    """:func:`check_extend` from the run folders' configurations alone, before any of
+    them is evaluated."""
+    configs = _checked([Path(r) for r in runs], recipe)
+    check_extend(rows, configs[0]["task"], arm, recipe, [int(c["seed"]) for c in configs])
+
+
+def extend_row(rows: list[dict], row: dict) -> dict:
+    """``row`` (new seeds of one recipe) merged into the row of ``rows`` with the same
+    task and arm (:func:`check_extend`): its seeds and the new ones, sorted; the new
+    row's pass and budget are added to the old row's where they differ."""
+    old = check_extend(rows, row["task"], row["arm"], row["recipe"],
+                       [s["seed"] for s in row["seeds"]])
     merged = {**old, "seeds": sorted([*old["seeds"], *row["seeds"]], key=lambda s: s["seed"])}
     for field in ("pass", "budget"):
         if row[field] not in str(old[field]).split("; "):

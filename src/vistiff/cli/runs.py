@@ -139,6 +139,8 @@ def runs_success_table(
             if not (recipe and arm and pass_):
                 raise InvalidArgumentError("--add needs --recipe, --arm and --pass")
             _rl_or_exit()
+            if extend:
+                success_rows.precheck_extend(rows, add, recipe, arm)
             with console.status(f"evaluating {len(add)} runs on the 50 fresh seeds"):
                 row = success_rows.build_row(add, recipe, arm, role or "paper", pass_,
                                              learner or "")
