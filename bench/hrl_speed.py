@@ -195,7 +195,8 @@ def op_tape(fn: Callable[[], object], ops: set[str] | None = None) -> list[tuple
         def __torch_dispatch__(self, func, types, args=(), kwargs=None):
             kwargs = kwargs or {}
             name = func.overloadpacket.__name__
-            if name in ops if ops is not None else not name.startswith("_record_function"):
+            keep = name in ops if ops is not None else not name.startswith("_record_function")
+            if keep:
                 self.ops.append((func, tuple(map(spec, args)),
                                  {k: spec(v) for k, v in kwargs.items()}))
             return func(*args, **kwargs)
