@@ -271,7 +271,6 @@ def test_the_command_extends_a_row_in_its_records(tmp_path):
     assert after["pass"] == f"{before['pass']}; later"
 
 
-
 def test_extend_refuses_a_seed_the_row_has_before_evaluating_anything(tmp_path):
     records = tmp_path / "rows.json"
     records.write_text(RECORDS.read_text())
@@ -285,6 +284,7 @@ def test_extend_refuses_a_seed_the_row_has_before_evaluating_anything(tmp_path):
         env={"COLUMNS": "200"})
     assert result.exit_code == 2 and "already has seed(s) [1]" in result.output
     assert not eval50.exists() and records.read_text() == RECORDS.read_text()
+
 
 @pytest.mark.parametrize(("args", "says"), [
     (["--arm", "x"], "give the runs too"),
