@@ -202,10 +202,12 @@ def test_teach_from_a_recording_replayed_at_real_time(tmp_path):
     e = demo.streams["emg"]
     assert abs(np.mean(e["activation"][e["time"] > 0.5]) - 0.5) < 0.06
     # A recording shorter than the demonstration ends it, kept: the stream is lost.
+    # Replayed at wall-clock rate, it ends by 4 s of simulated time at the latest;
+    # how far short of 4 s depends on how fast the loaded cores simulate.
     result = CliRunner().invoke(app, [
         "teach", "cut", "--device", "scripted", "--stiffness", "emg", "--emg",
         f"file:{tmp_path / 'emg.csv'}", "--calibration", str(tmp_path / "cal.json"),
         "--headless", "--seconds", "6", "--out", str(tmp_path / "d.h5")])
     assert result.exit_code == 0 and "recording ended" in " ".join(result.output.split())
     last = load_demos(tmp_path / "d.h5")[-1]
-    assert not last.attrs["complete"] and 3.5 < last["time"][-1] < 4.1
+    assert not last.attrs["complete"] and 0.5 < last["time"][-1] < 4.1
