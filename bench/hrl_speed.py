@@ -13,9 +13,9 @@ of the machine hits them alike): the hybrid-SAC update; its floor, the matrix pr
 that very update runs (forward and backward, recorded from one update and replayed
 alone); all of that update's operators replayed alone in the same way, which is the
 update less autograd's bookkeeping and the modules' and optimiser's Python; a plain
-two-critic SAC update of the same sizes; and, with ``--reference``, the
-update of another ``HybridSAC`` implementation (e.g. ``tests/sac_reference.py``, the
-unfused one) with its own floor.
+two-critic SAC update of the same sizes, with its own floor; and, with ``--reference``,
+the update of another ``HybridSAC`` implementation (e.g. ``tests/sac_reference.py``,
+the unfused one) with its own floor.
 
 Usage::
 
@@ -377,8 +377,9 @@ def recipe_update(name: str, repeats: int, reference: Path | None = None) -> dic
     """One hybrid-SAC update at recipe ``name``'s settings (one thread): its median
     milliseconds, its floor (its matrix products alone), all its operators replayed alone
     (``update_kernels``: the update without autograd's bookkeeping, the modules' and the
-    optimiser's Python), a plain SAC update of the same sizes, and with ``reference``
-    that implementation's update and floor; ratios to the floor and the floor's GFLOP."""
+    optimiser's Python), a plain SAC update of the same sizes with its own floor, and with
+    ``reference`` that implementation's update and floor; each one's ratio to its floor
+    and its floor's GFLOP."""
     import torch
 
     from vistiff.rl.sac import HybridSAC
@@ -399,6 +400,9 @@ def recipe_update(name: str, repeats: int, reference: Path | None = None) -> dic
     fns["update_kernels"] = replay(kernels)
     plain = PlainSAC(dims[0], dims[1] + dims[2], cfg.sac.hidden)
     fns["plain_sac"] = lambda: plain.update(batch)
+    plain.update(batch)
+    tapes["plain_sac"] = matmul_tape(fns["plain_sac"])
+    fns["plain_sac_floor"] = replay(tapes["plain_sac"])
     ms = race(fns, repeats)
     out = {"recipe": name, "task": cfg.task, "dims": list(dims),
            "hidden": cfg.sac.hidden, "batch_size": cfg.sac.batch_size,
@@ -456,7 +460,8 @@ def _print_recipe(r: dict) -> None:
     print(f"{r['recipe']}: update {r['update_ms']:.2f} ms, floor {r['update_floor_ms']:.2f} "
           f"ms ({r['update_over_floor']:.2f}x, {r['update_floor_gflop']:.2f} GFLOP in "
           f"{r['update_matmuls']} products), its {r['update_ops']} operators alone "
-          f"{r['update_kernels_ms']:.2f} ms, plain SAC {r['plain_sac_ms']:.2f} ms{ref}")
+          f"{r['update_kernels_ms']:.2f} ms, plain SAC {r['plain_sac_ms']:.2f} ms (floor "
+          f"{r['plain_sac_floor_ms']:.2f}, {r['plain_sac_over_floor']:.2f}x){ref}")
 
 
 def run_share(run: Path, repeats: int = 30) -> dict:

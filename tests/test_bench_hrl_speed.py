@@ -52,3 +52,23 @@ def test_the_operator_tape_holds_the_products_in_order_and_replays() -> None:
     assert all(op == next(rest) for op in products)
     assert next(rest, None) is None
     bench.replay(ops)()
+
+
+def test_the_plain_sac_floor_is_its_networks_products_counted_by_hand() -> None:
+    o, k, p, h, b = 11, 3, 4, 16, 32
+    plain = bench.PlainSAC(o, k + p, h)
+    batch = bench.synthetic_batch(o, k, p, b)
+    plain.update(batch)
+    tape = bench.matmul_tape(lambda: plain.update(batch))
+    a = k + p
+    critic = (o + a) * h + h * h + h  # multiply-adds per sample of one forward pass
+    actor = o * h + h * h + 2 * a * h
+    # Forward passes: the target's actor and 2 target critics, 2 critics, the actor and
+    # 2 critics again. Backward: each product's weight gradient, and its input gradient
+    # but where the input is data (the first layers on obs or the batch's actions).
+    forward = 2 * actor + 6 * critic
+    weights = 4 * critic + actor
+    inputs = 2 * (h * h + h) + 2 * critic + (h * h + 2 * a * h)
+    assert len(tape) == 9 + 6 + 10 + 9 + 12 + 5
+    assert bench.tape_gflop(tape) == pytest.approx(
+        2 * b * (forward + weights + inputs) / 1e9)
