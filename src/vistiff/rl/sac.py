@@ -291,7 +291,10 @@ class HybridSAC:
         assert isinstance(first, nn.Linear)
         w = first.weight
         h = torch.matmul(a, w[:, d + n:].t())
-        h.add_(F.linear(obs_n, w[:, :d], first.bias).unsqueeze(1)).add_(w[:, d:d + n].t())
+        # The one-hot's columns made contiguous: broadcast from the transposed view, the
+        # add ran about 9 times slower (bench/hrl_speed.py --profile).
+        h.add_(F.linear(obs_n, w[:, :d], first.bias).unsqueeze(1)).add_(
+            w[:, d:d + n].t().contiguous())
         for layer in rest:
             # In place: neither a layer norm's nor a linear layer's gradient needs its output.
             h = F.relu_(h) if isinstance(layer, nn.ReLU) else layer(h)
