@@ -291,8 +291,8 @@ class HybridSAC:
         assert isinstance(first, nn.Linear)
         w = first.weight
         h = torch.matmul(a, w[:, d + n:].t())
-        # The one-hot's columns made contiguous: broadcast from the transposed view, the
-        # add ran about 9 times slower (bench/hrl_speed.py --profile).
+        # Contiguous: broadcast from the weight's transposed view, this add took 3–9×
+        # as long (the profile of one update, and alone).
         h.add_(F.linear(obs_n, w[:, :d], first.bias).unsqueeze(1)).add_(
             w[:, d:d + n].t().contiguous())
         for layer in rest:
