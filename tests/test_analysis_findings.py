@@ -11,7 +11,7 @@ import pytest
 from typer.testing import CliRunner
 
 from vistiff.analysis import findings as fd
-from vistiff.analysis import success_table
+from vistiff.analysis import reward_only, success_table
 from vistiff.cli import app
 from vistiff.experiments.verdicts import Axis, compare
 
@@ -71,9 +71,33 @@ def test_the_hrl_row_carries_the_success_tables_count():
     rows = success_table.read_records(DATA / "success_table.json")
     row = fd.hrl_row(DATA)
     sweep, paper = (success_table.verdict(rows, role) for role in ("maple", "paper"))
-    assert f"| Against MAPLE's sweep-best, l{sweep[1:]}<br>" in row
-    assert f"<br>Against the paper's baseline, MAPLE at 150 N/m, l{paper[1:]} |" in row
+    assert f"| {fd.ORACLE_BOOTSTRAPPED}: against MAPLE's sweep-best, l{sweep[1:]}<br>" in row
+    assert f"<br>With them, against the paper's baseline, MAPLE at 150 N/m, l{paper[1:]}<br>" \
+        in row
     assert fd.SUCCESS_COMMAND in row
+
+
+def test_the_hrl_row_carries_the_reward_only_verdicts_and_the_disturbance_counts():
+    row = fd.hrl_row(DATA)
+    reward = reward_only.read_record(DATA / "reward_only.json")
+    for line in reward_only.claims(reward_only.summarise(reward)):
+        assert line.removeprefix("- ") in row
+    assert f"`{reward['command']}`" in row
+    # Counted here from the record's per-cell verdicts, apart from claim_counts.
+    record = json.loads((DATA / "hrl_disturbances.json").read_text())
+    cells = [axes["success"]["claim"] for conditions in
+             record["comparisons"]["comparisons"].values() for axes in conditions.values()]
+    assert (f"on success it holds on {cells.count('holds')} of {len(cells)} cells, does not "
+            f"hold on {cells.count('does not hold')}, within noise on "
+            f"{cells.count('within noise')}") in row
+    assert f"`{record['command']}`" in row
+
+
+def test_the_hrl_row_leaves_out_the_records_it_lacks(tmp_path):
+    (tmp_path / "success_table.json").write_text((DATA / "success_table.json").read_text())
+    row = fd.hrl_row(tmp_path)
+    assert "reward alone" not in row and "disturbance" not in row
+    assert row.endswith(f"`{fd.SUCCESS_COMMAND}` |")
 
 
 @pytest.mark.parametrize("verdict, word", [

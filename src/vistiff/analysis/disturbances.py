@@ -218,14 +218,22 @@ def render(record: dict) -> str:
     return "\n".join([*lines, "", *tally(comps), "", *render_arms(record)])
 
 
+def claim_counts(comps: dict, axis: str) -> dict[str, int]:
+    """On how many task × condition cells of ``comps`` (:func:`compare`'s
+    ``comparisons``) the claim on ``axis`` came out as each verdict ("holds", "does not
+    hold", "within noise")."""
+    found = [axes[axis]["claim"] for conditions in comps.values()
+             for axes in conditions.values() if axes.get(axis) is not None]
+    return {v: found.count(v) for v in _CLAIM.values()}
+
+
 def tally(comps: dict) -> list[str]:
     """One line per axis: on how many task × condition cells each verdict came out."""
     out = []
     for a in AXES:
-        found = [axes[a.name]["claim"] for conditions in comps.values()
-                 for axes in conditions.values() if axes.get(a.name) is not None]
-        counts = ", ".join(f"{v} {found.count(v)}" for v in _CLAIM.values())
-        out.append(f"- {a.name}: of {len(found)} cells, {counts}.")
+        counts = claim_counts(comps, a.name)
+        text = ", ".join(f"{v} {n}" for v, n in counts.items())
+        out.append(f"- {a.name}: of {sum(counts.values())} cells, {text}.")
     return out
 
 

@@ -5,7 +5,9 @@ A demonstration experiment's record is ``docs/data/experiments/<name>.json`` (``
 its wall-clock), ``commit`` (str) and ``metrics`` (the run's ``metrics.json`` without its
 per-trial lists; :func:`vistiff.experiments.verdicts.compare` wrote its verdict keys
 ``axes``, ``dominance``, ``paper_baseline`` and ``interval``). The HRL row comes from
-``docs/data/success_table.json`` (:mod:`vistiff.analysis.success_table`).
+``docs/data/success_table.json`` (:mod:`vistiff.analysis.success_table`) and, where they
+exist, ``reward_only.json`` (:mod:`vistiff.analysis.reward_only`) and
+``hrl_disturbances.json`` (:mod:`vistiff.analysis.disturbances`).
 
 The verdict against each of the paper's own baselines is read from the axes the record
 scored: the claim **holds** where the learned profile (force: the paper's recommended
@@ -22,7 +24,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
-from vistiff.analysis import success_table
+from vistiff.analysis import disturbances, reward_only, success_table
 from vistiff.analysis._markers import between, replace_between
 from vistiff.errors import InvalidArgumentError
 
@@ -33,6 +35,9 @@ RECORD_KEYS = {"command": str, "minutes": (int, float), "commit": str, "metrics"
 #: The verdict keys its ``metrics`` must hold.
 VERDICT_KEYS = ("axes", "dominance", "paper_baseline", "interval")
 SUCCESS_COMMAND = "vistiff runs success-table docs/data/success_table.json"
+#: What the success table's recipes are, named in the HRL row.
+ORACLE_BOOTSTRAPPED = ("With oracle-bootstrapped recipes (both methods imitate the same "
+                       "scripted primitive oracle)")
 
 
 @dataclass(frozen=True)
@@ -184,13 +189,45 @@ def _lowered(sentence: str) -> str:
 
 def hrl_row(data: Path) -> str:
     """The HRL row: the success table's like-for-like count against MAPLE's sweep-best,
-    then against the paper's baseline (MAPLE at 150 N/m) where a row has it."""
+    then against the paper's baseline (MAPLE at 150 N/m) where a row has it, then, where
+    their records exist, the reward-only runs' verdicts and the disturbance axis's
+    counts."""
     rows = success_table.read_records(data / "success_table.json")
-    text = f"Against MAPLE's sweep-best, {_lowered(success_table.verdict(rows))}"
+    text = [f"{ORACLE_BOOTSTRAPPED}: against MAPLE's sweep-best, "
+            f"{_lowered(success_table.verdict(rows))}"]
+    commands = [SUCCESS_COMMAND]
     if any(r["role"] == "paper" for r in rows):
-        text += ("<br>Against the paper's baseline, MAPLE at 150 N/m, "
-                 + _lowered(success_table.verdict(rows, "paper")))
-    return f"| {HRL_TITLE} | {HRL_CLAIM} | {text} | `{SUCCESS_COMMAND}` |"
+        text.append("With them, against the paper's baseline, MAPLE at 150 N/m, "
+                    + _lowered(success_table.verdict(rows, "paper")))
+    if (data / "reward_only.json").is_file():
+        record = reward_only.read_record(data / "reward_only.json")
+        lines = [line.removeprefix("- ") for line in
+                 reward_only.claims(reward_only.summarise(record))]
+        text.append("From reward alone (no oracle; the paper's recipe against MAPLE at "
+                    "150 N/m): " + " ".join(lines))
+        commands.append(record["command"])
+    if (data / "hrl_disturbances.json").is_file():
+        record = disturbances.read_record(data / "hrl_disturbances.json")
+        text.append(_disturbance_sentence(record))
+        commands.append(record["command"])
+    cmds = "<br>".join(f"`{c}`" for c in commands)
+    return f"| {HRL_TITLE} | {HRL_CLAIM} | {'<br>'.join(text)} | {cmds} |"
+
+
+def _disturbance_sentence(record: dict) -> str:
+    """The shipped policies under disturbance: per axis, on how many task × condition
+    cells "impedance is better" holds, does not hold, or is within noise."""
+    comps = record["comparisons"]["comparisons"]
+    parts = []
+    for axis in ("success", "disturbed_peak_force"):
+        counts = disturbances.claim_counts(comps, axis)
+        parts.append(f"on {axis} it holds on {counts['holds']} of {sum(counts.values())} "
+                     f"cells, does not hold on {counts['does not hold']}, within noise on "
+                     f"{counts['within noise']}")
+    return (f"Under disturbance (the shipped, oracle-bootstrapped policies against "
+            f"MAPLE's sweep-best, "
+            f"{record['episodes']} episodes per task and condition), " + "; ".join(parts)
+            + ".")
 
 
 def render(data: Path) -> str:

@@ -124,8 +124,9 @@ def summarise(record: dict) -> list[dict]:
     return out
 
 
-def _compare(rows: list[dict]) -> list[str]:
-    """Impedance against MAPLE per task: "holds" only where the intervals part."""
+def claims(rows: list[dict]) -> list[str]:
+    """Impedance against MAPLE per task, one Markdown bullet each, from
+    :func:`summarise`'s rows: "holds" only where the intervals part."""
     by = {(r["task"], r["method"]): r for r in rows}
     lines = []
     for task in sorted({r["task"] for r in rows}):
@@ -185,7 +186,7 @@ def render(record: dict) -> str:
     missing = [f"{t}-{m}-s{s}" for t in ("lift", "door") for m in RECIPE_OF for s in range(3)
                if not any(e["task"] == t and e["method"] == m and e["seed"] == s and
                           e["finished"] for e in record["runs"])]
-    lines += ["", *_compare(rows)]
+    lines += ["", *claims(rows)]
     if missing:
         lines.append(f"- Not finished yet: {', '.join(missing)} ({len(missing)} of 12).")
     return "\n".join(lines)

@@ -240,7 +240,8 @@ def runs_ship(
 @runs_app.command("findings")
 def runs_findings(
     data: Annotated[Path, typer.Option(
-        help="The results records: success_table.json and experiments/<name>.json.")]
+        help="The results records: success_table.json, experiments/<name>.json and, "
+             "where they exist, reward_only.json and hrl_disturbances.json.")]
     = Path("docs/data"),
     write: Annotated[Path | None, typer.Option(
         metavar="FILE", help="Rewrite the section between the findings markers of FILE "
@@ -249,8 +250,9 @@ def runs_findings(
     """The README's "What we found": one row per paper, from the results records.
 
     For each paper: its claim, the verdict measured against the paper's own baselines
-    (from each experiment's record, or the success table's like-for-like count) and the
-    command that rebuilds it. A missing record is named in its row.
+    (from each experiment's record; for HRL, the success table's like-for-like count, the
+    reward-only runs' verdicts and the disturbance axis's counts) and the commands that
+    rebuild it. A missing experiment record is named in its row.
     """
     from vistiff.analysis.findings import render, replace_section
 
