@@ -87,9 +87,10 @@ def test_the_hrl_row_carries_the_reward_only_verdicts_and_the_disturbance_counts
     record = json.loads((DATA / "hrl_disturbances.json").read_text())
     cells = [axes["success"]["claim"] for conditions in
              record["comparisons"]["comparisons"].values() for axes in conditions.values()]
-    assert (f"on success it holds on {cells.count('holds')} of {len(cells)} cells, does not "
-            f"hold on {cells.count('does not hold')}, within noise on "
-            f"{cells.count('within noise')}") in row
+    assert (f"on success, \"impedance better\" holds in {cells.count('holds')} of "
+            f"{len(cells)} task × condition cells, does not hold in "
+            f"{cells.count('does not hold')}, within noise in {cells.count('within noise')}"
+            ) in row
     assert f"`{record['command']}`" in row
 
 

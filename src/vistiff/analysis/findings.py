@@ -219,15 +219,15 @@ def _disturbance_sentence(record: dict) -> str:
     cells "impedance is better" holds, does not hold, or is within noise."""
     comps = record["comparisons"]["comparisons"]
     parts = []
-    for axis in ("success", "disturbed_peak_force"):
+    for axis, label in (("success", "success"),
+                        ("disturbed_peak_force", "the peak force while disturbed")):
         counts = disturbances.claim_counts(comps, axis)
-        parts.append(f"on {axis} it holds on {counts['holds']} of {sum(counts.values())} "
-                     f"cells, does not hold on {counts['does not hold']}, within noise on "
-                     f"{counts['within noise']}")
-    return (f"Under disturbance (the shipped, oracle-bootstrapped policies against "
-            f"MAPLE's sweep-best, "
-            f"{record['episodes']} episodes per task and condition), " + "; ".join(parts)
-            + ".")
+        parts.append(f"on {label}, \"impedance better\" holds in {counts['holds']} of "
+                     f"{sum(counts.values())} task × condition cells, does not hold in "
+                     f"{counts['does not hold']}, within noise in {counts['within noise']}")
+    return ("Under disturbance (the shipped, oracle-bootstrapped policies against MAPLE's "
+            f"sweep-best, {record['episodes']} episodes per task and condition), "
+            + "; ".join(parts) + ".")
 
 
 def render(data: Path) -> str:
