@@ -386,23 +386,18 @@ def recipe_update(name: str, repeats: int, reference: Path | None = None) -> dic
 
     torch.set_num_threads(1)
     cfg, dims, batch = recipe_batch(name)
-    classes = {"update": HybridSAC}
+    agents = {"update": HybridSAC(*dims, cfg.sac),
+              "plain_sac": PlainSAC(dims[0], dims[1] + dims[2], cfg.sac.hidden)}
     if reference is not None:
-        classes["reference"] = _load_reference(reference)
+        agents["reference"] = _load_reference(reference)(*dims, cfg.sac)
     fns, tapes = {}, {}
-    for key, cls in classes.items():
-        agent = cls(*dims, cfg.sac)
+    for key, agent in agents.items():
         fns[key] = lambda agent=agent: agent.update(batch)
         agent.update(batch)  # a first update (lazy optimiser state) before recording
         tapes[key] = matmul_tape(fns[key])
         fns[f"{key}_floor"] = replay(tapes[key])
     kernels = op_tape(fns["update"])
     fns["update_kernels"] = replay(kernels)
-    plain = PlainSAC(dims[0], dims[1] + dims[2], cfg.sac.hidden)
-    fns["plain_sac"] = lambda: plain.update(batch)
-    plain.update(batch)
-    tapes["plain_sac"] = matmul_tape(fns["plain_sac"])
-    fns["plain_sac_floor"] = replay(tapes["plain_sac"])
     ms = race(fns, repeats)
     out = {"recipe": name, "task": cfg.task, "dims": list(dims),
            "hidden": cfg.sac.hidden, "batch_size": cfg.sac.batch_size,
