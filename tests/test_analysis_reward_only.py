@@ -1,5 +1,5 @@
-"""vistiff.analysis.reward_only: a run folder's entry, the pooled interval, the verdict's
-margin, and the results section is the one the committed record gives."""
+"""vistiff.analysis.reward_only: a run folder's entry, the interval over seeds × episodes,
+the verdict's margin, and the results section is the one the committed record gives."""
 
 from __future__ import annotations
 
@@ -8,6 +8,7 @@ import math
 from pathlib import Path
 
 import pytest
+from scipy.stats import binom
 
 from vistiff.analysis import reward_only as ro
 from vistiff.rl.recipes import load_recipe
@@ -55,33 +56,48 @@ def test_a_configuration_off_its_recipe_is_flagged(tmp_path):
         "config_is_recipe"]
 
 
-def _wilson(k: int, n: int, z: float = 1.959964) -> tuple[float, float]:
-    """The Wilson score interval by its formula."""
-    p = k / n
-    centre = (p + z * z / (2 * n)) / (1 + z * z / n)
-    half = z / (1 + z * z / n) * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n))
-    return centre - half, centre + half
-
-
-def test_success_pools_seeds_and_episodes(tmp_path):
+def test_success_is_summarised_over_the_finished_seeds(tmp_path):
     runs = [_run(tmp_path / f"lift-impedance-s{s}", "impedance", s, r)
             for s, r in ((0, 0.1), (1, 0.3), (2, None))]
     (row,) = ro.summarise(ro.collect(runs))
-    low, high = _wilson(20, 100)  # 5 + 15 successes of 2 × 50 episodes
-    assert row["seeds"] == 2 and row["runs"] == 3
+    assert row["seeds"] == 2 and row["runs"] == 3 and row["rates"] == [0.1, 0.3]
     assert row["mean"] == pytest.approx(20.0) and row["sd"] == pytest.approx(
         100 * math.sqrt(((0.1 - 0.2) ** 2 + (0.3 - 0.2) ** 2) / 1))
-    assert (row["low"], row["high"]) == pytest.approx((100 * low, 100 * high), abs=1e-3)
+
+
+def test_seeds_alike_give_the_binomial_interval_of_their_pooled_episodes(tmp_path):
+    runs = [_run(tmp_path / f"lift-maple-s{s}", "maple", s, 0.2) for s in (0, 1)]
+    (row,) = ro.summarise(ro.collect(runs))
+    # Resampling two seeds at one rate leaves 100 binomial episodes at that rate.
+    low, high = (100 * binom.ppf(q, 100, 0.2) / 100 for q in (0.025, 0.975))
+    assert row["low"] == pytest.approx(low, abs=1.5) and row["high"] == pytest.approx(
+        high, abs=1.5)
+
+
+def test_seeds_that_learned_or_not_widen_the_interval_to_the_seeds_spread(tmp_path):
+    runs = [_run(tmp_path / f"door-impedance-s{s}", "impedance", s, r)
+            for s, r in ((0, 1.0), (1, 0.0), (2, 1.0))]
+    (row,) = ro.summarise(ro.collect(runs))
+    # Every episode follows its seed, so the mean is k/3 with k ~ Binomial(3, 2/3):
+    # P(k = 0) = 1/27 > 2.5 % and P(k = 3) = 8/27 > 2.5 %, so the interval is [0, 100].
+    assert (row["low"], row["high"]) == (0.0, 100.0)
 
 
 @pytest.mark.parametrize(("impedance", "maple", "verdict"), [
-    (0.9, 0.1, "holds"), (0.1, 0.9, "does not hold"), (0.3, 0.2, "within noise")])
-def test_the_verdict_needs_the_intervals_apart(tmp_path, impedance, maple, verdict):
+    ((0.9, 0.9), (0.1, 0.1), "holds"), ((0.1, 0.1), (0.9, 0.9), "does not hold"),
+    ((0.3, 0.3), (0.2, 0.2), "within noise"),
+    # Door from reward alone: episodes pooled, the two rates' intervals part ([47, 62]
+    # against [23, 38] %), but which seeds learned at all decides, and 3 seeds do not.
+    ((1.0, 0.0, 0.64), (0.9, 0.0, 0.0), "within noise")])
+def test_the_verdict_needs_the_differences_interval_off_zero(tmp_path, impedance, maple,
+                                                              verdict):
     runs = [_run(tmp_path / f"lift-{m}-s{s}", m, s, r)
-            for m, r in (("impedance", impedance), ("maple", maple)) for s in (0, 1)]
+            for m, rates in (("impedance", impedance), ("maple", maple))
+            for s, r in enumerate(rates)]
     text = ro.render(ro.collect(runs))
     assert f"impedance better: {verdict}" in text
-    assert "Not finished yet: lift-impedance-s2, lift-maple-s2, door-impedance-s0" in text
+    if len(impedance) == 2:
+        assert "Not finished yet: lift-impedance-s2, lift-maple-s2, door-impedance-s0" in text
 
 
 def test_keep_adds_a_later_seed_and_replaces_only_the_same_run(tmp_path):

@@ -202,7 +202,7 @@ def hrl_row(data: Path) -> str:
     if (data / "reward_only.json").is_file():
         record = reward_only.read_record(data / "reward_only.json")
         lines = [line.removeprefix("- ") for line in
-                 reward_only.claims(reward_only.summarise(record))]
+                 reward_only.claims(reward_only.summarise(record), record["episodes"])]
         text.append("From reward alone (no oracle; the paper's recipe against MAPLE at "
                     "150 N/m): " + " ".join(lines))
         commands.append(record["command"])

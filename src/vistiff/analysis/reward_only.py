@@ -18,7 +18,6 @@ from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
-from scipy.stats import binomtest
 
 from vistiff.analysis._markers import between, replace_between
 from vistiff.analysis.runs import (  # noqa: F401 (FINAL_*, evaluate_final: their old home)
@@ -30,6 +29,7 @@ from vistiff.analysis.runs import (  # noqa: F401 (FINAL_*, evaluate_final: thei
     last_row,
     read_eval_csv,
 )
+from vistiff.analysis.success_table import interval, resampled_success
 from vistiff.errors import InvalidArgumentError
 
 START = "<!-- reward-only:start -->"
@@ -97,50 +97,61 @@ def merge(kept: dict, new: dict) -> dict:
     return {**new, "command": KEEP_COMMAND, "runs": sorted(runs, key=key)}
 
 
-def _wilson(successes: int, n: int) -> tuple[float, float]:
-    ci = binomtest(successes, n).proportion_ci(0.95, method="wilson")
-    return float(ci.low), float(ci.high)
+def _resampled(rates: list[float], episodes: int) -> np.ndarray:
+    """The success table's resampled means over seeds × episodes (fraction), from a
+    generator seeded alike for every group, so that a group's interval does not move
+    when another group's runs are added."""
+    return resampled_success(np.asarray(rates, dtype=float), np.random.default_rng(0),
+                             episodes)
 
 
 def summarise(record: dict) -> list[dict]:
-    """Per task and method over the finished runs: seeds, success mean and sd over seeds
-    (%), the Wilson 95 % interval over seeds × episodes (%), and the atomic steps."""
+    """Per task and method over the finished runs: seeds, each seed's end success
+    (fraction), the success mean and sd over seeds (%), its 95 % interval over seeds ×
+    episodes (%; seeds resampled, then each seed's episodes, as in the success table),
+    and the atomic steps."""
     groups: dict[tuple[str, str], list[dict]] = {}
     for e in record["runs"]:
         groups.setdefault((e["task"], e["method"]), []).append(e)
     out = []
     for (task, method), entries in groups.items():
         done = [e for e in entries if e["final"] is not None]
-        rates = np.array([e["final"]["success_rate"] for e in done])
-        n = record["episodes"] * len(done)
-        low, high = _wilson(int(round(rates.sum() * record["episodes"])), n) if n else (
-            np.nan, np.nan)
+        rates = [float(e["final"]["success_rate"]) for e in done]
+        low, high = (interval(_resampled(rates, record["episodes"])) if done
+                     else (np.nan, np.nan))
         out.append({"task": task, "method": method, "recipe": RECIPE_OF[method],
-                    "seeds": len(done), "runs": len(entries),
-                    "mean": 100 * float(rates.mean()) if done else np.nan,
-                    "sd": 100 * float(rates.std(ddof=1)) if len(done) > 1 else np.nan,
+                    "seeds": len(done), "runs": len(entries), "rates": rates,
+                    "mean": 100 * float(np.mean(rates)) if done else np.nan,
+                    "sd": 100 * float(np.std(rates, ddof=1)) if len(done) > 1 else np.nan,
                     "low": 100 * low, "high": 100 * high,
                     "steps": [int(e["atomic_steps"]) for e in done]})
     return out
 
 
-def claims(rows: list[dict]) -> list[str]:
+def claims(rows: list[dict], episodes: int = FINAL_EPISODES) -> list[str]:
     """Impedance against MAPLE per task, one Markdown bullet each, from
-    :func:`summarise`'s rows: "holds" only where the intervals part."""
+    :func:`summarise`'s rows: the success difference (impedance − MAPLE) with its 95 %
+    interval over seeds × episodes; "holds" or "does not hold" only where that interval
+    excludes 0, as in the success table."""
     by = {(r["task"], r["method"]): r for r in rows}
     lines = []
     for task in sorted({r["task"] for r in rows}):
         imp, mpl = by.get((task, "impedance")), by.get((task, "maple"))
         if not (imp and mpl and imp["seeds"] and mpl["seeds"]):
             continue
-        if imp["low"] > mpl["high"]:
-            verdict = "impedance better: holds (the intervals do not overlap)"
-        elif mpl["low"] > imp["high"]:
-            verdict = "impedance better: does not hold (MAPLE's interval lies above)"
+        rng = np.random.default_rng(0)  # one stream for both, so their draws are apart
+        a, b = (resampled_success(np.asarray(r["rates"], dtype=float), rng, episodes)
+                for r in (imp, mpl))
+        low, high = interval(a - b)
+        if low > 0:
+            verdict = "impedance better: holds (the interval lies above 0)"
+        elif high < 0:
+            verdict = "impedance better: does not hold (the interval lies below 0)"
         else:
-            verdict = "impedance better: within noise (the intervals overlap)"
+            verdict = "impedance better: within noise (the interval includes 0)"
         lines.append(f"- {task}: {imp['mean']:.0f} % against {mpl['mean']:.0f} % over "
-                     f"{imp['seeds']} and {mpl['seeds']} seeds; {verdict}.")
+                     f"{imp['seeds']} and {mpl['seeds']} seeds ({imp['mean'] - mpl['mean']:+.0f} "
+                     f"[{100 * low:+.0f}, {100 * high:+.0f}] points); {verdict}.")
     return lines
 
 
@@ -157,7 +168,8 @@ def render(record: dict) -> str:
         "`paper-maple` (MAPLE at robosuite OSC's fixed 150 N/m, the paper's baseline): no "
         "oracle demonstrations, labels or cloning, MAPLE's learner settings, 2 h of one "
         f"core per seed. End success: {record['episodes']} fresh episodes from seed "
-        f"{record['seed']} per finished run; interval: Wilson 95 % over seeds × episodes. "
+        f"{record['seed']} per finished run; intervals: 95 % percentile bootstrap over seeds × "
+        "episodes (seeds resampled, then each seed's episodes), as in the success table. "
         f"Curves: `{FIGURE}`.",
         "",
         "| task | method (recipe) | finished seeds / runs | success % (mean ± sd over "
@@ -186,7 +198,7 @@ def render(record: dict) -> str:
     missing = [f"{t}-{m}-s{s}" for t in ("lift", "door") for m in RECIPE_OF for s in range(3)
                if not any(e["task"] == t and e["method"] == m and e["seed"] == s and
                           e["finished"] for e in record["runs"])]
-    lines += ["", *claims(rows)]
+    lines += ["", *claims(rows, record["episodes"])]
     if missing:
         lines.append(f"- Not finished yet: {', '.join(missing)} ({len(missing)} of 12).")
     return "\n".join(lines)

@@ -126,21 +126,28 @@ EPISODES = 50  # each seed's evaluation: 50 fresh seeds
 BOOTSTRAP, LEVEL = 4000, 0.95
 
 
-def _interval(diff: np.ndarray) -> tuple[float, float]:
+def interval(diff: np.ndarray) -> tuple[float, float]:
+    """The 95 % percentile interval of resampled values (n,)."""
     lo, hi = np.percentile(diff, [50 * (1 - LEVEL), 50 * (1 + LEVEL)])
     return float(lo), float(hi)
 
 
+def resampled_success(rates: np.ndarray, rng: np.random.Generator,
+                      episodes: int = EPISODES) -> np.ndarray:
+    """:data:`BOOTSTRAP` resampled mean success rates (fraction) over seeds × episodes:
+    the seeds' ``rates`` (n,) resampled, then each resampled seed's ``episodes``
+    evaluation episodes drawn binomially at its rate."""
+    pick = rates[rng.integers(0, rates.size, (BOOTSTRAP, rates.size))]
+    return (rng.binomial(episodes, pick) / episodes).mean(axis=1)
+
+
 def success_interval(imp: dict, maple: dict, seed: int = 0) -> tuple[float, float]:
     """95 % interval of the success difference (imp − maple, fraction) over seeds ×
-    episodes: seeds resampled, then each resampled seed's episodes (binomial at its rate)."""
+    episodes (:func:`resampled_success`)."""
     rng = np.random.default_rng(seed)
-    means = []
-    for row in (imp, maple):
-        p = np.asarray(values(row, "success"), dtype=float)
-        pick = p[rng.integers(0, p.size, (BOOTSTRAP, p.size))]
-        means.append((rng.binomial(EPISODES, pick) / EPISODES).mean(axis=1))
-    return _interval(means[0] - means[1])
+    means = [resampled_success(np.asarray(values(row, "success"), dtype=float), rng)
+             for row in (imp, maple)]
+    return interval(means[0] - means[1])
 
 
 def force_interval(imp: dict, maple: dict, seed: int = 0) -> tuple[float, float] | None:
@@ -151,7 +158,7 @@ def force_interval(imp: dict, maple: dict, seed: int = 0) -> tuple[float, float]
     if min(f.size for f in forces) < 2:
         return None
     means = [f[rng.integers(0, f.size, (BOOTSTRAP, f.size))].mean(axis=1) for f in forces]
-    return _interval(means[0] - means[1])
+    return interval(means[0] - means[1])
 
 
 def _side(iv: tuple[float, float] | None, up: str, down: str) -> str:
